@@ -1,0 +1,205 @@
+//! Both legs over one swing: poses and the joint trajectory.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use super::{HipTrajectory, LegGeometry, LegPose, Side, ik_support, ik_swing, joint_angles};
+use crate::{ExoParams, PlanError, Result, SwingCurve};
+
+/// Joint order of every joint vector exoplan emits.
+pub const JOINT_NAMES: [&str; 4] = ["left_hip", "left_knee", "right_hip", "right_knee"];
+
+/// Joint angles and rates over a step, in [`JOINT_NAMES`] order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointTrajectory {
+    /// Joint names.
+    pub names: [&'static str; 4],
+    /// Sample times from lift-off (s).
+    pub t_s: Vec<f64>,
+    /// Joint angles (rad) per sample.
+    pub q_rad: Vec<[f64; 4]>,
+    /// Joint rates (rad/s) per sample.
+    pub qd_rad_s: Vec<[f64; 4]>,
+}
+
+impl JointTrajectory {
+    /// Largest absolute joint rate (rad/s).
+    pub fn max_rate_rad_s(&self) -> f64 {
+        self.qd_rad_s.iter().flatten().fold(0.0, |m, v| m.max(v.abs()))
+    }
+}
+
+/// Both legs at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepPose {
+    /// Time from lift-off (s).
+    pub t_s: f64,
+    /// The swing leg.
+    pub swing: LegPose,
+    /// The support leg.
+    pub support: LegPose,
+}
+
+/// The kinematics of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepKinematics {
+    /// Which leg swings.
+    pub swing_side: Side,
+    /// The hip's path.
+    pub hip: HipTrajectory,
+    /// Both legs at each sample.
+    pub poses: Vec<StepPose>,
+    /// Joint angles and rates at each sample.
+    pub joints: JointTrajectory,
+}
+
+struct Solver<'a> {
+    geom: LegGeometry,
+    hip: HipTrajectory,
+    support_heel: Vector2<f64>,
+    curve: &'a dyn SwingCurve,
+    swing_side: Side,
+}
+
+impl Solver<'_> {
+    fn pose(&self, t_s: f64) -> Result<StepPose> {
+        let (y, z) = self.hip.eval(t_s);
+        let hip = Vector2::new(y.pos, z.pos);
+        let s = self.curve.state(t_s);
+        let swing = ik_swing(&self.geom, hip, Vector2::new(s.y_m, s.z_m), t_s)?;
+        let support = ik_support(&self.geom, hip, self.support_heel, t_s)?;
+        Ok(StepPose { t_s, swing, support })
+    }
+
+    fn angles(&self, t_s: f64) -> Result<[f64; 4]> {
+        let p = self.pose(t_s)?;
+        Ok(self.order(joint_angles(&p.swing), joint_angles(&p.support)))
+    }
+
+    fn order(&self, swing: (f64, f64), support: (f64, f64)) -> [f64; 4] {
+        let (left, right) = match self.swing_side {
+            Side::Left => (swing, support),
+            Side::Right => (support, swing),
+        };
+        [left.0, left.1, right.0, right.1]
+    }
+}
+
+/// Solves both legs over the swing `curve` at `samples` evenly spaced instants.
+///
+/// The swing starts where `curve` starts and ends where it ends; the support heel stays
+/// at `(support_heel_y_m, 0)`. Joint rates are central differences of the exact IK
+/// (step 1 µs·T, one-sided at the ends). An unreachable instant is an error naming it.
+pub fn solve_step(
+    params: &ExoParams,
+    swing_side: Side,
+    support_heel_y_m: f64,
+    curve: &dyn SwingCurve,
+    samples: usize,
+) -> Result<StepKinematics> {
+    params.validate()?;
+    if !support_heel_y_m.is_finite() {
+        return Err(PlanError::problem(
+            "support_heel_y_m",
+            support_heel_y_m,
+            "not finite",
+        ));
+    }
+    if samples < 2 {
+        return Err(PlanError::problem("samples", samples as f64, "need at least 2"));
+    }
+    let duration = curve.duration_s();
+    let (start, goal) = (curve.state(0.0).y_m, curve.state(duration).y_m);
+    let hip = HipTrajectory::new(params, support_heel_y_m, start, goal, duration)?;
+    let solver = Solver {
+        geom: LegGeometry::from(params),
+        hip,
+        support_heel: Vector2::new(support_heel_y_m, 0.0),
+        curve,
+        swing_side,
+    };
+    let h = 1e-6 * duration;
+    let mut poses = Vec::with_capacity(samples);
+    let mut joints = JointTrajectory {
+        names: JOINT_NAMES,
+        t_s: Vec::with_capacity(samples),
+        q_rad: Vec::with_capacity(samples),
+        qd_rad_s: Vec::with_capacity(samples),
+    };
+    for i in 0..samples {
+        let t = duration * i as f64 / (samples - 1) as f64;
+        let pose = solver.pose(t)?;
+        let q = solver.order(joint_angles(&pose.swing), joint_angles(&pose.support));
+        let (ta, tb) = ((t - h).max(0.0), (t + h).min(duration));
+        let (qa, qb) = (solver.angles(ta)?, solver.angles(tb)?);
+        let qd = std::array::from_fn(|j| (qb[j] - qa[j]) / (tb - ta));
+        poses.push(pose);
+        joints.t_s.push(t);
+        joints.q_rad.push(q);
+        joints.qd_rad_s.push(qd);
+    }
+    Ok(StepKinematics {
+        swing_side,
+        hip: solver.hip,
+        poses,
+        joints,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::fk;
+    use crate::traj::{PolySwing, swing_y};
+
+    fn thesis_a() -> PolySwing {
+        let y = swing_y(-0.235 + 0.125, 0.625, 1.0, 0.3).unwrap();
+        PolySwing::thesis(y, 2.19, 0.339).unwrap()
+    }
+
+    #[test]
+    fn thesis_a_step_is_reachable_and_consistent() {
+        let p = ExoParams::default();
+        let curve = thesis_a();
+        let k = solve_step(&p, Side::Right, 0.235, &curve, 101).unwrap();
+        let geom = LegGeometry::from(&p);
+        for (pose, q) in k.poses.iter().zip(&k.joints.q_rad) {
+            let s = curve.state(pose.t_s);
+            assert!((pose.swing.centroid() - Vector2::new(s.y_m, s.z_m)).norm() < 1e-9);
+            assert!((pose.support.heel - Vector2::new(0.235, 0.0)).norm() < 1e-12);
+            // Right leg swings: q[2], q[3]; FK of the emitted angles lands on the centroid.
+            let fwd = fk(&geom, pose.swing.hip, q[2], q[3]);
+            assert!((fwd.centroid() - pose.swing.centroid()).norm() < 1e-9);
+            let sup = fk(&geom, pose.support.hip, q[0], q[1]);
+            assert!((sup.heel - pose.support.heel).norm() < 1e-9);
+        }
+        assert!(k.joints.max_rate_rad_s().is_finite());
+        assert!(k.joints.q_rad.iter().flatten().all(|q| q.is_finite()));
+    }
+
+    #[test]
+    fn rates_match_the_change_of_angles() {
+        let p = ExoParams::default();
+        let k = solve_step(&p, Side::Left, 0.235, &thesis_a(), 1001).unwrap();
+        let dt = k.joints.t_s[1] - k.joints.t_s[0];
+        for i in 1..1000 {
+            for j in 0..4 {
+                let fd = (k.joints.q_rad[i + 1][j] - k.joints.q_rad[i - 1][j]) / (2.0 * dt);
+                let qd = k.joints.qd_rad_s[i][j];
+                assert!(
+                    (fd - qd).abs() < 0.05 * qd.abs().max(1.0),
+                    "joint {j} at {i}: {fd} vs {qd}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn an_unreachable_foothold_is_an_error() {
+        let p = ExoParams::default();
+        let y = swing_y(-0.11, 1.6, 1.0, 0.3).unwrap();
+        let curve = PolySwing::thesis(y, 2.0, 0.2).unwrap();
+        let err = solve_step(&p, Side::Right, 0.235, &curve, 51).unwrap_err();
+        assert!(matches!(err, PlanError::Unreachable { .. }), "{err}");
+    }
+}

@@ -1,0 +1,37 @@
+//! Shared vocabulary of exoplan: everything a swing planner backend, the perception
+//! module and the composition root must agree on.
+//!
+//! - [`ExoParams`]: the user parameters (thesis §2.3.2, §2.4, §2.5), SI units, validated.
+//! - [`HeightProfile`]: an obstacle's sagittal shape z = f(y) on a fixed y grid, and its
+//!   enlargement f2 (thesis §2.4).
+//! - [`SwingProblem`], [`SwingPlan`], [`PlanStatus`], [`PlanError`] and the
+//!   [`SwingPlanner`] trait that every backend implements.
+//! - Trajectory primitives ([`traj`]): MATLAB `cubicpolytraj` semantics and the shared
+//!   swing timing (smoothstep y(t) with a lift-off delay).
+//! - The referees ([`referee`]): the one clearance check every backend, test and study
+//!   uses, and the stricter leg check after inverse kinematics.
+//! - Leg kinematics ([`kinematics`]): hip trajectory, IK and FK of both legs, joint
+//!   trajectories.
+//!
+//! Frames: the robot frame of DESIGN.md — origin on the floor under the camera, x right,
+//! y forward, z up. This crate only sees the sagittal (y, z) plane. It knows nothing of
+//! point clouds, LCM or any particular backend.
+
+mod error;
+pub mod kinematics;
+mod params;
+mod plan;
+mod problem;
+mod profile;
+pub mod referee;
+pub mod traj;
+
+pub use error::PlanError;
+pub use params::ExoParams;
+pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};
+pub use problem::{SwingProblem, SwingTiming};
+pub use profile::{DEFAULT_BIN_M, HeightProfile};
+pub use traj::{SwingCurve, SwingState};
+
+/// Result with this crate's error.
+pub type Result<T, E = PlanError> = std::result::Result<T, E>;

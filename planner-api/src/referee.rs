@@ -1,0 +1,408 @@
+//! The referees: the one judgement of a swing that every backend, test and study uses.
+//!
+//! [`judge`] checks the foot centroid path against the enlarged profile f2 (thesis eq.
+//! 2.14–2.15): the minimum signed vertical clearance `z(t) − f2(y(t))` over f2's support,
+//! the lowest and highest z. It evaluates the curve on its own dense time grid, and also
+//! at the instants the path crosses each bin edge of f2 (found by bisection, since y(t)
+//! is monotone), so a backend cannot hide a violation between its own samples.
+//!
+//! [`leg_clearance`] is the stricter check after IK: the swing foot sole (heel to toe)
+//! and the shank (knee to heel) as segments, against the raw profile's bins as solid
+//! columns standing on the floor. Its distance is Euclidean, negative when penetrating.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use crate::kinematics::LegPose;
+use crate::{HeightProfile, SwingCurve, SwingProblem};
+
+/// Uniform samples of the dense grid of [`judge`].
+pub const DENSE_SAMPLES: usize = 2001;
+
+/// Tolerance of the referee's verdict (m): rounding, not a margin.
+pub const TOLERANCE_M: f64 = 1e-9;
+
+/// What the referee found on a swing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Clearance {
+    /// Minimum of `z − f2(y)` over f2's support, `None` when the path never passes over it.
+    pub min_clearance_m: Option<f64>,
+    /// When that minimum occurs.
+    pub worst_t_s: Option<f64>,
+    /// Where that minimum occurs.
+    pub worst_y_m: Option<f64>,
+    /// Lowest centroid height over the swing.
+    pub min_z_m: f64,
+    /// Highest centroid height over the swing.
+    pub peak_z_m: f64,
+    /// Number of instants evaluated.
+    pub instants: usize,
+}
+
+impl Clearance {
+    /// Why the referee rejects the swing for `problem`, `None` when it accepts it.
+    pub fn rejection(&self, problem: &SwingProblem) -> Option<String> {
+        if let Some(c) = self.min_clearance_m
+            && c < -TOLERANCE_M
+        {
+            return Some(format!(
+                "the centroid passes {:.4} m below the enlarged obstacle at t = {:.4} s, y = {:.4} m",
+                -c,
+                self.worst_t_s.unwrap_or(f64::NAN),
+                self.worst_y_m.unwrap_or(f64::NAN)
+            ));
+        }
+        if self.peak_z_m > problem.max_step_height_m() + TOLERANCE_M {
+            return Some(format!(
+                "peak height {:.4} m exceeds the max step height {:.4} m",
+                self.peak_z_m,
+                problem.max_step_height_m()
+            ));
+        }
+        if self.min_z_m < -TOLERANCE_M {
+            return Some(format!(
+                "the centroid goes {:.4} m below the floor",
+                -self.min_z_m
+            ));
+        }
+        None
+    }
+}
+
+/// Judges a swing centroid path against the problem's enlarged profile.
+pub fn judge(curve: &dyn SwingCurve, problem: &SwingProblem) -> Clearance {
+    let f2 = problem.enlarged();
+    let duration = curve.duration_s();
+    let mut times: Vec<f64> = (0..DENSE_SAMPLES)
+        .map(|i| duration * i as f64 / (DENSE_SAMPLES - 1) as f64)
+        .collect();
+    let (y0, y1) = (curve.state(0.0).y_m, curve.state(duration).y_m);
+    let (lo, hi) = if y0 <= y1 { (y0, y1) } else { (y1, y0) };
+    let mut edges: Vec<f64> = f2.bins().flat_map(|(a, b, _)| [a, b]).collect();
+    edges.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    for edge in edges.into_iter().filter(|e| (lo..=hi).contains(e)) {
+        times.push(crossing_time(curve, edge, y0 <= y1));
+    }
+    let mut out = Clearance {
+        min_clearance_m: None,
+        worst_t_s: None,
+        worst_y_m: None,
+        min_z_m: f64::INFINITY,
+        peak_z_m: f64::NEG_INFINITY,
+        instants: times.len(),
+    };
+    let eps = 1e-9 * f2.bin_m();
+    for t in times {
+        let s = curve.state(t);
+        out.min_z_m = out.min_z_m.min(s.z_m);
+        out.peak_z_m = out.peak_z_m.max(s.z_m);
+        // On a bin edge both neighbouring bins apply.
+        let f = [
+            f2.height_at(s.y_m - eps),
+            f2.height_at(s.y_m),
+            f2.height_at(s.y_m + eps),
+        ]
+        .into_iter()
+        .flatten()
+        .reduce(f64::max);
+        if let Some(f) = f {
+            let c = s.z_m - f;
+            if out.min_clearance_m.is_none_or(|m| c < m) {
+                out.min_clearance_m = Some(c);
+                out.worst_t_s = Some(t);
+                out.worst_y_m = Some(s.y_m);
+            }
+        }
+    }
+    out
+}
+
+/// The instant at which a monotone y(t) reaches `y_m`, by bisection.
+fn crossing_time(curve: &dyn SwingCurve, y_m: f64, increasing: bool) -> f64 {
+    let (mut a, mut b) = (0.0, curve.duration_s());
+    for _ in 0..60 {
+        let mid = 0.5 * (a + b);
+        let below = curve.state(mid).y_m < y_m;
+        if below == increasing {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Which part of the swing leg came closest to the obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum LegPart {
+    /// The foot sole, heel to toe.
+    Sole,
+    /// The shank, knee to heel.
+    Shank,
+}
+
+/// What the leg referee found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LegClearance {
+    /// Smallest signed distance of sole and shank to the raw obstacle (m), negative when
+    /// penetrating; `None` without obstacles.
+    pub min_distance_m: Option<f64>,
+    /// When it occurs.
+    pub worst_t_s: Option<f64>,
+    /// Which part.
+    pub worst_part: Option<LegPart>,
+}
+
+/// Judges the swing leg's poses `(t_s, pose)` against the raw obstacle profile.
+pub fn leg_clearance<'a>(
+    poses: impl IntoIterator<Item = (f64, &'a LegPose)>,
+    profile: &HeightProfile,
+) -> LegClearance {
+    let columns = profile.runs();
+    let mut out = LegClearance {
+        min_distance_m: None,
+        worst_t_s: None,
+        worst_part: None,
+    };
+    if columns.is_empty() {
+        return out;
+    }
+    for (t, pose) in poses {
+        for (part, a, b) in [
+            (LegPart::Sole, pose.heel, pose.toe),
+            (LegPart::Shank, pose.knee, pose.heel),
+        ] {
+            let d = segment_distance(a, b, &columns);
+            if out.min_distance_m.is_none_or(|m| d < m) {
+                out = LegClearance {
+                    min_distance_m: Some(d),
+                    worst_t_s: Some(t),
+                    worst_part: Some(part),
+                };
+            }
+        }
+    }
+    out
+}
+
+/// Bottom of the obstacle columns: they stand on (and below) the floor.
+const COLUMN_BOTTOM_M: f64 = -10.0;
+
+/// Signed distance of segment `a`–`b` to a union of columns `(y_lo, y_hi, top)`.
+fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, columns: &[(f64, f64, f64)]) -> f64 {
+    if columns.iter().any(|c| segment_hits_box(a, b, c)) {
+        // Penetration depth: the deepest of points sampled every millimetre.
+        let n = ((b - a).norm() / 1e-3).ceil().max(1.0) as usize;
+        let depth = (0..=n)
+            .map(|i| point_depth(a + (b - a) * (i as f64 / n as f64), columns))
+            .fold(0.0, f64::max);
+        return -depth.max(TOLERANCE_M);
+    }
+    columns
+        .iter()
+        .map(|&(lo, hi, top)| {
+            let corners = [Vector2::new(lo, top), Vector2::new(hi, top)];
+            let ends = [a, b].map(|p| point_box_distance(p, lo, hi, top));
+            let edge = corners.map(|c| point_segment_distance(c, a, b));
+            ends.into_iter().chain(edge).fold(f64::INFINITY, f64::min)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn point_box_distance(p: Vector2<f64>, lo: f64, hi: f64, top: f64) -> f64 {
+    let dy = (lo - p.x).max(0.0).max(p.x - hi);
+    let dz = (p.y - top).max(0.0).max(COLUMN_BOTTOM_M - p.y);
+    dy.hypot(dz)
+}
+
+fn point_segment_distance(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let s = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * s - p).norm()
+}
+
+/// Liang–Barsky clipping of a segment against a column's box.
+fn segment_hits_box(a: Vector2<f64>, b: Vector2<f64>, &(lo, hi, top): &(f64, f64, f64)) -> bool {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, q) in [
+        (-d.x, a.x - lo),
+        (d.x, hi - a.x),
+        (-d.y, a.y - COLUMN_BOTTOM_M),
+        (d.y, top - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+            if t0 > t1 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Distance from a point inside the columns to the free space above and beside them.
+fn point_depth(p: Vector2<f64>, columns: &[(f64, f64, f64)]) -> f64 {
+    let inside = columns
+        .iter()
+        .any(|&(lo, hi, top)| (lo..=hi).contains(&p.x) && p.y <= top);
+    if !inside {
+        return 0.0;
+    }
+    // Free space is upward closed: the nearest free point is level with p or above it,
+    // either over a column or beside all of them.
+    let first = columns[0].0;
+    let last = columns[columns.len() - 1].1;
+    let mut best = (p.x - first).min(last - p.x);
+    let mut prev_hi = first;
+    for &(lo, hi, top) in columns {
+        if lo > prev_hi {
+            // A floor gap between columns.
+            let dy = (prev_hi - p.x).max(0.0).max(p.x - lo);
+            best = best.min(dy);
+        }
+        let dy = (lo - p.x).max(0.0).max(p.x - hi);
+        best = best.min(dy.hypot((top - p.y).max(0.0)));
+        prev_hi = hi;
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ExoParams;
+    use crate::traj::{CubicPolyTraj, PolySwing};
+
+    fn problem(boxes: &[(f64, f64, f64)], start: f64, goal: f64) -> SwingProblem {
+        let profile = HeightProfile::from_boxes(boxes, 0.01).unwrap();
+        SwingProblem::new(&ExoParams::default(), start, goal, profile).unwrap()
+    }
+
+    /// A curve whose height is constant over the middle: exact known clearance.
+    #[derive(Debug)]
+    struct Plateau {
+        y: CubicPolyTraj,
+        z_m: f64,
+    }
+
+    impl SwingCurve for Plateau {
+        fn duration_s(&self) -> f64 {
+            self.y.duration_s()
+        }
+        fn state(&self, t: f64) -> crate::SwingState {
+            crate::SwingState {
+                t_s: t,
+                y_m: self.y.eval(t).pos,
+                z_m: self.z_m,
+                ..Default::default()
+            }
+        }
+    }
+
+    fn plateau(start: f64, goal: f64, z_m: f64) -> Plateau {
+        Plateau {
+            y: CubicPolyTraj::new(&[start, goal], &[0.0, 1.0]).unwrap(),
+            z_m,
+        }
+    }
+
+    #[test]
+    fn known_positive_zero_and_negative_clearance() {
+        let prob = problem(&[(0.25, 0.35, 0.10)], 0.0, 0.6);
+        let top = 0.10 + ExoParams::default().enlarge_dz_m();
+        for (z, want) in [(top + 0.05, 0.05), (top, 0.0), (top - 0.02, -0.02)] {
+            let c = judge(&plateau(0.0, 0.6, z), &prob);
+            assert!((c.min_clearance_m.unwrap() - want).abs() < 1e-12, "{z}: {c:?}");
+        }
+        assert!(judge(&plateau(0.0, 0.6, top), &prob).rejection(&prob).is_none());
+        assert!(
+            judge(&plateau(0.0, 0.6, top - 0.02), &prob)
+                .rejection(&prob)
+                .is_some()
+        );
+    }
+
+    #[test]
+    fn obstacle_beyond_the_step_has_no_clearance_to_judge() {
+        let prob = problem(&[(0.9, 1.0, 0.10)], 0.0, 0.5);
+        let c = judge(&plateau(0.0, 0.5, 0.0), &prob);
+        assert_eq!(c.min_clearance_m, None);
+        assert!(c.rejection(&prob).is_none());
+    }
+
+    #[test]
+    fn a_violation_between_coarse_samples_is_found() {
+        // A one-bin spike that a 10-sample check would step over.
+        let prob = problem(&[(0.3, 0.31, 0.15)], 0.0, 0.6);
+        let y = crate::traj::swing_y(0.0, 0.6, 1.0, 0.0).unwrap();
+        let curve = PolySwing::thesis(y, 2.0, 0.2).unwrap();
+        let c = judge(&curve, &prob);
+        let f2_top = 0.15 + ExoParams::default().enlarge_dz_m();
+        // The thesis curve at the f2 support edges is below 0.2; check against brute force.
+        let brute = (0..=200_000)
+            .map(|i| curve.state(i as f64 / 200_000.0))
+            .filter_map(|s| prob.enlarged().height_at(s.y_m).map(|f| s.z_m - f))
+            .fold(f64::INFINITY, f64::min);
+        assert!(brute < 0.0);
+        assert!(c.min_clearance_m.unwrap() <= brute + 1e-6, "{c:?} vs {brute}");
+        assert!(c.peak_z_m <= 0.2 + 1e-12 && f2_top > 0.2 - 0.1);
+    }
+
+    #[test]
+    fn peak_and_floor_are_judged() {
+        let prob = problem(&[], 0.0, 0.6);
+        assert!(judge(&plateau(0.0, 0.6, 0.41), &prob).rejection(&prob).is_some());
+        assert!(judge(&plateau(0.0, 0.6, -0.01), &prob).rejection(&prob).is_some());
+        assert!(judge(&plateau(0.0, 0.6, 0.2), &prob).rejection(&prob).is_none());
+    }
+
+    fn pose(heel: (f64, f64), toe: (f64, f64), knee: (f64, f64)) -> LegPose {
+        LegPose {
+            hip: Vector2::new(knee.0, knee.1 + 0.4),
+            knee: Vector2::new(knee.0, knee.1),
+            heel: Vector2::new(heel.0, heel.1),
+            toe: Vector2::new(toe.0, toe.1),
+        }
+    }
+
+    #[test]
+    fn leg_referee_distances() {
+        let profile = HeightProfile::from_boxes(&[(0.30, 0.40, 0.10)], 0.01).unwrap();
+        // Sole 3 cm above the box top.
+        let above = pose((0.25, 0.13), (0.50, 0.13), (0.25, 0.55));
+        let c = leg_clearance([(0.0, &above)], &profile);
+        assert!((c.min_distance_m.unwrap() - 0.03).abs() < 1e-12, "{c:?}");
+        assert_eq!(c.worst_part, Some(LegPart::Sole));
+        // Sole 2 cm inside the box top: penetrating by 2 cm.
+        let inside = pose((0.25, 0.08), (0.50, 0.08), (0.25, 0.50));
+        let c = leg_clearance([(0.0, &inside)], &profile);
+        assert!((c.min_distance_m.unwrap() + 0.02).abs() < 1e-3, "{c:?}");
+        // Heel 5 cm in front of the box's near face, diagonal to its corner.
+        let before = pose((0.25, 0.0), (0.25, -0.25), (0.25, 0.45));
+        let c = leg_clearance([(0.0, &before)], &profile);
+        assert!((c.min_distance_m.unwrap() - 0.05).abs() < 1e-12, "{c:?}");
+        // The shank crossing the corner.
+        let shank = pose((0.35, 0.15), (0.60, 0.15), (0.25, 0.0));
+        let c = leg_clearance([(0.0, &shank)], &profile);
+        assert!(c.min_distance_m.unwrap() < 0.0, "{c:?}");
+        assert_eq!(c.worst_part, Some(LegPart::Shank));
+        // No obstacle: nothing to judge.
+        let none = HeightProfile::empty(0.01).unwrap();
+        assert_eq!(leg_clearance([(0.0, &above)], &none).min_distance_m, None);
+    }
+}
