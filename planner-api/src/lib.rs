@@ -26,6 +26,9 @@ mod profile;
 pub mod referee;
 pub mod traj;
 
+#[cfg(feature = "testing")]
+pub mod testing;
+
 pub use error::PlanError;
 pub use params::ExoParams;
 pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};

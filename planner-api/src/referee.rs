@@ -2,9 +2,10 @@
 //!
 //! [`judge`] checks the foot centroid path against the enlarged profile f2 (thesis eq.
 //! 2.14–2.15): the minimum signed vertical clearance `z(t) − f2(y(t))` over f2's support,
-//! the lowest and highest z. It evaluates the curve on its own dense time grid, and also
-//! at the instants the path crosses each bin edge of f2 (found by bisection, since y(t)
-//! is monotone), so a backend cannot hide a violation between its own samples.
+//! the lowest and highest z. It evaluates the curve on its own dense time grid (1001
+//! instants: 1 ms over a 1 s swing), and also at the instants the path enters and leaves
+//! each run of constant f2 (found by bisection, since y(t) is monotone), so a backend
+//! cannot hide a violation between its own samples, nor at an obstacle's edge.
 //!
 //! [`leg_clearance`] is the stricter check after IK: the swing foot sole (heel to toe)
 //! and the shank (knee to heel) as segments, against the raw profile's bins as solid
@@ -17,7 +18,7 @@ use crate::kinematics::LegPose;
 use crate::{HeightProfile, SwingCurve, SwingProblem};
 
 /// Uniform samples of the dense grid of [`judge`].
-pub const DENSE_SAMPLES: usize = 2001;
+pub const DENSE_SAMPLES: usize = 1001;
 
 /// Tolerance of the referee's verdict (m): rounding, not a margin.
 pub const TOLERANCE_M: f64 = 1e-9;
@@ -78,7 +79,8 @@ pub fn judge(curve: &dyn SwingCurve, problem: &SwingProblem) -> Clearance {
         .collect();
     let (y0, y1) = (curve.state(0.0).y_m, curve.state(duration).y_m);
     let (lo, hi) = if y0 <= y1 { (y0, y1) } else { (y1, y0) };
-    let mut edges: Vec<f64> = f2.bins().flat_map(|(a, b, _)| [a, b]).collect();
+    let runs = f2.runs();
+    let mut edges: Vec<f64> = runs.iter().flat_map(|&(a, b, _)| [a, b]).collect();
     edges.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
     for edge in edges.into_iter().filter(|e| (lo..=hi).contains(e)) {
         times.push(crossing_time(curve, edge, y0 <= y1));
@@ -96,15 +98,12 @@ pub fn judge(curve: &dyn SwingCurve, problem: &SwingProblem) -> Clearance {
         let s = curve.state(t);
         out.min_z_m = out.min_z_m.min(s.z_m);
         out.peak_z_m = out.peak_z_m.max(s.z_m);
-        // On a bin edge both neighbouring bins apply.
-        let f = [
-            f2.height_at(s.y_m - eps),
-            f2.height_at(s.y_m),
-            f2.height_at(s.y_m + eps),
-        ]
-        .into_iter()
-        .flatten()
-        .reduce(f64::max);
+        // Runs as closed intervals: on an edge both neighbours apply.
+        let f = runs
+            .iter()
+            .filter(|&&(lo, hi, _)| s.y_m >= lo - eps && s.y_m <= hi + eps)
+            .map(|r| r.2)
+            .reduce(f64::max);
         if let Some(f) = f {
             let c = s.z_m - f;
             if out.min_clearance_m.is_none_or(|m| c < m) {

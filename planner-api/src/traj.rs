@@ -31,6 +31,8 @@ pub struct Kin1 {
 pub struct CubicPolyTraj {
     times_s: Vec<f64>,
     points: Vec<f64>,
+    /// `1 / (t_{i+1} − t_i)` per piece: evaluation multiplies, never divides.
+    inv_dt: Vec<f64>,
 }
 
 impl CubicPolyTraj {
@@ -64,6 +66,7 @@ impl CubicPolyTraj {
             ));
         }
         Ok(Self {
+            inv_dt: times_s.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect(),
             times_s: times_s.to_vec(),
             points: points.to_vec(),
         })
@@ -95,17 +98,30 @@ impl CubicPolyTraj {
             };
         }
         let i = self.times_s.partition_point(|&ti| ti <= t_s) - 1;
-        let (t0, t1) = (self.times_s[i], self.times_s[i + 1]);
         let (p0, p1) = (self.points[i], self.points[i + 1]);
-        let dt = t1 - t0;
+        let k = self.inv_dt[i];
         let d = p1 - p0;
-        let s = (t_s - t0) / dt;
+        let s = (t_s - self.times_s[i]) * k;
         Kin1 {
             pos: p0 + d * s * s * (3.0 - 2.0 * s),
-            vel: d * 6.0 * s * (1.0 - s) / dt,
-            acc: d * (6.0 - 12.0 * s) / (dt * dt),
-            jerk: -12.0 * d / (dt * dt * dt),
+            vel: d * 6.0 * s * (1.0 - s) * k,
+            acc: d * (6.0 - 12.0 * s) * k * k,
+            jerk: -12.0 * d * k * k * k,
         }
+    }
+
+    /// The instant at which the trajectory passes `pos`, for a trajectory whose waypoints
+    /// never reverse direction (like [`swing_y`]); a position held over an interval gives
+    /// the end of the hold; `None` when it never gets there.
+    pub fn time_at(&self, pos: f64) -> Option<f64> {
+        self.points
+            .windows(2)
+            .zip(self.times_s.windows(2))
+            .find_map(|(p, t)| {
+                let d = p[1] - p[0];
+                let u = (pos - p[0]) / d;
+                (d != 0.0 && (0.0..=1.0).contains(&u)).then(|| t[0] + (t[1] - t[0]) * smoothstep_inverse(u))
+            })
     }
 
     /// Time from the first to the last waypoint.
@@ -299,6 +315,18 @@ mod tests {
         assert!(swing_y(0.0, 1.0, 1.0, 1.0).is_err());
         let plain = swing_y(0.0, 1.0, 1.0, 0.0).unwrap();
         assert!(close(plain.eval(0.5).pos, 0.5, 1e-15));
+    }
+
+    #[test]
+    fn time_at_inverts_a_monotone_trajectory() {
+        let y = swing_y(-0.1, 0.6, 1.0, 0.3).unwrap();
+        for i in 0..=50 {
+            let want = 0.3 + 0.7 * i as f64 / 50.0;
+            let t = y.time_at(y.eval(want).pos).unwrap();
+            assert!(close(t, want, 1e-7), "{t} vs {want}");
+        }
+        assert_eq!(y.time_at(0.7), None);
+        assert!(close(y.time_at(-0.1).unwrap(), 0.3, 1e-12));
     }
 
     #[test]
