@@ -2,5 +2,160 @@
 //! and optimised for smoothness as a convex QP solved by Clarabel, as a
 //! `planner_api::SwingPlanner`.
 //!
+//! y(t) is the shared smoothstep with its lift-off delay (fixed, or chosen by argmin's
+//! golden-section search); z(τ) is a Bezier curve whose clearance above f2 is certified
+//! between samples by the convex hull of its restriction to sub-intervals, so the dense
+//! referee finds no violation (see [`qp`]). Clarabel's statuses map onto `PlanStatus` and
+//! `PlanError`: solved → optimal, almost solved → approximate (if the referee agrees),
+//! primal infeasible → infeasible, anything else → solver failed.
+//!
 //! It depends only on `planner-api`; it knows nothing of perception, other backends or
 //! LCM.
+
+pub mod bezier;
+pub mod config;
+pub mod curve;
+pub mod qp;
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::goldensectionsearch::GoldenSectionSearch;
+use clarabel::solver::SolverStatus;
+use planner_api::{PlanError, PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
+
+pub use config::{Config, ConfigError, Delay, LinearSolver, Objective};
+use curve::BezierSwing;
+use qp::{Shape, Solved};
+
+/// The QP backend.
+#[derive(Debug, Clone)]
+pub struct QpPlanner {
+    config: Config,
+    shape: Shape,
+}
+
+impl QpPlanner {
+    /// A planner with validated settings; the objective's matrices are built here, once.
+    pub fn new(config: Config) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            shape: Shape::new(&config),
+            config,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    fn solve_at(&self, problem: &SwingProblem, delay: f64) -> Result<Solved, PlanError> {
+        qp::solve(&self.shape, &self.config, &problem.with_lift_off_delay(delay)?)
+    }
+
+    /// The delay with the lowest objective, by golden-section search.
+    fn best_delay(&self, problem: &SwingProblem) -> Result<(f64, u64), PlanError> {
+        struct DelayCost<'a> {
+            planner: &'a QpPlanner,
+            problem: &'a SwingProblem,
+        }
+        impl CostFunction for DelayCost<'_> {
+            type Param = f64;
+            type Output = f64;
+            fn cost(&self, d: &f64) -> Result<f64, argmin::core::Error> {
+                Ok(match self.planner.solve_at(self.problem, *d) {
+                    Ok(s) if s.status == SolverStatus::Solved => s.objective,
+                    // Infeasible or failed delays are worse than any solved one.
+                    _ => 1e9,
+                })
+            }
+        }
+        let (lo, hi) = (self.config.delay_min, self.config.delay_max);
+        let solver = GoldenSectionSearch::new(lo, hi)
+            .and_then(|s| s.with_tolerance(1e-3))
+            .map_err(|e| failed("golden-section", &e))?;
+        let res = Executor::new(
+            DelayCost {
+                planner: self,
+                problem,
+            },
+            solver,
+        )
+        .configure(|s| {
+            s.param(problem.timing().lift_off_delay.clamp(lo, hi))
+                .max_iters(40)
+        })
+        .timer(false)
+        .run()
+        .map_err(|e| failed("golden-section", &e))?;
+        let state = res.state();
+        let best = state
+            .get_best_param()
+            .copied()
+            .unwrap_or(problem.timing().lift_off_delay);
+        Ok((best, state.get_iter()))
+    }
+}
+
+fn failed(solver: &str, e: &dyn std::fmt::Display) -> PlanError {
+    PlanError::SolverFailed {
+        solver: solver.to_owned(),
+        status: e.to_string(),
+    }
+}
+
+impl SwingPlanner for QpPlanner {
+    fn name(&self) -> &str {
+        "qp"
+    }
+
+    fn plan(&self, problem: &SwingProblem) -> Result<SwingPlan, PlanError> {
+        let started = Instant::now();
+        problem.check_feasible()?;
+        let (delay, searches) = match self.config.delay {
+            Delay::Fixed => (problem.timing().lift_off_delay, 0),
+            Delay::Optimize => self.best_delay(problem)?,
+        };
+        let problem = &problem.with_lift_off_delay(delay)?;
+        let solved = self.solve_at(problem, delay)?;
+        let status = match solved.status {
+            SolverStatus::Solved => PlanStatus::Optimal,
+            SolverStatus::AlmostSolved => PlanStatus::Approximate,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                return Err(PlanError::Infeasible {
+                    reason: format!(
+                        "no degree-{} Bezier height with the lift-off delay {delay:.3} stays above the enlarged \
+                         obstacle under the max step height (certified over {} sub-intervals)",
+                        self.config.degree, solved.certified_intervals
+                    ),
+                });
+            }
+            other => return Err(failed("clarabel", &format!("{other:?}"))),
+        };
+        let ctrl_peak = solved.ctrl.iter().copied().fold(0.0, f64::max);
+        let curve = BezierSwing::new(problem.y_trajectory()?, solved.ctrl);
+        let params = BTreeMap::from([
+            ("degree".to_owned(), self.config.degree as f64),
+            ("lift_off_delay".to_owned(), delay),
+            ("objective".to_owned(), solved.objective),
+            ("control_peak_m".to_owned(), ctrl_peak),
+        ]);
+        let stats = PlanStats {
+            iterations: u64::from(solved.iterations),
+            rejected_samples: 0,
+            solve_time_s: started.elapsed().as_secs_f64(),
+            extra: BTreeMap::from([
+                ("rows".to_owned(), solved.rows as f64),
+                (
+                    "certified_intervals".to_owned(),
+                    solved.certified_intervals as f64,
+                ),
+                ("delay_search_iterations".to_owned(), searches as f64),
+            ]),
+        };
+        SwingPlan::judged("qp", status, Arc::new(curve), problem, params, stats)
+    }
+}
