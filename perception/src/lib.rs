@@ -1,6 +1,63 @@
 //! Perception for exoplan: from a depth cloud in the camera frame to the ground plane,
-//! the robot frame, the obstacles and the best foothold per track (thesis §2.3), plus a
-//! synthetic depth camera with ground truth.
+//! the robot frame, the obstacles and the best foothold per track (thesis §2.3).
+//!
+//! Stages: [`io`] (PCD, PLY) → [`VoxelGrid`] (PCL semantics, 2.5 cm) → [`fit_ground`]
+//! (RANSAC as PCL, 3000 iterations, 2 cm) → [`RobotFrame`] → [`obstacles`] (clusters) →
+//! [`tracks`] (scores, footholds, verdicts), composed by [`analyze`] into a
+//! [`FootholdAnalysis`] with stage timings.
 //!
 //! It depends only on `planner-api` (for height profiles and parameters); it knows
 //! nothing of planners, LCM or the CLI.
+
+mod analysis;
+mod cloud;
+mod frame;
+mod ground;
+pub mod io;
+pub mod obstacles;
+pub mod tracks;
+mod voxel;
+
+pub use analysis::{FootholdAnalysis, PerceptionSettings, StageTimings, analyze};
+pub use cloud::{FrameConvention, PointCloud};
+pub use frame::RobotFrame;
+pub use ground::{GroundPlane, GroundSettings, fit_ground};
+pub use obstacles::Obstacle;
+pub use tracks::{MinDistance, Track, Verdict};
+pub use voxel::{Voxel, VoxelGrid};
+
+/// What can go wrong in perception.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PerceptionError {
+    /// A stage got too few points.
+    #[error("{stage}: {found} points, need at least {needed}")]
+    TooFewPoints {
+        /// The stage.
+        stage: &'static str,
+        /// Points it got.
+        found: usize,
+        /// Points it needs.
+        needed: usize,
+    },
+    /// No ground plane.
+    #[error("no ground plane: {reason}")]
+    NoPlane {
+        /// Why.
+        reason: String,
+    },
+    /// A setting is out of range.
+    #[error("perception setting `{field}`: {reason}")]
+    Setting {
+        /// The key.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A file could not be read.
+    #[error(transparent)]
+    Load(#[from] io::LoadError),
+    /// Parameters or profiles.
+    #[error(transparent)]
+    Plan(#[from] planner_api::PlanError),
+}

@@ -1,0 +1,215 @@
+//! The whole module: cloud in, [`FootholdAnalysis`] out, with stage timings.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use planner_api::ExoParams;
+use serde::{Deserialize, Serialize};
+
+use crate::tracks::{self, MinDistance, ScoreSettings, Track, TrackGeometry};
+use crate::{
+    FrameConvention, GroundPlane, GroundSettings, Obstacle, PerceptionError, PointCloud, RobotFrame,
+    VoxelGrid, fit_ground, obstacles,
+};
+
+/// Settings of the perception module.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerceptionSettings {
+    /// Axes of the input cloud.
+    pub frame: FrameConvention,
+    /// Voxel leaf (m). Thesis: 0.025.
+    pub leaf_m: f64,
+    /// RANSAC.
+    pub ground: GroundSettings,
+    /// Points this far above the floor are obstacle points (m).
+    pub obstacle_min_height_m: f64,
+    /// Smallest cluster kept (voxels); smaller ones are noise.
+    pub cluster_min_voxels: usize,
+    /// σ of the step-length Gaussian (m). Thesis: 0.30.
+    pub score_sigma_m: f64,
+    /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
+    pub score_ramp_m: f64,
+    /// Sliding-window step (m). Thesis: 0.01.
+    pub window_step_m: f64,
+    /// Minimum distance per obstacle cluster or per track.
+    pub min_distance: MinDistance,
+}
+
+impl Default for PerceptionSettings {
+    fn default() -> Self {
+        Self {
+            frame: FrameConvention::Optical,
+            leaf_m: 0.025,
+            ground: GroundSettings::default(),
+            obstacle_min_height_m: 0.02,
+            cluster_min_voxels: 2,
+            score_sigma_m: 0.30,
+            score_ramp_m: 0.05,
+            window_step_m: 0.01,
+            min_distance: MinDistance::PerCluster,
+        }
+    }
+}
+
+impl PerceptionSettings {
+    /// Checks every setting; errors name the key.
+    pub fn validate(&self) -> Result<(), PerceptionError> {
+        let positive = [
+            ("leaf_m", self.leaf_m),
+            ("ground.threshold_m", self.ground.threshold_m),
+            ("score_sigma_m", self.score_sigma_m),
+            ("window_step_m", self.window_step_m),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PerceptionError::Setting {
+                    field,
+                    reason: format!("{v} is not a finite value > 0"),
+                });
+            }
+        }
+        for (field, v) in [
+            ("obstacle_min_height_m", self.obstacle_min_height_m),
+            ("score_ramp_m", self.score_ramp_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(PerceptionError::Setting {
+                    field,
+                    reason: format!("{v} is not a finite value >= 0"),
+                });
+            }
+        }
+        if !(self.ground.probability > 0.0 && self.ground.probability < 1.0) {
+            return Err(PerceptionError::Setting {
+                field: "ground.probability",
+                reason: format!("{} is not in (0, 1)", self.ground.probability),
+            });
+        }
+        if !(0.0..=1.0).contains(&self.ground.min_inlier_fraction) {
+            return Err(PerceptionError::Setting {
+                field: "ground.min_inlier_fraction",
+                reason: format!("{} is not in [0, 1]", self.ground.min_inlier_fraction),
+            });
+        }
+        if self.ground.max_iterations == 0 {
+            return Err(PerceptionError::Setting {
+                field: "ground.max_iterations",
+                reason: "must be >= 1".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Wall time of each stage (s).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct StageTimings {
+    /// Voxel grid.
+    pub voxel_s: f64,
+    /// RANSAC plane.
+    pub ground_s: f64,
+    /// Robot frame and obstacle points.
+    pub frame_s: f64,
+    /// Clusters.
+    pub obstacles_s: f64,
+    /// Track scores and footholds.
+    pub tracks_s: f64,
+    /// All of it.
+    pub total_s: f64,
+}
+
+/// Everything perception found in one cloud.
+#[derive(Debug, Clone)]
+pub struct FootholdAnalysis {
+    /// Points in the input.
+    pub input_points: usize,
+    /// The voxel grid.
+    pub voxels: usize,
+    /// The ground plane (input frame).
+    pub ground: GroundPlane,
+    /// The robot frame.
+    pub frame: RobotFrame,
+    /// Obstacle clusters.
+    pub obstacles: Vec<Obstacle>,
+    /// Left and right track.
+    pub tracks: [Track; 2],
+    /// Robot-frame floor points (voxel centroids).
+    pub floor_robot: Vec<Vector3<f64>>,
+    /// Stage timings.
+    pub timings: StageTimings,
+}
+
+/// Runs the module on a cloud in the input frame.
+pub fn analyze(
+    cloud: &PointCloud,
+    params: &ExoParams,
+    settings: &PerceptionSettings,
+) -> Result<FootholdAnalysis, PerceptionError> {
+    settings.validate()?;
+    params.validate()?;
+    if cloud.is_empty() {
+        return Err(PerceptionError::TooFewPoints {
+            stage: "input",
+            found: 0,
+            needed: 3,
+        });
+    }
+    let t0 = Instant::now();
+    let grid = VoxelGrid::new(cloud, settings.leaf_m);
+    let centroids = grid.centroids();
+    let t1 = Instant::now();
+    let ground = fit_ground(&centroids, &settings.ground)?;
+    let t2 = Instant::now();
+    let frame = RobotFrame::from_plane(&ground, settings.frame)?;
+    let robot: Vec<Vector3<f64>> = centroids.iter().map(|c| frame.to_robot(c)).collect();
+    let mut inlier = vec![false; robot.len()];
+    for &i in &ground.inliers {
+        inlier[i] = true;
+    }
+    let obstacle_voxels: Vec<usize> = (0..robot.len())
+        .filter(|&i| !inlier[i] && robot[i].z > settings.obstacle_min_height_m)
+        .collect();
+    let floor_robot: Vec<Vector3<f64>> = (0..robot.len())
+        .filter(|&i| inlier[i])
+        .map(|i| robot[i])
+        .collect();
+    let t3 = Instant::now();
+    let geometry = TrackGeometry::new(params);
+    let obstacles = obstacles::cluster(
+        &grid,
+        cloud,
+        &frame,
+        &obstacle_voxels,
+        settings.obstacle_min_height_m,
+        settings.cluster_min_voxels,
+        &geometry,
+    );
+    let t4 = Instant::now();
+    let score = ScoreSettings {
+        sigma_m: settings.score_sigma_m,
+        ramp_m: settings.score_ramp_m,
+        window_step_m: settings.window_step_m,
+        min_distance: settings.min_distance,
+    };
+    let tracks = tracks::evaluate(params, &geometry, &score, &obstacles, &floor_robot)?;
+    let t5 = Instant::now();
+    let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
+    Ok(FootholdAnalysis {
+        input_points: cloud.len(),
+        voxels: grid.len(),
+        ground,
+        frame,
+        obstacles,
+        tracks,
+        floor_robot,
+        timings: StageTimings {
+            voxel_s: s(t0, t1),
+            ground_s: s(t1, t2),
+            frame_s: s(t2, t3),
+            obstacles_s: s(t3, t4),
+            tracks_s: s(t4, t5),
+            total_s: s(t0, t5),
+        },
+    })
+}

@@ -1,0 +1,65 @@
+//! Point clouds in the camera frame, and the camera frame conventions.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// A cloud of finite points (m) in the input camera frame, as `f32` like the sensors.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PointCloud {
+    /// The points.
+    pub points: Vec<[f32; 3]>,
+}
+
+impl PointCloud {
+    /// Keeps the finite, non-zero points of `raw` (NaN marks an invalid pixel in an
+    /// organized cloud; (0, 0, 0) a pixel without depth).
+    pub fn from_raw(raw: impl IntoIterator<Item = [f32; 3]>) -> Self {
+        Self {
+            points: raw
+                .into_iter()
+                .filter(|p| p.iter().all(|v| v.is_finite()) && p.iter().any(|&v| v != 0.0))
+                .collect(),
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// True without points.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+}
+
+/// How the input cloud's axes relate to the camera.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrameConvention {
+    /// RealSense optical frame: x right, y down, z forward.
+    #[default]
+    Optical,
+    /// ROS `camera_link`: x forward, y left, z up.
+    CameraLink,
+}
+
+impl FrameConvention {
+    /// Rotation taking input-frame vectors to the optical frame.
+    pub fn optical_from_input(self) -> Rotation3<f64> {
+        match self {
+            FrameConvention::Optical => Rotation3::identity(),
+            // optical x = −link y, optical y = −link z, optical z = link x.
+            FrameConvention::CameraLink => Rotation3::from_matrix_unchecked(Matrix3::new(
+                0.0, -1.0, 0.0, //
+                0.0, 0.0, -1.0, //
+                1.0, 0.0, 0.0,
+            )),
+        }
+    }
+
+    /// The camera's forward axis in the input frame.
+    pub fn forward(self) -> Vector3<f64> {
+        self.optical_from_input().inverse() * Vector3::z()
+    }
+}

@@ -1,0 +1,84 @@
+//! The robot frame (DESIGN.md): origin on the floor under the camera, x right,
+//! y forward, z up. Built from the fitted plane: z = the plane normal pointing to the
+//! camera, y = the camera's forward axis projected on the plane, x = y × z, origin = the
+//! camera centre projected on the plane. With a camera that only pitches this is the
+//! thesis's rotation (§2.3.5); it stays right when the camera also rolls.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use crate::{FrameConvention, GroundPlane, PerceptionError};
+
+/// The camera's pose over the floor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotFrame {
+    /// Maps input-frame points to robot-frame points.
+    pub robot_from_camera: Isometry3<f64>,
+    /// Camera height above the floor (m).
+    pub camera_height_m: f64,
+    /// Angle of the camera's forward axis below the horizontal (rad).
+    pub tilt_rad: f64,
+}
+
+impl RobotFrame {
+    /// The frame of `plane` for a camera whose axes follow `convention`.
+    pub fn from_plane(plane: &GroundPlane, convention: FrameConvention) -> Result<Self, PerceptionError> {
+        let z = plane.normal.into_inner();
+        let forward = convention.forward();
+        let along = forward - z * forward.dot(&z);
+        let y = along
+            .try_normalize(1e-6)
+            .ok_or_else(|| PerceptionError::NoPlane {
+                reason: "the camera looks straight at the plane: no forward direction on the floor".into(),
+            })?;
+        let x = y.cross(&z);
+        // Rows of the rotation are the robot axes expressed in the input frame.
+        let rot = Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[
+            x.transpose(),
+            y.transpose(),
+            z.transpose(),
+        ]));
+        let origin = -z * plane.offset_m;
+        let translation = Translation3::from(-(rot * origin));
+        Ok(Self {
+            robot_from_camera: Isometry3::from_parts(translation, UnitQuaternion::from_rotation_matrix(&rot)),
+            camera_height_m: plane.offset_m,
+            tilt_rad: (-forward.dot(&z)).clamp(-1.0, 1.0).asin(),
+        })
+    }
+
+    /// A point in the robot frame.
+    pub fn to_robot(&self, p: &[f64; 3]) -> Vector3<f64> {
+        (self.robot_from_camera * nalgebra::Point3::from(Vector3::from(*p))).coords
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Unit;
+
+    #[test]
+    fn pitched_camera_frame() {
+        // Optical camera 1 m up, pitched 35° down: floor normal (0, −cos35, −sin35), d = 1.
+        let a = 35f64.to_radians();
+        let plane = GroundPlane {
+            normal: Unit::new_unchecked(Vector3::new(0.0, -a.cos(), -a.sin())),
+            offset_m: 1.0,
+            inliers: vec![],
+            inliers_before_refit: 0,
+            iterations: 0,
+        };
+        let f = RobotFrame::from_plane(&plane, FrameConvention::Optical).unwrap();
+        assert!((f.tilt_rad - a).abs() < 1e-12);
+        // The camera sits 1 m above the origin.
+        let cam = f.to_robot(&[0.0, 0.0, 0.0]);
+        assert!((cam - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+        // A floor point straight ahead along the optical axis.
+        let ahead = Vector3::new(0.0, 0.0, 1.0 / a.sin());
+        let r = f.to_robot(&[ahead.x, ahead.y, ahead.z]);
+        assert!(r.z.abs() < 1e-12 && (r.y - 1.0 / a.tan()).abs() < 1e-12 && r.x.abs() < 1e-12);
+        // Optical +x (right) maps to robot +x.
+        let right = f.to_robot(&[1.0, 0.0, 0.0]) - cam;
+        assert!(right.x > 0.99);
+    }
+}

@@ -1,0 +1,286 @@
+//! The ground plane by RANSAC (thesis §2.3.4, algorithm 4), as PCL's `SACSegmentation`
+//! does it: 3-point samples, inliers strictly within the threshold, PCL's adaptive stop
+//! `k = log(1 − p) / log(1 − w³)`, then a least-squares refit (smallest eigenvector of
+//! the inliers' covariance) and the inliers of the refit plane.
+//!
+//! Counting stops as soon as a candidate has more outliers than the best candidate
+//! allows, which changes no result and makes hopeless candidates cheap.
+
+use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::PerceptionError;
+
+/// RANSAC settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundSettings {
+    /// Inlier distance (m). Thesis: 0.02.
+    pub threshold_m: f64,
+    /// Most iterations. Thesis: 3000.
+    pub max_iterations: u32,
+    /// Probability of drawing one outlier-free sample (PCL's adaptive stop). PCL: 0.99.
+    pub probability: f64,
+    /// Stop adaptively as PCL does (off: always `max_iterations`).
+    pub adaptive: bool,
+    /// Least fraction of the points that must be inliers. The thesis asks for half
+    /// (algorithm 4's `minSetSize`), which rejects the real D435 basement frame whose
+    /// floor holds 44 % of the voxels; the default is 0.3.
+    pub min_inlier_fraction: f64,
+    /// Expected normal (any sign) in the input frame, if a prior is used.
+    pub expected_normal: Option<[f64; 3]>,
+    /// Largest angle between a candidate's normal and the expected one (deg).
+    pub max_normal_angle_deg: f64,
+    /// Seed of the sampling.
+    pub seed: u64,
+}
+
+impl Default for GroundSettings {
+    fn default() -> Self {
+        Self {
+            threshold_m: 0.02,
+            max_iterations: 3000,
+            probability: 0.99,
+            adaptive: true,
+            min_inlier_fraction: 0.3,
+            expected_normal: None,
+            max_normal_angle_deg: 25.0,
+            seed: 1,
+        }
+    }
+}
+
+/// A fitted plane `normal · p + offset_m = 0` in the input frame, oriented so that the
+/// camera (the origin) is on the positive side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundPlane {
+    /// Unit normal, pointing to the camera.
+    pub normal: Unit<Vector3<f64>>,
+    /// Offset: the camera's distance to the plane (m).
+    pub offset_m: f64,
+    /// Indices of the inliers of the refit plane.
+    pub inliers: Vec<usize>,
+    /// Inliers of the best sample before the refit.
+    pub inliers_before_refit: usize,
+    /// RANSAC iterations run.
+    pub iterations: u32,
+}
+
+impl GroundPlane {
+    /// Signed distance of `p` from the plane (positive on the camera's side).
+    pub fn distance(&self, p: &[f64; 3]) -> f64 {
+        self.normal.dot(&Vector3::from(*p)) + self.offset_m
+    }
+}
+
+fn plane_from(a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> Option<(Vector3<f64>, f64)> {
+    let (a, b, c) = (Vector3::from(*a), Vector3::from(*b), Vector3::from(*c));
+    let n = Unit::try_new((b - a).cross(&(c - a)), 1e-12)?;
+    Some((n.into_inner(), -n.dot(&a)))
+}
+
+fn count_within(points: &[[f64; 3]], n: &Vector3<f64>, d: f64, threshold: f64, give_up: usize) -> usize {
+    let (mut inliers, mut outliers) = (0usize, 0usize);
+    for p in points {
+        let dist = (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs();
+        if dist < threshold {
+            inliers += 1;
+        } else {
+            outliers += 1;
+            if outliers > give_up {
+                return 0;
+            }
+        }
+    }
+    inliers
+}
+
+/// Fits the ground plane to `points` (input frame).
+pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane, PerceptionError> {
+    let n = points.len();
+    if n < 3 {
+        return Err(PerceptionError::TooFewPoints {
+            stage: "ground plane",
+            found: n,
+            needed: 3,
+        });
+    }
+    let prior = match s.expected_normal {
+        Some(v) => Some(
+            Unit::try_new(Vector3::from(v), 1e-12).ok_or(PerceptionError::Setting {
+                field: "expected_normal",
+                reason: "zero vector".into(),
+            })?,
+        ),
+        None => None,
+    };
+    let min_cos = s.max_normal_angle_deg.to_radians().cos();
+    let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
+    let mut best: Option<(Vector3<f64>, f64, usize)> = None;
+    let mut k = f64::from(s.max_iterations);
+    let mut iterations = 0u32;
+    let mut skipped = 0u32;
+    while f64::from(iterations) < k && iterations < s.max_iterations && skipped < 10 * s.max_iterations {
+        let idx = [
+            rng.random_range(0..n),
+            rng.random_range(0..n),
+            rng.random_range(0..n),
+        ];
+        if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
+            skipped += 1;
+            continue;
+        }
+        let Some((normal, d)) = plane_from(&points[idx[0]], &points[idx[1]], &points[idx[2]]) else {
+            skipped += 1;
+            continue;
+        };
+        iterations += 1;
+        if prior.is_some_and(|e| e.dot(&normal).abs() < min_cos) {
+            continue;
+        }
+        let best_count = best.map_or(0, |b| b.2);
+        let count = count_within(points, &normal, d, s.threshold_m, n - best_count);
+        if count > best_count {
+            best = Some((normal, d, count));
+            if s.adaptive {
+                let w = count as f64 / n as f64;
+                let p_no_outliers = (1.0 - w.powi(3)).clamp(f64::EPSILON, 1.0 - f64::EPSILON);
+                k = (1.0 - s.probability).ln() / p_no_outliers.ln();
+            }
+        }
+    }
+    let Some((normal, d, before)) = best else {
+        return Err(PerceptionError::NoPlane {
+            reason: "no plane candidate passed the normal prior".into(),
+        });
+    };
+    let inliers: Vec<usize> = select(points, &normal, d, s.threshold_m);
+    let (normal, d) = refit(points, &inliers).unwrap_or((normal, d));
+    let inliers = select(points, &normal, d, s.threshold_m);
+    if (inliers.len() as f64) < s.min_inlier_fraction * n as f64 {
+        return Err(PerceptionError::NoPlane {
+            reason: format!(
+                "the best plane holds {} of {n} points, fewer than the required {:.0} %",
+                inliers.len(),
+                100.0 * s.min_inlier_fraction
+            ),
+        });
+    }
+    let (normal, d) = if d < 0.0 { (-normal, -d) } else { (normal, d) };
+    Ok(GroundPlane {
+        normal: Unit::new_unchecked(normal),
+        offset_m: d,
+        inliers,
+        inliers_before_refit: before,
+        iterations,
+    })
+}
+
+fn select(points: &[[f64; 3]], n: &Vector3<f64>, d: f64, threshold: f64) -> Vec<usize> {
+    points
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs() < threshold)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Least-squares plane through the inliers: normal = smallest eigenvector of the covariance.
+fn refit(points: &[[f64; 3]], inliers: &[usize]) -> Option<(Vector3<f64>, f64)> {
+    if inliers.len() < 3 {
+        return None;
+    }
+    let mean = inliers
+        .iter()
+        .fold(Vector3::zeros(), |m, &i| m + Vector3::from(points[i]))
+        / inliers.len() as f64;
+    let cov = inliers.iter().fold(Matrix3::zeros(), |c, &i| {
+        let v = Vector3::from(points[i]) - mean;
+        c + v * v.transpose()
+    });
+    let eig = SymmetricEigen::new(cov);
+    let (k, _) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    let n = Unit::try_new(eig.eigenvectors.column(k).into_owned(), 1e-12)?;
+    Some((n.into_inner(), -n.dot(&mean)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::{ProptestConfig, prop_assert, proptest};
+
+    fn plane_cloud(normal: Vector3<f64>, d: f64, n: usize, outliers: usize, seed: u64) -> Vec<[f64; 3]> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let nn = normal.normalize();
+        let u = nn
+            .cross(&if nn.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            })
+            .normalize();
+        let v = nn.cross(&u);
+        let mut pts: Vec<[f64; 3]> = (0..n)
+            .map(|_| {
+                let p = u * rng.random_range(-2.0..2.0) + v * rng.random_range(-2.0..2.0) - nn * d
+                    + nn * rng.random_range(-0.005..0.005);
+                [p.x, p.y, p.z]
+            })
+            .collect();
+        pts.extend((0..outliers).map(|_| {
+            let p = u * rng.random_range(-1.0..1.0) + nn * (rng.random_range(0.05..0.5) - d);
+            [p.x, p.y, p.z]
+        }));
+        pts
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn recovers_a_known_plane(nx in -0.5f64..0.5, nz in -1.0f64..-0.3, d in 0.5f64..2.0, seed in 0u64..1000) {
+            let normal = Vector3::new(nx, -1.0, nz).normalize();
+            let pts = plane_cloud(normal, d, 2000, 300, seed);
+            let g = fit_ground(&pts, &GroundSettings { seed, ..Default::default() }).unwrap();
+            let angle = g.normal.dot(&normal).abs().min(1.0).acos().to_degrees();
+            prop_assert!(angle < 0.5, "angle {}", angle);
+            prop_assert!((g.offset_m - d).abs() < 0.005);
+            prop_assert!(g.inliers.len() >= 1990 && g.inliers.len() <= 2000);
+        }
+    }
+
+    #[test]
+    fn too_few_points_and_no_plane_are_errors() {
+        assert!(matches!(
+            fit_ground(&[[0.0; 3]; 2], &GroundSettings::default()),
+            Err(PerceptionError::TooFewPoints { .. })
+        ));
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let blob: Vec<[f64; 3]> = (0..500)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect();
+        assert!(matches!(
+            fit_ground(&blob, &GroundSettings::default()),
+            Err(PerceptionError::NoPlane { .. })
+        ));
+    }
+
+    #[test]
+    fn the_prior_rejects_a_dominant_wall() {
+        // A wall (normal x) with more points than the floor (normal y).
+        let mut pts = plane_cloud(Vector3::x(), 1.0, 3000, 0, 1);
+        pts.extend(plane_cloud(Vector3::y(), 1.0, 2000, 0, 2));
+        let s = GroundSettings {
+            expected_normal: Some([0.0, 1.0, 0.0]),
+            min_inlier_fraction: 0.3,
+            ..Default::default()
+        };
+        let g = fit_ground(&pts, &s).unwrap();
+        assert!(g.normal.y.abs() > 0.999, "{:?}", g.normal);
+    }
+}

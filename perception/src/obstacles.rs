@@ -1,0 +1,119 @@
+//! Obstacles: the voxels standing above the floor, grouped into Euclidean clusters
+//! (26-connected cells of the voxel grid), each measured from its raw points in the
+//! robot frame: distance (nearest y), length (y extent), width (x extent), height.
+
+use nalgebra::Vector3;
+use rustc_hash::FxHashMap;
+use serde::Serialize;
+
+use crate::tracks::TrackGeometry;
+use crate::{PointCloud, RobotFrame, VoxelGrid};
+
+/// One obstacle cluster.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Obstacle {
+    /// Nearest y of its points (m).
+    pub distance_m: f64,
+    /// Extent along y (m).
+    pub length_m: f64,
+    /// Extent along x (m).
+    pub width_m: f64,
+    /// Height of its top above the floor (m): the 98th percentile of its points' heights,
+    /// robust to depth noise and flying pixels.
+    pub height_m: f64,
+    /// Lowest and highest x (m).
+    pub x_range_m: (f64, f64),
+    /// Which tracks it touches: "left", "right".
+    pub tracks: Vec<&'static str>,
+    /// Its raw points in the robot frame.
+    #[serde(skip)]
+    pub points_robot: Vec<Vector3<f64>>,
+}
+
+/// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
+pub fn cluster(
+    grid: &VoxelGrid,
+    cloud: &PointCloud,
+    frame: &RobotFrame,
+    obstacle_voxels: &[usize],
+    min_height_m: f64,
+    min_voxels: usize,
+    tracks: &TrackGeometry,
+) -> Vec<Obstacle> {
+    let index: FxHashMap<[i64; 3], usize> = obstacle_voxels
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| (grid.voxels[v].cell, k))
+        .collect();
+    let mut label = vec![usize::MAX; obstacle_voxels.len()];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for start in 0..obstacle_voxels.len() {
+        if label[start] != usize::MAX {
+            continue;
+        }
+        let id = groups.len();
+        let mut members = vec![start];
+        label[start] = id;
+        let mut head = 0;
+        while head < members.len() {
+            let c = grid.voxels[obstacle_voxels[members[head]]].cell;
+            head += 1;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(&k) = index.get(&[c[0] + dx, c[1] + dy, c[2] + dz])
+                            && label[k] == usize::MAX
+                        {
+                            label[k] = id;
+                            members.push(k);
+                        }
+                    }
+                }
+            }
+        }
+        groups.push(members);
+    }
+    // Raw points of each cluster, in the robot frame.
+    let mut raw: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); groups.len()];
+    let voxel_group: FxHashMap<usize, usize> = obstacle_voxels
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| (v, label[k]))
+        .collect();
+    for (p, &v) in cloud.points.iter().zip(&grid.point_voxel) {
+        if let Some(&g) = voxel_group.get(&(v as usize)) {
+            let r = frame.to_robot(&[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]);
+            if r.z > min_height_m {
+                raw[g].push(r);
+            }
+        }
+    }
+    groups
+        .iter()
+        .zip(raw)
+        .filter(|(members, pts)| members.len() >= min_voxels && !pts.is_empty())
+        .map(|(_, pts)| {
+            let fold = |f: fn(&Vector3<f64>) -> f64| {
+                pts.iter()
+                    .map(f)
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                        (lo.min(v), hi.max(v))
+                    })
+            };
+            let (y0, y1) = fold(|p| p.y);
+            let (x0, x1) = fold(|p| p.x);
+            let mut z: Vec<f64> = pts.iter().map(|p| p.z).collect();
+            z.sort_by(f64::total_cmp);
+            let height = z[((z.len() - 1) as f64 * 0.98).round() as usize];
+            Obstacle {
+                distance_m: y0,
+                length_m: y1 - y0,
+                width_m: x1 - x0,
+                height_m: height,
+                x_range_m: (x0, x1),
+                tracks: tracks.touched(x0, x1),
+                points_robot: pts,
+            }
+        })
+        .collect()
+}

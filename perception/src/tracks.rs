@@ -1,0 +1,313 @@
+//! Tracks and footholds (thesis algorithms 6–9, as DESIGN.md fixes them).
+//!
+//! Each foot moves forward in its track (`gap/2 < |x| < gap/2 + foot width`, left at
+//! x < 0). Per track: the obstacle height profile and max height; a score for each floor
+//! point, a Gaussian in y (mean max step/2, σ 0.30 m) times a truncated linear ramp of the
+//! distance to the nearest obstacle (0 closer than the minimum distance, 1 beyond it plus
+//! 5 cm); and a foot-long window sliding in 1 cm steps, whose best mean score gives the
+//! foothold (window centre). A window with a zero-score point, without floor points, or
+//! closer to an obstacle than its minimum distance is invalid.
+//!
+//! Minimum distance (eq. 2.10, for the foot's edge): `height + safe − foot/2`, from each
+//! obstacle cluster's own height (the thesis's proposed fix of case (e)), or from the
+//! track's max height as the thesis does. The nearest obstacle is found by binary search
+//! in the cluster's sorted y values (algorithm 7 as printed does not take the nearest).
+
+use nalgebra::Vector3;
+use planner_api::{ExoParams, HeightProfile, PlanError};
+use serde::{Deserialize, Serialize};
+
+use crate::Obstacle;
+
+/// How the minimum distance is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MinDistance {
+    /// From each cluster's own height.
+    #[default]
+    PerCluster,
+    /// From the track's max obstacle height (the thesis).
+    PerTrack,
+}
+
+/// Where the tracks are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackGeometry {
+    /// Inner gap between the feet (m).
+    pub gap_m: f64,
+    /// Foot width (m).
+    pub width_m: f64,
+    /// Longest step (m).
+    pub max_step_m: f64,
+}
+
+impl TrackGeometry {
+    /// From the user parameters.
+    pub fn new(p: &ExoParams) -> Self {
+        Self {
+            gap_m: p.feet_gap_m,
+            width_m: p.foot_width_m,
+            max_step_m: p.max_step_length_m,
+        }
+    }
+
+    /// The track of a lateral position (algorithm 6), `None` outside both.
+    pub fn side_of(&self, x: f64) -> Option<usize> {
+        let a = x.abs();
+        (a > self.gap_m / 2.0 && a < self.gap_m / 2.0 + self.width_m).then_some(usize::from(x >= 0.0))
+    }
+
+    /// The tracks an x extent overlaps.
+    pub fn touched(&self, x0: f64, x1: f64) -> Vec<&'static str> {
+        let (inner, outer) = (self.gap_m / 2.0, self.gap_m / 2.0 + self.width_m);
+        let mut out = Vec::new();
+        if x0 < -inner && x1 > -outer {
+            out.push("left");
+        }
+        if x1 > inner && x0 < outer {
+            out.push("right");
+        }
+        out
+    }
+}
+
+/// The verdict on a track.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    /// No obstacle in the track.
+    Free,
+    /// Obstacles to step over, and a foothold.
+    Obstacle,
+    /// An obstacle at or above the low-obstacle limit: no step into this track.
+    Blocked,
+    /// No window is valid.
+    NoValidWindow,
+}
+
+/// One track's analysis.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Track {
+    /// "left" or "right".
+    pub side: &'static str,
+    /// Highest obstacle point in the track (m).
+    pub max_height_m: Option<f64>,
+    /// The thesis's per-track minimum distance for the foot's edge (m).
+    pub min_dist_m: Option<f64>,
+    /// Per-cluster minimum distances `(cluster index, m)`.
+    pub cluster_min_dist_m: Vec<(usize, f64)>,
+    /// Chosen foothold: foot centroid y (m).
+    pub foothold_y_m: Option<f64>,
+    /// Its mean score.
+    pub score: f64,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// Obstacle height profile (robot frame y–z) of the track.
+    #[serde(skip)]
+    pub profile: HeightProfile,
+    /// Scored floor points `(x, y, score)`.
+    #[serde(skip)]
+    pub scored: Vec<(f64, f64, f64)>,
+}
+
+struct ClusterInTrack {
+    index: usize,
+    sorted_y: Vec<f64>,
+    min_dist_m: f64,
+}
+
+impl ClusterInTrack {
+    fn nearest(&self, y: f64) -> f64 {
+        let i = self.sorted_y.partition_point(|&v| v < y);
+        let after = self.sorted_y.get(i).map_or(f64::INFINITY, |v| v - y);
+        let before = i.checked_sub(1).map_or(f64::INFINITY, |j| y - self.sorted_y[j]);
+        after.min(before)
+    }
+
+    /// Distance from the interval [a, b] to the cluster's points along y.
+    fn interval_distance(&self, a: f64, b: f64) -> f64 {
+        let i = self.sorted_y.partition_point(|&v| v < a);
+        if self.sorted_y.get(i).is_some_and(|&v| v <= b) {
+            return 0.0;
+        }
+        self.nearest(a).min(self.nearest(b))
+    }
+}
+
+/// Gaussian density (algorithm 7's `gaussianDensity`).
+fn gaussian(y: f64, mean: f64, sigma: f64) -> f64 {
+    (-(y - mean).powi(2) / (2.0 * sigma * sigma)).exp() / (sigma * (2.0 * std::f64::consts::PI).sqrt())
+}
+
+/// Settings of the track scoring.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreSettings {
+    /// σ of the Gaussian (m). Thesis: 0.30.
+    pub sigma_m: f64,
+    /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
+    pub ramp_m: f64,
+    /// Window step (m). Thesis: 0.01.
+    pub window_step_m: f64,
+    /// Minimum distance mode.
+    pub min_distance: MinDistance,
+}
+
+/// Evaluates both tracks. `floor` are the robot-frame floor points (voxel centroids).
+pub fn evaluate(
+    params: &ExoParams,
+    geometry: &TrackGeometry,
+    settings: &ScoreSettings,
+    obstacles: &[Obstacle],
+    floor: &[Vector3<f64>],
+) -> Result<[Track; 2], PlanError> {
+    let reach = geometry.max_step_m + params.foot_length_m;
+    let tracks = [0usize, 1].map(|side| {
+        let mut points: Vec<(f64, f64)> = Vec::new();
+        let mut clusters = Vec::new();
+        for (index, o) in obstacles.iter().enumerate() {
+            let mut ys: Vec<f64> = Vec::new();
+            let mut top = f64::NEG_INFINITY;
+            for p in &o.points_robot {
+                if geometry.side_of(p.x) == Some(side) && p.y < reach {
+                    ys.push(p.y);
+                    points.push((p.y, p.z));
+                    top = top.max(p.z);
+                }
+            }
+            if !ys.is_empty() {
+                ys.sort_by(f64::total_cmp);
+                let h = o.height_m.min(top);
+                clusters.push(ClusterInTrack {
+                    index,
+                    sorted_y: ys,
+                    min_dist_m: (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0),
+                });
+            }
+        }
+        (points, clusters)
+    });
+    let mut out = Vec::with_capacity(2);
+    for (side, (points, mut clusters)) in tracks.into_iter().enumerate() {
+        let profile = HeightProfile::from_points(points.iter().copied(), planner_api::DEFAULT_BIN_M)?;
+        let max_height = clusters
+            .iter()
+            .map(|c| obstacles[c.index].height_m)
+            .reduce(f64::max);
+        let track_min = max_height.map(|h| (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0));
+        let cluster_min_dist_m = clusters.iter().map(|c| (c.index, c.min_dist_m)).collect();
+        if settings.min_distance == MinDistance::PerTrack
+            && let Some(m) = track_min
+        {
+            clusters.iter_mut().for_each(|c| c.min_dist_m = m);
+        }
+        let name = if side == 0 { "left" } else { "right" };
+        let blocked = max_height.is_some_and(|h| h >= params.max_obstacle_height_m);
+        let mut track = Track {
+            side: name,
+            max_height_m: max_height,
+            min_dist_m: track_min,
+            cluster_min_dist_m,
+            foothold_y_m: None,
+            score: 0.0,
+            verdict: Verdict::Blocked,
+            profile,
+            scored: Vec::new(),
+        };
+        if !blocked {
+            track.scored = score_points(geometry, settings, &clusters, floor, side);
+            match best_window(params, geometry, settings, &clusters, &track.scored) {
+                Some((y, s)) => {
+                    track.foothold_y_m = Some(y);
+                    track.score = s;
+                    track.verdict = if clusters.is_empty() {
+                        Verdict::Free
+                    } else {
+                        Verdict::Obstacle
+                    };
+                }
+                None => track.verdict = Verdict::NoValidWindow,
+            }
+        }
+        out.push(track);
+    }
+    let right = out.pop();
+    let left = out.pop();
+    match (left, right) {
+        (Some(l), Some(r)) => Ok([l, r]),
+        _ => Err(PlanError::Infeasible {
+            reason: "internal: two tracks expected".into(),
+        }),
+    }
+}
+
+fn score_points(
+    geometry: &TrackGeometry,
+    settings: &ScoreSettings,
+    clusters: &[ClusterInTrack],
+    floor: &[Vector3<f64>],
+    side: usize,
+) -> Vec<(f64, f64, f64)> {
+    let mean = geometry.max_step_m / 2.0;
+    let mut scored: Vec<(f64, f64, f64)> = floor
+        .iter()
+        .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= geometry.max_step_m)
+        .map(|p| {
+            let ramp = clusters
+                .iter()
+                .map(|c| {
+                    let d = c.nearest(p.y);
+                    let max = c.min_dist_m + settings.ramp_m;
+                    if d < c.min_dist_m {
+                        0.0
+                    } else if d > max {
+                        1.0
+                    } else {
+                        d / max
+                    }
+                })
+                .fold(1.0, f64::min);
+            (p.x, p.y, ramp * gaussian(p.y, mean, settings.sigma_m))
+        })
+        .collect();
+    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
+    scored
+}
+
+/// Algorithm 9: the best valid window `(centroid y, mean score)`.
+fn best_window(
+    params: &ExoParams,
+    geometry: &TrackGeometry,
+    settings: &ScoreSettings,
+    clusters: &[ClusterInTrack],
+    scored: &[(f64, f64, f64)],
+) -> Option<(f64, f64)> {
+    let foot = params.foot_length_m;
+    let steps = ((geometry.max_step_m - foot) / settings.window_step_m + 1e-9).floor() as usize;
+    let mut best: Option<(f64, f64)> = None;
+    let (mut lo, mut hi) = (0usize, 0usize);
+    for k in 0..=steps {
+        let w = k as f64 * settings.window_step_m;
+        while lo < scored.len() && scored[lo].1 <= w {
+            lo += 1;
+        }
+        hi = hi.max(lo);
+        while hi < scored.len() && scored[hi].1 < w + foot {
+            hi += 1;
+        }
+        let window = &scored[lo..hi];
+        if window.is_empty() || window.iter().any(|p| p.2 == 0.0) {
+            continue;
+        }
+        if clusters
+            .iter()
+            .any(|c| c.interval_distance(w, w + foot) < c.min_dist_m)
+        {
+            continue;
+        }
+        let mean = window.iter().map(|p| p.2).sum::<f64>() / window.len() as f64;
+        if best.is_none_or(|b| mean > b.1) {
+            best = Some((w + foot / 2.0, mean));
+        }
+    }
+    best
+}
