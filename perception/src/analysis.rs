@@ -26,6 +26,12 @@ pub struct PerceptionSettings {
     pub obstacle_min_height_m: f64,
     /// Smallest cluster kept (voxels); smaller ones are noise.
     pub cluster_min_voxels: usize,
+    /// Cells per axis within which two obstacle voxels join a cluster (2: 5 cm at the
+    /// default leaf; 1 breaks boxes whose side faces the camera sees at a grazing angle).
+    pub cluster_reach_cells: u32,
+    /// Fewest raw points of a cluster kept; fewer are fragments at an obstacle's foot,
+    /// where voxels mixing floor and face points fall inside the floor's threshold.
+    pub cluster_min_points: usize,
     /// σ of the step-length Gaussian (m). Thesis: 0.30.
     pub score_sigma_m: f64,
     /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
@@ -44,6 +50,8 @@ impl Default for PerceptionSettings {
             ground: GroundSettings::default(),
             obstacle_min_height_m: 0.02,
             cluster_min_voxels: 2,
+            cluster_min_points: 10,
+            cluster_reach_cells: 2,
             score_sigma_m: 0.30,
             score_ramp_m: 0.05,
             window_step_m: 0.01,
@@ -92,6 +100,10 @@ impl PerceptionSettings {
                 reason: format!("{} is not in [0, 1]", self.ground.min_inlier_fraction),
             });
         }
+        self.frame.validate().map_err(|reason| PerceptionError::Setting {
+            field: "frame",
+            reason,
+        })?;
         if self.ground.max_iterations == 0 {
             return Err(PerceptionError::Setting {
                 field: "ground.max_iterations",
@@ -182,7 +194,11 @@ pub fn analyze(
         &frame,
         &obstacle_voxels,
         settings.obstacle_min_height_m,
-        settings.cluster_min_voxels,
+        (
+            settings.cluster_min_voxels,
+            settings.cluster_min_points,
+            i64::from(settings.cluster_reach_cells),
+        ),
         &geometry,
     );
     let t4 = Instant::now();

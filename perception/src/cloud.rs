@@ -42,6 +42,8 @@ pub enum FrameConvention {
     Optical,
     /// ROS `camera_link`: x forward, y left, z up.
     CameraLink,
+    /// An explicit rotation: the rows of `optical_from_input` (must be a rotation).
+    Explicit([[f64; 3]; 3]),
 }
 
 impl FrameConvention {
@@ -55,7 +57,23 @@ impl FrameConvention {
                 0.0, 0.0, -1.0, //
                 1.0, 0.0, 0.0,
             )),
+            FrameConvention::Explicit(m) => {
+                Rotation3::from_matrix_unchecked(Matrix3::from_fn(|i, j| m[i][j]))
+            }
         }
+    }
+
+    /// Checks that an explicit matrix is a rotation.
+    pub fn validate(&self) -> Result<(), String> {
+        let r = self.optical_from_input().into_inner();
+        let err = (r.transpose() * r - Matrix3::identity()).abs().max();
+        if err > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
+            return Err(format!(
+                "frame matrix is not a rotation (orthogonality error {err:.2e}, det {:.4})",
+                r.determinant()
+            ));
+        }
+        Ok(())
     }
 
     /// The camera's forward axis in the input frame.

@@ -15,6 +15,8 @@ mod frame;
 mod ground;
 pub mod io;
 pub mod obstacles;
+pub mod scenario;
+pub mod synth;
 pub mod tracks;
 mod voxel;
 
@@ -23,6 +25,7 @@ pub use cloud::{FrameConvention, PointCloud};
 pub use frame::RobotFrame;
 pub use ground::{GroundPlane, GroundSettings, fit_ground};
 pub use obstacles::Obstacle;
+pub use scenario::{Scenario, Walker};
 pub use tracks::{MinDistance, Track, Verdict};
 pub use voxel::{Voxel, VoxelGrid};
 

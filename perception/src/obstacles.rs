@@ -1,5 +1,5 @@
 //! Obstacles: the voxels standing above the floor, grouped into Euclidean clusters
-//! (26-connected cells of the voxel grid), each measured from its raw points in the
+//! (cells of the voxel grid within `reach` cells of each other per axis), each measured from its raw points in the
 //! robot frame: distance (nearest y), length (y extent), width (x extent), height.
 
 use nalgebra::Vector3;
@@ -37,7 +37,7 @@ pub fn cluster(
     frame: &RobotFrame,
     obstacle_voxels: &[usize],
     min_height_m: f64,
-    min_voxels: usize,
+    (min_voxels, min_points, reach): (usize, usize, i64),
     tracks: &TrackGeometry,
 ) -> Vec<Obstacle> {
     let index: FxHashMap<[i64; 3], usize> = obstacle_voxels
@@ -58,9 +58,9 @@ pub fn cluster(
         while head < members.len() {
             let c = grid.voxels[obstacle_voxels[members[head]]].cell;
             head += 1;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
+            for dx in -reach..=reach {
+                for dy in -reach..=reach {
+                    for dz in -reach..=reach {
                         if let Some(&k) = index.get(&[c[0] + dx, c[1] + dy, c[2] + dz])
                             && label[k] == usize::MAX
                         {
@@ -91,7 +91,7 @@ pub fn cluster(
     groups
         .iter()
         .zip(raw)
-        .filter(|(members, pts)| members.len() >= min_voxels && !pts.is_empty())
+        .filter(|(members, pts)| members.len() >= min_voxels && pts.len() >= min_points.max(1))
         .map(|(_, pts)| {
             let fold = |f: fn(&Vector3<f64>) -> f64| {
                 pts.iter()

@@ -160,10 +160,14 @@ pub fn evaluate(
     obstacles: &[Obstacle],
     floor: &[Vector3<f64>],
 ) -> Result<[Track; 2], PlanError> {
-    let reach = geometry.max_step_m + params.foot_length_m;
+    // Obstacles beyond the longest step still constrain the windows near its end: keep
+    // every point that could be within a minimum distance of one. Blocking, as the
+    // thesis's insideTracks, looks only up to the longest step.
+    let reach = geometry.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
     let tracks = [0usize, 1].map(|side| {
         let mut points: Vec<(f64, f64)> = Vec::new();
         let mut clusters = Vec::new();
+        let mut blocking = f64::NEG_INFINITY;
         for (index, o) in obstacles.iter().enumerate() {
             let mut ys: Vec<f64> = Vec::new();
             let mut top = f64::NEG_INFINITY;
@@ -172,6 +176,9 @@ pub fn evaluate(
                     ys.push(p.y);
                     points.push((p.y, p.z));
                     top = top.max(p.z);
+                    if p.y < geometry.max_step_m {
+                        blocking = blocking.max(o.height_m);
+                    }
                 }
             }
             if !ys.is_empty() {
@@ -184,10 +191,10 @@ pub fn evaluate(
                 });
             }
         }
-        (points, clusters)
+        (points, clusters, blocking)
     });
     let mut out = Vec::with_capacity(2);
-    for (side, (points, mut clusters)) in tracks.into_iter().enumerate() {
+    for (side, (points, mut clusters, blocking)) in tracks.into_iter().enumerate() {
         let profile = HeightProfile::from_points(points.iter().copied(), planner_api::DEFAULT_BIN_M)?;
         let max_height = clusters
             .iter()
@@ -201,7 +208,7 @@ pub fn evaluate(
             clusters.iter_mut().for_each(|c| c.min_dist_m = m);
         }
         let name = if side == 0 { "left" } else { "right" };
-        let blocked = max_height.is_some_and(|h| h >= params.max_obstacle_height_m);
+        let blocked = blocking >= params.max_obstacle_height_m;
         let mut track = Track {
             side: name,
             max_height_m: max_height,
@@ -310,4 +317,125 @@ fn best_window(
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::{ProptestConfig, prop_assert, proptest};
+
+    fn obstacle(x: f64, y0: f64, len: f64, h: f64) -> Obstacle {
+        let mut pts = Vec::new();
+        let n = (len / 0.01).ceil() as usize;
+        for i in 0..=n {
+            for j in 0..5 {
+                pts.push(Vector3::new(
+                    x + 0.01 * j as f64,
+                    y0 + len * i as f64 / n as f64,
+                    h,
+                ));
+            }
+        }
+        Obstacle {
+            distance_m: y0,
+            length_m: len,
+            width_m: 0.04,
+            height_m: h,
+            x_range_m: (x, x + 0.04),
+            tracks: vec![],
+            points_robot: pts,
+        }
+    }
+
+    fn floor() -> Vec<Vector3<f64>> {
+        let mut f = Vec::new();
+        for i in 0..80 {
+            for x in [-0.12, -0.08, 0.08, 0.12] {
+                f.push(Vector3::new(x, i as f64 * 0.0125, 0.0));
+            }
+        }
+        f
+    }
+
+    const SETTINGS: ScoreSettings = ScoreSettings {
+        sigma_m: 0.3,
+        ramp_m: 0.05,
+        window_step_m: 0.01,
+        min_distance: MinDistance::PerCluster,
+    };
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+        /// No chosen foothold window lies closer to an obstacle than its minimum distance.
+        #[test]
+        fn footholds_keep_the_minimum_distance(
+            boxes in proptest::collection::vec((0.06f64..0.12, 0.0f64..1.2, 0.02f64..0.2, 0.02f64..0.19), 0..4),
+            per_track in proptest::bool::ANY,
+        ) {
+            let params = ExoParams::default();
+            let obstacles: Vec<Obstacle> = boxes.iter().enumerate()
+                .map(|(i, &(x, y, l, h))| obstacle(if i % 2 == 0 { x } else { -x - 0.04 }, y, l, h))
+                .collect();
+            let settings = ScoreSettings {
+                min_distance: if per_track { MinDistance::PerTrack } else { MinDistance::PerCluster },
+                ..SETTINGS
+            };
+            let tracks = evaluate(&params, &TrackGeometry::new(&params), &settings, &obstacles, &floor()).unwrap();
+            for (side, t) in tracks.iter().enumerate() {
+                let Some(y) = t.foothold_y_m else { continue };
+                let (a, b) = (y - params.foot_length_m / 2.0, y + params.foot_length_m / 2.0);
+                for o in &obstacles {
+                    for p in o.points_robot.iter().filter(|p| TrackGeometry::new(&params).side_of(p.x) == Some(side)) {
+                        let min_dist = if per_track { t.min_dist_m.unwrap_or(o.height_m + params.safe_dist_m - params.foot_length_m / 2.0) } else { o.height_m + params.safe_dist_m - params.foot_length_m / 2.0 };
+                        let d = if p.y < a { a - p.y } else if p.y > b { p.y - b } else { 0.0 };
+                        prop_assert!(d >= min_dist - 1e-12, "{} foothold {y}: obstacle point at {} closer than {min_dist}", t.side, p.y);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn free_track_centres_on_the_gaussian_and_tall_obstacles_block() {
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        let t = evaluate(&params, &g, &SETTINGS, &[], &floor()).unwrap();
+        assert_eq!(t[0].verdict, Verdict::Free);
+        // The window whose mean Gaussian is highest is centred on max_step/2.
+        assert!(
+            (t[0].foothold_y_m.unwrap() - 0.375).abs() <= 0.011,
+            "{:?}",
+            t[0].foothold_y_m
+        );
+        let tall = [obstacle(0.07, 0.3, 0.1, 0.25)];
+        let t = evaluate(&params, &g, &SETTINGS, &tall, &floor()).unwrap();
+        assert_eq!((t[0].verdict, t[1].verdict), (Verdict::Free, Verdict::Blocked));
+        assert_eq!(t[1].foothold_y_m, None);
+    }
+
+    #[test]
+    fn per_cluster_distance_is_less_conservative_than_per_track() {
+        // Thesis case (e): a low obstacle near, a tall one far, the foothold between them.
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        let obs = [obstacle(0.07, 0.12, 0.10, 0.10), obstacle(0.07, 0.79, 0.17, 0.17)];
+        let per_cluster = evaluate(&params, &g, &SETTINGS, &obs, &floor()).unwrap();
+        let per_track = evaluate(
+            &params,
+            &g,
+            &ScoreSettings {
+                min_distance: MinDistance::PerTrack,
+                ..SETTINGS
+            },
+            &obs,
+            &floor(),
+        )
+        .unwrap();
+        assert!(per_cluster[1].foothold_y_m.is_some());
+        let (c, t) = (
+            per_cluster[1].cluster_min_dist_m[0].1,
+            per_track[1].min_dist_m.unwrap(),
+        );
+        assert!(c < t, "{c} vs {t}");
+    }
 }

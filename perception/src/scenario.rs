@@ -1,0 +1,143 @@
+//! Scenario files: a camera mounting, a walker's gait state and boxes on the floor.
+//!
+//! ```toml
+//! [camera]
+//! preset = "d455"       # or "d455-small"
+//! height_m = 1.0
+//! pitch_deg = 60.0      # downward from horizontal
+//! roll_deg = 0.0
+//! noise = "d455"        # or "none"
+//! seed = 1
+//! [walker]
+//! swing = "right"
+//! support_heel_y_m = 0.235
+//! [[box]]
+//! center_x_m = 0.10     # robot frame: x right, y forward, origin on the floor under the camera
+//! near_y_m = 0.15       # from the origin to the box's nearest face
+//! length_m = 0.17       # along y
+//! width_m = 0.17        # along x
+//! height_m = 0.17
+//! yaw_deg = 0.0
+//! ```
+//!
+//! Every key but `[[box]]` entries has a default; unknown keys are errors.
+
+use std::path::Path;
+
+use planner_api::kinematics::Side;
+use serde::{Deserialize, Serialize};
+
+use crate::PerceptionError;
+use crate::io::LoadError;
+use crate::synth::{CameraSpec, Render, SceneBox, render};
+
+/// The walker's gait state at the start of the step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Walker {
+    /// The leg that swings.
+    pub swing: Side,
+    /// The support heel's y (m).
+    pub support_heel_y_m: f64,
+    /// Goal of the swing foot centroid (m), when the scenario fixes it (the thesis
+    /// tables give it); otherwise perception's foothold is used.
+    pub goal_y_m: Option<f64>,
+}
+
+impl Default for Walker {
+    fn default() -> Self {
+        Self {
+            swing: Side::Right,
+            support_heel_y_m: 0.2,
+            goal_y_m: None,
+        }
+    }
+}
+
+/// A scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The camera.
+    #[serde(default)]
+    pub camera: CameraSpec,
+    /// The gait state.
+    #[serde(default)]
+    pub walker: Walker,
+    /// The boxes.
+    #[serde(default, rename = "box")]
+    pub boxes: Vec<SceneBox>,
+}
+
+impl Scenario {
+    /// Parses a scenario; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, PerceptionError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| {
+            PerceptionError::Load(LoadError::Format {
+                path: origin.into(),
+                reason: e.to_string(),
+            })
+        })?;
+        s.validate().map_err(|reason| {
+            PerceptionError::Load(LoadError::Format {
+                path: origin.into(),
+                reason,
+            })
+        })?;
+        Ok(s)
+    }
+
+    /// Reads a scenario file.
+    pub fn load(path: &Path) -> Result<Self, PerceptionError> {
+        let text = std::fs::read_to_string(path).map_err(|source| {
+            PerceptionError::Load(LoadError::Io {
+                path: path.to_owned(),
+                source,
+            })
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let c = &self.camera;
+        let checks = [
+            ("camera.height_m", c.height_m, 0.2, 3.0),
+            ("camera.pitch_deg", c.pitch_deg, 5.0, 89.0),
+            ("camera.roll_deg", c.roll_deg, -45.0, 45.0),
+            ("camera.min_range_m", c.min_range_m, 0.0, 10.0),
+            ("camera.max_range_m", c.max_range_m, 0.1, 20.0),
+            ("walker.support_heel_y_m", self.walker.support_heel_y_m, -1.0, 1.0),
+        ];
+        for (key, v, lo, hi) in checks {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(format!("`{key}` = {v} is outside [{lo}, {hi}]"));
+            }
+        }
+        for (i, b) in self.boxes.iter().enumerate() {
+            for (key, v) in [
+                ("length_m", b.length_m),
+                ("width_m", b.width_m),
+                ("height_m", b.height_m),
+            ] {
+                if !(v.is_finite() && v > 0.0 && v < 5.0) {
+                    return Err(format!("box {}: `{key}` = {v} must be in (0, 5) m", i + 1));
+                }
+            }
+            for (key, v) in [
+                ("center_x_m", b.center_x_m),
+                ("near_y_m", b.near_y_m),
+                ("yaw_deg", b.yaw_deg),
+            ] {
+                if !v.is_finite() {
+                    return Err(format!("box {}: `{key}` = {v} is not finite", i + 1));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Renders the scene.
+    pub fn render(&self) -> Render {
+        render(&self.camera, &self.boxes)
+    }
+}
