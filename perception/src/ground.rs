@@ -3,8 +3,8 @@
 //! `k = log(1 − p) / log(1 − w³)`, then a least-squares refit (smallest eigenvector of
 //! the inliers' covariance) and the inliers of the refit plane.
 //!
-//! Counting stops as soon as a candidate has more outliers than the best candidate
-//! allows, which changes no result and makes hopeless candidates cheap.
+//! Candidates are counted in `f32` columns, in chunks, and abandoned as soon as they have
+//! more outliers than the best candidate allows, which makes hopeless candidates cheap.
 
 use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
 use rand::{Rng, SeedableRng};
@@ -81,20 +81,48 @@ fn plane_from(a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> Option<(Vector3<f64>,
     Some((n.into_inner(), -n.dot(&a)))
 }
 
-fn count_within(points: &[[f64; 3]], n: &Vector3<f64>, d: f64, threshold: f64, give_up: usize) -> usize {
-    let (mut inliers, mut outliers) = (0usize, 0usize);
-    for p in points {
-        let dist = (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs();
-        if dist < threshold {
-            inliers += 1;
-        } else {
-            outliers += 1;
-            if outliers > give_up {
+/// The points as `f32` columns: the candidate test is a vectorisable loop. (Final
+/// inliers and the refit use the `f64` points.)
+struct Columns {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+}
+
+impl Columns {
+    fn new(points: &[[f64; 3]]) -> Self {
+        Self {
+            x: points.iter().map(|p| p[0] as f32).collect(),
+            y: points.iter().map(|p| p[1] as f32).collect(),
+            z: points.iter().map(|p| p[2] as f32).collect(),
+        }
+    }
+
+    /// Inliers of a candidate, or 0 once it has more than `give_up` outliers.
+    fn count_within(&self, n: &Vector3<f64>, d: f64, threshold: f64, give_up: usize) -> usize {
+        const CHUNK: usize = 1024;
+        let (nx, ny, nz, d, t) = (n.x as f32, n.y as f32, n.z as f32, d as f32, threshold as f32);
+        let (mut inliers, mut seen) = (0usize, 0usize);
+        for ((xs, ys), zs) in self
+            .x
+            .chunks(CHUNK)
+            .zip(self.y.chunks(CHUNK))
+            .zip(self.z.chunks(CHUNK))
+        {
+            let c: usize = xs
+                .iter()
+                .zip(ys)
+                .zip(zs)
+                .map(|((x, y), z)| usize::from((nx * x + ny * y + nz * z + d).abs() < t))
+                .sum();
+            inliers += c;
+            seen += xs.len();
+            if seen - inliers > give_up {
                 return 0;
             }
         }
+        inliers
     }
-    inliers
 }
 
 /// Fits the ground plane to `points` (input frame).
@@ -117,6 +145,7 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
         None => None,
     };
     let min_cos = s.max_normal_angle_deg.to_radians().cos();
+    let columns = Columns::new(points);
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let mut best: Option<(Vector3<f64>, f64, usize)> = None;
     let mut k = f64::from(s.max_iterations);
@@ -141,7 +170,7 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
             continue;
         }
         let best_count = best.map_or(0, |b| b.2);
-        let count = count_within(points, &normal, d, s.threshold_m, n - best_count);
+        let count = columns.count_within(&normal, d, s.threshold_m, n - best_count);
         if count > best_count {
             best = Some((normal, d, count));
             if s.adaptive {
