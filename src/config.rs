@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use anyhow::Context;
+use perception::PerceptionSettings;
 use planner_api::ExoParams;
 use serde::{Deserialize, Serialize};
 
@@ -10,12 +11,164 @@ use serde::{Deserialize, Serialize};
 /// parses to [`Config::default`] and that it names every key.
 pub const DEFAULT_TOML: &str = include_str!("default-config.toml");
 
+/// The planner backend and each backend's own settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// Which backend plans (see [`crate::registry::BACKENDS`]).
+    pub backend: String,
+    /// Settings of `random`, `nelder-mead` and `particle-swarm`.
+    pub random: backend_random::Config,
+    /// Settings of `qp`.
+    pub qp: backend_qp::Config,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            backend: "qp".into(),
+            random: backend_random::Config::default(),
+            qp: backend_qp::Config::default(),
+        }
+    }
+}
+
+/// LCM connection and channel names (used by the LCM processes).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LcmConfig {
+    /// Provider URL; empty means `LCM_DEFAULT_URL` or liblcm's default.
+    pub url: String,
+    /// Point clouds in.
+    pub point_cloud_channel: String,
+    /// Depth images in.
+    pub depth_image_channel: String,
+    /// Gait state in.
+    pub gait_state_channel: String,
+    /// Foothold analysis out.
+    pub footholds_channel: String,
+    /// Swing plan out.
+    pub swing_plan_channel: String,
+    /// Joint trajectory out.
+    pub joint_trajectory_channel: String,
+    /// Joint status out (PID process).
+    pub joint_status_channel: String,
+    /// Planner heartbeat out.
+    pub planner_status_channel: String,
+}
+
+impl Default for LcmConfig {
+    fn default() -> Self {
+        Self {
+            url: String::new(),
+            point_cloud_channel: "EXO_POINT_CLOUD".into(),
+            depth_image_channel: "EXO_DEPTH_IMAGE".into(),
+            gait_state_channel: "EXO_GAIT_STATE".into(),
+            footholds_channel: "EXO_FOOTHOLDS".into(),
+            swing_plan_channel: "EXO_SWING_PLAN".into(),
+            joint_trajectory_channel: "EXO_JOINT_TRAJECTORY".into(),
+            joint_status_channel: "EXO_JOINT_STATUS".into(),
+            planner_status_channel: "EXO_PLANNER_STATUS".into(),
+        }
+    }
+}
+
+/// Joint PID gains and limits (used by the PID process).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidConfig {
+    /// Control rate (Hz).
+    pub rate_hz: f64,
+    /// Status publication rate (Hz).
+    pub status_rate_hz: f64,
+    /// Proportional gain (N·m/rad).
+    pub kp: f64,
+    /// Integral gain (N·m/(rad·s)).
+    pub ki: f64,
+    /// Derivative gain (N·m·s/rad).
+    pub kd: f64,
+    /// Torque limit (N·m).
+    pub max_torque_nm: f64,
+    /// Joint rate limit (rad/s).
+    pub max_rate_rad_s: f64,
+    /// Hip angle limits (deg).
+    pub hip_min_deg: f64,
+    /// Hip angle limits (deg).
+    pub hip_max_deg: f64,
+    /// Knee angle limits (deg).
+    pub knee_min_deg: f64,
+    /// Knee angle limits (deg).
+    pub knee_max_deg: f64,
+    /// Hold position when no trajectory arrives within this time (s).
+    pub watchdog_s: f64,
+}
+
+impl Default for PidConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 1000.0,
+            status_rate_hz: 100.0,
+            kp: 300.0,
+            ki: 20.0,
+            kd: 15.0,
+            max_torque_nm: 120.0,
+            max_rate_rad_s: 6.0,
+            hip_min_deg: -30.0,
+            hip_max_deg: 110.0,
+            knee_min_deg: 0.0,
+            knee_max_deg: 120.0,
+            watchdog_s: 0.2,
+        }
+    }
+}
+
+impl PidConfig {
+    fn validate(&self) -> anyhow::Result<()> {
+        let positive = [
+            ("rate_hz", self.rate_hz),
+            ("status_rate_hz", self.status_rate_hz),
+            ("max_torque_nm", self.max_torque_nm),
+            ("max_rate_rad_s", self.max_rate_rad_s),
+            ("watchdog_s", self.watchdog_s),
+        ];
+        for (k, v) in positive {
+            anyhow::ensure!(
+                v.is_finite() && v > 0.0,
+                "[pid] `{k}` = {v} must be finite and > 0"
+            );
+        }
+        for (k, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
+            anyhow::ensure!(
+                v.is_finite() && v >= 0.0,
+                "[pid] `{k}` = {v} must be finite and >= 0"
+            );
+        }
+        anyhow::ensure!(
+            self.hip_min_deg < self.hip_max_deg,
+            "[pid] hip_min_deg must be below hip_max_deg"
+        );
+        anyhow::ensure!(
+            self.knee_min_deg < self.knee_max_deg,
+            "[pid] knee_min_deg must be below knee_max_deg"
+        );
+        Ok(())
+    }
+}
+
 /// exoplan's configuration.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
     /// The user's and the exoskeleton's parameters.
     pub exo: ExoParams,
+    /// Perception.
+    pub perception: PerceptionSettings,
+    /// The planner backend.
+    pub planner: PlannerConfig,
+    /// LCM.
+    pub lcm: LcmConfig,
+    /// The joint PID controller.
+    pub pid: PidConfig,
 }
 
 impl Config {
@@ -36,9 +189,17 @@ impl Config {
         Self::from_toml(&text, &path.display().to_string())
     }
 
-    /// Checks every section; errors name the key (as `section.key`) and the value.
+    /// Checks every section; errors name the section, the key and the value.
     pub fn validate(&self) -> anyhow::Result<()> {
         self.exo.validate().context("in section [exo]")?;
+        self.perception.validate().context("in section [perception]")?;
+        self.planner
+            .random
+            .validate()
+            .context("in section [planner.random]")?;
+        self.planner.qp.validate().context("in section [planner.qp]")?;
+        crate::registry::build(&self.planner.backend, &self.planner).context("in section [planner]")?;
+        self.pid.validate()?;
         Ok(())
     }
 }
@@ -53,30 +214,39 @@ mod tests {
         assert_eq!(parsed, Config::default());
     }
 
-    /// Every key of the serialized default appears in the template, preceded by a comment.
+    fn check_table(path: &str, table: &toml::Table, lines: &[&str]) {
+        let header = format!("[{path}]");
+        let start = lines
+            .iter()
+            .position(|l| *l == header)
+            .unwrap_or_else(|| panic!("section {header} missing"));
+        for (key, value) in table {
+            if let toml::Value::Table(sub) = value {
+                check_table(&format!("{path}.{key}"), sub, lines);
+                continue;
+            }
+            let at = lines[start..]
+                .iter()
+                .position(|l| l.starts_with(&format!("{key} =")))
+                .map(|i| i + start)
+                .unwrap_or_else(|| panic!("key {path}.{key} missing from the template"));
+            assert!(lines[at - 1].starts_with('#'), "key {path}.{key} has no comment");
+        }
+    }
+
+    /// Every key of the serialized default appears in the template under its section,
+    /// preceded by a comment.
     #[test]
     fn every_key_is_documented() {
-        let value = toml::Value::try_from(Config::default()).unwrap();
-        let lines: Vec<&str> = DEFAULT_TOML.lines().collect();
-        let toml::Value::Table(sections) = value else {
+        let toml::Value::Table(sections) = toml::Value::try_from(Config::default()).unwrap() else {
             panic!("not a table")
         };
-        for (section, body) in sections {
-            assert!(
-                lines.contains(&format!("[{section}]").as_str()),
-                "section [{section}] missing"
-            );
-            let toml::Value::Table(keys) = body else { continue };
-            for key in keys.keys() {
-                let at = lines
-                    .iter()
-                    .position(|l| l.starts_with(&format!("{key} =")))
-                    .unwrap_or_else(|| panic!("key {section}.{key} missing from the template"));
-                assert!(
-                    at > 0 && lines[at - 1].starts_with('#'),
-                    "key {section}.{key} has no comment"
-                );
-            }
+        let lines: Vec<&str> = DEFAULT_TOML.lines().collect();
+        for (section, body) in &sections {
+            let toml::Value::Table(t) = body else {
+                panic!("{section} is not a table")
+            };
+            check_table(section, t, &lines);
         }
     }
 
@@ -91,5 +261,11 @@ mod tests {
         assert!(text.contains("hip_height_m") && text.contains('2'), "{text}");
         let err = Config::from_toml("[exo]\nfoot_length_m = \"long\"\n", "t.toml").unwrap_err();
         assert!(format!("{err:#}").contains("foot_length_m"), "{err:#}");
+        let err = Config::from_toml("[planner]\nbackend = \"rrt\"\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("known backends"), "{err:#}");
+        let err = Config::from_toml("[planner.qp]\ndegree = 3\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("degree"), "{err:#}");
+        let err = Config::from_toml("[perception.ground]\nthreshold_m = -1.0\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("threshold_m"), "{err:#}");
     }
 }

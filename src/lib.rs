@@ -3,3 +3,7 @@
 //! processes and the study harness. It is the only crate that knows every backend.
 
 pub mod config;
+pub mod pipeline;
+pub mod plots;
+pub mod registry;
+pub mod report;

@@ -1,11 +1,20 @@
 //! The `exoplan` command line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use exoplan::config::{self, Config};
+use exoplan::pipeline::{self, GaitState};
+use exoplan::{plots, registry, report};
+use perception::Scenario;
+use perception::io::load_cloud;
+use planner_api::kinematics::Side;
+
+/// The embedded default scenario: thesis experiment (a).
+const DEFAULT_SCENARIO: &str = include_str!("../scenarios/thesis-a.toml");
 
 #[derive(Parser)]
 #[command(
@@ -20,8 +29,77 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The embedded default: thesis experiment (a) rendered, planned, reported and drawn.
+    Demo(DemoArgs),
+    /// Plan one step from a cloud or a scenario.
+    Plan(PlanArgs),
+    /// Render a scenario to a PCD file with its ground truth.
+    Scene(SceneArgs),
     /// Print the documented default configuration, or check a configuration file.
     Config(ConfigArgs),
+}
+
+#[derive(Args)]
+struct DemoArgs {
+    /// Output folder for sagittal.svg and tracks.svg.
+    #[arg(long, default_value = "exoplan-out")]
+    out: PathBuf,
+    /// Configuration file (default: the built-in defaults).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Planner backend (overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+}
+
+#[derive(Args)]
+struct PlanArgs {
+    /// A .pcd or .ply cloud (camera frame of [perception] frame).
+    #[arg(long, required_unless_present_any = ["scenario", "depth"], conflicts_with_all = ["scenario", "depth"])]
+    cloud: Option<PathBuf>,
+    /// A 16-bit depth PNG (with --intrinsics).
+    #[arg(long, requires = "intrinsics", conflicts_with = "scenario")]
+    depth: Option<PathBuf>,
+    /// Intrinsics JSON of the depth image (Open3D layout or fx, fy, cx, cy; depth_scale m/unit).
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
+    /// A scenario TOML: rendered by the synthetic camera.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Planner backend (overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+    /// The swing leg (default: the scenario's, else right).
+    #[arg(long, value_parser = ["left", "right"])]
+    swing: Option<String>,
+    /// The support heel's y in m (default: the scenario's, else 0.2).
+    #[arg(long, allow_hyphen_values = true)]
+    support_heel_m: Option<f64>,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+    /// Also write sagittal.svg and tracks.svg here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// The scenario TOML.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// The PCD file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write the ground truth as JSON.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Override the scenario's noise seed.
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 #[derive(Args)]
@@ -35,8 +113,144 @@ struct ConfigArgs {
     check: Option<PathBuf>,
 }
 
+fn load_config(path: Option<&Path>) -> anyhow::Result<Config> {
+    match path {
+        Some(p) => Config::load(p),
+        None => Ok(Config::default()),
+    }
+}
+
+fn demo(args: DemoArgs) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref())?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let scenario = Scenario::from_toml(DEFAULT_SCENARIO, "embedded thesis-a scenario")?;
+    let render = scenario.render();
+    let planner = registry::build(&config.planner.backend, &config.planner)?;
+    let gait = GaitState {
+        swing: scenario.walker.swing,
+        support_heel_y_m: scenario.walker.support_heel_y_m,
+        goal_y_m: scenario.walker.goal_y_m,
+    };
+    let out = pipeline::run(&render.cloud, &gait, &config, planner.as_ref())?;
+    println!(
+        "exoplan demo: thesis experiment (a), {} points from the synthetic D455, backend {}\n",
+        render.cloud.len(),
+        planner.name()
+    );
+    print!("{}", report::table(&out, planner.name(), &render.boxes));
+    write_plots(&out, &config, &args.out)?;
+    Ok(())
+}
+
+fn write_plots(out: &pipeline::PipelineOutput, config: &Config, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (s, t) = (dir.join("sagittal.svg"), dir.join("tracks.svg"));
+    plots::sagittal(out, &s)?;
+    plots::tracks(
+        out,
+        config.exo.foot_length_m,
+        config.exo.foot_width_m,
+        config.exo.feet_gap_m,
+        &t,
+    )?;
+    eprintln!("wrote {} and {}", s.display(), t.display());
+    Ok(())
+}
+
+fn plan(args: PlanArgs) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref())?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let planner = registry::build(&config.planner.backend, &config.planner)?;
+    let t = Instant::now();
+    let (cloud, mut gait, truth) = if let Some(path) = &args.cloud {
+        let cloud = load_cloud(path)?;
+        (
+            cloud,
+            GaitState {
+                swing: Side::Right,
+                support_heel_y_m: 0.2,
+                goal_y_m: None,
+            },
+            Vec::new(),
+        )
+    } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
+        let k = perception::io::DepthIntrinsics::load(k)?;
+        let cloud = perception::io::load_depth_png(path, &k)?;
+        (
+            cloud,
+            GaitState {
+                swing: Side::Right,
+                support_heel_y_m: 0.2,
+                goal_y_m: None,
+            },
+            Vec::new(),
+        )
+    } else if let Some(path) = &args.scenario {
+        let s = Scenario::load(path)?;
+        let r = s.render();
+        let gait = GaitState {
+            swing: s.walker.swing,
+            support_heel_y_m: s.walker.support_heel_y_m,
+            goal_y_m: s.walker.goal_y_m,
+        };
+        (r.cloud, gait, r.boxes)
+    } else {
+        bail!("give --cloud, --depth with --intrinsics, or --scenario");
+    };
+    let load_s = t.elapsed().as_secs_f64();
+    if let Some(side) = args.swing.as_deref() {
+        gait.swing = if side == "left" { Side::Left } else { Side::Right };
+    }
+    if let Some(y) = args.support_heel_m {
+        gait.support_heel_y_m = y;
+    }
+    let out = pipeline::run(&cloud, &gait, &config, planner.as_ref())?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::json(&out, planner.name(), load_s))?
+        );
+    } else {
+        print!("{}", report::table(&out, planner.name(), &truth));
+    }
+    if let Some(dir) = &args.out {
+        write_plots(&out, &config, dir)?;
+    }
+    Ok(())
+}
+
+fn scene(args: SceneArgs) -> anyhow::Result<()> {
+    let mut s = Scenario::load(&args.scenario)?;
+    if let Some(seed) = args.seed {
+        s.camera.seed = seed;
+    }
+    let r = s.render();
+    perception::io::write_pcd(&args.out, &r.cloud)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    if let Some(path) = &args.truth {
+        let truth = serde_json::json!({
+            "frame": "camera optical (x right, y down, z forward), metres",
+            "floor_normal_camera": r.floor_optical.0,
+            "floor_offset_m": r.floor_optical.1,
+            "boxes_robot_frame": r.boxes,
+            "points": r.cloud.len(),
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&truth)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    eprintln!("wrote {} ({} points)", args.out.display(), r.cloud.len());
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Demo(a) => demo(a),
+        Command::Plan(a) => plan(a),
+        Command::Scene(a) => scene(a),
         Command::Config(args) => {
             if args.print_default {
                 print!("{}", config::DEFAULT_TOML);
@@ -44,9 +258,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 Config::load(&path).with_context(|| format!("config check failed for {}", path.display()))?;
                 println!("{}: ok", path.display());
             }
+            Ok(())
         }
     }
-    Ok(())
 }
 
 fn main() -> ExitCode {

@@ -1,5 +1,7 @@
 //! The `exoplan` binary end to end.
 
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
 use std::process::Command;
 
 fn exoplan(args: &[&str]) -> std::process::Output {
@@ -43,4 +45,208 @@ fn check_rejects_a_bad_file_naming_key_and_value() {
     let out = exoplan(&["config", "--check", "/nonexistent/exoplan.toml"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/exoplan.toml"));
+}
+
+fn shared(rel: &str) -> String {
+    format!("{}/../shared/{rel}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenario(name: &str) -> String {
+    format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn plan_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["plan", "--json"];
+    all.extend_from_slice(args);
+    let out = exoplan(&all);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn assert_documented_keys(v: &serde_json::Value) {
+    for key in ["ground", "obstacles", "tracks", "swing", "joints", "timings_s"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    for key in [
+        "normal_camera",
+        "offset_m",
+        "tilt_deg",
+        "camera_height_m",
+        "inliers",
+    ] {
+        assert!(v["ground"].get(key).is_some(), "missing ground.{key}");
+    }
+    for side in ["left", "right"] {
+        for key in ["max_height_m", "min_dist_m", "foothold_y_m", "score", "verdict"] {
+            assert!(
+                v["tracks"][side].get(key).is_some(),
+                "missing tracks.{side}.{key}"
+            );
+        }
+    }
+    for key in ["load", "voxel", "ground", "tracks", "plan", "total"] {
+        assert!(v["timings_s"][key].as_f64().is_some(), "missing timings_s.{key}");
+    }
+}
+
+#[test]
+fn plan_json_on_every_thesis_scenario() {
+    for name in ["a", "b", "c", "d", "e", "f"] {
+        let v = plan_json(&["--scenario", &scenario(&format!("thesis-{name}"))]);
+        assert_documented_keys(&v);
+        assert_eq!(v["swing"]["status"], "optimal", "thesis-{name}: {}", v["swing"]);
+        assert!(v["swing"]["clearance_m"].as_f64().is_none_or(|c| c >= 0.0));
+        let q = v["joints"]["q_rad"].as_array().unwrap();
+        assert_eq!(q.len(), 101);
+        assert!(
+            q.iter()
+                .flat_map(|r| r.as_array().unwrap())
+                .all(|x| x.as_f64().is_some_and(f64::is_finite))
+        );
+        let obstacles = v["obstacles"].as_array().unwrap();
+        assert!(!obstacles.is_empty(), "thesis-{name}");
+    }
+}
+
+#[test]
+fn plan_json_on_the_shared_clouds() {
+    for (file, extra) in [
+        ("data/synthetic/scene_r848x480_binary.pcd", &[][..]),
+        ("data/synthetic/scene_r424x240_organized_nan.pcd", &[][..]),
+        (
+            "data/real/polylidar_d435_basement/depth_00000003_1580908154939.pcd",
+            &["--backend", "random"][..],
+        ),
+        (
+            "data/real/mosd_kinect_tabletop/test0.pcd",
+            &["--swing", "left"][..],
+        ),
+    ] {
+        let mut args = vec!["--cloud", &*Box::leak(shared(file).into_boxed_str())];
+        args.extend_from_slice(extra);
+        let v = plan_json(&args);
+        assert_documented_keys(&v);
+        let status = v["swing"]["status"].as_str().unwrap();
+        if status == "optimal" || status == "feasible" {
+            assert!(v["joints"]["q_rad"].is_array(), "{file}");
+        } else {
+            assert!(v["joints"].is_null(), "{file}: {status} but a trajectory");
+        }
+    }
+}
+
+#[test]
+fn plan_json_from_a_depth_image() {
+    let dir = "data/real/polylidar_d435_basement";
+    let v = plan_json(&[
+        "--depth",
+        &shared(&format!("{dir}/depth_00000003_1580908154939.png")),
+        "--intrinsics",
+        &shared(&format!("{dir}/camera_intrinsic_rgb_424.json")),
+    ]);
+    assert_documented_keys(&v);
+    let off = v["ground"]["offset_m"].as_f64().unwrap();
+    assert!((off - 0.783).abs() < 0.01, "camera height {off}");
+}
+
+#[test]
+fn a_blocked_track_gets_no_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("blocked.toml");
+    std::fs::write(
+        &path,
+        "[walker]\nswing = \"right\"\nsupport_heel_y_m = 0.2\n[[box]]\ncenter_x_m = 0.1\nnear_y_m = 0.3\nlength_m = 0.2\nwidth_m = 0.2\nheight_m = 0.3\n",
+    )
+    .unwrap();
+    let v = plan_json(&["--scenario", path.to_str().unwrap()]);
+    assert_eq!(v["tracks"]["right"]["verdict"], "blocked");
+    assert_eq!(v["swing"]["status"], "blocked");
+    assert!(v["joints"].is_null());
+}
+
+#[test]
+fn bad_inputs_fail_naming_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_pcd = dir.path().join("bad.pcd");
+    std::fs::write(&bad_pcd, "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 10\nHEIGHT 1\nPOINTS 10\nDATA binary\nabc").unwrap();
+    let bad_cfg = dir.path().join("bad.toml");
+    std::fs::write(&bad_cfg, "[planner]\nbackend = \"rrt\"\n").unwrap();
+    let bad_scn = dir.path().join("bad_scenario.toml");
+    std::fs::write(&bad_scn, "[camera]\npitch_deg = 120.0\n").unwrap();
+    let cases: [(Vec<&str>, &[&str]); 5] = [
+        (
+            vec!["plan", "--cloud", bad_pcd.to_str().unwrap()],
+            &["bad.pcd", "truncated"],
+        ),
+        (
+            vec!["plan", "--cloud", "/nonexistent/x.pcd"],
+            &["/nonexistent/x.pcd"],
+        ),
+        (
+            vec![
+                "plan",
+                "--cloud",
+                bad_pcd.to_str().unwrap(),
+                "--config",
+                bad_cfg.to_str().unwrap(),
+            ],
+            &["rrt", "known backends"],
+        ),
+        (
+            vec!["plan", "--scenario", bad_scn.to_str().unwrap()],
+            &["pitch_deg", "120"],
+        ),
+        (vec!["demo", "--backend", "teleport"], &["teleport", "qp"]),
+    ];
+    for (args, needles) in cases {
+        let out = exoplan(&args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: error does not name {n}: {err}");
+        }
+    }
+}
+
+#[test]
+fn demo_prints_the_report_and_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = exoplan(&["demo", "--out", dir.path().to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("Obstacle 1 distance") && text.contains("Swing's foot final placement"),
+        "{text}"
+    );
+    for f in ["sagittal.svg", "tracks.svg"] {
+        let svg = std::fs::read_to_string(dir.path().join(f)).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("(cm)"), "{f}");
+    }
+}
+
+#[test]
+fn scene_writes_a_cloud_that_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    let (pcd, truth) = (dir.path().join("a.pcd"), dir.path().join("a.json"));
+    let out = exoplan(&[
+        "scene",
+        "--scenario",
+        &scenario("thesis-a"),
+        "--out",
+        pcd.to_str().unwrap(),
+        "--truth",
+        truth.to_str().unwrap(),
+        "--seed",
+        "7",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    assert_eq!(t["boxes_robot_frame"].as_array().unwrap().len(), 1);
+    let v = plan_json(&["--cloud", pcd.to_str().unwrap(), "--support-heel-m", "0.235"]);
+    let d = v["obstacles"][0]["distance_m"].as_f64().unwrap();
+    assert!((d - 0.15).abs() < 0.01, "{d}");
 }

@@ -135,13 +135,11 @@ impl SwingPlanner for QpPlanner {
             }
             other => return Err(failed("clarabel", &format!("{other:?}"))),
         };
-        let ctrl_peak = solved.ctrl.iter().copied().fold(0.0, f64::max);
         let curve = BezierSwing::new(problem.y_trajectory()?, solved.ctrl);
         let params = BTreeMap::from([
             ("degree".to_owned(), self.config.degree as f64),
             ("lift_off_delay".to_owned(), delay),
             ("objective".to_owned(), solved.objective),
-            ("control_peak_m".to_owned(), ctrl_peak),
         ]);
         let stats = PlanStats {
             iterations: u64::from(solved.iterations),

@@ -1,10 +1,13 @@
-//! Reading clouds: PCD (ascii, binary, binary_compressed) and PLY files.
+//! Reading clouds: PCD (ascii, binary, binary_compressed) and PLY files, and 16-bit depth
+//! images with their intrinsics.
 
+mod depth;
 mod pcd;
 mod ply;
 
 use std::path::{Path, PathBuf};
 
+pub use depth::{DepthIntrinsics, load_depth_png};
 pub use pcd::load_pcd;
 pub use ply::load_ply;
 
@@ -83,4 +86,20 @@ pub(crate) fn read(path: &Path) -> Result<Vec<u8>, LoadError> {
         path: path.to_owned(),
         source,
     })
+}
+
+/// Writes a cloud as a binary PCD file (fields x y z, `f32`).
+pub fn write_pcd(path: &Path, cloud: &PointCloud) -> std::io::Result<()> {
+    let n = cloud.len();
+    let mut bytes = format!(
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n"
+    )
+    .into_bytes();
+    bytes.reserve(n * 12);
+    for p in &cloud.points {
+        for v in p {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    std::fs::write(path, bytes)
 }

@@ -1,0 +1,162 @@
+//! Depth images: 16-bit depth (PNG or a raw buffer) with pinhole intrinsics, deprojected
+//! to a cloud in the optical frame: `x = (u − cx)·z/fx`, `y = (v − cy)·z/fy`,
+//! `z = depth·scale`. Zero depth (no measurement) is dropped.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::{LoadError, finish, read};
+use crate::PointCloud;
+
+/// Pinhole intrinsics of a depth image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthIntrinsics {
+    /// Width (px).
+    pub width: usize,
+    /// Height (px).
+    pub height: usize,
+    /// Focal length x (px).
+    pub fx: f64,
+    /// Focal length y (px).
+    pub fy: f64,
+    /// Principal point x (px).
+    pub cx: f64,
+    /// Principal point y (px).
+    pub cy: f64,
+    /// Metres per depth unit (RealSense, Open3D: 0.001).
+    pub depth_scale_m: f64,
+}
+
+#[derive(Deserialize)]
+struct IntrinsicsFile {
+    width: usize,
+    height: usize,
+    /// Open3D's layout: a column-major 3×3 matrix.
+    intrinsic_matrix: Option<[f64; 9]>,
+    fx: Option<f64>,
+    fy: Option<f64>,
+    cx: Option<f64>,
+    cy: Option<f64>,
+    depth_scale: Option<f64>,
+}
+
+impl DepthIntrinsics {
+    /// Reads intrinsics JSON: Open3D's `{width, height, intrinsic_matrix}` (column-major)
+    /// or `{width, height, fx, fy, cx, cy}`; `depth_scale` (m per unit) defaults to 0.001.
+    pub fn load(path: &Path) -> Result<Self, LoadError> {
+        let bytes = read(path)?;
+        let f: IntrinsicsFile = serde_json::from_slice(&bytes)
+            .map_err(|e| LoadError::format(path, format!("bad intrinsics: {e}")))?;
+        let (fx, fy, cx, cy) = match (f.intrinsic_matrix, f.fx, f.fy, f.cx, f.cy) {
+            (Some(m), ..) => (m[0], m[4], m[6], m[7]),
+            (None, Some(fx), Some(fy), Some(cx), Some(cy)) => (fx, fy, cx, cy),
+            _ => {
+                return Err(LoadError::format(
+                    path,
+                    "intrinsics need intrinsic_matrix or fx, fy, cx, cy",
+                ));
+            }
+        };
+        let k = Self {
+            width: f.width,
+            height: f.height,
+            fx,
+            fy,
+            cx,
+            cy,
+            depth_scale_m: f.depth_scale.unwrap_or(0.001),
+        };
+        k.validate().map_err(|r| LoadError::format(path, r))?;
+        Ok(k)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        for (k, v) in [
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("depth_scale", self.depth_scale_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("intrinsics `{k}` = {v} must be finite and > 0"));
+            }
+        }
+        if !(self.cx.is_finite() && self.cy.is_finite()) || self.width == 0 || self.height == 0 {
+            return Err("intrinsics need a finite principal point and a non-empty image".into());
+        }
+        Ok(())
+    }
+
+    /// Deprojects a row-major depth buffer of `width × height` values.
+    pub fn deproject(&self, depth: &[u16]) -> Result<PointCloud, String> {
+        self.validate()?;
+        if depth.len() != self.width * self.height {
+            return Err(format!(
+                "depth buffer has {} values, the intrinsics say {}×{}",
+                depth.len(),
+                self.width,
+                self.height
+            ));
+        }
+        let mut raw = Vec::with_capacity(depth.len());
+        for (i, &d) in depth.iter().enumerate() {
+            if d == 0 {
+                continue;
+            }
+            let (u, v) = ((i % self.width) as f64, (i / self.width) as f64);
+            let z = f64::from(d) * self.depth_scale_m;
+            raw.push([
+                ((u - self.cx) * z / self.fx) as f32,
+                ((v - self.cy) * z / self.fy) as f32,
+                z as f32,
+            ]);
+        }
+        Ok(PointCloud::from_raw(raw))
+    }
+}
+
+/// Loads a 16-bit grayscale depth PNG and deprojects it.
+pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<PointCloud, LoadError> {
+    let bytes = read(path)?;
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| LoadError::format(path, format!("bad PNG: {e}")))?;
+    let info = reader.info();
+    if info.bit_depth != png::BitDepth::Sixteen || info.color_type != png::ColorType::Grayscale {
+        return Err(LoadError::format(
+            path,
+            format!(
+                "expected 16-bit grayscale depth, found {:?} {:?}",
+                info.bit_depth, info.color_type
+            ),
+        ));
+    }
+    let (w, h) = (info.width as usize, info.height as usize);
+    if (w, h) != (intrinsics.width, intrinsics.height) {
+        return Err(LoadError::format(
+            path,
+            format!(
+                "image is {w}×{h}, intrinsics are {}×{}",
+                intrinsics.width, intrinsics.height
+            ),
+        ));
+    }
+    let mut buf = vec![
+        0u8;
+        reader
+            .output_buffer_size()
+            .ok_or_else(|| LoadError::format(path, "image too large"))?
+    ];
+    let frame = reader
+        .next_frame(&mut buf)
+        .map_err(|e| LoadError::format(path, format!("bad PNG data: {e}")))?;
+    let depth: Vec<u16> = buf[..frame.buffer_size()]
+        .chunks_exact(2)
+        .map(|b| u16::from_be_bytes([b[0], b[1]]))
+        .collect();
+    let cloud = intrinsics
+        .deproject(&depth)
+        .map_err(|r| LoadError::format(path, r))?;
+    finish(path, cloud.points)
+}
