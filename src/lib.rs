@@ -7,3 +7,4 @@ pub mod pipeline;
 pub mod plots;
 pub mod registry;
 pub mod report;
+pub mod study;

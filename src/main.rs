@@ -35,6 +35,8 @@ enum Command {
     Plan(PlanArgs),
     /// Render a scenario to a PCD file with its ground truth.
     Scene(SceneArgs),
+    /// The comparative study of trajectory generators.
+    Bench(BenchArgs),
     /// Print the documented default configuration, or check a configuration file.
     Config(ConfigArgs),
 }
@@ -84,6 +86,28 @@ struct PlanArgs {
     /// Also write sagittal.svg and tracks.svg here.
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// `thesis`, `random:N` or a folder of scenario TOML files.
+    #[arg(long, default_value = "thesis")]
+    suite: String,
+    /// Comma-separated backends.
+    #[arg(long, default_value = "random,qp", value_delimiter = ',')]
+    backends: Vec<String>,
+    /// Seed of the random suite.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output folder.
+    #[arg(long, default_value = "exoplan-bench")]
+    out: PathBuf,
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -246,8 +270,61 @@ fn scene(args: SceneArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    use exoplan::study::{self, output};
+    let config = load_config(args.config.as_deref())?;
+    let scenarios = study::suite::load(&args.suite, args.seed)?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let started = Instant::now();
+    let rows = study::run(&scenarios, &config, &args.backends, jobs, scenarios.len() > 20)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let header = format!(
+        "`exoplan bench --suite {} --backends {} --seed {} --jobs {jobs}`: {} scenarios in {elapsed:.1} s.",
+        args.suite,
+        args.backends.join(","),
+        args.seed,
+        scenarios.len()
+    );
+    let summary = output::summary(&rows, &args.backends, &header);
+    std::fs::write(args.out.join("results.csv"), output::csv(&rows))?;
+    std::fs::write(args.out.join("summary.md"), &summary)?;
+    output::ecdf(
+        &rows,
+        &args.backends,
+        |r| r.peak_m.map(|p| p * 100.0),
+        "peak height (cm)",
+        "Peak height per backend (ECDF)",
+        &args.out.join("peak_height.svg"),
+    )?;
+    output::ecdf(
+        &rows,
+        &args.backends,
+        |r| r.solve_time_s.map(|t| t * 1e3),
+        "solve time (ms)",
+        "Solve time per backend (ECDF)",
+        &args.out.join("solve_time.svg"),
+    )?;
+    let most = output::most_different(&rows, &args.backends, &args.out.join("most_different.svg"))?;
+    print!("{summary}");
+    if let Some(name) = most {
+        println!(
+            "
+Largest peak difference: {name} (most_different.svg)"
+        );
+    }
+    eprintln!(
+        "wrote results.csv, summary.md and plots to {}",
+        args.out.display()
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Bench(a) => bench(a),
         Command::Demo(a) => demo(a),
         Command::Plan(a) => plan(a),
         Command::Scene(a) => scene(a),

@@ -93,6 +93,19 @@ pub fn run(
     );
     let t0 = Instant::now();
     let analysis = analyze(cloud, &config.exo, &config.perception)?;
+    let mut out = plan_step(analysis, gait, config, planner)?;
+    out.timings.total_s = t0.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// The stages after perception: swing problem, plan, IK, leg referee.
+pub fn plan_step(
+    analysis: FootholdAnalysis,
+    gait: &GaitState,
+    config: &Config,
+    planner: &dyn SwingPlanner,
+) -> anyhow::Result<PipelineOutput> {
+    let t0 = Instant::now();
     let track = &analysis.tracks[usize::from(gait.swing == Side::Right)];
     let mut timings = PipelineTimings::default();
     let goal = match (gait.goal_y_m, track.verdict, track.foothold_y_m) {
@@ -151,7 +164,7 @@ pub fn run(
             step
         }
     };
-    timings.total_s = t0.elapsed().as_secs_f64();
+    timings.total_s = t0.elapsed().as_secs_f64() + analysis.timings.total_s;
     Ok(PipelineOutput {
         analysis,
         gait: *gait,

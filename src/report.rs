@@ -10,7 +10,8 @@ use serde_json::{Value, json};
 
 use crate::pipeline::{PipelineOutput, Step};
 
-fn verdict(v: Verdict) -> &'static str {
+/// The verdict as the JSON and the study spell it.
+pub fn verdict(v: Verdict) -> &'static str {
     match v {
         Verdict::Free => "free",
         Verdict::Obstacle => "obstacle",

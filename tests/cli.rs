@@ -250,3 +250,40 @@ fn scene_writes_a_cloud_that_plans() {
     let d = v["obstacles"][0]["distance_m"].as_f64().unwrap();
     assert!((d - 0.15).abs() < 0.01, "{d}");
 }
+
+#[test]
+fn bench_writes_its_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = exoplan(&[
+        "bench",
+        "--suite",
+        "random:8",
+        "--backends",
+        "random,qp",
+        "--jobs",
+        "2",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 16);
+    let summary = std::fs::read_to_string(dir.path().join("summary.md")).unwrap();
+    assert!(summary.contains("| random vs qp |"), "{summary}");
+    for f in ["peak_height.svg", "solve_time.svg"] {
+        assert!(
+            std::fs::read_to_string(dir.path().join(f))
+                .unwrap()
+                .contains("<svg")
+        );
+    }
+    let bad = exoplan(&[
+        "bench",
+        "--backends",
+        "random,warp",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("warp"));
+}

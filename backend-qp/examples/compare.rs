@@ -1,5 +1,5 @@
 //! backend-qp against backend-random (thesis method) on the thesis experiments and on
-//! seeded random problems: success, referee clearance, peak, ∫ z̈² dt, solve time.
+//! seeded random problems: success, referee clearance, peak, ∫ ‖a‖² dt, solve time.
 //!
 //! `cargo run --release -p backend-qp --example compare -- [N_RANDOM] [SEED]`
 
@@ -8,17 +8,9 @@ use backend_random::RandomPlanner;
 use planner_api::testing::{random_problems, thesis_problems};
 use planner_api::{ExoParams, SwingPlan, SwingPlanner};
 
-/// ∫ az² dt by the trapezoid rule on 2001 instants.
+/// ∫ ‖a‖² dt of the centroid, the study's smoothness metric.
 fn integrated_sq_acc(plan: &SwingPlan) -> f64 {
-    let curve = plan.trajectory.curve();
-    let n = 2000;
-    let dt = curve.duration_s() / n as f64;
-    (0..=n)
-        .map(|i| {
-            let w = if i == 0 || i == n { 0.5 } else { 1.0 };
-            w * curve.state(i as f64 * dt).az_mps2.powi(2) * dt
-        })
-        .sum()
+    planner_api::metrics::curve_integrals(plan.trajectory.curve()).0
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -38,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let random = RandomPlanner::new(Default::default())?;
     let planners: [&dyn SwingPlanner; 2] = [&qp, &random];
 
-    println!("| problem | backend | status | peak (cm) | clearance (mm) | ∫z̈² (m²/s³) | solve (µs) |");
+    println!("| problem | backend | status | peak (cm) | clearance (mm) | ∫‖a‖² (m²/s³) | solve (µs) |");
     println!("|---|---|---|---|---|---|---|");
     for np in thesis_problems(&params) {
         for p in planners {
@@ -96,7 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!(
         "  both solved {both}: qp peak lower in {qp_lower} (median qp − random {:+.1} cm), \
-         qp smoother (∫z̈²) in {qp_smoother} (median ratio qp/random {:.2})",
+         qp smoother (∫‖a‖²) in {qp_smoother} (median ratio qp/random {:.2})",
         median(peak_diff),
         median(acc_ratio)
     );

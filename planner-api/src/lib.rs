@@ -19,6 +19,7 @@
 
 mod error;
 pub mod kinematics;
+pub mod metrics;
 mod params;
 mod plan;
 mod problem;

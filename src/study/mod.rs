@@ -1,0 +1,217 @@
+//! `exoplan bench`: the comparative study of trajectory generators. For each scenario,
+//! perception runs once and every backend plans the same swing problem; each result is
+//! judged by the shared referee and the leg referee and measured ([`metrics`]).
+//! Parallel over scenarios; the results (all but wall times) do not depend on `--jobs`.
+
+pub mod metrics;
+pub mod output;
+pub mod suite;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use perception::{Scenario, analyze};
+use rayon::prelude::*;
+
+use crate::config::Config;
+use crate::pipeline::{GaitState, Step, plan_step};
+use crate::registry;
+
+/// One scenario × backend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Scenario name.
+    pub scenario: String,
+    /// Backend name.
+    pub backend: String,
+    /// `optimal`, `feasible`, `approximate`, `blocked`, `no-valid-window`, `infeasible`,
+    /// `perception-failed`.
+    pub status: String,
+    /// Referee clearance above f2 (m).
+    pub clearance_m: Option<f64>,
+    /// Leg referee: sole and shank to the raw obstacle (m).
+    pub leg_clearance_m: Option<f64>,
+    /// Peak centroid height (m).
+    pub peak_m: Option<f64>,
+    /// Goal − start (m).
+    pub step_length_m: Option<f64>,
+    /// Length of the centroid path (m).
+    pub path_length_m: Option<f64>,
+    /// ∫ |a|² dt of the centroid (m²/s³).
+    pub int_sq_acc: Option<f64>,
+    /// ∫ |j|² dt of the centroid (m²/s⁵).
+    pub int_sq_jerk: Option<f64>,
+    /// Largest joint rate (rad/s).
+    pub max_joint_speed_rad_s: Option<f64>,
+    /// Backend iterations.
+    pub iterations: Option<u64>,
+    /// Backend wall time (s).
+    pub solve_time_s: Option<f64>,
+    /// Centroid path `(y, z)` for the sagittal plot, and the raw/enlarged profiles.
+    pub path: Vec<(f64, f64)>,
+    /// Raw obstacle runs `(y_lo, y_hi, z)`.
+    pub obstacle: Vec<(f64, f64, f64)>,
+    /// Enlarged obstacle runs.
+    pub enlarged: Vec<(f64, f64, f64)>,
+}
+
+impl Row {
+    fn empty(scenario: &str, backend: &str, status: &str) -> Self {
+        Self {
+            scenario: scenario.to_owned(),
+            backend: backend.to_owned(),
+            status: status.to_owned(),
+            clearance_m: None,
+            leg_clearance_m: None,
+            peak_m: None,
+            step_length_m: None,
+            path_length_m: None,
+            int_sq_acc: None,
+            int_sq_jerk: None,
+            max_joint_speed_rad_s: None,
+            iterations: None,
+            solve_time_s: None,
+            path: Vec::new(),
+            obstacle: Vec::new(),
+            enlarged: Vec::new(),
+        }
+    }
+
+    /// True when the backend returned a trajectory.
+    pub fn planned(&self) -> bool {
+        self.peak_m.is_some()
+    }
+}
+
+fn evaluate(
+    name: &str,
+    scenario: &Scenario,
+    config: &Config,
+    backends: &[String],
+) -> anyhow::Result<Vec<Row>> {
+    let render = scenario.render();
+    let gait = GaitState {
+        swing: scenario.walker.swing,
+        support_heel_y_m: scenario.walker.support_heel_y_m,
+        goal_y_m: scenario.walker.goal_y_m,
+    };
+    let analysis = match analyze(&render.cloud, &config.exo, &config.perception) {
+        Ok(a) => a,
+        Err(_) => {
+            return Ok(backends
+                .iter()
+                .map(|b| Row::empty(name, b, "perception-failed"))
+                .collect());
+        }
+    };
+    backends
+        .iter()
+        .map(|b| {
+            let planner = registry::build(b, &config.planner)?;
+            let out = plan_step(analysis.clone(), &gait, config, planner.as_ref())?;
+            Ok(match &out.step {
+                Step::Blocked { verdict } => Row::empty(name, b, crate::report::verdict(*verdict)),
+                Step::Infeasible { .. } => Row::empty(name, b, "infeasible"),
+                Step::Planned {
+                    problem,
+                    plan,
+                    kinematics,
+                    leg,
+                } => {
+                    let (acc, jerk, length) = metrics::curve_integrals(plan.trajectory.curve());
+                    Row {
+                        status: format!("{:?}", plan.status).to_lowercase(),
+                        clearance_m: plan.clearance.min_clearance_m,
+                        leg_clearance_m: leg.min_distance_m,
+                        peak_m: Some(plan.peak_height_m()),
+                        step_length_m: Some(problem.goal_y_m() - problem.start_y_m()),
+                        path_length_m: Some(length),
+                        int_sq_acc: Some(acc),
+                        int_sq_jerk: Some(jerk),
+                        max_joint_speed_rad_s: Some(metrics::max_joint_speed(&kinematics.joints)),
+                        iterations: Some(plan.stats.iterations),
+                        solve_time_s: Some(plan.stats.solve_time_s),
+                        path: plan.trajectory.samples().iter().map(|s| (s.y_m, s.z_m)).collect(),
+                        obstacle: problem.profile().runs(),
+                        enlarged: problem.enlarged().runs(),
+                        ..Row::empty(name, b, "")
+                    }
+                }
+            })
+        })
+        .collect()
+}
+
+/// Runs every backend on every scenario with `jobs` threads; rows in scenario order.
+pub fn run(
+    scenarios: &[(String, Scenario)],
+    config: &Config,
+    backends: &[String],
+    jobs: usize,
+    progress: bool,
+) -> anyhow::Result<Vec<Row>> {
+    for b in backends {
+        registry::build(b, &config.planner).with_context(|| format!("--backends {b}"))?;
+    }
+    let bar = if progress {
+        ProgressBar::new(scenarios.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.max(1)).build()?;
+    let rows: anyhow::Result<Vec<Vec<Row>>> = pool.install(|| {
+        scenarios
+            .par_iter()
+            .map(|(name, s)| {
+                let r = evaluate(name, s, config, backends).with_context(|| format!("scenario {name}"));
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    Ok(rows?.into_iter().flatten().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn strip_times(rows: &[Row]) -> Vec<Row> {
+        rows.iter()
+            .map(|r| Row {
+                solve_time_s: r.solve_time_s.map(|_| 0.0),
+                ..r.clone()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn results_do_not_depend_on_jobs() {
+        let scenarios = suite::random(6, 9);
+        let config = Config::default();
+        let backends = vec!["random".to_owned(), "qp".to_owned()];
+        let one = run(&scenarios, &config, &backends, 1, false).unwrap();
+        let two = run(&scenarios, &config, &backends, 2, false).unwrap();
+        assert_eq!(one.len(), 12);
+        assert_eq!(strip_times(&one), strip_times(&two));
+        // Every planned step clears the enlarged obstacle.
+        assert!(one.iter().filter_map(|r| r.clearance_m).all(|c| c >= -1e-9));
+    }
+
+    #[test]
+    fn unknown_backends_are_rejected_up_front() {
+        let err = run(
+            &suite::random(1, 1),
+            &Config::default(),
+            &["warp".to_owned()],
+            1,
+            false,
+        )
+        .unwrap_err();
+        assert!(format!("{err:#}").contains("known backends"));
+    }
+}
