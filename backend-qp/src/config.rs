@@ -106,22 +106,14 @@ impl Default for Config {
 }
 
 /// A setting out of range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("backend-qp setting `{field}` = {value} is invalid: expected {expected}")]
-pub struct ConfigError {
-    /// The key.
-    pub field: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// The allowed range.
-    pub expected: &'static str,
-}
+pub type ConfigError = planner_api::SettingError;
 
 impl Config {
     /// Checks every setting; the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let err = |field, value: f64, expected| {
             Err(ConfigError {
+                backend: "backend-qp",
                 field,
                 value,
                 expected,

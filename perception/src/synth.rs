@@ -14,37 +14,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::PointCloud;
-
-/// Camera intrinsics and range.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Intrinsics {
-    /// Image width (px).
-    pub width: usize,
-    /// Image height (px).
-    pub height: usize,
-    /// Focal lengths (px).
-    pub fx: f64,
-    /// Focal lengths (px).
-    pub fy: f64,
-    /// Principal point (px).
-    pub cx: f64,
-    /// Principal point (px).
-    pub cy: f64,
-}
-
-impl Intrinsics {
-    /// A pinhole of the given size and field of view.
-    pub fn from_fov(width: usize, height: usize, hfov_deg: f64, vfov_deg: f64) -> Self {
-        Self {
-            width,
-            height,
-            fx: width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan(),
-            fy: height as f64 / 2.0 / (vfov_deg.to_radians() / 2.0).tan(),
-            cx: (width as f64 - 1.0) / 2.0,
-            cy: (height as f64 - 1.0) / 2.0,
-        }
-    }
-}
+use crate::io::DepthIntrinsics;
 
 /// Camera presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -59,10 +29,10 @@ pub enum Preset {
 
 impl Preset {
     /// The preset's intrinsics.
-    pub fn intrinsics(self) -> Intrinsics {
+    pub fn intrinsics(self) -> DepthIntrinsics {
         match self {
-            Preset::D455 => Intrinsics::from_fov(848, 480, 87.0, 58.0),
-            Preset::D455Small => Intrinsics::from_fov(424, 240, 87.0, 58.0),
+            Preset::D455 => DepthIntrinsics::from_fov(848, 480, 87.0, 58.0),
+            Preset::D455Small => DepthIntrinsics::from_fov(424, 240, 87.0, 58.0),
         }
     }
 }

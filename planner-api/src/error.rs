@@ -92,3 +92,17 @@ impl PlanError {
         }
     }
 }
+
+/// A backend's setting out of range (each backend validates its own settings struct).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{backend} setting `{field}` = {value} is invalid: expected {expected}")]
+pub struct SettingError {
+    /// The backend crate.
+    pub backend: &'static str,
+    /// The key.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The allowed range.
+    pub expected: &'static str,
+}

@@ -30,7 +30,7 @@ pub mod traj;
 #[cfg(feature = "testing")]
 pub mod testing;
 
-pub use error::PlanError;
+pub use error::{PlanError, SettingError};
 pub use params::ExoParams;
 pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};
 pub use problem::{SwingProblem, SwingTiming};

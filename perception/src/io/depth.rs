@@ -42,6 +42,20 @@ struct IntrinsicsFile {
 }
 
 impl DepthIntrinsics {
+    /// A pinhole of the given size and field of view, principal point at the centre,
+    /// millimetre depth units.
+    pub fn from_fov(width: usize, height: usize, hfov_deg: f64, vfov_deg: f64) -> Self {
+        Self {
+            width,
+            height,
+            fx: width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan(),
+            fy: height as f64 / 2.0 / (vfov_deg.to_radians() / 2.0).tan(),
+            cx: (width as f64 - 1.0) / 2.0,
+            cy: (height as f64 - 1.0) / 2.0,
+            depth_scale_m: 0.001,
+        }
+    }
+
     /// Reads intrinsics JSON: Open3D's `{width, height, intrinsic_matrix}` (column-major)
     /// or `{width, height, fx, fy, cx, cy}`; `depth_scale` (m per unit) defaults to 0.001.
     pub fn load(path: &Path) -> Result<Self, LoadError> {
