@@ -13,6 +13,13 @@ use perception::Scenario;
 use perception::io::load_cloud;
 use planner_api::kinematics::Side;
 
+/// The gait state of `plan` on a cloud, before `--swing` and `--support-heel-m`.
+const DEFAULT_GAIT: GaitState = GaitState {
+    swing: Side::Right,
+    support_heel_y_m: 0.2,
+    goal_y_m: None,
+};
+
 /// The embedded default scenario: thesis experiment (a).
 const DEFAULT_SCENARIO: &str = include_str!("../scenarios/thesis-a.toml");
 
@@ -192,27 +199,11 @@ fn plan(args: PlanArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let (cloud, mut gait, truth) = if let Some(path) = &args.cloud {
         let cloud = load_cloud(path)?;
-        (
-            cloud,
-            GaitState {
-                swing: Side::Right,
-                support_heel_y_m: 0.2,
-                goal_y_m: None,
-            },
-            Vec::new(),
-        )
+        (cloud, DEFAULT_GAIT, Vec::new())
     } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
         let k = perception::io::DepthIntrinsics::load(k)?;
         let cloud = perception::io::load_depth_png(path, &k)?;
-        (
-            cloud,
-            GaitState {
-                swing: Side::Right,
-                support_heel_y_m: 0.2,
-                goal_y_m: None,
-            },
-            Vec::new(),
-        )
+        (cloud, DEFAULT_GAIT, Vec::new())
     } else if let Some(path) = &args.scenario {
         let s = Scenario::load(path)?;
         let r = s.render();
