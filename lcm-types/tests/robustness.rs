@@ -1,0 +1,153 @@
+//! Decoding garbage never panics and fails with a typed error; valid messages round-trip.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use lcm_types::exo::{FootholdAnalysisT, JointTrajectoryT, ObstacleT, PlannerStatusT, PointCloudT};
+use lcm_types::rtest::{HeaderT, JointNamesT};
+use lcm_types::{DecodeError, EncodeError, Message};
+use proptest::prelude::*;
+
+fn cloud(points: Vec<[f32; 3]>) -> PointCloudT {
+    PointCloudT {
+        utime: 1,
+        frame_id: "camera".into(),
+        n: points.len() as i32,
+        points: points.into_iter().map(|p| p.to_vec()).collect(),
+    }
+}
+
+#[test]
+fn each_malformation_has_its_error() {
+    let good = cloud(vec![[1.0, 2.0, 3.0]]).encode().unwrap();
+    let mut wrong_fp = good.clone();
+    wrong_fp[0] ^= 1;
+    assert!(matches!(
+        PointCloudT::decode(&wrong_fp),
+        Err(DecodeError::WrongFingerprint { .. })
+    ));
+    assert!(matches!(
+        PointCloudT::decode(&good[..good.len() - 1]),
+        Err(DecodeError::Truncated { .. })
+    ));
+    let mut trailing = good.clone();
+    trailing.push(0);
+    assert!(matches!(
+        PointCloudT::decode(&trailing),
+        Err(DecodeError::TrailingBytes { extra: 1 })
+    ));
+    // frame_id: length 7 ("camera" + NUL) at offset 16; break the NUL, then the UTF-8.
+    let mut unterminated = good.clone();
+    unterminated[16 + 4 + 6] = b'x';
+    assert!(matches!(
+        PointCloudT::decode(&unterminated),
+        Err(DecodeError::BadString {
+            reason: "unterminated string",
+            ..
+        })
+    ));
+    let mut not_utf8 = good.clone();
+    not_utf8[16 + 4] = 0xff;
+    assert!(matches!(
+        PointCloudT::decode(&not_utf8),
+        Err(DecodeError::BadString {
+            reason: "not UTF-8",
+            ..
+        })
+    ));
+    // n = −1.
+    let mut negative = good.clone();
+    let at = 16 + 4 + 7;
+    negative[at..at + 4].copy_from_slice(&(-1i32).to_be_bytes());
+    assert!(matches!(
+        PointCloudT::decode(&negative),
+        Err(DecodeError::NegativeLength { value: -1, .. })
+    ));
+    // n = 2^31 − 1 with 12 bytes left: refused before allocating.
+    let mut huge = good;
+    huge[at..at + 4].copy_from_slice(&i32::MAX.to_be_bytes());
+    assert!(matches!(
+        PointCloudT::decode(&huge),
+        Err(DecodeError::Truncated { .. })
+    ));
+    // A bool byte of 2.
+    let status = PlannerStatusT {
+        last_error: String::new(),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap();
+    let mut bad_bool = status;
+    bad_bool[8 + 8 + 1] = 2;
+    assert!(matches!(
+        PlannerStatusT::decode(&bad_bool),
+        Err(DecodeError::BadBool { value: 2, .. })
+    ));
+}
+
+#[test]
+fn encoding_checks_lengths_and_nul() {
+    let mut c = cloud(vec![[1.0, 2.0, 3.0]]);
+    c.n = 2;
+    assert!(matches!(c.encode(), Err(EncodeError::LengthMismatch { .. })));
+    let c = PointCloudT {
+        frame_id: "a\0b".into(),
+        ..cloud(vec![])
+    };
+    assert!(matches!(c.encode(), Err(EncodeError::NulInString { .. })));
+    let mut f = FootholdAnalysisT::default();
+    assert!(f.encode().is_err(), "fixed-size arrays must have their size");
+    f.plane = vec![0.0; 4];
+    f.max_height_m = vec![f64::NAN; 2];
+    f.min_dist_m = vec![0.1; 2];
+    f.foothold_y_m = vec![0.3; 2];
+    f.score = vec![1.0; 2];
+    f.verdict = vec![FootholdAnalysisT::FREE, FootholdAnalysisT::BLOCKED];
+    f.stage_time_s = vec![0.0; 6];
+    f.num_obstacles = 1;
+    f.obstacles = vec![ObstacleT {
+        distance_m: 0.15,
+        on_right: true,
+        ..Default::default()
+    }];
+    let back = FootholdAnalysisT::decode(&f.encode().unwrap()).unwrap();
+    assert_eq!(back.obstacles, f.obstacles);
+    assert!(back.max_height_m[0].is_nan());
+}
+
+proptest! {
+    #[test]
+    fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+        for prefix in [PointCloudT::FINGERPRINT, JointNamesT::FINGERPRINT, HeaderT::FINGERPRINT, FootholdAnalysisT::FINGERPRINT] {
+            let mut b = prefix.to_be_bytes().to_vec();
+            b.extend_from_slice(&bytes);
+            let _ = PointCloudT::decode(&b);
+            let _ = JointNamesT::decode(&b);
+            let _ = FootholdAnalysisT::decode(&b);
+            let _ = JointTrajectoryT::decode(&b);
+        }
+    }
+
+    #[test]
+    fn clouds_round_trip(points in proptest::collection::vec(any::<[f32; 3]>(), 0..50), utime in any::<i64>()) {
+        let c = PointCloudT { utime, ..cloud(points) };
+        let back = PointCloudT::decode(&c.encode().unwrap()).unwrap();
+        // Compare bit patterns: NaN payloads must survive too.
+        let bits = |m: &PointCloudT| m.points.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&back), bits(&c));
+        prop_assert_eq!(back.utime, utime);
+    }
+
+    #[test]
+    fn joint_trajectories_round_trip(n in 0usize..30, names in proptest::collection::vec("[a-z_]{1,12}", 4)) {
+        let t = JointTrajectoryT {
+            utime: 5,
+            num_joints: 4,
+            joint_names: names,
+            n: n as i32,
+            t_s: (0..n).map(|i| i as f64 * 0.01).collect(),
+            q: (0..n).map(|i| vec![i as f64; 4]).collect(),
+            qd: (0..n).map(|i| vec![-(i as f64); 4]).collect(),
+        };
+        prop_assert_eq!(JointTrajectoryT::decode(&t.encode().unwrap()).unwrap(), t);
+    }
+}
