@@ -1,0 +1,481 @@
+//! The udpm wire format as liblcm 1.5.3 sends it, and reassembly.
+//!
+//! Short message (`LC02`): magic, sequence number (u32), channel + NUL, payload — used when
+//! it fits one datagram of [`MAX_DATAGRAM`] bytes. Otherwise fragments (`LC03`): magic,
+//! sequence number, message size (u32), fragment offset (u32), fragment number (u16),
+//! fragment count (u16), then for fragment 0 the channel + NUL, then data. Reassembly
+//! accepts fragments of any size in any order (macOS peers send 1423-byte ones), checks
+//! every offset without overflow, and caps the bytes and partial messages it holds.
+
+use std::collections::BTreeMap;
+
+/// Magic of a short message.
+pub const MAGIC_SHORT: u32 = 0x4c43_3032;
+/// Magic of a fragment.
+pub const MAGIC_FRAGMENT: u32 = 0x4c43_3033;
+/// Largest datagram liblcm sends.
+pub const MAX_DATAGRAM: usize = 65_507;
+const SHORT_HEADER: usize = 8;
+const FRAGMENT_HEADER: usize = 20;
+/// Longest channel name LCM allows.
+pub const MAX_CHANNEL_LEN: usize = 255;
+
+/// A datagram that is not LCM's.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum UdpmError {
+    /// Too short for its header.
+    #[error("datagram of {len} bytes is shorter than its header")]
+    Short {
+        /// Its length.
+        len: usize,
+    },
+    /// Unknown magic.
+    #[error("bad magic {0:#010x}")]
+    BadMagic(u32),
+    /// No NUL after the channel, or the channel is too long or not UTF-8.
+    #[error("bad channel name")]
+    BadChannel,
+    /// Fragment fields contradict each other.
+    #[error("bad fragment: {0}")]
+    BadFragment(&'static str),
+    /// A message too large to send or to reassemble.
+    #[error("message of {0} bytes is too large")]
+    TooLarge(usize),
+}
+
+/// A parsed datagram.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Datagram<'a> {
+    /// A whole message.
+    Short {
+        /// Sequence number.
+        seq: u32,
+        /// Channel.
+        channel: &'a str,
+        /// Message bytes.
+        payload: &'a [u8],
+    },
+    /// One fragment of a message.
+    Fragment {
+        /// Sequence number.
+        seq: u32,
+        /// Size of the whole message's data.
+        msg_size: u32,
+        /// Where this fragment's data goes.
+        offset: u32,
+        /// Fragment number.
+        index: u16,
+        /// Number of fragments.
+        count: u16,
+        /// Channel (fragment 0 only).
+        channel: Option<&'a str>,
+        /// This fragment's data.
+        data: &'a [u8],
+    },
+}
+
+fn u32_at(b: &[u8], i: usize) -> u32 {
+    u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]])
+}
+
+fn channel_at(b: &[u8]) -> Result<(&str, &[u8]), UdpmError> {
+    let nul = b
+        .iter()
+        .take(MAX_CHANNEL_LEN + 1)
+        .position(|&c| c == 0)
+        .ok_or(UdpmError::BadChannel)?;
+    let ch = std::str::from_utf8(&b[..nul]).map_err(|_| UdpmError::BadChannel)?;
+    Ok((ch, &b[nul + 1..]))
+}
+
+/// Parses one datagram.
+pub fn parse(d: &[u8]) -> Result<Datagram<'_>, UdpmError> {
+    if d.len() < SHORT_HEADER {
+        return Err(UdpmError::Short { len: d.len() });
+    }
+    match u32_at(d, 0) {
+        MAGIC_SHORT => {
+            let (channel, payload) = channel_at(&d[SHORT_HEADER..])?;
+            Ok(Datagram::Short {
+                seq: u32_at(d, 4),
+                channel,
+                payload,
+            })
+        }
+        MAGIC_FRAGMENT => {
+            if d.len() < FRAGMENT_HEADER {
+                return Err(UdpmError::Short { len: d.len() });
+            }
+            let (msg_size, offset) = (u32_at(d, 8), u32_at(d, 12));
+            let index = u16::from_be_bytes([d[16], d[17]]);
+            let count = u16::from_be_bytes([d[18], d[19]]);
+            if count == 0 || index >= count {
+                return Err(UdpmError::BadFragment(
+                    "fragment number outside the fragment count",
+                ));
+            }
+            let rest = &d[FRAGMENT_HEADER..];
+            let (channel, data) = if index == 0 {
+                let (c, data) = channel_at(rest)?;
+                (Some(c), data)
+            } else {
+                (None, rest)
+            };
+            let end = u64::from(offset) + data.len() as u64;
+            if end > u64::from(msg_size) {
+                return Err(UdpmError::BadFragment("data beyond the message size"));
+            }
+            Ok(Datagram::Fragment {
+                seq: u32_at(d, 4),
+                msg_size,
+                offset,
+                index,
+                count,
+                channel,
+                data,
+            })
+        }
+        other => Err(UdpmError::BadMagic(other)),
+    }
+}
+
+/// The datagrams liblcm sends for one message.
+pub fn encode(channel: &str, payload: &[u8], seq: u32) -> Result<Vec<Vec<u8>>, UdpmError> {
+    if channel.len() > MAX_CHANNEL_LEN || channel.as_bytes().contains(&0) {
+        return Err(UdpmError::BadChannel);
+    }
+    let short_len = SHORT_HEADER + channel.len() + 1 + payload.len();
+    if short_len <= MAX_DATAGRAM {
+        let mut d = Vec::with_capacity(short_len);
+        d.extend_from_slice(&MAGIC_SHORT.to_be_bytes());
+        d.extend_from_slice(&seq.to_be_bytes());
+        d.extend_from_slice(channel.as_bytes());
+        d.push(0);
+        d.extend_from_slice(payload);
+        return Ok(vec![d]);
+    }
+    let msg_size = u32::try_from(payload.len()).map_err(|_| UdpmError::TooLarge(payload.len()))?;
+    let first = MAX_DATAGRAM - FRAGMENT_HEADER - channel.len() - 1;
+    let rest = MAX_DATAGRAM - FRAGMENT_HEADER;
+    let count = 1 + (payload.len() - first).div_ceil(rest);
+    let count = u16::try_from(count).map_err(|_| UdpmError::TooLarge(payload.len()))?;
+    let mut out = Vec::with_capacity(usize::from(count));
+    let mut offset = 0usize;
+    for index in 0..count {
+        let take = if index == 0 { first } else { rest }.min(payload.len() - offset);
+        let mut d = Vec::with_capacity(FRAGMENT_HEADER + take + channel.len() + 1);
+        d.extend_from_slice(&MAGIC_FRAGMENT.to_be_bytes());
+        d.extend_from_slice(&seq.to_be_bytes());
+        d.extend_from_slice(&msg_size.to_be_bytes());
+        d.extend_from_slice(&(offset as u32).to_be_bytes());
+        d.extend_from_slice(&index.to_be_bytes());
+        d.extend_from_slice(&count.to_be_bytes());
+        if index == 0 {
+            d.extend_from_slice(channel.as_bytes());
+            d.push(0);
+        }
+        d.extend_from_slice(&payload[offset..offset + take]);
+        offset += take;
+        out.push(d);
+    }
+    Ok(out)
+}
+
+/// Limits of a [`Reassembler`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest message accepted (bytes).
+    pub max_message: usize,
+    /// Most messages being reassembled at once; the oldest is dropped beyond it.
+    pub max_partial: usize,
+    /// Most bytes held in partial messages.
+    pub max_buffered: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_message: 64 << 20,
+            max_partial: 16,
+            max_buffered: 256 << 20,
+        }
+    }
+}
+
+struct Partial {
+    channel: Option<String>,
+    data: Vec<u8>,
+    seen: Vec<bool>,
+    received: usize,
+    count: u16,
+    order: u64,
+}
+
+/// Counters of a [`Reassembler`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counters {
+    /// Messages completed.
+    pub completed: u64,
+    /// Partial messages dropped (over a limit, or superseded).
+    pub dropped: u64,
+    /// Fragments that contradicted their message.
+    pub malformed: u64,
+}
+
+/// Reassembles fragmented messages from one sender.
+#[derive(Default)]
+pub struct Reassembler {
+    limits: Limits,
+    partial: BTreeMap<u32, Partial>,
+    buffered: usize,
+    clock: u64,
+    /// What happened so far.
+    pub counters: Counters,
+}
+
+impl Reassembler {
+    /// A reassembler with `limits`.
+    pub fn new(limits: Limits) -> Self {
+        Self {
+            limits,
+            ..Self::default()
+        }
+    }
+
+    fn drop_oldest(&mut self) {
+        if let Some((&seq, _)) = self.partial.iter().min_by_key(|(_, p)| p.order) {
+            if let Some(p) = self.partial.remove(&seq) {
+                self.buffered -= p.data.len();
+            }
+            self.counters.dropped += 1;
+        }
+    }
+
+    /// Feeds one parsed datagram; returns `(channel, payload)` when a message completes.
+    pub fn push(&mut self, d: Datagram<'_>) -> Option<(String, Vec<u8>)> {
+        let (seq, msg_size, offset, index, count, channel, data) = match d {
+            Datagram::Short { channel, payload, .. } => return Some((channel.to_owned(), payload.to_vec())),
+            Datagram::Fragment {
+                seq,
+                msg_size,
+                offset,
+                index,
+                count,
+                channel,
+                data,
+            } => (
+                seq,
+                msg_size as usize,
+                offset as usize,
+                index,
+                count,
+                channel,
+                data,
+            ),
+        };
+        if msg_size > self.limits.max_message {
+            self.counters.dropped += 1;
+            return None;
+        }
+        self.clock += 1;
+        let consistent = self
+            .partial
+            .get(&seq)
+            .is_none_or(|p| p.data.len() == msg_size && p.count == count);
+        if !consistent {
+            // A new message reusing the sequence number: the old one is lost.
+            if let Some(p) = self.partial.remove(&seq) {
+                self.buffered -= p.data.len();
+                self.counters.dropped += 1;
+            }
+        }
+        if !self.partial.contains_key(&seq) {
+            while self.partial.len() >= self.limits.max_partial
+                || (self.buffered + msg_size > self.limits.max_buffered && !self.partial.is_empty())
+            {
+                self.drop_oldest();
+            }
+            if self.buffered + msg_size > self.limits.max_buffered {
+                self.counters.dropped += 1;
+                return None;
+            }
+            self.buffered += msg_size;
+            self.partial.insert(
+                seq,
+                Partial {
+                    channel: None,
+                    data: vec![0; msg_size],
+                    seen: vec![false; usize::from(count)],
+                    received: 0,
+                    count,
+                    order: self.clock,
+                },
+            );
+        }
+        let p = self.partial.get_mut(&seq)?;
+        let end = offset.checked_add(data.len())?;
+        if end > p.data.len() {
+            self.counters.malformed += 1;
+            return None;
+        }
+        if !p.seen[usize::from(index)] {
+            p.seen[usize::from(index)] = true;
+            p.data[offset..end].copy_from_slice(data);
+            p.received += data.len();
+        }
+        if let Some(c) = channel {
+            p.channel = Some(c.to_owned());
+        }
+        if p.received == p.data.len() && p.seen.iter().all(|&s| s) {
+            let done = self.partial.remove(&seq)?;
+            self.buffered -= done.data.len();
+            self.counters.completed += 1;
+            return done.channel.map(|c| (c, done.data));
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn capture() -> Vec<serde_json::Value> {
+        let p = format!(
+            "{}/../../shared/reference/lcm/udpm_capture.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let text = std::fs::read_to_string(p).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v.as_array()
+            .cloned()
+            .or_else(|| v["datagrams"].as_array().cloned())
+            .unwrap_or_default()
+    }
+
+    fn hex(s: &str) -> Vec<u8> {
+        (0..s.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+            .collect()
+    }
+
+    /// The payloads liblcm sent in the capture: a header_t, 65495 and 65496 zero-filled
+    /// bytes, 153600 bytes counting up mod 256, and the self test.
+    #[test]
+    fn our_datagrams_start_like_liblcm_and_have_its_sizes() {
+        let header = hex("c77a89abfd4c5ba6000000000000002a00000007");
+        let counting: Vec<u8> = (0..153_600u32).map(|i| i as u8).collect();
+        let cases: [(&str, Vec<u8>, u32); 5] = [
+            ("JOINT_CMD", header, 0),
+            ("BIG", vec![0; 65_495], 1),
+            ("BIG", vec![0; 65_496], 2),
+            ("BIG", counting, 3),
+            ("LCM_SELF_TEST", b"lcm self test".to_vec(), 4),
+        ];
+        let mut ours = Vec::new();
+        for (ch, payload, seq) in &cases {
+            ours.extend(encode(ch, payload, *seq).unwrap());
+        }
+        let theirs = capture();
+        assert_eq!(ours.len(), theirs.len());
+        for (o, t) in ours.iter().zip(&theirs) {
+            assert_eq!(o.len() as u64, t["dgram_len"].as_u64().unwrap(), "{t}");
+            let first = hex(t["first_bytes"].as_str().unwrap());
+            assert_eq!(&o[..first.len()], first.as_slice(), "{t}");
+        }
+        // And they reassemble into the payloads, in any order.
+        let mut r = Reassembler::default();
+        let mut got = Vec::new();
+        for d in ours.iter().rev() {
+            if let Some(m) = r.push(parse(d).unwrap()) {
+                got.push(m);
+            }
+        }
+        got.reverse();
+        assert_eq!(got.len(), 5);
+        for ((ch, payload, _), (gch, gpayload)) in cases.iter().zip(&got) {
+            assert_eq!((ch, payload), (&gch.as_str(), gpayload));
+        }
+    }
+
+    #[test]
+    fn overflowing_offsets_and_contradictions_are_rejected() {
+        let mut d = encode("C", &vec![7; 70_000], 9).unwrap().remove(1);
+        d[12..16].copy_from_slice(&u32::MAX.to_be_bytes());
+        assert!(matches!(parse(&d), Err(UdpmError::BadFragment(_))));
+        let mut e = encode("C", &vec![7; 70_000], 9).unwrap().remove(1);
+        e[16..18].copy_from_slice(&5u16.to_be_bytes());
+        assert!(matches!(parse(&e), Err(UdpmError::BadFragment(_))));
+        assert!(matches!(parse(b"LC02\0\0\0\0abc"), Err(UdpmError::BadChannel)));
+        assert!(matches!(parse(b"XXXX\0\0\0\0"), Err(UdpmError::BadMagic(_))));
+    }
+
+    #[test]
+    fn limits_drop_the_oldest_partial() {
+        let mut r = Reassembler::new(Limits {
+            max_message: 1 << 20,
+            max_partial: 2,
+            max_buffered: 1 << 20,
+        });
+        let msgs: Vec<Vec<Vec<u8>>> = (0..3)
+            .map(|s| encode("C", &vec![s as u8; 70_000], s).unwrap())
+            .collect();
+        for m in &msgs {
+            assert!(r.push(parse(&m[0]).unwrap()).is_none());
+        }
+        assert_eq!(r.counters.dropped, 1);
+        assert!(
+            r.push(parse(&msgs[0][1]).unwrap()).is_none(),
+            "message 0 was dropped"
+        );
+        assert_eq!(
+            r.push(parse(&msgs[2][1]).unwrap()).map(|m| m.1.len()),
+            Some(70_000)
+        );
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Fragments of any size (like macOS's 1423-byte ones) in any order reassemble.
+        #[test]
+        fn any_fragment_size_in_any_order(len in 1usize..20_000, frag in 1usize..5_000, seed in any::<u64>()) {
+            let payload: Vec<u8> = (0..len).map(|i| (i * 31) as u8).collect();
+            let count = len.div_ceil(frag);
+            let mut datagrams: Vec<Vec<u8>> = (0..count).map(|i| {
+                let (a, b) = (i * frag, ((i + 1) * frag).min(len));
+                let mut d = MAGIC_FRAGMENT.to_be_bytes().to_vec();
+                d.extend_from_slice(&7u32.to_be_bytes());
+                d.extend_from_slice(&(len as u32).to_be_bytes());
+                d.extend_from_slice(&(a as u32).to_be_bytes());
+                d.extend_from_slice(&(i as u16).to_be_bytes());
+                d.extend_from_slice(&(count as u16).to_be_bytes());
+                if i == 0 { d.extend_from_slice(b"CH\0"); }
+                d.extend_from_slice(&payload[a..b]);
+                d
+            }).collect();
+            // Deterministic shuffle.
+            let mut s = seed | 1;
+            for i in (1..datagrams.len()).rev() {
+                s ^= s << 13; s ^= s >> 7; s ^= s << 17;
+                datagrams.swap(i, (s % (i as u64 + 1)) as usize);
+            }
+            let mut r = Reassembler::default();
+            let mut out = None;
+            for d in &datagrams {
+                if let Some(m) = r.push(parse(d).unwrap()) { out = Some(m); }
+            }
+            prop_assert_eq!(out, Some(("CH".to_owned(), payload)));
+        }
+
+        #[test]
+        fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..100), magic in prop_oneof![Just(MAGIC_SHORT), Just(MAGIC_FRAGMENT)]) {
+            let mut d = magic.to_be_bytes().to_vec();
+            d.extend_from_slice(&bytes);
+            let mut r = Reassembler::default();
+            if let Ok(p) = parse(&d) { let _ = r.push(p); }
+        }
+    }
+}
