@@ -6,4 +6,5 @@
 //! fragment reassembly ([`udpm`]), without sockets.
 
 pub mod eventlog;
+pub mod socket;
 pub mod udpm;
