@@ -93,18 +93,25 @@ pub fn run(
     );
     let t0 = Instant::now();
     let analysis = analyze(cloud, &config.exo, &config.perception)?;
-    let mut out = plan_step(analysis, gait, config, planner)?;
-    out.timings.total_s = t0.elapsed().as_secs_f64();
-    Ok(out)
+    let (step, mut timings) = plan_step(&analysis, gait, config, planner)?;
+    timings.total_s = t0.elapsed().as_secs_f64();
+    Ok(PipelineOutput {
+        analysis,
+        gait: *gait,
+        step,
+        timings,
+    })
 }
 
-/// The stages after perception: swing problem, plan, IK, leg referee.
+/// The stages after perception: swing problem, plan, IK, leg referee. Borrows the
+/// analysis, so a study can plan one analysis with several backends without copying it;
+/// `total_s` of the timings covers only these stages.
 pub fn plan_step(
-    analysis: FootholdAnalysis,
+    analysis: &FootholdAnalysis,
     gait: &GaitState,
     config: &Config,
     planner: &dyn SwingPlanner,
-) -> anyhow::Result<PipelineOutput> {
+) -> anyhow::Result<(Step, PipelineTimings)> {
     let t0 = Instant::now();
     let track = &analysis.tracks[usize::from(gait.swing == Side::Right)];
     let mut timings = PipelineTimings::default();
@@ -164,11 +171,6 @@ pub fn plan_step(
             step
         }
     };
-    timings.total_s = t0.elapsed().as_secs_f64() + analysis.timings.total_s;
-    Ok(PipelineOutput {
-        analysis,
-        gait: *gait,
-        step,
-        timings,
-    })
+    timings.total_s = t0.elapsed().as_secs_f64();
+    Ok((step, timings))
 }

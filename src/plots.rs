@@ -4,12 +4,36 @@
 use std::path::Path;
 
 use anyhow::{Context, anyhow};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::pipeline::{PipelineOutput, Step};
 
-fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+/// A plotters error as an anyhow error.
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e}")
+}
+
+/// The chart in cm or any other f64 units, as every picture of exoplan draws it.
+pub(crate) type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws the legend at `position` and writes the picture to `path`.
+pub(crate) fn finish<'a>(
+    chart: &mut Chart<'a, 'a>,
+    root: &DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    position: SeriesLabelPosition,
+    path: &Path,
+) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present()
+        .map_err(err)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 const CM: f64 = 100.0;
@@ -111,16 +135,7 @@ pub fn sagittal(out: &PipelineOutput, path: &Path) -> anyhow::Result<()> {
             }
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
-    root.present()
-        .map_err(err)
-        .with_context(|| format!("writing {}", path.display()))
+    finish(&mut chart, &root, SeriesLabelPosition::UpperRight, path)
 }
 
 /// `tracks.svg`: floor points shaded by score, obstacle points, the chosen footholds.
@@ -208,14 +223,5 @@ pub fn tracks(
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], green.stroke_width(2)));
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
-    root.present()
-        .map_err(err)
-        .with_context(|| format!("writing {}", path.display()))
+    finish(&mut chart, &root, SeriesLabelPosition::UpperRight, path)
 }

@@ -107,8 +107,8 @@ fn evaluate(
         .iter()
         .map(|b| {
             let planner = registry::build(b, &config.planner)?;
-            let out = plan_step(analysis.clone(), &gait, config, planner.as_ref())?;
-            Ok(match &out.step {
+            let (step, _) = plan_step(&analysis, &gait, config, planner.as_ref())?;
+            Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, crate::report::verdict(*verdict)),
                 Step::Infeasible { .. } => Row::empty(name, b, "infeasible"),
                 Step::Planned {

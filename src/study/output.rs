@@ -3,8 +3,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, anyhow};
 use plotters::prelude::*;
+
+use crate::plots::{err, finish};
 
 use super::Row;
 
@@ -161,10 +162,6 @@ fn statuses(rows: &[Row], backends: &[String]) -> String {
         .join("; ")
 }
 
-fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow!("plotting: {e}")
-}
-
 const PALETTE: [RGBColor; 4] = [
     RGBColor(220, 60, 50),
     RGBColor(40, 110, 220),
@@ -224,16 +221,7 @@ pub fn ecdf(
             .label(format!("{b} ({} planned)", v.len()))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.9))
-        .draw()
-        .map_err(err)?;
-    root.present()
-        .map_err(err)
-        .with_context(|| format!("writing {}", path.display()))
+    finish(&mut chart, &root, SeriesLabelPosition::LowerRight, path)
 }
 
 /// The sagittal view of the scenario where the backends' peaks differ most.
@@ -324,16 +312,7 @@ pub fn most_different(rows: &[Row], backends: &[String], path: &Path) -> anyhow:
             ))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.9))
-        .draw()
-        .map_err(err)?;
-    root.present()
-        .map_err(err)
-        .with_context(|| format!("writing {}", path.display()))?;
+    finish(&mut chart, &root, SeriesLabelPosition::UpperRight, path)?;
     Ok(Some(name.to_owned()))
 }
 
