@@ -2,9 +2,21 @@
 //! with liblcm's URLs and wire format. It moves bytes; the message types live in
 //! `lcm-types`.
 //!
-//! So far: the event-log format ([`eventlog`]) and the udpm datagram format with its
-//! fragment reassembly ([`udpm`]), without sockets.
+//! - [`Lcm`] is the handle a process opens on a URL ([`url`]): publish bytes or typed
+//!   messages, subscribe to channel patterns with bounded, drop-oldest queues ([`queue`]).
+//! - [`udpm`] is the datagram format with its bounded, overflow-safe reassembly;
+//!   [`socket`] puts it on multicast sockets.
+//! - [`eventlog`] reads and writes the event logs of lcm-logger and lcm-logplayer.
 
 pub mod eventlog;
+mod lcm;
+#[cfg(feature = "official-lcm")]
+pub mod official;
+pub mod queue;
 pub mod socket;
 pub mod udpm;
+pub mod url;
+
+pub use lcm::{Lcm, Stats, TransportError, now_utime};
+pub use queue::{Doorbell, Overflow, Received, SubscribeOptions, Subscription};
+pub use url::{Url, UrlError};

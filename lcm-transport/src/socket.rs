@@ -1,76 +1,14 @@
 //! The udpm provider over real sockets: multicast publish, and a receive loop that
 //! parses, reassembles and hands complete messages to the caller.
 
+use std::collections::HashMap;
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, UdpSocket};
 use std::time::Duration;
 
 use socket2::{Domain, Protocol, Socket, Type};
 
-use crate::udpm::{self, Reassembler};
-
-/// A parsed `udpm://` URL.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct UdpmUrl {
-    /// Multicast group.
-    pub group: Ipv4Addr,
-    /// Port.
-    pub port: u16,
-    /// Multicast TTL (0: this host only).
-    pub ttl: u32,
-    /// Receive buffer size, when asked for.
-    pub recv_buf_size: Option<usize>,
-}
-
-/// A URL liblcm would not accept.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("bad LCM URL `{url}`: {reason}")]
-pub struct UrlError {
-    /// The URL.
-    pub url: String,
-    /// What is wrong.
-    pub reason: String,
-}
-
-impl UdpmUrl {
-    /// liblcm's default, `udpm://239.255.76.67:7667?ttl=0`.
-    pub const DEFAULT: UdpmUrl = UdpmUrl {
-        group: Ipv4Addr::new(239, 255, 76, 67),
-        port: 7667,
-        ttl: 0,
-        recv_buf_size: None,
-    };
-
-    /// Parses `udpm://GROUP:PORT?ttl=N&recv_buf_size=N` (both options optional).
-    pub fn parse(url: &str) -> Result<Self, UrlError> {
-        let err = |reason: &str| UrlError {
-            url: url.to_owned(),
-            reason: reason.to_owned(),
-        };
-        let rest = url
-            .strip_prefix("udpm://")
-            .ok_or_else(|| err("not a udpm:// URL"))?;
-        let (addr, query) = rest.split_once('?').unwrap_or((rest, ""));
-        let mut out = Self::DEFAULT;
-        if !addr.is_empty() {
-            let (g, p) = addr.split_once(':').unwrap_or((addr, "7667"));
-            out.group = g.parse().map_err(|_| err("the group is not an IPv4 address"))?;
-            out.port = p.parse().map_err(|_| err("the port is not a number"))?;
-            if !out.group.is_multicast() {
-                return Err(err("the group is not a multicast address"));
-            }
-        }
-        for kv in query.split('&').filter(|s| !s.is_empty()) {
-            match kv.split_once('=') {
-                Some(("ttl", v)) => out.ttl = v.parse().map_err(|_| err("ttl is not a number"))?,
-                Some(("recv_buf_size", v)) => {
-                    out.recv_buf_size = Some(v.parse().map_err(|_| err("recv_buf_size is not a number"))?)
-                }
-                _ => return Err(err(&format!("unknown option `{kv}`"))),
-            }
-        }
-        Ok(out)
-    }
-}
+use crate::udpm::{self, Limits, Reassembler};
+use crate::url::UdpmUrl;
 
 /// A publisher to a udpm group.
 pub struct Publisher {
@@ -105,18 +43,47 @@ impl Publisher {
     }
 }
 
-/// A receiver on a udpm group.
+/// Senders whose partial messages are tracked at once; the least recently heard is
+/// forgotten beyond it.
+const MAX_SENDERS: usize = 64;
+
+/// What a [`Receiver`] has seen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReceiverCounters {
+    /// Datagrams read from the socket.
+    pub datagrams: u64,
+    /// Datagrams that were not LCM's (bad magic, header, channel).
+    pub malformed: u64,
+    /// Fragments that contradicted their message.
+    pub bad_fragments: u64,
+    /// Partial messages dropped (over a limit, superseded, or their sender forgotten).
+    pub dropped: u64,
+    /// Whole messages delivered.
+    pub messages: u64,
+}
+
+/// A receiver on a udpm group: one [`Reassembler`] per sender, as fragments of two
+/// senders may share a sequence number.
 pub struct Receiver {
     socket: UdpSocket,
-    reassembler: Reassembler,
+    limits: Limits,
+    senders: HashMap<SocketAddr, (Reassembler, u64)>,
+    clock: u64,
+    retired: ReceiverCounters,
     buf: Vec<u8>,
-    /// Datagrams that were not LCM's.
-    pub malformed: u64,
+    datagrams: u64,
+    malformed: u64,
+    messages: u64,
 }
 
 impl Receiver {
     /// Joins the group (shared port, as liblcm binds it).
     pub fn new(url: &UdpmUrl) -> std::io::Result<Self> {
+        Self::with_limits(url, Limits::default())
+    }
+
+    /// Joins the group with reassembly `limits` per sender.
+    pub fn with_limits(url: &UdpmUrl, limits: Limits) -> std::io::Result<Self> {
         let s = Socket::new(Domain::IPV4, Type::DGRAM, Some(Protocol::UDP))?;
         s.set_reuse_address(true)?;
         s.set_reuse_port(true)?;
@@ -127,10 +94,52 @@ impl Receiver {
         s.join_multicast_v4(&url.group, &Ipv4Addr::UNSPECIFIED)?;
         Ok(Self {
             socket: s.into(),
-            reassembler: Reassembler::default(),
+            limits,
+            senders: HashMap::new(),
+            clock: 0,
+            retired: ReceiverCounters::default(),
             buf: vec![0; 65_536],
+            datagrams: 0,
             malformed: 0,
+            messages: 0,
         })
+    }
+
+    /// The receive buffer the kernel granted (bytes).
+    pub fn recv_buffer_size(&self) -> std::io::Result<usize> {
+        socket2::SockRef::from(&self.socket).recv_buffer_size()
+    }
+
+    /// Counts so far.
+    pub fn counters(&self) -> ReceiverCounters {
+        let mut c = self.retired;
+        for (r, _) in self.senders.values() {
+            c.bad_fragments += r.counters.malformed;
+            c.dropped += r.counters.dropped;
+        }
+        c.datagrams = self.datagrams;
+        c.malformed = self.malformed;
+        c.messages = self.messages;
+        c
+    }
+
+    fn reassembler(&mut self, from: SocketAddr) -> &mut Reassembler {
+        self.clock += 1;
+        if !self.senders.contains_key(&from) && self.senders.len() >= MAX_SENDERS {
+            let oldest = self.senders.iter().min_by_key(|(_, (_, t))| *t).map(|(a, _)| *a);
+            if let Some((r, _)) = oldest.and_then(|a| self.senders.remove(&a)) {
+                self.retired.bad_fragments += r.counters.malformed;
+                self.retired.dropped += r.counters.dropped + r.pending() as u64;
+            }
+        }
+        let clock = self.clock;
+        let limits = self.limits;
+        let entry = self
+            .senders
+            .entry(from)
+            .or_insert_with(|| (Reassembler::new(limits), clock));
+        entry.1 = clock;
+        &mut entry.0
     }
 
     /// The next complete message within `timeout`, `None` when the time runs out.
@@ -142,8 +151,8 @@ impl Receiver {
                 return Ok(None);
             }
             self.socket.set_read_timeout(Some(left))?;
-            let n = match self.socket.recv(&mut self.buf) {
-                Ok(n) => n,
+            let (n, from) = match self.socket.recv_from(&mut self.buf) {
+                Ok(r) => r,
                 Err(e)
                     if matches!(
                         e.kind(),
@@ -154,37 +163,22 @@ impl Receiver {
                 }
                 Err(e) => return Err(e),
             };
-            match udpm::parse(&self.buf[..n]) {
-                Ok(d) => {
-                    if let Some(m) = self.reassembler.push(d) {
-                        return Ok(Some(m));
-                    }
+            self.datagrams += 1;
+            // The buffer is taken out so a parsed datagram can borrow it while the
+            // reassembler (also in self) is borrowed mutably.
+            let buf = std::mem::take(&mut self.buf);
+            let done = match udpm::parse(&buf[..n]) {
+                Ok(d) => self.reassembler(from).push(d),
+                Err(_) => {
+                    self.malformed += 1;
+                    None
                 }
-                Err(_) => self.malformed += 1,
+            };
+            self.buf = buf;
+            if let Some(m) = done {
+                self.messages += 1;
+                return Ok(Some(m));
             }
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn urls_as_liblcm_reads_them() {
-        assert_eq!(UdpmUrl::parse("udpm://").unwrap(), UdpmUrl::DEFAULT);
-        let u = UdpmUrl::parse("udpm://239.255.1.2:7000?ttl=1&recv_buf_size=2097152").unwrap();
-        assert_eq!(
-            (u.group, u.port, u.ttl, u.recv_buf_size),
-            (Ipv4Addr::new(239, 255, 1, 2), 7000, 1, Some(2_097_152))
-        );
-        for bad in [
-            "udp://x",
-            "udpm://10.0.0.1:7667",
-            "udpm://239.255.76.67:x",
-            "udpm://239.255.76.67:7667?tll=1",
-        ] {
-            assert!(UdpmUrl::parse(bad).is_err(), "{bad}");
         }
     }
 }

@@ -243,6 +243,11 @@ impl Reassembler {
         }
     }
 
+    /// Messages being reassembled now.
+    pub fn pending(&self) -> usize {
+        self.partial.len()
+    }
+
     fn drop_oldest(&mut self) {
         if let Some((&seq, _)) = self.partial.iter().min_by_key(|(_, p)| p.order) {
             if let Some(p) = self.partial.remove(&seq) {

@@ -295,8 +295,11 @@ pub fn generate(structs: &[Struct]) -> String {
         out += &format!("pub struct {ident} {{\n");
         for m in &s.members {
             let mut ty = rust_scalar(&m.ty);
-            for _ in &m.dims {
-                ty = format!("Vec<{ty}>");
+            for d in m.dims.iter().rev() {
+                ty = match fixed_len(d) {
+                    Some(n) => format!("[{ty}; {n}]"),
+                    None => format!("Vec<{ty}>"),
+                };
             }
             out += &format!(
                 "    /// `{} {}{}`.\n",
@@ -347,6 +350,18 @@ pub fn generate(structs: &[Struct]) -> String {
     out
 }
 
+/// Constant dimensions up to this length become Rust arrays (`[f32; 3]`), as lcm-gen's
+/// C and C++ make them fixed arrays; longer ones stay `Vec` (arrays beyond 32 have no
+/// `Default`).
+const MAX_FIXED: usize = 32;
+
+fn fixed_len(d: &Dim) -> Option<usize> {
+    match d {
+        Dim::Const(n) => n.parse().ok().filter(|&n| n <= MAX_FIXED),
+        Dim::Var(_) => None,
+    }
+}
+
 fn size_expr(d: &Dim) -> String {
     match d {
         Dim::Const(n) => format!("{n}i64"),
@@ -360,10 +375,12 @@ fn encode_member(s: &Struct, m: &Member) -> String {
     let mut var = format!("self.{}", rust_ident(&m.name));
     let mut indent = "        ".to_owned();
     for (k, d) in m.dims.iter().enumerate() {
-        code += &format!(
-            "{indent}crate::codec::check_len(\"{field}\", {var}.len(), {})?;\n",
-            size_expr(d)
-        );
+        if fixed_len(d).is_none() {
+            code += &format!(
+                "{indent}crate::codec::check_len(\"{field}\", {var}.len(), {})?;\n",
+                size_expr(d)
+            );
+        }
         let item = format!("e{k}");
         let iter = if k == 0 { format!("&{var}") } else { var.clone() };
         code += &format!("{indent}for {item} in {iter} {{\n");
@@ -416,10 +433,21 @@ fn decode_member(m: &Member) -> String {
             Dim::Const(n) => format!("{n}i64"),
             Dim::Var(v) => format!("i64::from({})", rust_ident(v)),
         };
-        expr = format!(
-            "{{ let n = r.count(\"{field}\", {n}, {min})?; let mut v = Vec::with_capacity(n); for _ in 0..n {{ v.push({expr}); }} v }}"
-        );
-        min = 1;
+        expr = match fixed_len(d) {
+            Some(len) => {
+                min *= len.max(1);
+                format!(
+                    "{{ let mut a: [_; {len}] = Default::default(); for x in a.iter_mut() {{ *x = {expr}; }} a }}"
+                )
+            }
+            None => {
+                let e = format!(
+                    "{{ let n = r.count(\"{field}\", {n}, {min})?; let mut v = Vec::with_capacity(n); for _ in 0..n {{ v.push({expr}); }} v }}"
+                );
+                min = 1;
+                e
+            }
+        };
     }
     format!("        let {id} = {expr};\n")
 }

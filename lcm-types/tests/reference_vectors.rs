@@ -48,7 +48,7 @@ fn header_t() {
 fn point_cloud_t() {
     let m: PointCloudT = check("point_cloud_t");
     assert_eq!(m.frame_id, "depth");
-    assert_eq!(m.points, vec![vec![1.0, 2.0, 3.0], vec![-0.5, 0.25, 0.001]]);
+    assert_eq!(m.points, vec![[1.0, 2.0, 3.0], [-0.5, 0.25, 0.001]]);
     assert!(m.is_dense);
 }
 

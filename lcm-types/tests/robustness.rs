@@ -12,7 +12,7 @@ fn cloud(points: Vec<[f32; 3]>) -> PointCloudT {
         utime: 1,
         frame_id: "camera".into(),
         n: points.len() as i32,
-        points: points.into_iter().map(|p| p.to_vec()).collect(),
+        points,
     }
 }
 
@@ -94,21 +94,20 @@ fn encoding_checks_lengths_and_nul() {
         ..cloud(vec![])
     };
     assert!(matches!(c.encode(), Err(EncodeError::NulInString { .. })));
-    let mut f = FootholdAnalysisT::default();
-    assert!(f.encode().is_err(), "fixed-size arrays must have their size");
-    f.plane = vec![0.0; 4];
-    f.max_height_m = vec![f64::NAN; 2];
-    f.min_dist_m = vec![0.1; 2];
-    f.foothold_y_m = vec![0.3; 2];
-    f.score = vec![1.0; 2];
-    f.verdict = vec![FootholdAnalysisT::FREE, FootholdAnalysisT::BLOCKED];
-    f.stage_time_s = vec![0.0; 6];
-    f.num_obstacles = 1;
-    f.obstacles = vec![ObstacleT {
-        distance_m: 0.15,
-        on_right: true,
+    let f = FootholdAnalysisT {
+        max_height_m: [f64::NAN; 2],
+        min_dist_m: [0.1; 2],
+        foothold_y_m: [0.3; 2],
+        score: [1.0; 2],
+        verdict: [FootholdAnalysisT::FREE, FootholdAnalysisT::BLOCKED],
+        num_obstacles: 1,
+        obstacles: vec![ObstacleT {
+            distance_m: 0.15,
+            on_right: true,
+            ..Default::default()
+        }],
         ..Default::default()
-    }];
+    };
     let back = FootholdAnalysisT::decode(&f.encode().unwrap()).unwrap();
     assert_eq!(back.obstacles, f.obstacles);
     assert!(back.max_height_m[0].is_nan());
@@ -145,8 +144,8 @@ proptest! {
             joint_names: names,
             n: n as i32,
             t_s: (0..n).map(|i| i as f64 * 0.01).collect(),
-            q: (0..n).map(|i| vec![i as f64; 4]).collect(),
-            qd: (0..n).map(|i| vec![-(i as f64); 4]).collect(),
+            q: (0..n).map(|i| [i as f64; 4]).collect(),
+            qd: (0..n).map(|i| [-(i as f64); 4]).collect(),
         };
         prop_assert_eq!(JointTrajectoryT::decode(&t.encode().unwrap()).unwrap(), t);
     }

@@ -1,0 +1,532 @@
+//! [`Lcm`], the handle a process uses: open a URL, publish bytes or typed messages,
+//! subscribe to channel patterns with bounded queues.
+//!
+//! Delivery runs on a background thread per handle (udpm: the socket reader; file: the
+//! playback); subscribers take messages from their own queue, so a slow consumer never
+//! blocks the network or other subscribers. As with liblcm, a udpm handle receives its own
+//! publications (multicast loopback), and a channel pattern is a regular expression that
+//! must match the whole channel name.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, Weak};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use lcm_types::{EncodeError, Message};
+use regex::Regex;
+
+use crate::eventlog::{self, Event, LogError};
+use crate::queue::{Queue, Received, SubscribeOptions, Subscription};
+use crate::socket::{Publisher, Receiver, ReceiverCounters};
+use crate::udpm::UdpmError;
+use crate::url::{FileMode, FileUrl, Url, UrlError};
+
+/// What went wrong opening, publishing or subscribing.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TransportError {
+    /// The URL.
+    #[error(transparent)]
+    Url(#[from] UrlError),
+    /// A socket or file operation.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A channel pattern that is not a regular expression.
+    #[error("channel pattern `{pattern}` is not a regular expression: {reason}")]
+    Pattern {
+        /// The pattern.
+        pattern: String,
+        /// Why.
+        reason: String,
+    },
+    /// The message could not be encoded.
+    #[error(transparent)]
+    Encode(#[from] EncodeError),
+    /// The message cannot be sent over udpm (channel or size).
+    #[error(transparent)]
+    Udpm(#[from] UdpmError),
+    /// A log to play back is malformed.
+    #[error("log {path}: {source}")]
+    Log {
+        /// The log.
+        path: PathBuf,
+        /// What is wrong.
+        source: LogError,
+    },
+    /// Publishing on a handle that plays a log back.
+    #[error("cannot publish on `{0}`: it is opened for playback (mode=r)")]
+    ReadOnly(String),
+}
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> TransportError {
+    let what = what.into();
+    move |source| TransportError::Io { what, source }
+}
+
+/// Microseconds since the Unix epoch, now.
+pub fn now_utime() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| i64::try_from(d.as_micros()).unwrap_or(i64::MAX))
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Transport-level counts of a handle.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// udpm reception (zero for other providers).
+    pub udpm: ReceiverCounters,
+    /// Messages handed to the subscriptions (each message once, however many matched).
+    pub dispatched: u64,
+    /// Socket errors the receive thread survived.
+    pub io_errors: u64,
+    /// The last of them.
+    pub last_io_error: Option<String>,
+}
+
+struct Sub {
+    regex: Regex,
+    queue: Weak<Queue>,
+}
+
+#[derive(Default)]
+struct Core {
+    subs: Mutex<Vec<Sub>>,
+    stop: AtomicBool,
+    stats: Mutex<Stats>,
+    dispatched: AtomicU64,
+    playback_done: AtomicBool,
+}
+
+impl Core {
+    fn dispatch(&self, channel: String, data: Arc<[u8]>, recv_utime: i64) {
+        self.dispatched.fetch_add(1, Ordering::Relaxed);
+        let mut subs = lock(&self.subs);
+        subs.retain(|s| s.queue.strong_count() > 0);
+        for s in subs.iter() {
+            if let Some(q) = s.queue.upgrade()
+                && s.regex.is_match(&channel)
+            {
+                q.push(Received {
+                    channel: channel.clone(),
+                    data: Arc::clone(&data),
+                    recv_utime,
+                });
+            }
+        }
+    }
+
+    fn close_all(&self) {
+        for s in lock(&self.subs).iter() {
+            if let Some(q) = s.queue.upgrade() {
+                q.close();
+            }
+        }
+    }
+}
+
+enum Provider {
+    Udpm(Mutex<Publisher>),
+    Memq,
+    Write(Mutex<(File, i64)>),
+    Read(Mutex<Option<(FileUrl, Vec<Event>)>>),
+}
+
+/// An LCM handle on one URL.
+pub struct Lcm {
+    url: String,
+    core: Arc<Core>,
+    provider: Provider,
+    threads: Mutex<Vec<JoinHandle<()>>>,
+}
+
+impl Lcm {
+    /// Opens the URL in `LCM_DEFAULT_URL`, or liblcm's default.
+    pub fn from_env() -> Result<Self, TransportError> {
+        let url = match std::env::var(crate::url::ENV_VAR) {
+            Ok(s) if !s.trim().is_empty() => s,
+            _ => crate::url::DEFAULT_URL.to_owned(),
+        };
+        Self::new(&url)
+    }
+
+    /// Opens `url` (see [`crate::url`]). A udpm handle starts receiving at once; a log
+    /// opened for reading is checked whole now and played by [`Lcm::start`].
+    pub fn new(url: &str) -> Result<Self, TransportError> {
+        let core = Arc::new(Core::default());
+        let mut threads = Vec::new();
+        let provider = match Url::parse(url)? {
+            Url::Udpm(u) => {
+                let publisher = Publisher::new(&u).map_err(io(format!("opening a udpm sender for {url}")))?;
+                let receiver =
+                    Receiver::new(&u).map_err(io(format!("joining {}:{} for {url}", u.group, u.port)))?;
+                let c = Arc::clone(&core);
+                threads.push(
+                    std::thread::Builder::new()
+                        .name("lcm-udpm-recv".into())
+                        .spawn(move || udpm_loop(receiver, &c))
+                        .map_err(io("starting the udpm receive thread"))?,
+                );
+                Provider::Udpm(Mutex::new(publisher))
+            }
+            Url::Memq => Provider::Memq,
+            Url::File(f) => match f.mode {
+                FileMode::Write | FileMode::Append => {
+                    let file = std::fs::OpenOptions::new()
+                        .create(true)
+                        .write(true)
+                        .append(f.mode == FileMode::Append)
+                        .truncate(f.mode == FileMode::Write)
+                        .open(&f.path)
+                        .map_err(io(format!("opening log {} for writing", f.path.display())))?;
+                    let next = if f.mode == FileMode::Append {
+                        next_event_number(&f.path)?
+                    } else {
+                        0
+                    };
+                    Provider::Write(Mutex::new((file, next)))
+                }
+                FileMode::Read => {
+                    let bytes =
+                        std::fs::read(&f.path).map_err(io(format!("reading log {}", f.path.display())))?;
+                    let events = eventlog::parse(&bytes).map_err(|source| TransportError::Log {
+                        path: f.path.clone(),
+                        source,
+                    })?;
+                    Provider::Read(Mutex::new(Some((f, events))))
+                }
+            },
+        };
+        Ok(Self {
+            url: url.to_owned(),
+            core,
+            provider,
+            threads: Mutex::new(threads),
+        })
+    }
+
+    /// The URL this handle was opened with.
+    pub fn url(&self) -> &str {
+        &self.url
+    }
+
+    /// Starts delivery where it waits for subscribers: plays a log opened with `mode=r`
+    /// (once; its subscriptions are closed at the end of the log). A no-op otherwise.
+    pub fn start(&self) -> Result<(), TransportError> {
+        let Provider::Read(pending) = &self.provider else {
+            return Ok(());
+        };
+        let Some((f, events)) = lock(pending).take() else {
+            return Ok(());
+        };
+        let c = Arc::clone(&self.core);
+        let t = std::thread::Builder::new()
+            .name("lcm-file-play".into())
+            .spawn(move || play(&f, events, &c))
+            .map_err(io("starting log playback"))?;
+        lock(&self.threads).push(t);
+        Ok(())
+    }
+
+    /// Whether a log played by [`Lcm::start`] has been delivered to its end.
+    pub fn playback_done(&self) -> bool {
+        self.core.playback_done.load(Ordering::Acquire)
+    }
+
+    /// Subscribes to every channel matching `pattern` (a whole-name regular expression).
+    pub fn subscribe(&self, pattern: &str, opts: SubscribeOptions) -> Result<Subscription, TransportError> {
+        let regex = Regex::new(&format!("^(?:{pattern})$")).map_err(|e| TransportError::Pattern {
+            pattern: pattern.to_owned(),
+            reason: e.to_string(),
+        })?;
+        let queue = Arc::new(Queue::new(opts));
+        lock(&self.core.subs).push(Sub {
+            regex,
+            queue: Arc::downgrade(&queue),
+        });
+        Ok(Subscription {
+            queue,
+            pattern: pattern.to_owned(),
+        })
+    }
+
+    /// Publishes `data` on `channel`.
+    pub fn publish(&self, channel: &str, data: &[u8]) -> Result<(), TransportError> {
+        if channel.is_empty() || channel.len() > crate::udpm::MAX_CHANNEL_LEN || channel.contains('\0') {
+            return Err(UdpmError::BadChannel.into());
+        }
+        match &self.provider {
+            Provider::Udpm(p) => lock(p)
+                .publish(channel, data)
+                .map_err(io(format!("publishing on {channel}"))),
+            Provider::Memq => {
+                self.core
+                    .dispatch(channel.to_owned(), Arc::from(data), now_utime());
+                Ok(())
+            }
+            Provider::Write(w) => {
+                let mut g = lock(w);
+                let event = Event {
+                    event_number: g.1,
+                    timestamp_us: now_utime(),
+                    channel: channel.to_owned(),
+                    data: data.to_vec(),
+                };
+                let mut bytes = Vec::with_capacity(eventlog::HEADER_LEN + channel.len() + data.len());
+                eventlog::write(&event, &mut bytes).map_err(|source| TransportError::Log {
+                    path: PathBuf::from(&self.url),
+                    source,
+                })?;
+                g.0.write_all(&bytes)
+                    .map_err(io(format!("writing {}", self.url)))?;
+                g.0.flush().map_err(io(format!("flushing {}", self.url)))?;
+                g.1 += 1;
+                Ok(())
+            }
+            Provider::Read(_) => Err(TransportError::ReadOnly(self.url.clone())),
+        }
+    }
+
+    /// Encodes `msg` and publishes it on `channel`.
+    pub fn publish_message<M: Message>(&self, channel: &str, msg: &M) -> Result<(), TransportError> {
+        self.publish(channel, &msg.encode()?)
+    }
+
+    /// Transport counts so far.
+    pub fn stats(&self) -> Stats {
+        let mut s = lock(&self.core.stats).clone();
+        s.dispatched = self.core.dispatched.load(Ordering::Relaxed);
+        s
+    }
+}
+
+impl Drop for Lcm {
+    fn drop(&mut self) {
+        self.core.stop.store(true, Ordering::Release);
+        for t in lock(&self.threads).drain(..) {
+            let _ = t.join();
+        }
+        self.core.close_all();
+    }
+}
+
+fn udpm_loop(mut receiver: Receiver, core: &Core) {
+    // The read timeout bounds how long a dropped handle waits for this thread.
+    let tick = Duration::from_millis(50);
+    while !core.stop.load(Ordering::Acquire) {
+        let got = receiver.recv(tick);
+        let mut stats = lock(&core.stats);
+        stats.udpm = receiver.counters();
+        match got {
+            Ok(Some((channel, data))) => {
+                drop(stats);
+                core.dispatch(channel, Arc::from(data), now_utime());
+            }
+            Ok(None) => {}
+            Err(e) => {
+                // Never let a socket error end reception; count it, say what it was, and
+                // back off so a persistent error does not spin.
+                stats.io_errors += 1;
+                stats.last_io_error = Some(e.to_string());
+                drop(stats);
+                std::thread::sleep(tick);
+            }
+        }
+    }
+}
+
+fn play(f: &FileUrl, events: Vec<Event>, core: &Core) {
+    let start = Instant::now();
+    let mut first: Option<i64> = None;
+    for e in events {
+        if e.timestamp_us < f.start_timestamp_us {
+            continue;
+        }
+        let t0 = *first.get_or_insert(e.timestamp_us);
+        if f.speed > 0.0 {
+            let due = Duration::from_secs_f64((e.timestamp_us - t0).max(0) as f64 * 1e-6 / f.speed);
+            while let Some(left) = due.checked_sub(start.elapsed()) {
+                if core.stop.load(Ordering::Acquire) || left.is_zero() {
+                    break;
+                }
+                std::thread::sleep(left.min(Duration::from_millis(50)));
+            }
+        }
+        if core.stop.load(Ordering::Acquire) {
+            return;
+        }
+        core.dispatch(e.channel, Arc::from(e.data), e.timestamp_us);
+    }
+    core.playback_done.store(true, Ordering::Release);
+    core.close_all();
+}
+
+/// The event number after the last one in an existing log (0 for a missing or empty one).
+fn next_event_number(path: &std::path::Path) -> Result<i64, TransportError> {
+    match std::fs::read(path) {
+        Ok(bytes) => eventlog::parse(&bytes)
+            .map(|ev| ev.last().map_or(0, |e| e.event_number + 1))
+            .map_err(|source| TransportError::Log {
+                path: path.to_owned(),
+                source,
+            }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(0),
+        Err(e) => Err(io(format!("reading log {}", path.display()))(e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::queue::Overflow;
+    use lcm_types::exo::GaitStateT;
+
+    const WAIT: Duration = Duration::from_secs(10);
+
+    #[test]
+    fn memq_delivers_by_whole_name_pattern_and_typed() {
+        let lcm = Lcm::new("memq://").unwrap();
+        let all = lcm.subscribe("EXO_.*", SubscribeOptions::default()).unwrap();
+        let gait = lcm.subscribe("EXO_GAIT", SubscribeOptions::default()).unwrap();
+        let msg = GaitStateT {
+            utime: 5,
+            swing_side: GaitStateT::RIGHT,
+            support_heel_y_m: 0.235,
+            ..Default::default()
+        };
+        lcm.publish_message("EXO_GAIT", &msg).unwrap();
+        lcm.publish("EXO_GAIT_STATE", b"x").unwrap();
+        lcm.publish("OTHER", b"y").unwrap();
+        assert_eq!(all.len(), 2);
+        assert_eq!(gait.len(), 1, "the pattern must match the whole name");
+        assert_eq!(
+            gait.recv_timeout(WAIT).unwrap().decode::<GaitStateT>().unwrap(),
+            msg
+        );
+        assert!(matches!(
+            lcm.subscribe("EXO_(", SubscribeOptions::default()),
+            Err(TransportError::Pattern { .. })
+        ));
+        assert!(matches!(lcm.publish("", b""), Err(TransportError::Udpm(_))));
+    }
+
+    #[test]
+    fn dropping_a_subscription_unsubscribes() {
+        let lcm = Lcm::new("memq://").unwrap();
+        let a = lcm.subscribe("A", SubscribeOptions::default()).unwrap();
+        drop(lcm.subscribe("A", SubscribeOptions::default()).unwrap());
+        lcm.publish("A", b"1").unwrap();
+        assert_eq!(lock(&lcm.core.subs).len(), 1);
+        assert_eq!(a.len(), 1);
+    }
+
+    #[test]
+    fn bounded_queue_policies_on_a_live_handle() {
+        let lcm = Lcm::new("memq://").unwrap();
+        let oldest = lcm.subscribe("C", SubscribeOptions::latest()).unwrap();
+        let newest = lcm
+            .subscribe(
+                "C",
+                SubscribeOptions {
+                    capacity: 1,
+                    overflow: Overflow::DropNewest,
+                    doorbell: None,
+                },
+            )
+            .unwrap();
+        for i in 0..100u8 {
+            lcm.publish("C", &[i]).unwrap();
+        }
+        assert_eq!(oldest.try_recv().unwrap().data[0], 99);
+        assert_eq!(newest.try_recv().unwrap().data[0], 0);
+        assert_eq!((oldest.dropped(), newest.dropped()), (99, 99));
+    }
+
+    #[test]
+    fn a_written_log_plays_back_in_order_and_then_closes() {
+        let dir = std::env::temp_dir().join(format!("lcm-file-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("w.lcm");
+        {
+            let w = Lcm::new(&format!("file://{}?mode=w", path.display())).unwrap();
+            for i in 0..3u8 {
+                w.publish(&format!("CH{i}"), &[i; 5]).unwrap();
+            }
+        }
+        {
+            let a = Lcm::new(&format!("file://{}?mode=a", path.display())).unwrap();
+            a.publish("CH3", &[3; 5]).unwrap();
+        }
+        let events = eventlog::parse(&std::fs::read(&path).unwrap()).unwrap();
+        assert_eq!(
+            events.iter().map(|e| e.event_number).collect::<Vec<_>>(),
+            [0, 1, 2, 3]
+        );
+        let r = Lcm::new(&format!("file://{}?speed=0", path.display())).unwrap();
+        assert!(matches!(r.publish("X", b""), Err(TransportError::ReadOnly(_))));
+        let sub = r.subscribe("CH[0-9]", SubscribeOptions::default()).unwrap();
+        r.start().unwrap();
+        let got: Vec<(String, Vec<u8>)> = std::iter::from_fn(|| sub.recv_timeout(WAIT))
+            .map(|m| (m.channel, m.data.to_vec()))
+            .collect();
+        assert!(r.playback_done());
+        assert_eq!(got.len(), 4);
+        for (i, (ch, data)) in got.iter().enumerate() {
+            assert_eq!(
+                (ch.as_str(), data.as_slice()),
+                (format!("CH{i}").as_str(), &[i as u8; 5][..])
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_lcm_logger_reference_log_plays_through_a_file_url() {
+        let log = format!(
+            "{}/../../shared/reference/lcm/lcm-logger-written.lcmlog",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let events = eventlog::parse(&std::fs::read(&log).unwrap()).unwrap();
+        let r = Lcm::new(&format!("file://{log}?speed=0")).unwrap();
+        let sub = r
+            .subscribe(
+                ".*",
+                SubscribeOptions {
+                    capacity: events.len(),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+        r.start().unwrap();
+        let got: Vec<Received> = std::iter::from_fn(|| sub.recv_timeout(WAIT)).collect();
+        assert_eq!(got.len(), events.len());
+        for (g, e) in got.iter().zip(&events) {
+            assert_eq!(
+                (&g.channel, &*g.data, g.recv_utime),
+                (&e.channel, &e.data[..], e.timestamp_us)
+            );
+        }
+    }
+
+    #[test]
+    fn missing_and_malformed_logs_are_named() {
+        let e = Lcm::new("file:///nonexistent/x.lcm").err().unwrap().to_string();
+        assert!(e.contains("/nonexistent/x.lcm"), "{e}");
+        let p = std::env::temp_dir().join(format!("lcm-bad-{}.lcm", std::process::id()));
+        std::fs::write(&p, b"not a log at all, 28 bytes and more").unwrap();
+        let e = Lcm::new(&format!("file://{}", p.display())).err().unwrap();
+        assert!(matches!(e, TransportError::Log { .. }), "{e}");
+        std::fs::remove_file(&p).unwrap();
+    }
+}

@@ -1,0 +1,189 @@
+//! Test support (feature `official-lcm`): the official LCM 1.5.3 toolkit from PyPI in a
+//! venv, Python types of our schemas made by its lcm-gen, and private network namespaces
+//! for udpm traffic. Used by the interop and end-to-end tests and the udpm benchmark.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+
+/// The official LCM release the tests compare against.
+pub const LCM_VERSION: &str = "1.5.3";
+
+/// A venv with `lcm==1.5.3` and the lcm-gen Python types of `lcm-types/lcm`.
+#[derive(Debug, Clone)]
+pub struct Toolkit {
+    /// The venv's Python.
+    pub python: PathBuf,
+    /// The native executables (lcm-gen, lcm-logger, lcm-logplayer, lcm-example, ...). The
+    /// venv's `bin` holds Python wrappers that run them as children, which would outlive
+    /// a killed wrapper; the tests run these directly.
+    pub bin: PathBuf,
+    /// Where the generated Python package `exo` lives (for `PYTHONPATH`).
+    pub pytypes: PathBuf,
+}
+
+/// What failed while preparing the toolkit.
+#[derive(Debug, thiserror::Error)]
+#[error("preparing the official LCM toolkit: {0}")]
+pub struct ToolkitError(String);
+
+fn run(cmd: &mut Command, what: &str) -> Result<(), ToolkitError> {
+    let out = cmd
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| ToolkitError(format!("{what}: {e}")))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(ToolkitError(format!(
+            "{what} failed ({}): {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        )))
+    }
+}
+
+impl Toolkit {
+    /// Makes (or reuses) the venv under `dir` and generates the Python types of the
+    /// schemas in `schemas` (a directory of `.lcm` files).
+    pub fn ensure(dir: &Path, schemas: &Path) -> Result<Self, ToolkitError> {
+        let venv = dir.join("venv");
+        let python = venv.join("bin/python");
+        if !venv.join("bin/lcm-gen").exists() {
+            run(
+                Command::new("python3").args(["-m", "venv"]).arg(&venv),
+                "python3 -m venv",
+            )?;
+            run(
+                Command::new(&python).args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    "--disable-pip-version-check",
+                    &format!("lcm=={LCM_VERSION}"),
+                ]),
+                "pip install lcm",
+            )?;
+        }
+        let out = Command::new(&python)
+            .args(["-c", "import lcm, os; print(os.path.realpath(os.path.join(os.path.dirname(lcm.__file__), '..', 'bin')))"])
+            .output()
+            .map_err(|e| ToolkitError(format!("locating the LCM executables: {e}")))?;
+        let bin = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+        if !bin.join("lcm-logger").exists() {
+            return Err(ToolkitError(format!("no lcm-logger in {}", bin.display())));
+        }
+        let pytypes = dir.join("py");
+        std::fs::create_dir_all(&pytypes).map_err(|e| ToolkitError(format!("{}: {e}", pytypes.display())))?;
+        let mut files: Vec<PathBuf> = std::fs::read_dir(schemas)
+            .map_err(|e| ToolkitError(format!("{}: {e}", schemas.display())))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "lcm"))
+            .collect();
+        files.sort();
+        run(
+            Command::new(bin.join("lcm-gen"))
+                .arg("-p")
+                .arg("--ppath")
+                .arg(&pytypes)
+                .args(&files),
+            "lcm-gen -p",
+        )?;
+        Ok(Self { python, bin, pytypes })
+    }
+
+    /// A Python process running `code` with the generated types importable, stdout piped.
+    pub fn python(&self, code: &str) -> std::io::Result<Peer> {
+        Command::new(&self.python)
+            .args(["-u", "-c", code])
+            .env("PYTHONPATH", &self.pytypes)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map(Peer)
+    }
+
+    /// The environment variables [`Toolkit::from_env`] reads back inside a namespace.
+    pub fn env(&self) -> [(&'static str, PathBuf); 3] {
+        [
+            ("EXO_LCM_PYTHON", self.python.clone()),
+            ("EXO_LCM_BIN", self.bin.clone()),
+            ("EXO_LCM_PYTYPES", self.pytypes.clone()),
+        ]
+    }
+
+    /// The toolkit passed down by [`Toolkit::env`], if any.
+    pub fn from_env() -> Option<Self> {
+        let get = |k: &str| std::env::var_os(k).map(PathBuf::from);
+        Some(Self {
+            python: get("EXO_LCM_PYTHON")?,
+            bin: get("EXO_LCM_BIN")?,
+            pytypes: get("EXO_LCM_PYTYPES")?,
+        })
+    }
+}
+
+/// A child process killed when dropped, however the test ends.
+#[derive(Debug)]
+pub struct Peer(pub Child);
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The shell prelude that makes a fresh namespace's loopback carry multicast.
+pub const NETNS_SETUP: &str =
+    "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo";
+
+/// Runs `program args` inside a new network namespace (`unshare -n`) whose loopback
+/// carries multicast; no packet can leave it.
+pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::io::Result<Output> {
+    let quoted: Vec<String> = std::iter::once(program.display().to_string())
+        .chain(args.iter().map(|a| (*a).to_owned()))
+        .map(|a| format!("'{}'", a.replace('\'', r"'\''")))
+        .collect();
+    let script = format!("{NETNS_SETUP} && exec {}", quoted.join(" "));
+    let mut cmd = Command::new("unshare");
+    cmd.args(["-n", "sh", "-c", &script]).stdin(Stdio::null());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output()
+}
+
+/// Runs the ignored test `inner` of the current test binary inside a network namespace
+/// and panics with its output unless it passed.
+pub fn run_inner_test(inner: &str, env: &[(&str, PathBuf)]) {
+    let exe = std::env::current_exe().unwrap_or_default();
+    let out = in_netns(
+        &exe,
+        &[
+            "--exact",
+            inner,
+            "--ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ],
+        env,
+    );
+    let (ok, text) = match out {
+        Ok(o) => (
+            o.status.success(),
+            format!(
+                "{}{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            ),
+        ),
+        Err(e) => (false, format!("unshare: {e}")),
+    };
+    assert!(
+        ok && text.contains("1 passed"),
+        "{inner} in a network namespace failed:\n{text}"
+    );
+}
