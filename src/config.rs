@@ -5,6 +5,7 @@ use std::path::Path;
 use anyhow::Context;
 use perception::PerceptionSettings;
 use planner_api::ExoParams;
+use planner_api::kinematics::Side;
 use serde::{Deserialize, Serialize};
 
 /// The documented default configuration, every key commented. A test proves that it
@@ -108,15 +109,15 @@ impl Default for PidConfig {
         Self {
             rate_hz: 1000.0,
             status_rate_hz: 100.0,
-            kp: 300.0,
+            kp: 400.0,
             ki: 20.0,
-            kd: 15.0,
+            kd: 40.0,
             max_torque_nm: 120.0,
             max_rate_rad_s: 6.0,
             hip_min_deg: -30.0,
             hip_max_deg: 110.0,
             knee_min_deg: 0.0,
-            knee_max_deg: 120.0,
+            knee_max_deg: 150.0,
             watchdog_s: 0.2,
         }
     }
@@ -155,6 +156,62 @@ impl PidConfig {
     }
 }
 
+/// The planner node (used by `exoplan node`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NodeConfig {
+    /// Swing leg while no gait state has arrived.
+    pub default_swing: Side,
+    /// Support heel y (m) while no gait state has arrived.
+    pub default_support_heel_y_m: f64,
+    /// A new step's joint trajectory starts this long after it is planned (s), so the
+    /// controller receives it before it begins.
+    pub trajectory_lead_s: f64,
+    /// The current joint trajectory is repeated at this rate (Hz): the controller's
+    /// watchdog sees a live planner.
+    pub trajectory_repeat_hz: f64,
+    /// Frames older than this (by their utime) are counted and skipped (s).
+    pub stale_after_s: f64,
+    /// Heartbeat rate (Hz).
+    pub status_rate_hz: f64,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            default_swing: Side::Right,
+            default_support_heel_y_m: 0.2,
+            trajectory_lead_s: 0.3,
+            trajectory_repeat_hz: 20.0,
+            stale_after_s: 0.5,
+            status_rate_hz: 1.0,
+        }
+    }
+}
+
+impl NodeConfig {
+    fn validate(&self) -> anyhow::Result<()> {
+        for (k, v, lo, hi) in [
+            (
+                "default_support_heel_y_m",
+                self.default_support_heel_y_m,
+                -1.0,
+                1.0,
+            ),
+            ("trajectory_lead_s", self.trajectory_lead_s, 0.0, 5.0),
+            ("trajectory_repeat_hz", self.trajectory_repeat_hz, 1.0, 1000.0),
+            ("stale_after_s", self.stale_after_s, 0.001, 60.0),
+            ("status_rate_hz", self.status_rate_hz, 0.01, 100.0),
+        ] {
+            anyhow::ensure!(
+                v.is_finite() && (lo..=hi).contains(&v),
+                "[node] `{k}` = {v} is outside [{lo}, {hi}]"
+            );
+        }
+        Ok(())
+    }
+}
+
 /// exoplan's configuration.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -169,9 +226,22 @@ pub struct Config {
     pub lcm: LcmConfig,
     /// The joint PID controller.
     pub pid: PidConfig,
+    /// The planner node.
+    pub node: NodeConfig,
 }
 
 impl Config {
+    /// The LCM URL: the configuration's, else `LCM_DEFAULT_URL`, else liblcm's default.
+    pub fn lcm_url(&self) -> String {
+        if !self.lcm.url.is_empty() {
+            return self.lcm.url.clone();
+        }
+        std::env::var(lcm_transport::url::ENV_VAR)
+            .ok()
+            .filter(|s| !s.trim().is_empty())
+            .unwrap_or_else(|| lcm_transport::url::DEFAULT_URL.to_owned())
+    }
+
     /// Parses and validates a configuration text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> anyhow::Result<Self> {
         let config: Config =
@@ -200,6 +270,10 @@ impl Config {
         self.planner.qp.validate().context("in section [planner.qp]")?;
         crate::registry::build(&self.planner.backend, &self.planner).context("in section [planner]")?;
         self.pid.validate()?;
+        self.node.validate()?;
+        if !self.lcm.url.is_empty() {
+            lcm_transport::Url::parse(&self.lcm.url).context("in section [lcm]")?;
+        }
         Ok(())
     }
 }

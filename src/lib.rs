@@ -1,8 +1,13 @@
-//! exoplan, the composition root: the configuration file, and (as the other crates grow)
-//! the backend registry, the pipeline from a depth cloud to joint trajectories, the LCM
-//! processes and the study harness. It is the only crate that knows every backend.
+//! exoplan, the composition root: the configuration file, the backend registry, the
+//! pipeline from a depth cloud to joint trajectories, the LCM processes (planner node,
+//! joint PID controller, camera) and the study harness. It is the only crate that knows
+//! every backend.
 
+pub mod camera;
 pub mod config;
+pub mod messages;
+pub mod node;
+pub mod pid;
 pub mod pipeline;
 pub mod plots;
 pub mod registry;

@@ -46,6 +46,108 @@ enum Command {
     Bench(BenchArgs),
     /// Print the documented default configuration, or check a configuration file.
     Config(ConfigArgs),
+    /// The planner process: clouds and gait state in, footholds, plans and joint trajectories out (LCM).
+    Node(ProcessArgs),
+    /// The joint PID controller process on simulated joints (LCM).
+    Pid(ProcessArgs),
+    /// Publish a scenario render or a cloud file as a depth camera would (LCM).
+    Camera(CameraArgs),
+}
+
+#[derive(Args)]
+struct ProcessArgs {
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// LCM URL (overrides the config and LCM_DEFAULT_URL).
+    #[arg(long)]
+    url: Option<String>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Planner backend (node only; overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+}
+
+#[derive(Args)]
+struct CameraArgs {
+    /// A scenario TOML, rendered once by the synthetic camera.
+    #[arg(long, required_unless_present = "cloud", conflicts_with = "cloud")]
+    scenario: Option<PathBuf>,
+    /// A .pcd or .ply cloud.
+    #[arg(long)]
+    cloud: Option<PathBuf>,
+    /// Frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    rate_hz: f64,
+    /// Also publish the scenario's walker as the gait state with every frame.
+    #[arg(long, requires = "scenario")]
+    gait: bool,
+    #[command(flatten)]
+    process: ProcessArgs,
+}
+
+fn open_lcm(config: &Config, url: Option<&str>) -> anyhow::Result<lcm_transport::Lcm> {
+    let url = url.map_or_else(|| config.lcm_url(), str::to_owned);
+    lcm_transport::Lcm::new(&url).with_context(|| format!("opening LCM at {url}"))
+}
+
+fn duration(s: Option<f64>) -> anyhow::Result<Option<std::time::Duration>> {
+    s.map(|s| {
+        std::time::Duration::try_from_secs_f64(s)
+            .map_err(|_| anyhow::anyhow!("--duration-s {s} is not a duration"))
+    })
+    .transpose()
+}
+
+fn node(args: ProcessArgs) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref())?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let planner = registry::build(&config.planner.backend, &config.planner)?;
+    let lcm = open_lcm(&config, args.url.as_deref())?;
+    exoplan::node::run(&config, &lcm, planner.as_ref(), duration(args.duration_s)?)
+}
+
+fn pid(args: ProcessArgs) -> anyhow::Result<()> {
+    let config = load_config(args.config.as_deref())?;
+    let lcm = open_lcm(&config, args.url.as_deref())?;
+    let mut legs = exoplan::pid::plant::SimulatedLegs::new([0.0; 4], config.pid.max_torque_nm);
+    exoplan::pid::run(&config, &lcm, &mut legs, duration(args.duration_s)?)
+}
+
+fn camera(args: CameraArgs) -> anyhow::Result<()> {
+    let config = load_config(args.process.config.as_deref())?;
+    let frames = if let Some(path) = &args.scenario {
+        let s = Scenario::load(path)?;
+        exoplan::camera::Frames {
+            cloud: s.render().cloud,
+            frame_id: "camera_optical".into(),
+            gait: args.gait.then_some(GaitState {
+                swing: s.walker.swing,
+                support_heel_y_m: s.walker.support_heel_y_m,
+                goal_y_m: s.walker.goal_y_m,
+            }),
+        }
+    } else if let Some(path) = &args.cloud {
+        exoplan::camera::Frames {
+            cloud: load_cloud(path)?,
+            frame_id: "camera".into(),
+            gait: None,
+        }
+    } else {
+        bail!("give --scenario or --cloud");
+    };
+    let lcm = open_lcm(&config, args.process.url.as_deref())?;
+    exoplan::camera::run(
+        &config,
+        &lcm,
+        &frames,
+        args.rate_hz,
+        duration(args.process.duration_s)?,
+    )
 }
 
 #[derive(Args)]
@@ -319,6 +421,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(a) => demo(a),
         Command::Plan(a) => plan(a),
         Command::Scene(a) => scene(a),
+        Command::Node(a) => node(a),
+        Command::Pid(a) => pid(a),
+        Command::Camera(a) => camera(a),
         Command::Config(args) => {
             if args.print_default {
                 print!("{}", config::DEFAULT_TOML);

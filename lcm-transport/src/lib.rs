@@ -20,3 +20,8 @@ pub mod url;
 pub use lcm::{Lcm, Stats, TransportError, now_utime};
 pub use queue::{Doorbell, Overflow, Received, SubscribeOptions, Subscription};
 pub use url::{Url, UrlError};
+
+/// A channel name as a pattern that matches exactly it.
+pub fn escape(channel: &str) -> String {
+    regex::escape(channel)
+}

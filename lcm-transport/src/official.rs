@@ -186,4 +186,8 @@ pub fn run_inner_test(inner: &str, env: &[(&str, PathBuf)]) {
         ok && text.contains("1 passed"),
         "{inner} in a network namespace failed:\n{text}"
     );
+    // The figures the inner test printed (shown with --nocapture).
+    for line in text.lines().filter_map(|l| l.find("FIGURE ").map(|i| &l[i..])) {
+        println!("{line}");
+    }
 }

@@ -109,6 +109,7 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
                 double_support: true,
                 imu_pitch_rad: -0.05,
                 imu_roll_rad: 0.01,
+                goal_y_m: f64::NAN,
             }
             .encode()
             .unwrap(),
@@ -194,6 +195,9 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
                 tau_nm: [10.0, -20.0, 30.0, -40.0],
                 tracking_error_rad: [1e-3, -2e-3, 3e-3, -4e-3],
                 fault_flags: JointStatusT::FAULT_WATCHDOG | JointStatusT::FAULT_LIMIT,
+                trajectories_received: 12,
+                commands_rejected: 1,
+                messages_malformed: 3,
             }
             .encode()
             .unwrap(),
@@ -207,6 +211,8 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
                 frames_received: 1 << 40,
                 frames_planned: 99,
                 frames_dropped: 3,
+                frames_stale: 4,
+                steps_planned: 5,
                 messages_malformed: 2,
                 last_error: "point cloud: no finite points".into(),
             }
@@ -376,7 +382,7 @@ for _ in range(300):
     assert_eq!(msg.points[n - 1], [-1.5, 0.25, 1e-3]);
     let s = lcm.stats();
     assert_eq!(s.udpm.malformed, 0);
-    println!("received {} bytes; {:?}", m.data.len(), s.udpm);
+    println!("FIGURE received {} bytes; {:?}", m.data.len(), s.udpm);
 }
 
 #[test]

@@ -1,0 +1,286 @@
+//! Between the pipeline's types and the LCM messages of `lcm-types`: clouds and depth
+//! images in, gait state in, foothold analysis, swing plan and joint trajectory out.
+//! Every incoming message is checked here; a bad one is an error naming the field.
+
+use anyhow::{bail, ensure};
+use lcm_types::exo::{
+    DepthImageT, FootholdAnalysisT, GaitStateT, JointTrajectoryT, ObstacleT, PointCloudT, SwingPlanT,
+};
+use perception::io::DepthIntrinsics;
+use perception::{FootholdAnalysis, PointCloud, Verdict};
+use planner_api::kinematics::{JOINT_NAMES, JointTrajectory, Side};
+
+use crate::pipeline::{GaitState, Step};
+
+/// Samples of the swing curve in a published swing plan (10 ms over a 1 s swing).
+pub const PLAN_SAMPLES: usize = 101;
+
+/// The cloud of a `point_cloud_t` (points in the frame the configuration's
+/// `[perception] frame` names; non-finite and zero points dropped as for files).
+pub fn cloud_from_msg(m: &PointCloudT) -> anyhow::Result<PointCloud> {
+    ensure!(
+        m.n >= 0 && m.points.len() == m.n as usize,
+        "point_cloud_t: n = {} but {} points",
+        m.n,
+        m.points.len()
+    );
+    let cloud = PointCloud::from_raw(m.points.iter().copied());
+    ensure!(!cloud.is_empty(), "point_cloud_t: no finite points among {}", m.n);
+    Ok(cloud)
+}
+
+/// A `point_cloud_t` of `cloud`.
+pub fn cloud_to_msg(cloud: &PointCloud, utime: i64, frame_id: &str) -> PointCloudT {
+    PointCloudT {
+        utime,
+        frame_id: frame_id.to_owned(),
+        n: i32::try_from(cloud.len()).unwrap_or(i32::MAX),
+        points: cloud.points[..cloud.len().min(i32::MAX as usize)].to_vec(),
+    }
+}
+
+/// The cloud of a `depth_image_t`, deprojected with its intrinsics.
+pub fn cloud_from_depth(m: &DepthImageT) -> anyhow::Result<PointCloud> {
+    ensure!(
+        m.width > 0 && m.height > 0,
+        "depth_image_t: size {}x{} is empty",
+        m.width,
+        m.height
+    );
+    let (w, h) = (m.width as usize, m.height as usize);
+    ensure!(
+        w.checked_mul(h) == Some(m.depth.len()),
+        "depth_image_t: {}x{} pixels but {} depth values",
+        m.width,
+        m.height,
+        m.depth.len()
+    );
+    for (name, v) in [
+        ("fx", m.fx),
+        ("fy", m.fy),
+        ("cx", m.cx),
+        ("cy", m.cy),
+        ("depth_scale_m", m.depth_scale_m),
+    ] {
+        ensure!(v.is_finite(), "depth_image_t: {name} = {v} is not finite");
+    }
+    ensure!(
+        m.fx > 0.0 && m.fy > 0.0 && m.depth_scale_m > 0.0,
+        "depth_image_t: fx, fy and depth_scale_m must be positive (got {}, {}, {})",
+        m.fx,
+        m.fy,
+        m.depth_scale_m
+    );
+    let intrinsics = DepthIntrinsics {
+        width: w,
+        height: h,
+        fx: m.fx,
+        fy: m.fy,
+        cx: m.cx,
+        cy: m.cy,
+        depth_scale_m: m.depth_scale_m,
+    };
+    // The schema carries the unsigned depth bit for bit in int16.
+    let raw: Vec<u16> = m.depth.iter().map(|&d| d as u16).collect();
+    intrinsics
+        .deproject(&raw)
+        .map_err(|e| anyhow::anyhow!("depth_image_t: {e}"))
+}
+
+/// The gait state of a `gait_state_t`.
+pub fn gait_from_msg(m: &GaitStateT) -> anyhow::Result<GaitState> {
+    let swing = match m.swing_side {
+        GaitStateT::LEFT => Side::Left,
+        GaitStateT::RIGHT => Side::Right,
+        other => bail!("gait_state_t: swing_side = {other} is neither LEFT (0) nor RIGHT (1)"),
+    };
+    ensure!(
+        m.support_heel_y_m.is_finite() && m.support_heel_y_m.abs() <= 1.0,
+        "gait_state_t: support_heel_y_m = {} is outside [-1, 1] m",
+        m.support_heel_y_m
+    );
+    ensure!(
+        m.goal_y_m.is_nan() || (m.goal_y_m.is_finite() && m.goal_y_m.abs() <= 2.0),
+        "gait_state_t: goal_y_m = {} is neither NaN nor within [-2, 2] m",
+        m.goal_y_m
+    );
+    Ok(GaitState {
+        swing,
+        support_heel_y_m: m.support_heel_y_m,
+        goal_y_m: (!m.goal_y_m.is_nan()).then_some(m.goal_y_m),
+    })
+}
+
+/// A `gait_state_t` of `gait` (in double support: ready for the next step).
+pub fn gait_to_msg(gait: &GaitState, utime: i64) -> GaitStateT {
+    GaitStateT {
+        utime,
+        swing_side: match gait.swing {
+            Side::Left => GaitStateT::LEFT,
+            Side::Right => GaitStateT::RIGHT,
+        },
+        support_heel_y_m: gait.support_heel_y_m,
+        double_support: true,
+        imu_pitch_rad: 0.0,
+        imu_roll_rad: 0.0,
+        goal_y_m: gait.goal_y_m.unwrap_or(f64::NAN),
+    }
+}
+
+fn verdict_code(v: Verdict) -> i8 {
+    match v {
+        Verdict::Free => FootholdAnalysisT::FREE,
+        Verdict::Obstacle => FootholdAnalysisT::OBSTACLE,
+        Verdict::Blocked => FootholdAnalysisT::BLOCKED,
+        Verdict::NoValidWindow => FootholdAnalysisT::NO_VALID_WINDOW,
+    }
+}
+
+/// The `foothold_analysis_t` of an analysis.
+pub fn analysis_to_msg(a: &FootholdAnalysis, utime: i64) -> FootholdAnalysisT {
+    let n = a.ground.normal;
+    let per_track = |f: &dyn Fn(usize) -> Option<f64>| [f(0).unwrap_or(f64::NAN), f(1).unwrap_or(f64::NAN)];
+    let obstacles: Vec<ObstacleT> = a
+        .obstacles
+        .iter()
+        .map(|o| ObstacleT {
+            distance_m: o.distance_m,
+            length_m: o.length_m,
+            width_m: o.width_m,
+            height_m: o.height_m,
+            on_left: o.tracks.contains(&"left"),
+            on_right: o.tracks.contains(&"right"),
+        })
+        .collect();
+    let t = &a.timings;
+    FootholdAnalysisT {
+        utime,
+        plane: [n.x, n.y, n.z, a.ground.offset_m],
+        tilt_rad: a.frame.tilt_rad,
+        camera_height_m: a.frame.camera_height_m,
+        max_height_m: per_track(&|i| a.tracks[i].max_height_m),
+        min_dist_m: per_track(&|i| a.tracks[i].min_dist_m),
+        foothold_y_m: per_track(&|i| a.tracks[i].foothold_y_m),
+        score: [a.tracks[0].score, a.tracks[1].score],
+        verdict: [
+            verdict_code(a.tracks[0].verdict),
+            verdict_code(a.tracks[1].verdict),
+        ],
+        num_obstacles: obstacles.len() as i32,
+        obstacles,
+        stage_time_s: [
+            t.voxel_s,
+            t.ground_s,
+            t.frame_s,
+            t.obstacles_s,
+            t.tracks_s,
+            t.total_s,
+        ],
+    }
+}
+
+/// The `swing_plan_t` of a step: the sampled curve when planned, the reason otherwise.
+pub fn step_to_plan_msg(step: &Step, backend: &str, utime: i64) -> SwingPlanT {
+    let mut m = SwingPlanT {
+        utime,
+        backend: backend.to_owned(),
+        clearance_m: f64::NAN,
+        ..SwingPlanT::default()
+    };
+    match step {
+        Step::Blocked { verdict } => {
+            m.status = SwingPlanT::BLOCKED;
+            m.reason = format!("swing track verdict: {verdict:?}");
+        }
+        Step::Infeasible { error, .. } => {
+            m.status = SwingPlanT::INFEASIBLE;
+            m.reason = error.to_string();
+        }
+        Step::Planned { plan, .. } => {
+            m.status = match plan.status {
+                planner_api::PlanStatus::Optimal => SwingPlanT::OPTIMAL,
+                planner_api::PlanStatus::Feasible => SwingPlanT::FEASIBLE,
+                // `Approximate`, and any status a later planner-api adds: the weakest claim.
+                _ => SwingPlanT::APPROXIMATE,
+            };
+            m.param_names = plan.params.keys().cloned().collect();
+            m.param_values = plan.params.values().copied().collect();
+            m.num_params = m.param_names.len() as i32;
+            m.clearance_m = plan.clearance.min_clearance_m.unwrap_or(f64::NAN);
+            m.iterations = i32::try_from(plan.stats.iterations).unwrap_or(i32::MAX);
+            m.solve_time_s = plan.stats.solve_time_s;
+            let curve = plan.trajectory.curve();
+            let d = curve.duration_s();
+            for i in 0..PLAN_SAMPLES {
+                let s = curve.state(d * i as f64 / (PLAN_SAMPLES - 1) as f64);
+                m.t_s.push(s.t_s);
+                m.y_m.push(s.y_m);
+                m.z_m.push(s.z_m);
+                m.vy_mps.push(s.vy_mps);
+                m.vz_mps.push(s.vz_mps);
+            }
+            m.n = PLAN_SAMPLES as i32;
+        }
+    }
+    m
+}
+
+/// The `joint_trajectory_t` of a joint trajectory starting at `utime`.
+pub fn trajectory_to_msg(j: &JointTrajectory, utime: i64) -> JointTrajectoryT {
+    JointTrajectoryT {
+        utime,
+        num_joints: 4,
+        joint_names: j.names.iter().map(|s| (*s).to_owned()).collect(),
+        n: j.t_s.len() as i32,
+        t_s: j.t_s.clone(),
+        q: j.q_rad.clone(),
+        qd: j.qd_rad_s.clone(),
+    }
+}
+
+/// Checks a received joint trajectory: our joint names in order, increasing times from
+/// 0, finite angles and rates.
+pub fn check_trajectory(m: &JointTrajectoryT) -> anyhow::Result<()> {
+    ensure!(
+        m.joint_names.iter().map(String::as_str).eq(JOINT_NAMES),
+        "joint_trajectory_t: joints {:?}, expected {:?}",
+        m.joint_names,
+        JOINT_NAMES
+    );
+    let n = usize::try_from(m.n).unwrap_or(0);
+    ensure!(
+        n >= 2,
+        "joint_trajectory_t: n = {} (need at least 2 samples)",
+        m.n
+    );
+    ensure!(
+        m.t_s.len() == n && m.q.len() == n && m.qd.len() == n,
+        "joint_trajectory_t: n = {n} but {} times, {} q, {} qd",
+        m.t_s.len(),
+        m.q.len(),
+        m.qd.len()
+    );
+    ensure!(
+        m.t_s[0].is_finite() && m.t_s[0].abs() < 1e-9,
+        "joint_trajectory_t: t_s[0] = {} (must be 0)",
+        m.t_s[0]
+    );
+    for i in 1..n {
+        ensure!(
+            m.t_s[i].is_finite() && m.t_s[i] > m.t_s[i - 1],
+            "joint_trajectory_t: t_s[{i}] = {} does not increase",
+            m.t_s[i]
+        );
+    }
+    for (i, (q, qd)) in m.q.iter().zip(&m.qd).enumerate() {
+        if let Some(j) = (0..4).find(|&j| !q[j].is_finite() || !qd[j].is_finite()) {
+            bail!(
+                "joint_trajectory_t: sample {i}, joint {}: q = {}, qd = {} (non-finite)",
+                JOINT_NAMES[j],
+                q[j],
+                qd[j]
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,94 @@
+//! `exoplan pid`, the joint PID controller process: subscribes to the joint trajectory,
+//! runs the [`controller::Controller`] at `rate_hz` on a [`plant::Plant`] (the simulated
+//! legs by default) and publishes the joint status at `status_rate_hz`.
+//!
+//! Ticks are scheduled on the wall clock; a late tick is caught up with fixed `1/rate_hz`
+//! steps, so the simulated joints keep real time. Undecodable messages on the trajectory
+//! channel are counted and reported in the status; nothing a peer sends stops the loop.
+
+pub mod controller;
+pub mod plant;
+
+use std::time::{Duration, Instant};
+
+use lcm_transport::{Lcm, SubscribeOptions, now_utime};
+use lcm_types::exo::JointTrajectoryT;
+
+use crate::config::Config;
+use controller::Controller;
+use plant::Plant;
+
+/// Runs the controller on `plant` until `duration` passes (forever when `None`).
+pub fn run(
+    config: &Config,
+    lcm: &Lcm,
+    plant: &mut dyn Plant,
+    duration: Option<Duration>,
+) -> anyhow::Result<()> {
+    let cfg = &config.pid;
+    let channels = &config.lcm;
+    let sub = lcm.subscribe(
+        &lcm_transport::escape(&channels.joint_trajectory_channel),
+        SubscribeOptions::latest(),
+    )?;
+    let mut controller = Controller::new(cfg);
+    let dt = 1.0 / cfg.rate_hz;
+    let period = Duration::from_secs_f64(dt);
+    let status_every = (cfg.rate_hz / cfg.status_rate_hz).round().max(1.0) as u64;
+    let start = Instant::now();
+    let start_utime = now_utime();
+    let mut malformed: i64 = 0;
+    let mut tick: u64 = 0;
+    let mut last_rejection: Option<String> = None;
+    eprintln!(
+        "exoplan pid: {} Hz control, {} Hz status, trajectories on {}, status on {}",
+        cfg.rate_hz, cfg.status_rate_hz, channels.joint_trajectory_channel, channels.joint_status_channel
+    );
+    loop {
+        let due = start + period.mul_f64(tick as f64);
+        if let Some(d) = duration
+            && due.duration_since(start) >= d
+        {
+            return Ok(());
+        }
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        // The tick's scheduled time, not the time it ran: a late tick caught up in a burst
+        // still sees the reference of its own instant.
+        let now = start_utime + (tick as f64 * dt * 1e6) as i64;
+        if let Some(m) = sub.latest() {
+            match m.decode::<JointTrajectoryT>() {
+                Ok(t) => {
+                    // A rejected trajectory is usually repeated by its sender: say why once.
+                    if let Err(why) = controller.offer(&t, now)
+                        && last_rejection.as_ref() != Some(&why)
+                    {
+                        eprintln!("exoplan pid: trajectory rejected: {why}");
+                        last_rejection = Some(why);
+                    }
+                }
+                Err(e) => {
+                    malformed += 1;
+                    if (malformed as u64).is_power_of_two() {
+                        eprintln!(
+                            "exoplan pid: undecodable message on {} ({malformed} so far): {e}",
+                            m.channel
+                        );
+                    }
+                }
+            }
+        }
+        let state = plant.state();
+        let tau = controller.tick(now, &state, dt);
+        plant.apply(tau, dt);
+        if tick.is_multiple_of(status_every) {
+            let transport = lcm.stats().udpm.malformed as i64;
+            let status = controller.status(now, &plant.state(), malformed + transport);
+            if let Err(e) = lcm.publish_message(&channels.joint_status_channel, &status) {
+                eprintln!("exoplan pid: publishing the status failed: {e}");
+            }
+        }
+        tick += 1;
+    }
+}

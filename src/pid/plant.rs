@@ -1,0 +1,159 @@
+//! The joints the controller drives: the [`Plant`] trait, and [`SimulatedLegs`], four
+//! geared DC-motor joints with reflected inertia, viscous damping, gravity on the links
+//! and a torque limit. A real motor driver implements [`Plant`] in its place.
+
+/// Gravity (m/s²).
+const G: f64 = 9.81;
+
+/// One joint's measured state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointState {
+    /// Angle (rad).
+    pub q_rad: f64,
+    /// Rate (rad/s).
+    pub qd_rad_s: f64,
+    /// Torque applied last (N·m, after the limit).
+    pub tau_nm: f64,
+}
+
+/// Four joints in `JOINT_NAMES` order (left hip, left knee, right hip, right knee).
+pub trait Plant: Send {
+    /// The measured state.
+    fn state(&self) -> [JointState; 4];
+    /// Applies `tau_nm` (each saturated at the plant's limit) for `dt_s`.
+    fn apply(&mut self, tau_nm: [f64; 4], dt_s: f64);
+    /// Largest torque each joint can give (N·m).
+    fn torque_limit_nm(&self) -> f64;
+}
+
+/// Rigid-body figures of one link as the joint's motor sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkModel {
+    /// Rotor inertia times gear ratio² plus the link's inertia about the joint (kg·m²).
+    pub inertia_kg_m2: f64,
+    /// Viscous damping (N·m·s/rad), motor and gear.
+    pub damping_nm_s: f64,
+    /// Mass times the distance of the centre of mass from the joint (kg·m), of everything
+    /// the joint carries.
+    pub mass_arm_kg_m: f64,
+}
+
+/// The models of a hip and a knee joint: thigh 7 kg, shank and foot 4 kg, centres of mass
+/// at 0.45 of a 0.45 m link; rotor 3e-5 kg·m² behind a 100:1 harmonic drive (0.3 kg·m²
+/// reflected).
+pub const HIP: LinkModel = LinkModel {
+    inertia_kg_m2: 0.3 + 7.0 * 0.2 * 0.2 + 4.0 * 0.65 * 0.65,
+    damping_nm_s: 2.0,
+    mass_arm_kg_m: 7.0 * 0.2 + 4.0 * 0.65,
+};
+
+/// See [`HIP`].
+pub const KNEE: LinkModel = LinkModel {
+    inertia_kg_m2: 0.3 + 4.0 * 0.2 * 0.2,
+    damping_nm_s: 1.5,
+    mass_arm_kg_m: 4.0 * 0.2,
+};
+
+/// The gravity torque on each joint at angles `q` (hip = thigh from the downward
+/// vertical, knee = flexion; the shank's absolute angle is hip − knee). Positive torque
+/// increases the angle.
+pub fn gravity_nm(q: [f64; 4]) -> [f64; 4] {
+    let mut out = [0.0; 4];
+    for leg in [0, 2] {
+        let (hip, knee) = (q[leg], q[leg + 1]);
+        out[leg] = -G * HIP.mass_arm_kg_m * hip.sin();
+        // Flexing the knee swings the shank backwards (its absolute angle decreases).
+        out[leg + 1] = G * KNEE.mass_arm_kg_m * (hip - knee).sin();
+    }
+    out
+}
+
+/// The model's inertia and damping per joint.
+pub fn links() -> [LinkModel; 4] {
+    [HIP, KNEE, HIP, KNEE]
+}
+
+/// Four simulated joints (semi-implicit Euler, sub-stepped at 0.25 ms).
+#[derive(Debug, Clone)]
+pub struct SimulatedLegs {
+    state: [JointState; 4],
+    torque_limit_nm: f64,
+}
+
+impl SimulatedLegs {
+    /// Joints at rest at `q_rad`, with a torque limit.
+    pub fn new(q_rad: [f64; 4], torque_limit_nm: f64) -> Self {
+        Self {
+            state: q_rad.map(|q| JointState {
+                q_rad: q,
+                ..JointState::default()
+            }),
+            torque_limit_nm,
+        }
+    }
+}
+
+impl Plant for SimulatedLegs {
+    fn state(&self) -> [JointState; 4] {
+        self.state
+    }
+
+    fn apply(&mut self, tau_nm: [f64; 4], dt_s: f64) {
+        let tau = tau_nm.map(|t| {
+            if t.is_finite() {
+                t.clamp(-self.torque_limit_nm, self.torque_limit_nm)
+            } else {
+                0.0
+            }
+        });
+        let steps = (dt_s / 2.5e-4).ceil().max(1.0) as usize;
+        let h = dt_s / steps as f64;
+        let links = links();
+        for _ in 0..steps {
+            let g = gravity_nm(self.state.map(|s| s.q_rad));
+            for j in 0..4 {
+                let s = &mut self.state[j];
+                let acc = (tau[j] + g[j] - links[j].damping_nm_s * s.qd_rad_s) / links[j].inertia_kg_m2;
+                s.qd_rad_s += acc * h;
+                s.q_rad += s.qd_rad_s * h;
+                s.tau_nm = tau[j];
+            }
+        }
+    }
+
+    fn torque_limit_nm(&self) -> f64 {
+        self.torque_limit_nm
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_raised_leg_falls_back_under_gravity_and_damping() {
+        let mut p = SimulatedLegs::new([0.5, 0.0, 0.0, 0.0], 100.0);
+        for _ in 0..20_000 {
+            p.apply([0.0; 4], 1e-3);
+        }
+        let s = p.state();
+        // Damped pendulum: comes to rest hanging down.
+        assert!(s[0].q_rad.abs() < 5e-3 && s[0].qd_rad_s.abs() < 5e-3, "{s:?}");
+    }
+
+    #[test]
+    fn gravity_compensation_holds_and_torque_saturates() {
+        let q = [0.4, 0.6, -0.2, 0.1];
+        let mut p = SimulatedLegs::new(q, 100.0);
+        let g = gravity_nm(q);
+        for _ in 0..1000 {
+            p.apply(g.map(|t| -t), 1e-3);
+        }
+        for (s, q0) in p.state().iter().zip(q) {
+            assert!((s.q_rad - q0).abs() < 1e-9, "{s:?} vs {q0}");
+        }
+        p.apply([1e6, -1e6, f64::NAN, 0.0], 1e-3);
+        let tau: Vec<f64> = p.state().iter().map(|s| s.tau_nm).collect();
+        assert_eq!(tau, [100.0, -100.0, 0.0, 0.0]);
+    }
+}

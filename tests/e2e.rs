@@ -1,0 +1,488 @@
+//! End to end over udpm, camera -> node -> pid as separate `exoplan` processes, each test
+//! inside its own network namespace (`unshare -n`, loopback multicast; no packet leaves).
+//! The processes find the bus through `LCM_DEFAULT_URL`. Waits are bounded and generous;
+//! what is asserted is physics and safety, never timing luck.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use exoplan::config::Config;
+use exoplan::pipeline::{self, GaitState, Step};
+use exoplan::registry;
+use lcm_transport::official::{Peer, Toolkit, run_inner_test};
+use lcm_transport::{Lcm, SubscribeOptions, now_utime};
+use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT};
+use nalgebra::Vector2;
+use perception::Scenario;
+use planner_api::kinematics::{LegGeometry, LegPose, Side, fk};
+use planner_api::referee::leg_clearance;
+
+const URL: &str = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608";
+const WAIT: Duration = Duration::from_secs(90);
+/// RMS tracking bound (rad): 0.01 rad on a 0.9 m leg moves the sole by at most 9 mm,
+/// less than the 1 cm the planner's enlarged profile keeps from every obstacle face.
+const RMS_BOUND_RAD: f64 = 0.01;
+
+fn toolkit() -> &'static Toolkit {
+    static T: OnceLock<Toolkit> = OnceLock::new();
+    T.get_or_init(|| {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("lcm-official");
+        Toolkit::ensure(&dir, &Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm-types/lcm")).unwrap()
+    })
+}
+
+/// One end-to-end test at a time: each runs three processes and a 30 Hz, 5 MB camera.
+fn outer(inner: &str) {
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one = ONE.lock().unwrap_or_else(|p| p.into_inner());
+    let env: Vec<(&str, PathBuf)> = toolkit().env().into_iter().collect();
+    run_inner_test(inner, &env);
+}
+
+fn scenario_path(name: &str) -> String {
+    format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The configuration of every process here: the default, except that a step starts 1 s
+/// after it is planned, so the simulated legs (which start straight) reach the first
+/// step's lift-off pose and settle before it.
+const TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n";
+
+fn config_file() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| {
+        let p = std::env::temp_dir().join(format!("exo-e2e-config-{}.toml", std::process::id()));
+        std::fs::write(&p, TEST_CONFIG).unwrap();
+        p
+    })
+}
+
+fn exoplan(args: &[&str]) -> Peer {
+    Peer(
+        Command::new(env!("CARGO_BIN_EXE_exoplan"))
+            .args(args)
+            .arg("--config")
+            .arg(config_file())
+            .env("LCM_DEFAULT_URL", URL)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+fn camera(scenario: &str) -> Peer {
+    exoplan(&[
+        "camera",
+        "--scenario",
+        &scenario_path(scenario),
+        "--gait",
+        "--rate-hz",
+        "30",
+    ])
+}
+
+fn alive(p: &mut Peer) -> bool {
+    p.0.try_wait().unwrap().is_none()
+}
+
+fn collect<M: lcm_types::Message>(sub: &lcm_transport::Subscription, until_utime: i64) -> Vec<M> {
+    let mut out = Vec::new();
+    while now_utime() < until_utime {
+        if let Some(m) = sub.recv_timeout(Duration::from_millis(100)) {
+            out.push(m.decode::<M>().unwrap());
+        }
+    }
+    out
+}
+
+fn first<M: lcm_types::Message>(sub: &lcm_transport::Subscription, what: &str) -> M {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        assert!(Instant::now() < deadline, "no {what} within {WAIT:?}");
+        if let Some(m) = sub.recv_timeout(Duration::from_millis(200)) {
+            return m.decode::<M>().unwrap();
+        }
+    }
+}
+
+fn many() -> SubscribeOptions {
+    SubscribeOptions {
+        capacity: 100_000,
+        ..SubscribeOptions::default()
+    }
+}
+
+/// The step the node must have planned, computed here with the same configuration.
+fn expected(
+    scenario: Option<&str>,
+    cloud_gait: GaitState,
+) -> (pipeline::PipelineOutput, perception::PointCloud) {
+    let config = Config::default();
+    let planner = registry::build(&config.planner.backend, &config.planner).unwrap();
+    let (cloud, gait) = match scenario {
+        Some(name) => {
+            let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();
+            let g = GaitState {
+                swing: s.walker.swing,
+                support_heel_y_m: s.walker.support_heel_y_m,
+                goal_y_m: s.walker.goal_y_m,
+            };
+            (s.render().cloud, g)
+        }
+        None => (
+            Scenario::load(Path::new(&scenario_path("thesis-a")))
+                .unwrap()
+                .render()
+                .cloud,
+            cloud_gait,
+        ),
+    };
+    (
+        pipeline::run(&cloud, &gait, &config, planner.as_ref()).unwrap(),
+        cloud,
+    )
+}
+
+fn step_end(t: &JointTrajectoryT) -> i64 {
+    t.utime + (t.t_s[t.t_s.len() - 1] * 1e6) as i64
+}
+
+fn step_over(name: &str) {
+    let lcm = Lcm::new(URL).unwrap();
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    let _pid = exoplan(&["pid"]);
+    let _node = exoplan(&["node"]);
+    let _camera = camera(name);
+    let t: JointTrajectoryT = first(&trajs, "joint trajectory");
+    while status.try_recv().is_some() {}
+    let statuses: Vec<JointStatusT> = collect(&status, step_end(&t) + 200_000);
+    let (out, _) = expected(
+        Some(name),
+        GaitState {
+            swing: Side::Right,
+            support_heel_y_m: 0.0,
+            goal_y_m: None,
+        },
+    );
+    let Step::Planned {
+        problem,
+        kinematics,
+        leg,
+        ..
+    } = &out.step
+    else {
+        panic!("{name}: the step must be planned")
+    };
+    // The node ran the same pipeline on the cloud it received over LCM.
+    for (a, b) in t.q.iter().zip(&kinematics.joints.q_rad) {
+        for j in 0..4 {
+            assert!(
+                (a[j] - b[j]).abs() < 1e-9,
+                "{name}: node's trajectory differs: {a:?} vs {b:?}"
+            );
+        }
+    }
+    let (hip_j, knee_j) = match kinematics.swing_side {
+        Side::Left => (0, 1),
+        Side::Right => (2, 3),
+    };
+    let geom = LegGeometry::from(&Config::default().exo);
+    let during: Vec<&JointStatusT> = statuses
+        .iter()
+        .filter(|s| s.utime >= t.utime && s.utime <= step_end(&t))
+        .collect();
+    assert!(
+        during.len() >= 80,
+        "{name}: only {} joint statuses during the 1 s step",
+        during.len()
+    );
+    let poses: Vec<(f64, LegPose)> = during
+        .iter()
+        .map(|s| {
+            let ts = (s.utime - t.utime) as f64 * 1e-6;
+            let (y, z) = kinematics.hip.eval(ts);
+            (ts, fk(&geom, Vector2::new(y.pos, z.pos), s.q[hip_j], s.q[knee_j]))
+        })
+        .collect();
+    let measured = leg_clearance(poses.iter().map(|(t, p)| (*t, p)), problem.profile());
+    let squares: Vec<f64> = during
+        .iter()
+        .flat_map(|s| s.tracking_error_rad.iter().map(|e| e * e))
+        .collect();
+    let rms = (squares.iter().sum::<f64>() / squares.len() as f64).sqrt();
+    let worst = during
+        .iter()
+        .flat_map(|s| s.tracking_error_rad)
+        .fold(0.0_f64, |m, e| m.max(e.abs()));
+    println!(
+        "FIGURE {name}: {} statuses in the step; tracking RMS {:.4} rad ({:.3}°), max {:.4} rad; leg clearance measured {:.1} mm, planned {:.1} mm; faults {:#x}",
+        during.len(),
+        rms,
+        rms.to_degrees(),
+        worst,
+        measured.min_distance_m.unwrap() * 1e3,
+        leg.min_distance_m.unwrap() * 1e3,
+        during.iter().fold(0, |f, s| f | s.fault_flags)
+    );
+    assert!(
+        measured.min_distance_m.unwrap() >= 0.0,
+        "{name}: measured leg hits the obstacle: {measured:?}"
+    );
+    assert!(rms < RMS_BOUND_RAD, "{name}: RMS tracking error {rms} rad");
+    assert!(
+        during.iter().all(|s| s.fault_flags == 0),
+        "{name}: faults during the step"
+    );
+}
+
+#[test]
+fn thesis_a_camera_node_pid() {
+    outer("inner_thesis_a");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by thesis_a_camera_node_pid"]
+fn inner_thesis_a() {
+    step_over("thesis-a");
+}
+
+#[test]
+fn thesis_e_camera_node_pid() {
+    outer("inner_thesis_e");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by thesis_e_camera_node_pid"]
+fn inner_thesis_e() {
+    step_over("thesis-e");
+}
+
+#[test]
+fn killing_the_node_mid_step_leaves_the_pid_holding() {
+    outer("inner_watchdog");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by killing_the_node_mid_step_leaves_the_pid_holding"]
+fn inner_watchdog() {
+    let lcm = Lcm::new(URL).unwrap();
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    let mut pid = exoplan(&["pid"]);
+    let node = exoplan(&["node"]);
+    let _camera = camera("thesis-a");
+    let t: JointTrajectoryT = first(&trajs, "joint trajectory");
+    while now_utime() < t.utime + 500_000 {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    drop(node); // SIGKILL, mid-swing
+    let killed = now_utime();
+    while status.try_recv().is_some() {}
+    let after: Vec<JointStatusT> = collect(&status, killed + 3_000_000);
+    assert!(alive(&mut pid), "the pid died with the node");
+    let fault = after
+        .iter()
+        .find(|s| s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0)
+        .expect("no watchdog fault after the node died");
+    let reaction_s = (fault.utime - killed) as f64 * 1e-6;
+    let late: Vec<&JointStatusT> = after
+        .iter()
+        .filter(|s| s.utime > fault.utime + 1_000_000)
+        .collect();
+    assert!(
+        late.len() >= 50,
+        "only {} statuses after the hold settled",
+        late.len()
+    );
+    assert!(
+        late.iter()
+            .all(|s| s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0)
+    );
+    let spread = (0..4)
+        .map(|j| {
+            let (lo, hi) = late.iter().fold((f64::MAX, f64::MIN), |(lo, hi), s| {
+                (lo.min(s.q[j]), hi.max(s.q[j]))
+            });
+            hi - lo
+        })
+        .fold(0.0_f64, f64::max);
+    let rate = late
+        .iter()
+        .flat_map(|s| s.qd)
+        .fold(0.0_f64, |m, v| m.max(v.abs()));
+    let drift = (0..4)
+        .map(|j| (late[0].q[j] - fault.q[j]).abs())
+        .fold(0.0_f64, f64::max);
+    println!(
+        "FIGURE watchdog: fault {:.0} ms after the kill (timeout 200 ms); from 1 s after it: position spread {:.2e} rad, max rate {:.2e} rad/s; settling from the fault pose {:.4} rad",
+        reaction_s * 1e3,
+        spread,
+        rate,
+        drift
+    );
+    assert!(reaction_s < 0.5, "watchdog reacted after {reaction_s} s");
+    assert!(
+        spread < 1e-3 && rate < 1e-2,
+        "the legs still move: spread {spread}, rate {rate}"
+    );
+    assert!(
+        drift < 0.1,
+        "the hold moved {drift} rad from where the fault found the legs"
+    );
+}
+
+#[test]
+fn garbage_on_every_channel_is_counted_and_survived() {
+    outer("inner_garbage");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by garbage_on_every_channel_is_counted_and_survived"]
+fn inner_garbage() {
+    use rand::{Rng, SeedableRng};
+    let lcm = Lcm::new(URL).unwrap();
+    let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
+    let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let mut pid = exoplan(&["pid"]);
+    let mut node = exoplan(&["node"]);
+    let raw = std::net::UdpSocket::bind("0.0.0.0:0").unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let channels = [
+        "EXO_POINT_CLOUD",
+        "EXO_DEPTH_IMAGE",
+        "EXO_GAIT_STATE",
+        "EXO_JOINT_TRAJECTORY",
+        "EXO_FOOTHOLDS",
+        "EXO_SWING_PLAN",
+        "EXO_JOINT_STATUS",
+        "EXO_PLANNER_STATUS",
+    ];
+    let deadline = Instant::now() + WAIT;
+    let (node_bad, pid_bad) = loop {
+        assert!(Instant::now() < deadline, "the counters never rose");
+        for ch in channels {
+            // Framed as LCM with garbage inside, then not LCM at all.
+            let len = rng.random_range(0..3000);
+            let junk: Vec<u8> = (0..len).map(|_| rng.random()).collect();
+            lcm.publish(ch, &junk).unwrap();
+            let mut d: Vec<u8> = (0..rng.random_range(0..200)).map(|_| rng.random()).collect();
+            if rng.random_bool(0.5) && d.len() > 4 {
+                d[..4].copy_from_slice(&0x4c43_3033u32.to_be_bytes()); // LC03 with a broken header
+            }
+            raw.send_to(&d, "239.255.76.67:7667").unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        // The garbage reaches these subscriptions too: keep what decodes.
+        let p = std::iter::from_fn(|| planner.try_recv())
+            .filter_map(|m| m.decode::<PlannerStatusT>().ok())
+            .last();
+        let s = std::iter::from_fn(|| status.try_recv())
+            .filter_map(|m| m.decode::<JointStatusT>().ok())
+            .last();
+        if let (Some(p), Some(s)) = (p, s)
+            && p.messages_malformed > 0
+            && s.messages_malformed > 0
+        {
+            break (p, s);
+        }
+    };
+    assert!(alive(&mut node) && alive(&mut pid), "a process died of garbage");
+    // And both still work: a camera now gets a trajectory through them.
+    while trajs.try_recv().is_some() {}
+    let _camera = camera("thesis-a");
+    let t: JointTrajectoryT = first(&trajs, "joint trajectory after the garbage");
+    assert_eq!(t.n, 101);
+    assert!(alive(&mut node) && alive(&mut pid));
+    println!(
+        "FIGURE garbage: node counted {} malformed ({}), pid {} malformed, {} rejected; both alive and planning",
+        node_bad.messages_malformed,
+        node_bad.last_error,
+        pid_bad.messages_malformed,
+        pid_bad.commands_rejected
+    );
+}
+
+#[test]
+fn python_peer_drives_the_node() {
+    outer("inner_python_peer");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by python_peer_drives_the_node"]
+fn inner_python_peer() {
+    let tk = Toolkit::from_env().unwrap();
+    let config = Config::default();
+    let default_gait = GaitState {
+        swing: config.node.default_swing,
+        support_heel_y_m: config.node.default_support_heel_y_m,
+        goal_y_m: None,
+    };
+    let (out, cloud) = expected(None, default_gait);
+    let dir = std::env::temp_dir().join(format!("exo-e2e-py-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let raw = dir.join("cloud.f32");
+    let bytes: Vec<u8> = cloud
+        .points
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    std::fs::write(&raw, bytes).unwrap();
+    let lcm = Lcm::new(URL).unwrap();
+    let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
+    let _node = exoplan(&["node"]);
+    let mut peer = tk
+        .python(&format!(
+            r#"
+import array, time, lcm, exo
+a = array.array("f")
+with open({raw:?}, "rb") as f:
+    a.frombytes(f.read())
+m = exo.point_cloud_t()
+m.frame_id = "camera_optical"
+m.n = len(a) // 3
+m.points = [a[i:i + 3].tolist() for i in range(0, len(a), 3)]
+lc = lcm.LCM("{URL}")
+got = []
+lc.subscribe("EXO_JOINT_TRAJECTORY", lambda ch, data: got.append(exo.joint_trajectory_t.decode(data)))
+while not got:
+    m.utime = int(time.time() * 1e6)
+    lc.publish("EXO_POINT_CLOUD", m.encode())
+    lc.handle_timeout(500)
+t = got[0]
+print(t.n, ",".join(t.joint_names), " ".join(repr(v) for v in t.q[0]))
+"#,
+            raw = raw.display().to_string()
+        ))
+        .unwrap();
+    let mut lines = BufReader::new(peer.0.stdout.take().unwrap()).lines();
+    let line = lines.next().expect("the Python peer said nothing").unwrap();
+    let mut parts = line.split(' ');
+    assert_eq!(parts.next(), Some("101"));
+    assert_eq!(parts.next(), Some("left_hip,left_knee,right_hip,right_knee"));
+    let q0: Vec<f64> = parts.map(|v| v.parse().unwrap()).collect();
+    let Step::Planned { kinematics, .. } = &out.step else {
+        panic!("the default-gait step must be planned")
+    };
+    for (a, b) in q0.iter().zip(kinematics.joints.q_rad[0]) {
+        assert!((a - b).abs() < 1e-9, "{q0:?} vs {:?}", kinematics.joints.q_rad[0]);
+    }
+    let s: PlannerStatusT = first(&planner, "planner status");
+    assert!(
+        s.using_default_gait,
+        "the status must say the defaults are in use"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    println!(
+        "FIGURE python peer: trajectory of {} samples, first {q0:?}; status: {}",
+        101, s.last_error
+    );
+}
