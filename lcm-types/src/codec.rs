@@ -170,6 +170,14 @@ impl<'a> Reader<'a> {
                 reason: "unterminated string",
             });
         }
+        // C and C++ peers read a string up to its first NUL: a NUL inside would make them
+        // see another string than Python and Rust do, and it could not be re-encoded.
+        if text.contains(&0) {
+            return Err(DecodeError::BadString {
+                field,
+                reason: "NUL inside the string",
+            });
+        }
         String::from_utf8(text.to_vec()).map_err(|_| DecodeError::BadString {
             field,
             reason: "not UTF-8",

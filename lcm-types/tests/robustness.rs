@@ -45,6 +45,17 @@ fn each_malformation_has_its_error() {
             ..
         })
     ));
+    // Found by the decode_point_cloud_t fuzz target: a NUL inside the string decoded to a
+    // String that could not be encoded again (and that C peers would read cut short).
+    let mut inner_nul = good.clone();
+    inner_nul[16 + 4 + 2] = 0;
+    assert!(matches!(
+        PointCloudT::decode(&inner_nul),
+        Err(DecodeError::BadString {
+            reason: "NUL inside the string",
+            ..
+        })
+    ));
     let mut not_utf8 = good.clone();
     not_utf8[16 + 4] = 0xff;
     assert!(matches!(
