@@ -486,3 +486,86 @@ print(t.n, ",".join(t.joint_names), " ".join(repr(v) for v in t.q[0]))
         101, s.last_error
     );
 }
+
+/// Resident memory of a process (kB), from /proc.
+fn rss_kb(p: &Peer) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{}/status", p.0.id())).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// The soak: camera at 30 Hz -> node -> pid for `EXO_SOAK_S` seconds (default 600).
+/// `cargo test --release --test e2e soak -- --ignored --nocapture`
+#[test]
+#[ignore = "a 10-minute soak; run by hand"]
+fn soak() {
+    outer("inner_soak");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by soak"]
+fn inner_soak() {
+    let secs: u64 = std::env::var("EXO_SOAK_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(600);
+    let lcm = Lcm::new(URL).unwrap();
+    let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    let pid = exoplan(&["pid"]);
+    let node = exoplan(&["node"]);
+    let camera = camera("thesis-a");
+    let start = Instant::now();
+    let mut samples = Vec::new();
+    let (mut traj_msgs, mut steps, mut statuses, mut faults) =
+        (0u64, std::collections::BTreeSet::new(), 0u64, 0u64);
+    let mut last: Option<PlannerStatusT> = None;
+    while start.elapsed() < Duration::from_secs(secs) {
+        std::thread::sleep(Duration::from_secs(10));
+        samples.push((
+            start.elapsed().as_secs(),
+            rss_kb(&node),
+            rss_kb(&pid),
+            rss_kb(&camera),
+        ));
+        while let Some(m) = trajs.try_recv() {
+            traj_msgs += 1;
+            steps.insert(m.decode::<JointTrajectoryT>().unwrap().utime);
+        }
+        while let Some(m) = status.try_recv() {
+            statuses += 1;
+            faults += u64::from(m.decode::<JointStatusT>().unwrap().fault_flags != 0);
+        }
+        if let Some(p) = std::iter::from_fn(|| planner.try_recv()).last() {
+            last = Some(p.decode().unwrap());
+        }
+    }
+    let p = last.expect("no planner status");
+    let (first, end) = (samples[1], samples[samples.len() - 1]);
+    println!(
+        "FIGURE soak {secs} s: node RSS {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB (from 10 s on); frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), with a fault {}",
+        first.1,
+        end.1,
+        first.2,
+        end.2,
+        first.3,
+        end.3,
+        p.frames_received,
+        p.frames_planned,
+        p.frames_dropped,
+        p.frames_stale,
+        p.messages_malformed,
+        steps.len(),
+        traj_msgs,
+        statuses,
+        statuses as f64 / secs as f64,
+        faults
+    );
+    assert_eq!(p.messages_malformed, 0);
+    assert!(end.1 < first.1 + first.1 / 10, "node memory grew: {samples:?}");
+    assert!(end.2 < first.2 + first.2 / 10, "pid memory grew: {samples:?}");
+}

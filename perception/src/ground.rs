@@ -1,7 +1,8 @@
 //! The ground plane by RANSAC (thesis §2.3.4, algorithm 4), as PCL's `SACSegmentation`
 //! does it: 3-point samples, inliers strictly within the threshold, PCL's adaptive stop
 //! `k = log(1 − p) / log(1 − w³)`, then a least-squares refit (smallest eigenvector of
-//! the inliers' covariance) and the inliers of the refit plane.
+//! the inliers' covariance) and the inliers of the refit plane — repeated until the
+//! inliers stop changing ([`GroundSettings::refits`]; `1` is PCL's single refit).
 //!
 //! Candidates are counted in `f32` columns, in chunks, and abandoned as soon as they have
 //! more outliers than the best candidate allows, which makes hopeless candidates cheap.
@@ -12,6 +13,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::PerceptionError;
+
+/// Refit rounds by default: until the inliers stop changing (2–6 rounds on the shared
+/// clouds), capped.
+const REFITS: u32 = 20;
 
 /// RANSAC settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -33,6 +38,12 @@ pub struct GroundSettings {
     pub expected_normal: Option<[f64; 3]>,
     /// Largest angle between a candidate's normal and the expected one (deg).
     pub max_normal_angle_deg: f64,
+    /// Least-squares refit rounds. PCL does one (refit on the best sample's inliers, then
+    /// the inliers of the refit plane), so its plane depends on which random sample won:
+    /// on the real basement cloud one refit lands 0.6–17 mm from PCL's over seeds 0..20.
+    /// More rounds repeat refit-and-select until the inliers stop changing, which reaches
+    /// the same plane from nearly every sample. `1` is PCL's method exactly.
+    pub refits: u32,
     /// Seed of the sampling.
     pub seed: u64,
 }
@@ -47,6 +58,7 @@ impl Default for GroundSettings {
             min_inlier_fraction: 0.3,
             expected_normal: None,
             max_normal_angle_deg: 25.0,
+            refits: REFITS,
             seed: 1,
         }
     }
@@ -185,9 +197,17 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
             reason: "no plane candidate passed the normal prior".into(),
         });
     };
-    let inliers: Vec<usize> = select(points, &normal, d, s.threshold_m);
-    let (normal, d) = refit(points, &inliers).unwrap_or((normal, d));
-    let inliers = select(points, &normal, d, s.threshold_m);
+    let mut inliers: Vec<usize> = select(points, &normal, d, s.threshold_m);
+    let (mut normal, mut d) = (normal, d);
+    for _ in 0..s.refits.max(1) {
+        (normal, d) = refit(points, &inliers).unwrap_or((normal, d));
+        let next = select(points, &normal, d, s.threshold_m);
+        let same = next == inliers;
+        inliers = next;
+        if same {
+            break;
+        }
+    }
     if (inliers.len() as f64) < s.min_inlier_fraction * n as f64 {
         return Err(PerceptionError::NoPlane {
             reason: format!(

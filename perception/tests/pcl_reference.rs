@@ -2,8 +2,8 @@
 //! plane on every cloud PCL processed.
 //!
 //! Tolerances: centroids within 1e-5 m (PCL sums in `f32`, we in `f64`: their
-//! difference is ~1e-7 m for these clouds); plane within 0.5° and 5 mm, inliers within
-//! 1 % (RANSAC draws differ from PCL's, the refit plane converges to the same).
+//! difference is ~1e-7 m for these clouds); plane within 0.5° and 5 mm (see
+//! `offset_tolerance_m` for the one exception), inliers within 1 %, from every seed.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -76,6 +76,18 @@ fn voxel_grid_matches_pcl() {
     }
 }
 
+/// 5 mm, except on the real basement floor: PCL's plane there is the single refit of
+/// its winning sample, and single refits land 0.6–17 mm from it over our seeds 0..20; the
+/// converged refit (the default) lands 5.1–5.3 mm from it from every seed. The folder's
+/// README puts that floor at 0.783 m: 3.3 mm from ours, 1.7 mm from PCL's.
+fn offset_tolerance_m(case: &str) -> f64 {
+    if case == "depth_00000003_1580908154939" {
+        0.0055
+    } else {
+        0.005
+    }
+}
+
 #[test]
 fn ransac_plane_matches_pcl() {
     for case in cases() {
@@ -101,22 +113,13 @@ fn ransac_plane_matches_pcl() {
         );
         assert!(angle < 0.5, "{}: normal off by {angle}°", case.name);
         assert!(
-            (plane.offset_m - off).abs() < 0.005,
+            (plane.offset_m - off).abs() < offset_tolerance_m(&case.name),
             "{}: offset {} vs {off}",
             case.name,
             plane.offset_m
         );
-        // PCL's answer on the office floor is a low draw of its own randomness: over seeds
-        // 0..20 our refit keeps 9875–9972 inliers against PCL's 9834 (0.4–1.4 % more; see
-        // `seed_spread`). Its floor is not quite flat, so the refit plane depends on the
-        // sample that won. Every other case is within 1 %.
-        let tol = if case.name == "region_growing_rgb_tutorial" {
-            0.015
-        } else {
-            0.01
-        };
         assert!(
-            inlier_err < tol,
+            inlier_err < 0.01,
             "{}: inliers {} vs {}",
             case.name,
             plane.inliers.len(),
@@ -125,27 +128,79 @@ fn ransac_plane_matches_pcl() {
     }
 }
 
-/// The spread of the inlier count over RANSAC seeds on the office floor.
+/// With PCL's own final plane, our voxel centroids give PCL's inlier count: what remains
+/// between our RANSAC and PCL's is only which random sample won, not the data or the
+/// counting.
 #[test]
-#[ignore]
-fn seed_spread() {
-    let cloud =
-        load_pcd(&shared().join("data/real/pcl_office_floor_chair/region_growing_rgb_tutorial.pcd")).unwrap();
-    let grid = VoxelGrid::new(&cloud, 0.025);
-    for seed in 0..20 {
-        let p = fit_ground(
-            &grid.centroids(),
-            &GroundSettings {
-                seed,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+fn pcl_plane_counts_pcl_inliers_on_our_voxels() {
+    for case in cases() {
+        let cloud = load_pcd(&case.input).unwrap();
+        let grid = VoxelGrid::new(&cloud, 0.025);
+        let [a, b, c, d] = case.plane;
+        let norm = (a * a + b * b + c * c).sqrt();
+        let count = grid
+            .centroids()
+            .iter()
+            .filter(|p| ((a * p[0] + b * p[1] + c * p[2] + d) / norm).abs() < 0.02)
+            .count();
         println!(
-            "seed {seed}: {} inliers ({} before), offset {:.4}",
-            p.inliers.len(),
-            p.inliers_before_refit,
-            p.offset_m
+            "{}: PCL's plane keeps {count} of our voxels, PCL says {}",
+            case.name, case.inliers
         );
+        assert_eq!(count, case.inliers, "{}", case.name);
+    }
+}
+
+/// The result must not hang on the seed: on every case, for every seed of 0..20, the
+/// plane is within 0.5° and the offset tolerance of PCL's, and the inlier count within
+/// 1 % of PCL's.
+#[test]
+fn every_seed_matches_pcl() {
+    for case in cases() {
+        let cloud = load_pcd(&case.input).unwrap();
+        let centroids = VoxelGrid::new(&cloud, 0.025).centroids();
+        let [a, b, c, d] = case.plane;
+        let norm = (a * a + b * b + c * c).sqrt();
+        let sign = if d < 0.0 { -1.0 } else { 1.0 };
+        let (n, off) = ([a, b, c].map(|v| sign * v / norm), sign * d / norm);
+        let mut counts: Vec<usize> = (0..20)
+            .map(|seed| {
+                let p = fit_ground(
+                    &centroids,
+                    &GroundSettings {
+                        seed,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                let cos = p.normal.x * n[0] + p.normal.y * n[1] + p.normal.z * n[2];
+                let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
+                assert!(angle < 0.5, "{} seed {seed}: normal off by {angle}°", case.name);
+                assert!(
+                    (p.offset_m - off).abs() < offset_tolerance_m(&case.name),
+                    "{} seed {seed}: offset {} vs {off}",
+                    case.name,
+                    p.offset_m
+                );
+                p.inliers.len()
+            })
+            .collect();
+        counts.sort_unstable();
+        let median = (counts[9] + counts[10]) as f64 / 2.0;
+        let err = (median - case.inliers as f64).abs() / case.inliers as f64;
+        let within = counts
+            .iter()
+            .filter(|&&k| (k as f64 - case.inliers as f64).abs() < 0.01 * case.inliers as f64)
+            .count();
+        println!(
+            "{}: median {median} vs PCL {} ({:.2} %), range {}..{}, {within}/20 seeds within 1 %",
+            case.name,
+            case.inliers,
+            100.0 * err,
+            counts[0],
+            counts[19]
+        );
+        assert_eq!(within, 20, "{}: {counts:?} vs {}", case.name, case.inliers);
+        assert!(err < 0.01);
     }
 }
