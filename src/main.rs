@@ -63,7 +63,7 @@ struct ProcessArgs {
     #[arg(long)]
     url: Option<String>,
     /// Stop after this many seconds (default: run until killed).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     duration_s: Option<f64>,
     /// Planner backend (node only; overrides the config).
     #[arg(long)]

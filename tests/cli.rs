@@ -287,3 +287,73 @@ fn bench_writes_its_outputs() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("warp"));
 }
+
+/// The LCM processes refuse bad setups before touching the network.
+#[test]
+fn lcm_processes_fail_naming_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_url = dir.path().join("bad-url.toml");
+    std::fs::write(&bad_url, "[lcm]\nurl = \"udpm://10.1.2.3:7667\"\n").unwrap();
+    let bad_node = dir.path().join("bad-node.toml");
+    std::fs::write(&bad_node, "[node]\ntrajectory_lead_s = -1.0\n").unwrap();
+    for (args, needles) in [
+        (
+            vec!["node", "--url", "udp://x"],
+            &["udp://x", "unknown provider"][..],
+        ),
+        (
+            vec!["pid", "--url", "udpm://239.255.76.67:7667?tll=1"],
+            &["tll"][..],
+        ),
+        (
+            vec!["node", "--config", bad_url.to_str().unwrap()],
+            &["[lcm]", "multicast"][..],
+        ),
+        (
+            vec!["node", "--config", bad_node.to_str().unwrap()],
+            &["trajectory_lead_s", "-1"][..],
+        ),
+        (
+            vec!["camera", "--cloud", "/nonexistent/x.pcd", "--url", "memq://"],
+            &["/nonexistent/x.pcd"][..],
+        ),
+        (
+            vec![
+                "camera",
+                "--scenario",
+                &scenario("thesis-a"),
+                "--rate-hz",
+                "0",
+                "--url",
+                "memq://",
+            ],
+            &["--rate-hz"][..],
+        ),
+        (
+            vec!["node", "--url", "memq://", "--duration-s", "-1"],
+            &["--duration-s"][..],
+        ),
+    ] {
+        let out = exoplan(&args);
+        assert!(!out.status.success(), "accepted {args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {err}");
+        }
+    }
+}
+
+/// `memq://` runs a process without a network: the node with nothing to read stops at
+/// its duration, having said how it is set up.
+#[test]
+fn node_and_pid_run_for_their_duration_on_memq() {
+    for what in ["node", "pid"] {
+        let out = exoplan(&[what, "--url", "memq://", "--duration-s", "0.3"]);
+        assert!(
+            out.status.success(),
+            "{what}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("exoplan {what}:")));
+    }
+}

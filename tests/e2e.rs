@@ -395,6 +395,27 @@ fn inner_garbage() {
         }
     };
     assert!(alive(&mut node) && alive(&mut pid), "a process died of garbage");
+    // A well-formed but stale frame (10 s old) is counted and skipped.
+    let cloud = Scenario::load(Path::new(&scenario_path("thesis-a")))
+        .unwrap()
+        .render()
+        .cloud;
+    let stale = exoplan::messages::cloud_to_msg(&cloud, now_utime() - 10_000_000, "camera_optical");
+    let deadline = Instant::now() + WAIT;
+    let stale_count = loop {
+        assert!(Instant::now() < deadline, "the stale frame was never counted");
+        lcm.publish_message("EXO_POINT_CLOUD", &stale).unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        let p = std::iter::from_fn(|| planner.try_recv())
+            .filter_map(|m| m.decode::<PlannerStatusT>().ok())
+            .last();
+        if let Some(p) = p
+            && p.frames_stale > 0
+        {
+            assert_eq!(p.frames_planned, 0, "a stale frame was planned");
+            break p.frames_stale;
+        }
+    };
     // And both still work: a camera now gets a trajectory through them.
     while trajs.try_recv().is_some() {}
     let _camera = camera("thesis-a");
@@ -402,9 +423,10 @@ fn inner_garbage() {
     assert_eq!(t.n, 101);
     assert!(alive(&mut node) && alive(&mut pid));
     println!(
-        "FIGURE garbage: node counted {} malformed ({}), pid {} malformed, {} rejected; both alive and planning",
+        "FIGURE garbage: node counted {} malformed ({}), {} stale; pid {} malformed, {} rejected; both alive and planning",
         node_bad.messages_malformed,
         node_bad.last_error,
+        stale_count,
         pid_bad.messages_malformed,
         pid_bad.commands_rejected
     );
@@ -521,8 +543,8 @@ fn inner_soak() {
     let camera = camera("thesis-a");
     let start = Instant::now();
     let mut samples = Vec::new();
-    let (mut traj_msgs, mut steps, mut statuses, mut faults) =
-        (0u64, std::collections::BTreeSet::new(), 0u64, 0u64);
+    let (mut traj_msgs, mut steps, mut statuses) = (0u64, std::collections::BTreeSet::new(), 0u64);
+    let mut faults: std::collections::BTreeMap<(i32, bool), u64> = std::collections::BTreeMap::new();
     let mut last: Option<PlannerStatusT> = None;
     while start.elapsed() < Duration::from_secs(secs) {
         std::thread::sleep(Duration::from_secs(10));
@@ -538,16 +560,41 @@ fn inner_soak() {
         }
         while let Some(m) = status.try_recv() {
             statuses += 1;
-            faults += u64::from(m.decode::<JointStatusT>().unwrap().fault_flags != 0);
+            let st = m.decode::<JointStatusT>().unwrap();
+            if st.fault_flags != 0 {
+                // Keyed by flags and by whether a trajectory had been received yet (the
+                // pid holds with the watchdog flag until its first command).
+                *faults
+                    .entry((st.fault_flags, st.trajectories_received > 0))
+                    .or_default() += 1;
+            }
         }
         if let Some(p) = std::iter::from_fn(|| planner.try_recv()).last() {
             last = Some(p.decode().unwrap());
         }
     }
     let p = last.expect("no planner status");
-    let (first, end) = (samples[1], samples[samples.len() - 1]);
+    // RSS moves with the 5 MB frame buffers the allocator takes and returns, so "flat"
+    // means: the peak of the second half is no higher than the peak of the first half
+    // (after 10 s of warm-up) plus 10 %.
+    let half = samples.len() / 2;
+    let peak = |range: &[(u64, u64, u64, u64)], f: fn(&(u64, u64, u64, u64)) -> u64| {
+        range.iter().map(f).max().unwrap_or(0)
+    };
+    let first = (
+        0,
+        peak(&samples[..half], |s| s.1),
+        peak(&samples[..half], |s| s.2),
+        peak(&samples[..half], |s| s.3),
+    );
+    let end = (
+        0,
+        peak(&samples[half..], |s| s.1),
+        peak(&samples[half..], |s| s.2),
+        peak(&samples[half..], |s| s.3),
+    );
     println!(
-        "FIGURE soak {secs} s: node RSS {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB (from 10 s on); frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), with a fault {}",
+        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}; RSS (s, node, pid, camera kB) every minute {:?}",
         first.1,
         end.1,
         first.2,
@@ -563,9 +610,61 @@ fn inner_soak() {
         traj_msgs,
         statuses,
         statuses as f64 / secs as f64,
-        faults
+        faults,
+        samples.iter().step_by(6).collect::<Vec<_>>()
     );
     assert_eq!(p.messages_malformed, 0);
-    assert!(end.1 < first.1 + first.1 / 10, "node memory grew: {samples:?}");
-    assert!(end.2 < first.2 + first.2 / 10, "pid memory grew: {samples:?}");
+    assert!(
+        faults.keys().all(|(_, commanded)| !commanded),
+        "faults while commanded: {faults:?}"
+    );
+    assert!(end.1 <= first.1 + first.1 / 10, "node memory grew: {samples:?}");
+    assert!(end.2 <= first.2 + first.2 / 10, "pid memory grew: {samples:?}");
+    // No frame lost beyond the latest-frame policy: what the 30 Hz camera sent (less its
+    // start-up, under 1 s) was either planned or replaced by a newer one.
+    let sent = 30.0 * (secs as f64 - 1.0);
+    let accounted = (p.frames_received + p.frames_dropped) as f64;
+    assert!(
+        accounted >= sent,
+        "{accounted} frames accounted for, the camera sent ~{sent}"
+    );
+}
+
+#[test]
+fn a_blocked_step_is_published_as_such_never_as_a_trajectory() {
+    outer("inner_blocked");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by a_blocked_step_is_published_as_such_never_as_a_trajectory"]
+fn inner_blocked() {
+    use lcm_types::exo::SwingPlanT;
+    // Experiment (a) with its box raised to 24 cm: at or above the 20 cm limit.
+    let text = std::fs::read_to_string(scenario_path("thesis-a"))
+        .unwrap()
+        .replace("height_m = 0.17", "height_m = 0.24");
+    assert!(text.contains("height_m = 0.24"));
+    let path = std::env::temp_dir().join(format!("exo-e2e-blocked-{}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let lcm = Lcm::new(URL).unwrap();
+    let plans = lcm.subscribe("EXO_SWING_PLAN", many()).unwrap();
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let _node = exoplan(&["node"]);
+    let _camera = exoplan(&["camera", "--scenario", path.to_str().unwrap(), "--gait"]);
+    let first: SwingPlanT = first(&plans, "swing plan");
+    assert_eq!(first.status, SwingPlanT::BLOCKED, "{first:?}");
+    assert_eq!(first.n, 0);
+    // Two more seconds of frames: every plan blocked, no trajectory at all.
+    let later: Vec<SwingPlanT> = collect(&plans, now_utime() + 2_000_000);
+    assert!(!later.is_empty() && later.iter().all(|p| p.status == SwingPlanT::BLOCKED && p.n == 0));
+    assert!(
+        trajs.try_recv().is_none(),
+        "a trajectory was published into a blocked track"
+    );
+    std::fs::remove_file(&path).unwrap();
+    println!(
+        "FIGURE blocked: {} plans, all BLOCKED ({}), no trajectory",
+        later.len() + 1,
+        first.reason
+    );
 }
