@@ -88,46 +88,6 @@ fn offset_tolerance_m(case: &str) -> f64 {
     }
 }
 
-#[test]
-fn ransac_plane_matches_pcl() {
-    for case in cases() {
-        let cloud = load_pcd(&case.input).unwrap();
-        let grid = VoxelGrid::new(&cloud, 0.025);
-        let plane = fit_ground(&grid.centroids(), &GroundSettings::default()).unwrap();
-        let [a, b, c, d] = case.plane;
-        let norm = (a * a + b * b + c * c).sqrt();
-        let sign = if d < 0.0 { -1.0 } else { 1.0 };
-        let (n, off) = ([a, b, c].map(|v| sign * v / norm), sign * d / norm);
-        let cos = plane.normal.x * n[0] + plane.normal.y * n[1] + plane.normal.z * n[2];
-        let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
-        let inlier_err = (plane.inliers.len() as f64 - case.inliers as f64).abs() / case.inliers as f64;
-        println!(
-            "{}: angle {angle:.4}°, offset {:+.2} mm, inliers {} vs PCL {} ({:.2} %), {} iterations, {} before refit",
-            case.name,
-            (plane.offset_m - off) * 1e3,
-            plane.inliers.len(),
-            case.inliers,
-            100.0 * inlier_err,
-            plane.iterations,
-            plane.inliers_before_refit
-        );
-        assert!(angle < 0.5, "{}: normal off by {angle}°", case.name);
-        assert!(
-            (plane.offset_m - off).abs() < offset_tolerance_m(&case.name),
-            "{}: offset {} vs {off}",
-            case.name,
-            plane.offset_m
-        );
-        assert!(
-            inlier_err < 0.01,
-            "{}: inliers {} vs {}",
-            case.name,
-            plane.inliers.len(),
-            case.inliers
-        );
-    }
-}
-
 /// With PCL's own final plane, our voxel centroids give PCL's inlier count: what remains
 /// between our RANSAC and PCL's is only which random sample won, not the data or the
 /// counting.
@@ -151,11 +111,11 @@ fn pcl_plane_counts_pcl_inliers_on_our_voxels() {
     }
 }
 
-/// The result must not hang on the seed: on every case, for every seed of 0..20, the
-/// plane is within 0.5° and the offset tolerance of PCL's, and the inlier count within
-/// 1 % of PCL's.
+/// The RANSAC plane against PCL's on every case, for every seed of 0..20 (the default,
+/// 1, among them): plane within 0.5° and the offset tolerance of PCL's (after
+/// normalising the sign), inlier count within 1 %. The result must not hang on the seed.
 #[test]
-fn every_seed_matches_pcl() {
+fn ransac_plane_matches_pcl_from_every_seed() {
     for case in cases() {
         let cloud = load_pcd(&case.input).unwrap();
         let centroids = VoxelGrid::new(&cloud, 0.025).centroids();
@@ -175,6 +135,17 @@ fn every_seed_matches_pcl() {
                 .unwrap();
                 let cos = p.normal.x * n[0] + p.normal.y * n[1] + p.normal.z * n[2];
                 let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
+                if seed == GroundSettings::default().seed {
+                    println!(
+                        "{} (default seed): angle {angle:.4}°, offset {:+.2} mm, inliers {} vs PCL {}, {} iterations, {} before refit",
+                        case.name,
+                        (p.offset_m - off) * 1e3,
+                        p.inliers.len(),
+                        case.inliers,
+                        p.iterations,
+                        p.inliers_before_refit
+                    );
+                }
                 assert!(angle < 0.5, "{} seed {seed}: normal off by {angle}°", case.name);
                 assert!(
                     (p.offset_m - off).abs() < offset_tolerance_m(&case.name),
@@ -186,21 +157,22 @@ fn every_seed_matches_pcl() {
             })
             .collect();
         counts.sort_unstable();
-        let median = (counts[9] + counts[10]) as f64 / 2.0;
-        let err = (median - case.inliers as f64).abs() / case.inliers as f64;
-        let within = counts
-            .iter()
-            .filter(|&&k| (k as f64 - case.inliers as f64).abs() < 0.01 * case.inliers as f64)
-            .count();
+        let off_by = |k: usize| (k as f64 - case.inliers as f64).abs() / case.inliers as f64;
         println!(
-            "{}: median {median} vs PCL {} ({:.2} %), range {}..{}, {within}/20 seeds within 1 %",
+            "{}: inliers {}..{} over seeds vs PCL {} (worst {:.2} %)",
             case.name,
-            case.inliers,
-            100.0 * err,
             counts[0],
-            counts[19]
+            counts[19],
+            case.inliers,
+            100.0 * off_by(counts[0]).max(off_by(counts[19]))
         );
-        assert_eq!(within, 20, "{}: {counts:?} vs {}", case.name, case.inliers);
-        assert!(err < 0.01);
+        for k in counts {
+            assert!(
+                off_by(k) < 0.01,
+                "{}: {k} inliers vs PCL's {}",
+                case.name,
+                case.inliers
+            );
+        }
     }
 }
