@@ -284,3 +284,206 @@ pub fn check_trajectory(m: &JointTrajectoryT) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lcm_types::Message;
+    use planner_api::PlanError;
+
+    fn err(r: anyhow::Result<impl std::fmt::Debug>) -> String {
+        format!("{:#}", r.unwrap_err())
+    }
+
+    #[test]
+    fn bad_clouds_and_depth_images_are_named() {
+        let mut m = cloud_to_msg(&PointCloud::from_raw([[0.0, 0.0, 1.0]]), 1, "c");
+        assert_eq!(cloud_from_msg(&m).unwrap().len(), 1);
+        m.n = 2;
+        assert!(err(cloud_from_msg(&m)).contains("n = 2 but 1 points"));
+        m.n = 1;
+        m.points[0] = [f32::NAN, 0.0, 1.0];
+        assert!(err(cloud_from_msg(&m)).contains("no finite points"));
+        let d = DepthImageT {
+            width: 2,
+            height: 2,
+            fx: 100.0,
+            fy: 100.0,
+            cx: 1.0,
+            cy: 1.0,
+            depth_scale_m: 0.001,
+            n: 4,
+            depth: vec![1000, 0, 1000, 65_000_u16 as i16],
+            ..DepthImageT::default()
+        };
+        let cloud = cloud_from_depth(&d).unwrap();
+        assert_eq!(cloud.len(), 3, "the zero pixel is dropped, 65 m is kept as u16");
+        assert!(cloud.points.iter().any(|p| (p[2] - 65.0).abs() < 1e-3));
+        for (bad, says) in [
+            (
+                DepthImageT {
+                    depth: vec![1; 3],
+                    ..d.clone()
+                },
+                "2x2 pixels but 3",
+            ),
+            (
+                DepthImageT {
+                    fx: f64::NAN,
+                    ..d.clone()
+                },
+                "fx = NaN",
+            ),
+            (
+                DepthImageT {
+                    depth_scale_m: 0.0,
+                    ..d.clone()
+                },
+                "must be positive",
+            ),
+            (
+                DepthImageT {
+                    width: 0,
+                    ..d.clone()
+                },
+                "is empty",
+            ),
+        ] {
+            assert!(err(cloud_from_depth(&bad)).contains(says), "{says}");
+        }
+    }
+
+    #[test]
+    fn gait_states_are_checked_and_round_trip() {
+        let g = GaitState {
+            swing: Side::Left,
+            support_heel_y_m: 0.3,
+            goal_y_m: Some(0.6),
+        };
+        let m = gait_to_msg(&g, 5);
+        assert_eq!(
+            gait_from_msg(&GaitStateT::decode(&m.encode().unwrap()).unwrap()).unwrap(),
+            g
+        );
+        let none = GaitStateT {
+            goal_y_m: f64::NAN,
+            ..m.clone()
+        };
+        assert_eq!(gait_from_msg(&none).unwrap().goal_y_m, None);
+        for (bad, says) in [
+            (
+                GaitStateT {
+                    swing_side: 7,
+                    ..m.clone()
+                },
+                "swing_side = 7",
+            ),
+            (
+                GaitStateT {
+                    support_heel_y_m: f64::INFINITY,
+                    ..m.clone()
+                },
+                "support_heel_y_m = inf",
+            ),
+            (
+                GaitStateT {
+                    goal_y_m: 9.0,
+                    ..m.clone()
+                },
+                "goal_y_m = 9",
+            ),
+        ] {
+            assert!(err(gait_from_msg(&bad)).contains(says), "{says}");
+        }
+    }
+
+    #[test]
+    fn steps_without_a_trajectory_say_why_and_carry_no_samples() {
+        let blocked = step_to_plan_msg(
+            &Step::Blocked {
+                verdict: Verdict::Blocked,
+            },
+            "qp",
+            3,
+        );
+        assert_eq!(
+            (blocked.status, blocked.n, blocked.t_s.len()),
+            (SwingPlanT::BLOCKED, 0, 0)
+        );
+        assert!(blocked.reason.contains("Blocked"));
+        let infeasible = step_to_plan_msg(
+            &Step::Infeasible {
+                problem: None,
+                error: PlanError::Infeasible {
+                    reason: "the goal is inside the obstacle".into(),
+                },
+            },
+            "random",
+            4,
+        );
+        assert_eq!((infeasible.status, infeasible.n), (SwingPlanT::INFEASIBLE, 0));
+        assert!(infeasible.reason.contains("inside the obstacle"));
+        assert!(infeasible.clearance_m.is_nan());
+        // Both encode (no length mismatch in the empty arrays).
+        assert!(blocked.encode().is_ok() && infeasible.encode().is_ok());
+    }
+
+    #[test]
+    fn an_analysis_becomes_its_message() {
+        let scenario =
+            perception::Scenario::from_toml(include_str!("../scenarios/thesis-e.toml"), "thesis-e").unwrap();
+        let config = crate::config::Config::default();
+        let a = perception::analyze(&scenario.render().cloud, &config.exo, &config.perception).unwrap();
+        let m = FootholdAnalysisT::decode(&analysis_to_msg(&a, 9).encode().unwrap()).unwrap();
+        assert_eq!(m.num_obstacles as usize, a.obstacles.len());
+        assert_eq!(m.obstacles.len(), 2, "thesis (e) has two boxes");
+        for (o, mo) in a.obstacles.iter().zip(&m.obstacles) {
+            assert_eq!((mo.distance_m, mo.height_m), (o.distance_m, o.height_m));
+            assert_eq!(mo.on_right, o.tracks.contains(&"right"));
+        }
+        for i in 0..2 {
+            assert_eq!(m.verdict[i], verdict_code(a.tracks[i].verdict));
+            assert_eq!(
+                m.foothold_y_m[i].to_bits(),
+                a.tracks[i].foothold_y_m.unwrap_or(f64::NAN).to_bits()
+            );
+        }
+        assert_eq!(m.camera_height_m, a.frame.camera_height_m);
+        assert!(m.stage_time_s.iter().all(|t| t.is_finite() && *t >= 0.0));
+    }
+
+    #[test]
+    fn received_trajectories_are_checked() {
+        let good = JointTrajectoryT {
+            utime: 1,
+            num_joints: 4,
+            joint_names: JOINT_NAMES.map(String::from).to_vec(),
+            n: 2,
+            t_s: vec![0.0, 0.01],
+            q: vec![[0.1; 4]; 2],
+            qd: vec![[0.0; 4]; 2],
+        };
+        check_trajectory(&good).unwrap();
+        let mut nan = good.clone();
+        nan.qd[1][3] = f64::NAN;
+        let mut late = good.clone();
+        late.t_s[0] = 0.5;
+        let mut back = good.clone();
+        back.t_s[1] = 0.0;
+        let short = JointTrajectoryT {
+            n: 1,
+            t_s: vec![0.0],
+            q: vec![[0.0; 4]],
+            qd: vec![[0.0; 4]],
+            ..good.clone()
+        };
+        for (bad, says) in [
+            (nan, "right_knee"),
+            (late, "t_s[0] = 0.5"),
+            (back, "t_s[1] = 0 does not increase"),
+            (short, "at least 2"),
+        ] {
+            assert!(err(check_trajectory(&bad).map(|()| 0)).contains(says), "{says}");
+        }
+    }
+}
