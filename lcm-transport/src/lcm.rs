@@ -127,6 +127,13 @@ impl Core {
         }
     }
 
+    /// Whether a live subscription matches `channel`.
+    fn wanted(&self, channel: &str) -> bool {
+        lock(&self.subs)
+            .iter()
+            .any(|s| s.queue.strong_count() > 0 && s.regex.is_match(channel))
+    }
+
     fn close_all(&self) {
         for s in lock(&self.subs).iter() {
             if let Some(q) = s.queue.upgrade() {
@@ -325,7 +332,7 @@ fn udpm_loop(mut receiver: Receiver, core: &Core) {
     // The read timeout bounds how long a dropped handle waits for this thread.
     let tick = Duration::from_millis(50);
     while !core.stop.load(Ordering::Acquire) {
-        let got = receiver.recv(tick);
+        let got = receiver.recv_wanted(tick, &|channel| core.wanted(channel));
         let mut stats = lock(&core.stats);
         stats.udpm = receiver.counters();
         match got {

@@ -60,7 +60,13 @@ pub struct ReceiverCounters {
     pub dropped: u64,
     /// Whole messages delivered.
     pub messages: u64,
+    /// Messages skipped because nobody listens on their channel.
+    pub unwanted: u64,
 }
+
+/// Fragmented messages of unwanted channels remembered at once, so their later fragments
+/// are skipped without being buffered.
+const MAX_IGNORED: usize = 64;
 
 /// A receiver on a udpm group: one [`Reassembler`] per sender, as fragments of two
 /// senders may share a sequence number.
@@ -74,6 +80,8 @@ pub struct Receiver {
     datagrams: u64,
     malformed: u64,
     messages: u64,
+    unwanted: u64,
+    ignored: std::collections::VecDeque<(SocketAddr, u32)>,
 }
 
 impl Receiver {
@@ -102,6 +110,8 @@ impl Receiver {
             datagrams: 0,
             malformed: 0,
             messages: 0,
+            unwanted: 0,
+            ignored: std::collections::VecDeque::new(),
         })
     }
 
@@ -120,6 +130,7 @@ impl Receiver {
         c.datagrams = self.datagrams;
         c.malformed = self.malformed;
         c.messages = self.messages;
+        c.unwanted = self.unwanted;
         c
     }
 
@@ -144,6 +155,17 @@ impl Receiver {
 
     /// The next complete message within `timeout`, `None` when the time runs out.
     pub fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<(String, Vec<u8>)>> {
+        self.recv_wanted(timeout, &|_| true)
+    }
+
+    /// As [`Receiver::recv`], skipping messages whose channel `wanted` refuses: a short
+    /// one is dropped unread, a fragmented one is not buffered once its first fragment (the
+    /// one naming the channel) has been seen.
+    pub fn recv_wanted(
+        &mut self,
+        timeout: Duration,
+        wanted: &dyn Fn(&str) -> bool,
+    ) -> std::io::Result<Option<(String, Vec<u8>)>> {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             let left = deadline.saturating_duration_since(std::time::Instant::now());
@@ -168,6 +190,24 @@ impl Receiver {
             // reassembler (also in self) is borrowed mutably.
             let buf = std::mem::take(&mut self.buf);
             let done = match udpm::parse(&buf[..n]) {
+                Ok(udpm::Datagram::Short { channel, .. }) if !wanted(channel) => {
+                    self.unwanted += 1;
+                    None
+                }
+                Ok(udpm::Datagram::Fragment { seq, channel, .. })
+                    if self.ignored.contains(&(from, seq)) || channel.is_some_and(|c| !wanted(c)) =>
+                {
+                    if !self.ignored.contains(&(from, seq)) {
+                        self.unwanted += 1;
+                        if self.ignored.len() >= MAX_IGNORED {
+                            self.ignored.pop_front();
+                        }
+                        self.ignored.push_back((from, seq));
+                        // Fragments that came before the first one are let go too.
+                        self.reassembler(from).forget(seq);
+                    }
+                    None
+                }
                 Ok(d) => self.reassembler(from).push(d),
                 Err(_) => {
                     self.malformed += 1;

@@ -243,6 +243,13 @@ impl Reassembler {
         }
     }
 
+    /// Drops the partial message `seq`, if any (not counted as a loss).
+    pub fn forget(&mut self, seq: u32) {
+        if let Some(p) = self.partial.remove(&seq) {
+            self.buffered -= p.data.len();
+        }
+    }
+
     /// Messages being reassembled now.
     pub fn pending(&self) -> usize {
         self.partial.len()

@@ -417,6 +417,9 @@ while not done:
     let bytes = msg.encode().unwrap();
     assert!(bytes.len() > 5_000_000);
     let lcm = Lcm::new(URL).unwrap();
+    // A handle that listens elsewhere skips the cloud's fragments instead of buffering them.
+    let bystander = Lcm::new(URL).unwrap();
+    let _other = bystander.subscribe("OTHER", SubscribeOptions::default()).unwrap();
     let deadline = Instant::now() + WAIT;
     let got = loop {
         assert!(
@@ -437,6 +440,11 @@ while not done:
         sha256_hex(&bytes)
     );
     assert_eq!(got, want);
+    std::thread::sleep(Duration::from_millis(200));
+    let b = bystander.stats().udpm;
+    println!("FIGURE bystander: {b:?}");
+    assert!(b.unwanted >= 1, "{b:?}");
+    assert_eq!((b.messages, b.dropped), (0, 0), "{b:?}");
 }
 
 /// SHA-256 by the system's `sha256sum` (one digest per test; not worth a crate).
