@@ -6,13 +6,16 @@
 //! published whatever its outcome (blocked and infeasible steps say so and carry no
 //! trajectory), and a planned step's joint trajectory is published to start
 //! `trajectory_lead_s` later. The current trajectory is repeated at `trajectory_repeat_hz`
-//! so the controller's watchdog sees a live planner; after its end the controller holds
-//! its last sample. A heartbeat (`planner_status_t`) goes out at `status_rate_hz`.
+//! (by its own thread, while the planning loop is alive) so the controller's watchdog sees
+//! a live planner; after its end the controller holds its last sample. A heartbeat
+//! (`planner_status_t`) goes out at `status_rate_hz`.
 //!
 //! A gait state in single support (`double_support` false) defers the next step. Without
 //! any gait state the configuration's defaults are used and the status says so. Frames
 //! older than `stale_after_s` and undecodable or invalid messages are counted and skipped.
 
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use lcm_transport::{Doorbell, Lcm, Received, SubscribeOptions, Subscription, escape, now_utime};
@@ -204,7 +207,22 @@ impl Node<'_> {
     }
 }
 
-/// Runs the node until `duration` passes (forever when `None`).
+/// The trajectory the repeater thread sends, and the planning loop's last sign of life.
+struct Repeat {
+    current: Option<JointTrajectoryT>,
+    loop_alive: Instant,
+}
+
+/// The repeater stops when the planning loop has not come round for this long: the
+/// controller's watchdog must see a hung planner as a dead one.
+const LOOP_STALL: Duration = Duration::from_secs(1);
+
+fn lock(m: &Mutex<Repeat>) -> std::sync::MutexGuard<'_, Repeat> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Runs the node until `duration` passes (forever when `None`). The current trajectory is
+/// repeated by its own thread, so a slow frame never starves the controller's watchdog.
 pub fn run(
     config: &Config,
     lcm: &Lcm,
@@ -238,27 +256,53 @@ pub fn run(
     let start = Instant::now();
     let repeat = Duration::from_secs_f64(1.0 / config.node.trajectory_repeat_hz);
     let heartbeat = Duration::from_secs_f64(1.0 / config.node.status_rate_hz);
-    let (mut next_repeat, mut next_beat) = (start, start);
-    let mut rings = 0;
-    while duration.is_none_or(|d| start.elapsed() < d) {
-        let until = next_repeat.min(next_beat);
-        rings = bell.wait(rings, until.saturating_duration_since(Instant::now()));
-        node.take_gait(&gaits);
-        if let Some((utime, cloud)) = node.take_frame(&clouds, &depths) {
-            node.process(utime, &cloud);
-        }
-        let now = Instant::now();
-        if now >= next_repeat {
-            if let Some(t) = node.current.clone() {
-                node.publish(&ch.joint_trajectory_channel, &t);
+    let shared = Mutex::new(Repeat {
+        current: None,
+        loop_alive: start,
+    });
+    let done = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            while !done.load(Ordering::Relaxed) {
+                let next = {
+                    let g = lock(&shared);
+                    (g.loop_alive.elapsed() < LOOP_STALL)
+                        .then(|| g.current.clone())
+                        .flatten()
+                };
+                if let Some(t) = next
+                    && let Err(e) = lcm.publish_message(&ch.joint_trajectory_channel, &t)
+                {
+                    eprintln!("exoplan node: repeating the trajectory failed: {e}");
+                }
+                std::thread::sleep(repeat);
             }
-            next_repeat = now + repeat;
+        });
+        let mut next_beat = start;
+        let mut rings = 0;
+        while duration.is_none_or(|d| start.elapsed() < d) {
+            rings = bell.wait(
+                rings,
+                next_beat.saturating_duration_since(Instant::now()).min(repeat),
+            );
+            node.take_gait(&gaits);
+            if let Some((utime, cloud)) = node.take_frame(&clouds, &depths) {
+                node.process(utime, &cloud);
+            }
+            {
+                let mut g = lock(&shared);
+                g.loop_alive = Instant::now();
+                if g.current != node.current {
+                    g.current.clone_from(&node.current);
+                }
+            }
+            if Instant::now() >= next_beat {
+                let s = node.status(&[&clouds, &depths, &gaits]);
+                node.publish(&ch.planner_status_channel, &s);
+                next_beat = Instant::now() + heartbeat;
+            }
         }
-        if now >= next_beat {
-            let s = node.status(&[&clouds, &depths, &gaits]);
-            node.publish(&ch.planner_status_channel, &s);
-            next_beat = now + heartbeat;
-        }
-    }
+        done.store(true, Ordering::Relaxed);
+    });
     Ok(())
 }
