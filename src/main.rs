@@ -125,11 +125,7 @@ fn camera(args: CameraArgs) -> anyhow::Result<()> {
         exoplan::camera::Frames {
             cloud: s.render().cloud,
             frame_id: "camera_optical".into(),
-            gait: args.gait.then_some(GaitState {
-                swing: s.walker.swing,
-                support_heel_y_m: s.walker.support_heel_y_m,
-                goal_y_m: s.walker.goal_y_m,
-            }),
+            gait: args.gait.then_some(GaitState::from(&s.walker)),
         }
     } else if let Some(path) = &args.cloud {
         exoplan::camera::Frames {
@@ -261,11 +257,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
     let scenario = Scenario::from_toml(DEFAULT_SCENARIO, "embedded thesis-a scenario")?;
     let render = scenario.render();
     let planner = registry::build(&config.planner.backend, &config.planner)?;
-    let gait = GaitState {
-        swing: scenario.walker.swing,
-        support_heel_y_m: scenario.walker.support_heel_y_m,
-        goal_y_m: scenario.walker.goal_y_m,
-    };
+    let gait = GaitState::from(&scenario.walker);
     let out = pipeline::run(&render.cloud, &gait, &config, planner.as_ref())?;
     println!(
         "exoplan demo: thesis experiment (a), {} points from the synthetic D455, backend {}\n",
@@ -309,11 +301,7 @@ fn plan(args: PlanArgs) -> anyhow::Result<()> {
     } else if let Some(path) = &args.scenario {
         let s = Scenario::load(path)?;
         let r = s.render();
-        let gait = GaitState {
-            swing: s.walker.swing,
-            support_heel_y_m: s.walker.support_heel_y_m,
-            goal_y_m: s.walker.goal_y_m,
-        };
+        let gait = GaitState::from(&s.walker);
         (r.cloud, gait, r.boxes)
     } else {
         bail!("give --cloud, --depth with --intrinsics, or --scenario");

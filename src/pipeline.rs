@@ -25,6 +25,17 @@ pub struct GaitState {
     pub goal_y_m: Option<f64>,
 }
 
+impl From<&perception::Walker> for GaitState {
+    /// A scenario's walker: its swing leg, support heel and goal, if it fixes one.
+    fn from(w: &perception::Walker) -> Self {
+        Self {
+            swing: w.swing,
+            support_heel_y_m: w.support_heel_y_m,
+            goal_y_m: w.goal_y_m,
+        }
+    }
+}
+
 /// The step, planned or not.
 #[derive(Debug, Clone)]
 pub enum Step {

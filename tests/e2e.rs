@@ -63,12 +63,17 @@ fn config_file() -> &'static Path {
 }
 
 fn exoplan(args: &[&str]) -> Peer {
+    exoplan_env(args, &[])
+}
+
+fn exoplan_env(args: &[&str], env: &[(&str, &str)]) -> Peer {
     Peer(
         Command::new(env!("CARGO_BIN_EXE_exoplan"))
             .args(args)
             .arg("--config")
             .arg(config_file())
             .env("LCM_DEFAULT_URL", URL)
+            .envs(env.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .spawn()
@@ -128,11 +133,7 @@ fn expected(
     let (cloud, gait) = match scenario {
         Some(name) => {
             let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();
-            let g = GaitState {
-                swing: s.walker.swing,
-                support_heel_y_m: s.walker.support_heel_y_m,
-                goal_y_m: s.walker.goal_y_m,
-            };
+            let g = GaitState::from(&s.walker);
             (s.render().cloud, g)
         }
         None => (
@@ -519,7 +520,8 @@ fn rss_kb(p: &Peer) -> u64 {
         .unwrap_or(0)
 }
 
-/// The soak: camera at 30 Hz -> node -> pid for `EXO_SOAK_S` seconds (default 600).
+/// The soak: camera at 30 Hz -> node -> pid for `EXO_SOAK_S` seconds (default 600):
+/// memory flat, every frame planned or replaced by a newer one, no fault while commanded.
 /// `cargo test --release --test e2e soak -- --ignored --nocapture`
 #[test]
 #[ignore = "a 10-minute soak; run by hand"]
@@ -538,9 +540,24 @@ fn inner_soak() {
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
-    let pid = exoplan(&["pid"]);
-    let node = exoplan(&["node"]);
-    let camera = camera("thesis-a");
+    // glibc raises its mmap threshold after the first 5 MB frame is freed and then keeps
+    // such buffers in its heaps, so RSS wanders with fragmentation (35–58 MB for the node
+    // in 10 minutes). With the threshold fixed, large buffers go back to the system when
+    // freed and RSS follows live memory: a leak would show, allocator noise would not.
+    let malloc = [("MALLOC_MMAP_THRESHOLD_", "1048576")];
+    let pid = exoplan_env(&["pid"], &malloc);
+    let node = exoplan_env(&["node"], &malloc);
+    let camera = exoplan_env(
+        &[
+            "camera",
+            "--scenario",
+            &scenario_path("thesis-a"),
+            "--gait",
+            "--rate-hz",
+            "30",
+        ],
+        &malloc,
+    );
     let start = Instant::now();
     let mut samples = Vec::new();
     let (mut traj_msgs, mut steps, mut statuses) = (0u64, std::collections::BTreeSet::new(), 0u64);

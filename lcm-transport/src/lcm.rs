@@ -11,7 +11,7 @@ use std::fs::File;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, Weak};
+use std::sync::{Arc, Mutex, Weak};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -19,7 +19,7 @@ use lcm_types::{EncodeError, Message};
 use regex::Regex;
 
 use crate::eventlog::{self, Event, LogError};
-use crate::queue::{Queue, Received, SubscribeOptions, Subscription};
+use crate::queue::{Queue, Received, SubscribeOptions, Subscription, lock};
 use crate::socket::{Publisher, Receiver, ReceiverCounters};
 use crate::udpm::UdpmError;
 use crate::url::{FileMode, FileUrl, Url, UrlError};
@@ -76,10 +76,6 @@ pub fn now_utime() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| i64::try_from(d.as_micros()).unwrap_or(i64::MAX))
-}
-
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Transport-level counts of a handle.

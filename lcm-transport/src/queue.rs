@@ -118,7 +118,7 @@ impl Doorbell {
 
 /// A poisoned lock only means another thread panicked while holding it; the queue's
 /// contents are still consistent (every critical section is a single push or pop).
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 

@@ -89,11 +89,7 @@ fn evaluate(
     backends: &[String],
 ) -> anyhow::Result<Vec<Row>> {
     let render = scenario.render();
-    let gait = GaitState {
-        swing: scenario.walker.swing,
-        support_heel_y_m: scenario.walker.support_heel_y_m,
-        goal_y_m: scenario.walker.goal_y_m,
-    };
+    let gait = GaitState::from(&scenario.walker);
     let analysis = match analyze(&render.cloud, &config.exo, &config.perception) {
         Ok(a) => a,
         Err(_) => {
