@@ -50,7 +50,7 @@ enum Command {
     Node(ProcessArgs),
     /// The joint PID controller process on simulated joints (LCM).
     Pid(ProcessArgs),
-    /// Publish a scenario render or a cloud file as a depth camera would (LCM).
+    /// Publish a scenario render, a cloud file or a depth image as a depth camera would (LCM).
     Camera(CameraArgs),
 }
 
@@ -73,11 +73,17 @@ struct ProcessArgs {
 #[derive(Args)]
 struct CameraArgs {
     /// A scenario TOML, rendered once by the synthetic camera.
-    #[arg(long, required_unless_present = "cloud", conflicts_with = "cloud")]
+    #[arg(long, required_unless_present_any = ["cloud", "depth"], conflicts_with_all = ["cloud", "depth"])]
     scenario: Option<PathBuf>,
     /// A .pcd or .ply cloud.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "depth")]
     cloud: Option<PathBuf>,
+    /// A 16-bit depth PNG, published as depth images (with --intrinsics).
+    #[arg(long, requires = "intrinsics")]
+    depth: Option<PathBuf>,
+    /// Intrinsics JSON of the depth image.
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
     /// Frames per second.
     #[arg(long, default_value_t = 30.0)]
     rate_hz: f64,
@@ -119,28 +125,34 @@ fn pid(args: ProcessArgs) -> anyhow::Result<()> {
 }
 
 fn camera(args: CameraArgs) -> anyhow::Result<()> {
+    use exoplan::camera::Frame;
     let config = load_config(args.process.config.as_deref())?;
     let frames = if let Some(path) = &args.scenario {
         let s = Scenario::load(path)?;
         exoplan::camera::Frames {
-            cloud: s.render().cloud,
-            frame_id: "camera_optical".into(),
+            frame: Frame::cloud(&s.render().cloud, "camera_optical"),
             gait: args.gait.then_some(GaitState::from(&s.walker)),
         }
     } else if let Some(path) = &args.cloud {
         exoplan::camera::Frames {
-            cloud: load_cloud(path)?,
-            frame_id: "camera".into(),
+            frame: Frame::cloud(&load_cloud(path)?, "camera"),
+            gait: None,
+        }
+    } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
+        let k = perception::io::DepthIntrinsics::load(k)?;
+        let image = perception::io::read_depth_png(path)?;
+        exoplan::camera::Frames {
+            frame: Frame::depth(&image, &k, "camera_optical").with_context(|| path.display().to_string())?,
             gait: None,
         }
     } else {
-        bail!("give --scenario or --cloud");
+        bail!("give --scenario, --cloud, or --depth with --intrinsics");
     };
     let lcm = open_lcm(&config, args.process.url.as_deref())?;
     exoplan::camera::run(
         &config,
         &lcm,
-        &frames,
+        frames,
         args.rate_hz,
         duration(args.process.duration_s)?,
     )

@@ -685,3 +685,41 @@ fn inner_blocked() {
         first.reason
     );
 }
+
+#[test]
+fn depth_images_are_perceived_by_the_node() {
+    outer("inner_depth");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by depth_images_are_perceived_by_the_node"]
+fn inner_depth() {
+    use lcm_types::exo::FootholdAnalysisT;
+    let dir = format!(
+        "{}/../shared/data/real/polylidar_d435_basement",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let lcm = Lcm::new(URL).unwrap();
+    let footholds = lcm.subscribe("EXO_FOOTHOLDS", many()).unwrap();
+    let _node = exoplan(&["node"]);
+    let _camera = exoplan(&[
+        "camera",
+        "--depth",
+        &format!("{dir}/depth_00000003_1580908154939.png"),
+        "--intrinsics",
+        &format!("{dir}/camera_intrinsic_rgb_424.json"),
+        "--rate-hz",
+        "10",
+    ]);
+    let f: FootholdAnalysisT = first(&footholds, "foothold analysis of a depth image");
+    // The folder's README: this floor is 0.783 m below the camera.
+    assert!(
+        (f.camera_height_m - 0.783).abs() < 0.01,
+        "camera height {}",
+        f.camera_height_m
+    );
+    println!(
+        "FIGURE depth: a 424x240 D435 depth image over LCM -> camera height {:.4} m (README 0.783), {} obstacles, verdicts {:?}",
+        f.camera_height_m, f.num_obstacles, f.verdict
+    );
+}

@@ -129,8 +129,19 @@ impl DepthIntrinsics {
     }
 }
 
-/// Loads a 16-bit grayscale depth PNG and deprojects it.
-pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<PointCloud, LoadError> {
+/// A 16-bit depth image: `width × height` raw values, row-major.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DepthImage {
+    /// Width (px).
+    pub width: usize,
+    /// Height (px).
+    pub height: usize,
+    /// Raw depth values (units of the intrinsics' `depth_scale_m`; 0 = no depth).
+    pub depth: Vec<u16>,
+}
+
+/// Reads a 16-bit grayscale depth PNG.
+pub fn read_depth_png(path: &Path) -> Result<DepthImage, LoadError> {
     let bytes = read(path)?;
     let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     let mut reader = decoder
@@ -146,16 +157,7 @@ pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<Point
             ),
         ));
     }
-    let (w, h) = (info.width as usize, info.height as usize);
-    if (w, h) != (intrinsics.width, intrinsics.height) {
-        return Err(LoadError::format(
-            path,
-            format!(
-                "image is {w}×{h}, intrinsics are {}×{}",
-                intrinsics.width, intrinsics.height
-            ),
-        ));
-    }
+    let (width, height) = (info.width as usize, info.height as usize);
     let mut buf = vec![
         0u8;
         reader
@@ -165,10 +167,29 @@ pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<Point
     let frame = reader
         .next_frame(&mut buf)
         .map_err(|e| LoadError::format(path, format!("bad PNG data: {e}")))?;
-    let depth: Vec<u16> = buf[..frame.buffer_size()]
+    let depth = buf[..frame.buffer_size()]
         .chunks_exact(2)
         .map(|b| u16::from_be_bytes([b[0], b[1]]))
         .collect();
+    Ok(DepthImage { width, height, depth })
+}
+
+/// Loads a 16-bit grayscale depth PNG and deprojects it.
+pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<PointCloud, LoadError> {
+    let DepthImage {
+        width: w,
+        height: h,
+        depth,
+    } = read_depth_png(path)?;
+    if (w, h) != (intrinsics.width, intrinsics.height) {
+        return Err(LoadError::format(
+            path,
+            format!(
+                "image is {w}×{h}, intrinsics are {}×{}",
+                intrinsics.width, intrinsics.height
+            ),
+        ));
+    }
     let cloud = intrinsics
         .deproject(&depth)
         .map_err(|r| LoadError::format(path, r))?;

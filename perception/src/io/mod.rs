@@ -7,7 +7,7 @@ mod ply;
 
 use std::path::{Path, PathBuf};
 
-pub use depth::{DepthIntrinsics, load_depth_png};
+pub use depth::{DepthImage, DepthIntrinsics, load_depth_png, read_depth_png};
 pub use pcd::load_pcd;
 pub use ply::load_ply;
 
