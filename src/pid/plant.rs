@@ -1,6 +1,7 @@
 //! The joints the controller drives: the [`Plant`] trait, and [`SimulatedLegs`], four
 //! geared DC-motor joints with reflected inertia, viscous damping, gravity on the links
-//! and a torque limit. A real motor driver implements [`Plant`] in its place.
+//! and the motor's torque–speed limit (stall torque, falling with back-EMF). A real motor
+//! driver implements [`Plant`] in its place.
 
 /// Gravity (m/s²).
 const G: f64 = 9.81;
@@ -73,6 +74,26 @@ pub fn links() -> [LinkModel; 4] {
     [HIP, KNEE, HIP, KNEE]
 }
 
+/// Joint rate at which the motor's back-EMF cancels the supply (rad/s): a 12 000 rpm
+/// no-load motor behind the 100:1 gear.
+pub const NO_LOAD_RATE_RAD_S: f64 = 12.0;
+
+/// The torque a DC motor gives for a command `tau_nm` at joint rate `rate_rad_s`: up to
+/// the stall limit when braking, and falling linearly to 0 at [`NO_LOAD_RATE_RAD_S`] when
+/// driving in the direction of motion (back-EMF). A non-finite command gives no torque.
+pub fn motor_torque_nm(tau_nm: f64, rate_rad_s: f64, stall_nm: f64) -> f64 {
+    if !tau_nm.is_finite() {
+        return 0.0;
+    }
+    let driving = tau_nm * rate_rad_s > 0.0;
+    let limit = if driving {
+        stall_nm * (1.0 - rate_rad_s.abs() / NO_LOAD_RATE_RAD_S).max(0.0)
+    } else {
+        stall_nm
+    };
+    tau_nm.clamp(-limit, limit)
+}
+
 /// Four simulated joints (semi-implicit Euler, sub-stepped at 0.25 ms).
 #[derive(Debug, Clone)]
 pub struct SimulatedLegs {
@@ -99,13 +120,6 @@ impl Plant for SimulatedLegs {
     }
 
     fn apply(&mut self, tau_nm: [f64; 4], dt_s: f64) {
-        let tau = tau_nm.map(|t| {
-            if t.is_finite() {
-                t.clamp(-self.torque_limit_nm, self.torque_limit_nm)
-            } else {
-                0.0
-            }
-        });
         let steps = (dt_s / 2.5e-4).ceil().max(1.0) as usize;
         let h = dt_s / steps as f64;
         let links = links();
@@ -113,10 +127,11 @@ impl Plant for SimulatedLegs {
             let g = gravity_nm(self.state.map(|s| s.q_rad));
             for j in 0..4 {
                 let s = &mut self.state[j];
-                let acc = (tau[j] + g[j] - links[j].damping_nm_s * s.qd_rad_s) / links[j].inertia_kg_m2;
+                let tau = motor_torque_nm(tau_nm[j], s.qd_rad_s, self.torque_limit_nm);
+                let acc = (tau + g[j] - links[j].damping_nm_s * s.qd_rad_s) / links[j].inertia_kg_m2;
                 s.qd_rad_s += acc * h;
                 s.q_rad += s.qd_rad_s * h;
-                s.tau_nm = tau[j];
+                s.tau_nm = tau;
             }
         }
     }
@@ -152,8 +167,28 @@ mod tests {
         for (s, q0) in p.state().iter().zip(q) {
             assert!((s.q_rad - q0).abs() < 1e-9, "{s:?} vs {q0}");
         }
-        p.apply([1e6, -1e6, f64::NAN, 0.0], 1e-3);
+        // One 0.25 ms sub-step from rest: the full stall torque, no back-EMF yet.
+        p.apply([1e6, -1e6, f64::NAN, 0.0], 2.5e-4);
         let tau: Vec<f64> = p.state().iter().map(|s| s.tau_nm).collect();
         assert_eq!(tau, [100.0, -100.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn back_emf_limits_driving_torque_not_braking() {
+        let half = NO_LOAD_RATE_RAD_S / 2.0;
+        assert_eq!(motor_torque_nm(500.0, half, 100.0), 50.0);
+        assert_eq!(motor_torque_nm(-500.0, -half, 100.0), -50.0);
+        assert_eq!(
+            motor_torque_nm(-500.0, half, 100.0),
+            -100.0,
+            "braking keeps the stall torque"
+        );
+        assert_eq!(motor_torque_nm(500.0, 2.0 * NO_LOAD_RATE_RAD_S, 100.0), 0.0);
+        // Full torque from rest drives a free joint no faster than the no-load rate.
+        let mut p = SimulatedLegs::new([0.0; 4], 100.0);
+        for _ in 0..5000 {
+            p.apply([100.0, 0.0, 0.0, 0.0], 1e-3);
+            assert!(p.state()[0].qd_rad_s < NO_LOAD_RATE_RAD_S);
+        }
     }
 }
