@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use exoplan::config::Config;
 use exoplan::pipeline::{self, GaitState, Step};
 use exoplan::registry;
-use lcm_transport::official::{Peer, Toolkit, run_inner_test};
+use lcm_transport::official::{Peer, Toolkit, assert_in_netns, run_inner_test};
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT};
 use nalgebra::Vector2;
@@ -251,6 +251,7 @@ fn thesis_a_camera_node_pid() {
 #[test]
 #[ignore = "runs inside the network namespace made by thesis_a_camera_node_pid"]
 fn inner_thesis_a() {
+    assert_in_netns();
     step_over("thesis-a");
 }
 
@@ -262,6 +263,7 @@ fn thesis_e_camera_node_pid() {
 #[test]
 #[ignore = "runs inside the network namespace made by thesis_e_camera_node_pid"]
 fn inner_thesis_e() {
+    assert_in_netns();
     step_over("thesis-e");
 }
 
@@ -273,6 +275,7 @@ fn killing_the_node_mid_step_leaves_the_pid_holding() {
 #[test]
 #[ignore = "runs inside the network namespace made by killing_the_node_mid_step_leaves_the_pid_holding"]
 fn inner_watchdog() {
+    assert_in_netns();
     let lcm = Lcm::new(URL).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
@@ -347,6 +350,7 @@ fn garbage_on_every_channel_is_counted_and_survived() {
 #[test]
 #[ignore = "runs inside the network namespace made by garbage_on_every_channel_is_counted_and_survived"]
 fn inner_garbage() {
+    assert_in_netns();
     use rand::{Rng, SeedableRng};
     let lcm = Lcm::new(URL).unwrap();
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
@@ -441,6 +445,7 @@ fn python_peer_drives_the_node() {
 #[test]
 #[ignore = "runs inside the network namespace made by python_peer_drives_the_node"]
 fn inner_python_peer() {
+    assert_in_netns();
     let tk = Toolkit::from_env().unwrap();
     let config = Config::default();
     let default_gait = GaitState {
@@ -522,7 +527,7 @@ fn rss_kb(p: &Peer) -> u64 {
 
 /// The soak: camera at 30 Hz -> node -> pid for `EXO_SOAK_S` seconds (default 600):
 /// memory flat, every frame planned or replaced by a newer one, no fault while commanded.
-/// `cargo test --release --test e2e soak -- --ignored --nocapture`
+/// `EXO_SOAK_S=600 cargo test --release --test e2e -- --exact soak --ignored --nocapture`
 #[test]
 #[ignore = "a 10-minute soak; run by hand"]
 fn soak() {
@@ -532,6 +537,7 @@ fn soak() {
 #[test]
 #[ignore = "runs inside the network namespace made by soak"]
 fn inner_soak() {
+    assert_in_netns();
     let secs: u64 = std::env::var("EXO_SOAK_S")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -591,9 +597,8 @@ fn inner_soak() {
         }
     }
     let p = last.expect("no planner status");
-    // RSS moves with the 5 MB frame buffers the allocator takes and returns, so "flat"
-    // means: the peak of the second half is no higher than the peak of the first half
-    // (after 10 s of warm-up) plus 10 %.
+    // "Flat" compares the peak of the second half with the peak of the first half (after
+    // 10 s of warm-up).
     let half = samples.len() / 2;
     let peak = |range: &[(u64, u64, u64, u64)], f: fn(&(u64, u64, u64, u64)) -> u64| {
         range.iter().map(f).max().unwrap_or(0)
@@ -635,7 +640,10 @@ fn inner_soak() {
         faults.keys().all(|(_, commanded)| !commanded),
         "faults while commanded: {faults:?}"
     );
-    assert!(end.1 <= first.1 + first.1 / 10, "node memory grew: {samples:?}");
+    // The node holds several 4.9 MB frame buffers at once (receive, queue, decode,
+    // perception), so its RSS at a sampling instant varies by frames: allowed two frames
+    // (10 MB) of slack, which a leak of 600 bytes a frame would exceed in 10 minutes.
+    assert!(end.1 <= first.1 + 10_000, "node memory grew: {samples:?}");
     assert!(end.2 <= first.2 + first.2 / 10, "pid memory grew: {samples:?}");
     // No frame lost beyond the latest-frame policy: what the 30 Hz camera sent (less its
     // start-up, under 1 s) was either planned or replaced by a newer one.
@@ -655,6 +663,7 @@ fn a_blocked_step_is_published_as_such_never_as_a_trajectory() {
 #[test]
 #[ignore = "runs inside the network namespace made by a_blocked_step_is_published_as_such_never_as_a_trajectory"]
 fn inner_blocked() {
+    assert_in_netns();
     use lcm_types::exo::SwingPlanT;
     // Experiment (a) with its box raised to 24 cm: at or above the 20 cm limit.
     let text = std::fs::read_to_string(scenario_path("thesis-a"))
@@ -694,6 +703,7 @@ fn depth_images_are_perceived_by_the_node() {
 #[test]
 #[ignore = "runs inside the network namespace made by depth_images_are_perceived_by_the_node"]
 fn inner_depth() {
+    assert_in_netns();
     use lcm_types::exo::FootholdAnalysisT;
     let dir = format!(
         "{}/../shared/data/real/polylidar_d435_basement",

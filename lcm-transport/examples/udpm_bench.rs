@@ -25,14 +25,13 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(1000);
-    if std::env::var_os("EXO_IN_NETNS").is_some() {
+    if std::env::var_os(lcm_transport::official::NETNS_MARK).is_some() {
         inside(rounds);
         return;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let tk = Toolkit::ensure(&root.join("target/tmp/lcm-official"), &root.join("lcm-types/lcm")).unwrap();
-    let mut env: Vec<(&str, PathBuf)> = tk.env().into_iter().collect();
-    env.push(("EXO_IN_NETNS", "1".into()));
+    let env: Vec<(&str, PathBuf)> = tk.env().into_iter().collect();
     let exe = std::env::current_exe().unwrap();
     let out = in_netns(&exe, &[&rounds.to_string()], &env).unwrap();
     print!("{}", String::from_utf8_lossy(&out.stdout));

@@ -139,6 +139,18 @@ impl Drop for Peer {
 pub const NETNS_SETUP: &str =
     "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo";
 
+/// Set (to `1`) in the environment of what [`in_netns`] runs.
+pub const NETNS_MARK: &str = "EXO_IN_NETNS";
+
+/// Panics unless running inside a namespace made by [`in_netns`]: the inner half of a
+/// network test, run by hand or matched by a filter, must not send on the host network.
+pub fn assert_in_netns() {
+    assert!(
+        std::env::var_os(NETNS_MARK).is_some(),
+        "this test sends multicast: it runs only inside the network namespace its outer test makes"
+    );
+}
+
 /// Runs `program args` inside a new network namespace (`unshare -n`) whose loopback
 /// carries multicast; no packet can leave it.
 pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::io::Result<Output> {
@@ -148,7 +160,9 @@ pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::
         .collect();
     let script = format!("{NETNS_SETUP} && exec {}", quoted.join(" "));
     let mut cmd = Command::new("unshare");
-    cmd.args(["-n", "sh", "-c", &script]).stdin(Stdio::null());
+    cmd.args(["-n", "sh", "-c", &script])
+        .stdin(Stdio::null())
+        .env(NETNS_MARK, "1");
     for (k, v) in env {
         cmd.env(k, v);
     }

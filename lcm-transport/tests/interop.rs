@@ -14,7 +14,7 @@ use std::sync::OnceLock;
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
-use lcm_transport::official::{Peer, Toolkit, run_inner_test};
+use lcm_transport::official::{Peer, Toolkit, assert_in_netns, run_inner_test};
 use lcm_transport::{Lcm, SubscribeOptions, eventlog};
 use lcm_types::Message;
 use lcm_types::exo::*;
@@ -272,6 +272,7 @@ fn every_exo_type_through_python_and_back() {
 #[test]
 #[ignore = "runs inside the network namespace made by every_exo_type_through_python_and_back"]
 fn inner_every_type() {
+    assert_in_netns();
     let tk = inside();
     let lcm = Lcm::new(URL).unwrap();
     let echoes = lcm.subscribe("ECHO_T_.*", SubscribeOptions::default()).unwrap();
@@ -349,6 +350,7 @@ fn five_mb_cloud_python_to_rust() {
 #[test]
 #[ignore = "runs inside the network namespace made by python_publishes_rust_decodes"]
 fn inner_python_to_rust() {
+    assert_in_netns();
     let tk = inside();
     let n: usize = std::env::var("EXO_LCM_POINTS").unwrap().parse().unwrap();
     let lcm = Lcm::new(BIG_BUF_URL).unwrap();
@@ -393,6 +395,7 @@ fn five_mb_cloud_rust_to_python() {
 #[test]
 #[ignore = "runs inside the network namespace made by five_mb_cloud_rust_to_python"]
 fn inner_big_rust_to_python() {
+    assert_in_netns();
     let tk = inside();
     let mut peer = tk
         .python(&format!(
@@ -469,6 +472,7 @@ fn lcm_logger_records_rust_traffic() {
 #[test]
 #[ignore = "runs inside the network namespace made by lcm_logger_records_rust_traffic"]
 fn inner_logger() {
+    assert_in_netns();
     let tk = inside();
     let dir = tempdir("logger");
     let log = dir.join("rust.lcmlog");
@@ -536,6 +540,7 @@ fn lcm_logplayer_replays_our_log_to_python() {
 #[test]
 #[ignore = "runs inside the network namespace made by lcm_logplayer_replays_our_log_to_python"]
 fn inner_logplayer() {
+    assert_in_netns();
     let tk = inside();
     let dir = tempdir("logplayer");
     let log = dir.join("ours.lcmlog");
