@@ -106,7 +106,7 @@ struct Core {
 }
 
 impl Core {
-    fn dispatch(&self, channel: String, data: Arc<[u8]>, recv_utime: i64) {
+    fn dispatch(&self, channel: String, data: Arc<Vec<u8>>, recv_utime: i64) {
         self.dispatched.fetch_add(1, Ordering::Relaxed);
         let mut subs = lock(&self.subs);
         subs.retain(|s| s.queue.strong_count() > 0);
@@ -275,7 +275,7 @@ impl Lcm {
                 .map_err(io(format!("publishing on {channel}"))),
             Provider::Memq => {
                 self.core
-                    .dispatch(channel.to_owned(), Arc::from(data), now_utime());
+                    .dispatch(channel.to_owned(), Arc::new(data.to_vec()), now_utime());
                 Ok(())
             }
             Provider::Write(w) => {
@@ -334,7 +334,7 @@ fn udpm_loop(mut receiver: Receiver, core: &Core) {
         match got {
             Ok(Some((channel, data))) => {
                 drop(stats);
-                core.dispatch(channel, Arc::from(data), now_utime());
+                core.dispatch(channel, Arc::new(data), now_utime());
             }
             Ok(None) => {}
             Err(e) => {
@@ -369,7 +369,7 @@ fn play(f: &FileUrl, events: Vec<Event>, core: &Core) {
         if core.stop.load(Ordering::Acquire) {
             return;
         }
-        core.dispatch(e.channel, Arc::from(e.data), e.timestamp_us);
+        core.dispatch(e.channel, Arc::new(e.data), e.timestamp_us);
     }
     core.playback_done.store(true, Ordering::Release);
     core.close_all();
@@ -517,7 +517,7 @@ mod tests {
         for (g, e) in got.iter().zip(&events) {
             assert_eq!(
                 (&g.channel, &*g.data, g.recv_utime),
-                (&e.channel, &e.data[..], e.timestamp_us)
+                (&e.channel, &e.data, e.timestamp_us)
             );
         }
     }

@@ -63,7 +63,7 @@ pub struct Received {
     /// The channel it came on.
     pub channel: String,
     /// Its bytes (shared between the subscriptions that matched).
-    pub data: Arc<[u8]>,
+    pub data: Arc<Vec<u8>>,
     /// When it was received (µs since the epoch; the log's timestamp in file playback).
     pub recv_utime: i64,
 }
@@ -254,7 +254,7 @@ mod tests {
     fn msg(i: u8) -> Received {
         Received {
             channel: "C".into(),
-            data: Arc::from(vec![i]),
+            data: Arc::new(vec![i]),
             recv_utime: i64::from(i),
         }
     }
