@@ -5,7 +5,7 @@
 //! multiples of the leaf. Each occupied cell yields the centroid of its points. Output
 //! order is PCL's: by linear index `i + j·nx + k·nx·ny` relative to the min cell, i.e.
 //! by (k, j, i). PCL gives up (returns the input) when that 32-bit index would overflow;
-//! here the index is 64-bit, and past that the cells go into a hash map: no extent fails.
+//! here the cells then go into a hash map (same cells, same order): no extent fails.
 //! Integer cell indices stay apart from the metric centroids.
 
 use rustc_hash::FxHashMap;
@@ -34,104 +34,168 @@ pub struct VoxelGrid {
     pub point_voxel: Vec<u32>,
 }
 
+/// 1.5 · 2²³: adding it to an `f32` of magnitude below 2²² rounds it to an integer held in
+/// the low bits of the mantissa.
+const ROUNDER: f32 = 12_582_912.0;
+
+/// `floor` for `|v| < 2²²`, exact, in plain float and integer arithmetic that vectorises
+/// (a float-to-int conversion does not: Rust's saturating cast needs scalar fix-ups).
+fn floor_small(v: f32) -> i32 {
+    let m = v + ROUNDER;
+    let nearest = m.to_bits() as i32 - ROUNDER.to_bits() as i32;
+    nearest - i32::from(m - ROUNDER > v)
+}
+
 /// `floor` for finite `f32` in the `i64` range, without a libm call.
 fn floor_i64(v: f32) -> i64 {
     let t = v as i64;
     t - i64::from((t as f32) > v)
 }
 
+/// The smallest and largest coordinate per axis, or `None` for no points. (Eight points
+/// at a time in independent lanes, so that the loop vectorises.)
+fn bounds(points: &[[f32; 3]]) -> Option<([f32; 3], [f32; 3])> {
+    const LANES: usize = 24;
+    let first = *points.first()?;
+    let flat = points.as_flattened();
+    let mut lo = [0.0f32; LANES];
+    let mut hi = [0.0f32; LANES];
+    for l in 0..LANES {
+        (lo[l], hi[l]) = (first[l % 3], first[l % 3]);
+    }
+    let mut chunks = flat.chunks_exact(LANES);
+    for c in &mut chunks {
+        for l in 0..LANES {
+            lo[l] = if c[l] < lo[l] { c[l] } else { lo[l] };
+            hi[l] = if c[l] > hi[l] { c[l] } else { hi[l] };
+        }
+    }
+    let (mut lo3, mut hi3) = (first, first);
+    for l in 0..LANES {
+        lo3[l % 3] = lo3[l % 3].min(lo[l]);
+        hi3[l % 3] = hi3[l % 3].max(hi[l]);
+    }
+    for (l, &v) in chunks.remainder().iter().enumerate() {
+        lo3[l % 3] = lo3[l % 3].min(v);
+        hi3[l % 3] = hi3[l % 3].max(v);
+    }
+    Some((lo3, hi3))
+}
+
+/// PCL's linear cell index `i + j·dx + k·dx·dy` of every point, relative to the cell
+/// `lo`. (The floors are taken eight points at a time, so that they vectorise.)
+fn cell_keys(points: &[[f32; 3]], inv: f32, lo: [i32; 3], dx: u32, dxy: u32) -> Vec<u32> {
+    const POINTS: usize = 8;
+    let floor = |v: f32, lo: i32| (floor_small(v) - lo) as u32;
+    let key = |c: [u32; 3]| c[0] + c[1] * dx + c[2] * dxy;
+    let lo24: [i32; 3 * POINTS] = std::array::from_fn(|l| lo[l % 3]);
+    let mut keys = Vec::with_capacity(points.len());
+    let mut chunks = points.as_flattened().chunks_exact(3 * POINTS);
+    for c in &mut chunks {
+        let mut cell = [0u32; 3 * POINTS];
+        for l in 0..3 * POINTS {
+            cell[l] = floor(c[l] * inv, lo24[l]);
+        }
+        for q in 0..POINTS {
+            keys.push(key([cell[3 * q], cell[3 * q + 1], cell[3 * q + 2]]));
+        }
+    }
+    for p in chunks.remainder().chunks_exact(3) {
+        keys.push(key([0, 1, 2].map(|k| floor(p[k] * inv, lo[k]))));
+    }
+    keys
+}
+
 impl VoxelGrid {
     /// Downsamples `cloud` with cubic voxels of `leaf_m` (must be > 0).
     ///
-    /// Sorts the points by PCL's linear cell index (radix sort) and averages each run;
-    /// when the cloud's extent would overflow even a 64-bit index, falls back to a hash
-    /// map of cells.
+    /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
+    /// points are first summed in runs of one cell, then the runs (several times fewer
+    /// than the points) are sorted by PCL's 32-bit linear cell index (radix sort) and the
+    /// runs of each cell merged. When the extent overflows that index (where PCL gives
+    /// up), the cells go into a hash map instead.
     pub fn new(cloud: &PointCloud, leaf_m: f64) -> Self {
+        let points = &cloud.points;
         let inv = (1.0 / leaf_m) as f32;
-        let cells: Vec<[i64; 3]> = cloud
-            .points
+        let Some((lo, hi)) = bounds(points) else {
+            return Self {
+                leaf_m,
+                voxels: Vec::new(),
+                point_voxel: Vec::new(),
+            };
+        };
+        // Scaling by a positive factor and floor are monotonic: the cells of the
+        // coordinate extremes bound every cell.
+        let lo = lo.map(|v| floor_i64(v * inv));
+        let hi = hi.map(|v| floor_i64(v * inv));
+        let dims = [0, 1, 2].map(|k| hi[k].abs_diff(lo[k]).saturating_add(1));
+        let in_i32 = (0..3).all(|k| lo[k].abs() < 1 << 21 && hi[k].abs() < 1 << 21);
+        let fits = dims
             .iter()
-            .map(|p| {
-                [
-                    floor_i64(p[0] * inv),
-                    floor_i64(p[1] * inv),
-                    floor_i64(p[2] * inv),
-                ]
-            })
-            .collect();
-        let mut lo = [i64::MAX; 3];
-        let mut hi = [i64::MIN; 3];
-        for c in &cells {
-            for k in 0..3 {
-                lo[k] = lo[k].min(c[k]);
-                hi[k] = hi[k].max(c[k]);
-            }
-        }
-        let dims = [0, 1, 2].map(|k| {
-            u64::try_from(hi[k].saturating_sub(lo[k]))
-                .ok()
-                .and_then(|d| d.checked_add(1))
-        });
-        let (Some(dx), Some(dy), Some(dz)) = (dims[0], dims[1], dims[2]) else {
-            return Self::with_hash(cloud, leaf_m);
-        };
-        if cells.is_empty() || dx.checked_mul(dy).and_then(|v| v.checked_mul(dz)).is_none() {
+            .try_fold(1u64, |acc, &d| acc.checked_mul(d))
+            .is_some_and(|cells| cells <= u64::from(u32::MAX));
+        if !(fits && in_i32) {
             return Self::with_hash(cloud, leaf_m);
         }
-        let key = |c: &[i64; 3]| {
-            let (a, b, d) = (
-                (c[0] - lo[0]) as u64,
-                (c[1] - lo[1]) as u64,
-                (c[2] - lo[2]) as u64,
-            );
-            a + b * dx + d * dx * dy
-        };
-        // Most clouds fit a 32-bit index (as PCL requires): half the radix passes.
-        let order: Vec<u32> = if dx * dy * dz <= u64::from(u32::MAX) {
-            let mut keyed: Vec<(u32, u32)> = cells
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (key(c) as u32, i as u32))
-                .collect();
-            radsort::sort_by_key(&mut keyed, |k| k.0);
-            keyed.into_iter().map(|k| k.1).collect()
-        } else {
-            let mut keyed: Vec<(u64, u32)> = cells
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (key(c), i as u32))
-                .collect();
-            radsort::sort_by_key(&mut keyed, |k| k.0);
-            keyed.into_iter().map(|k| k.1).collect()
-        };
-        let mut voxels: Vec<Voxel> = Vec::new();
-        let mut point_voxel = vec![0u32; cells.len()];
-        let mut start = 0;
-        while start < order.len() {
-            let cell = cells[order[start] as usize];
-            let mut end = start;
-            let mut sum = [0.0f64; 3];
-            while end < order.len() && cells[order[end] as usize] == cell {
-                let i = order[end] as usize;
-                let p = cloud.points[i];
-                sum[0] += f64::from(p[0]);
-                sum[1] += f64::from(p[1]);
-                sum[2] += f64::from(p[2]);
-                point_voxel[i] = voxels.len() as u32;
-                end += 1;
+        let lo = lo.map(|v| v as i32);
+        let (dx, dxy) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
+        let mut keys = cell_keys(points, inv, lo, dx, dxy);
+        // Runs of consecutive points in one cell; `keys` becomes each point's run. (The
+        // loop has no data-dependent branch: a cloud in scan order changes cell every
+        // two or three points.)
+        let run_count = 1 + keys.windows(2).filter(|w| w[0] != w[1]).count();
+        let mut runs: Vec<(u32, u32)> = vec![(0, 0); run_count];
+        let mut acc: Vec<([f64; 3], u32)> = vec![([0.0; 3], 0); run_count];
+        let (mut run, mut prev) = (0usize, keys[0]);
+        let (mut sum, mut count) = ([0.0f64; 3], 0u32);
+        for (key, p) in keys.iter_mut().zip(points) {
+            let new = *key != prev;
+            prev = *key;
+            run += usize::from(new);
+            let q = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+            let more = [sum[0] + q[0], sum[1] + q[1], sum[2] + q[2]];
+            sum = if new { q } else { more };
+            count = if new { 1 } else { count + 1 };
+            runs[run] = (prev, run as u32);
+            acc[run] = (sum, count);
+            *key = run as u32;
+        }
+        radsort::sort_by_key(&mut runs, |r| r.0);
+        let cells = 1 + runs.windows(2).filter(|w| w[0].0 != w[1].0).count();
+        let mut voxels: Vec<Voxel> = Vec::with_capacity(cells);
+        let mut run_voxel = vec![0u32; runs.len()];
+        let mut at = 0;
+        while at < runs.len() {
+            let key = runs[at].0;
+            let (mut sum, mut count) = ([0.0f64; 3], 0u32);
+            while at < runs.len() && runs[at].0 == key {
+                let r = runs[at].1 as usize;
+                let (s, c) = acc[r];
+                sum = [sum[0] + s[0], sum[1] + s[1], sum[2] + s[2]];
+                count += c;
+                run_voxel[r] = voxels.len() as u32;
+                at += 1;
             }
-            let n = (end - start) as f64;
+            let n = f64::from(count);
+            let (k, rest) = (key / dxy, key % dxy);
+            let (j, i) = (rest / dx, rest % dx);
             voxels.push(Voxel {
-                cell,
+                cell: [
+                    i64::from(lo[0]) + i64::from(i),
+                    i64::from(lo[1]) + i64::from(j),
+                    i64::from(lo[2]) + i64::from(k),
+                ],
                 centroid: [sum[0] / n, sum[1] / n, sum[2] / n],
-                count: (end - start) as u32,
+                count,
             });
-            start = end;
+        }
+        for r in &mut keys {
+            *r = run_voxel[*r as usize];
         }
         Self {
             leaf_m,
             voxels,
-            point_voxel,
+            point_voxel: keys,
         }
     }
 
@@ -250,17 +314,61 @@ mod tests {
         assert_eq!(g.point_voxel, vec![0, 2, 2, 1]);
     }
 
-    #[test]
-    fn both_paths_agree() {
-        let cloud = PointCloud {
-            points: (0..5000)
-                .map(|i| {
-                    let t = i as f32 * 0.37;
-                    [t.sin() * 2.0, (t * 0.7).cos(), (t * 0.13).sin() * 3.0]
+    proptest::proptest! {
+        /// The run-and-sort path and the hash path give the same cells, centroids, counts,
+        /// order and point-to-voxel map: on random walks (scan-order clouds, long runs)
+        /// and scattered points, across the origin.
+        #[test]
+        fn both_paths_agree(
+            walk in proptest::collection::vec((-0.03f32..0.03, -0.03f32..0.03, -0.03f32..0.03), 1..2000),
+            scatter in proptest::collection::vec((-3.0f32..3.0, -3.0f32..3.0, -3.0f32..3.0), 0..500),
+            leaf_m in 0.005f64..0.2,
+        ) {
+            let mut p = [0.0f32; 3];
+            let mut points: Vec<[f32; 3]> = walk
+                .iter()
+                .map(|d| {
+                    p = [p[0] + d.0, p[1] + d.1, p[2] + d.2];
+                    p
                 })
-                .collect(),
-        };
-        assert_eq!(VoxelGrid::new(&cloud, 0.025), VoxelGrid::with_hash(&cloud, 0.025));
+                .collect();
+            points.extend(scatter.iter().map(|s| [s.0, s.1, s.2]));
+            let cloud = PointCloud { points };
+            proptest::prop_assert_eq!(VoxelGrid::new(&cloud, leaf_m), VoxelGrid::with_hash(&cloud, leaf_m));
+        }
+    }
+
+    #[test]
+    fn small_floor_is_floor() {
+        // Integers, half-integers and their float neighbours at every magnitude up to 2²².
+        let mut m = 1e-3f32;
+        while m < 4_194_304.0 {
+            for base in [m, m.round(), m.round() + 0.5, m.floor() - 0.5] {
+                for w in [base, base.next_down(), base.next_up()] {
+                    for w in [w, -w] {
+                        if w.abs() < 4_194_304.0 {
+                            assert_eq!(floor_small(w), w.floor() as i32, "{w}");
+                        }
+                    }
+                }
+            }
+            m *= 1.07;
+        }
+        for w in [
+            0.0f32,
+            -0.0,
+            1e-30,
+            -1e-30,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.999_999_94,
+        ] {
+            assert_eq!(floor_small(w), w.floor() as i32, "{w}");
+        }
     }
 
     #[test]
