@@ -174,18 +174,20 @@ pub fn analyze(
     let ground = fit_ground(&centroids, &settings.ground)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
-    let robot: Vec<Vector3<f64>> = centroids.iter().map(|c| frame.to_robot(c)).collect();
-    let mut inlier = vec![false; robot.len()];
+    let mut inlier = vec![false; centroids.len()];
     for &i in &ground.inliers {
         inlier[i] = true;
     }
-    let obstacle_voxels: Vec<usize> = (0..robot.len())
-        .filter(|&i| !inlier[i] && robot[i].z > settings.obstacle_min_height_m)
-        .collect();
-    let floor_robot: Vec<Vector3<f64>> = (0..robot.len())
-        .filter(|&i| inlier[i])
-        .map(|i| robot[i])
-        .collect();
+    let mut obstacle_voxels: Vec<usize> = Vec::new();
+    let mut floor_robot: Vec<Vector3<f64>> = Vec::with_capacity(ground.inliers.len());
+    for (i, c) in centroids.iter().enumerate() {
+        let r = frame.to_robot(c);
+        if inlier[i] {
+            floor_robot.push(r);
+        } else if r.z > settings.obstacle_min_height_m {
+            obstacle_voxels.push(i);
+        }
+    }
     let t3 = Instant::now();
     let geometry = TrackGeometry::new(params);
     let obstacles = obstacles::cluster(

@@ -197,13 +197,14 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
             reason: "no plane candidate passed the normal prior".into(),
         });
     };
-    let mut inliers: Vec<usize> = select(points, &normal, d, s.threshold_m);
     let (mut normal, mut d) = (normal, d);
+    let (mut inliers, mut fit) = select_and_fit(points, &normal, d, s.threshold_m);
     for _ in 0..s.refits.max(1) {
-        (normal, d) = refit(points, &inliers).unwrap_or((normal, d));
-        let next = select(points, &normal, d, s.threshold_m);
+        let Some(plane) = fit else { break };
+        (normal, d) = plane;
+        let (next, next_fit) = select_and_fit(points, &normal, d, s.threshold_m);
         let same = next == inliers;
-        inliers = next;
+        (inliers, fit) = (next, next_fit);
         if same {
             break;
         }
@@ -227,36 +228,51 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     })
 }
 
-fn select(points: &[[f64; 3]], n: &Vector3<f64>, d: f64, threshold: f64) -> Vec<usize> {
-    points
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs() < threshold)
-        .map(|(i, _)| i)
-        .collect()
-}
-
-/// Least-squares plane through the inliers: normal = smallest eigenvector of the covariance.
-fn refit(points: &[[f64; 3]], inliers: &[usize]) -> Option<(Vector3<f64>, f64)> {
-    if inliers.len() < 3 {
-        return None;
+/// The inliers of the plane `n · p + d = 0` and, in the same pass, the least-squares plane
+/// through them (normal = smallest eigenvector of their covariance), if they span one.
+fn select_and_fit(
+    points: &[[f64; 3]],
+    n: &Vector3<f64>,
+    d: f64,
+    threshold: f64,
+) -> (Vec<usize>, Option<(Vector3<f64>, f64)>) {
+    // Moments about a point on the plane, near the data (the foot of the origin), which
+    // keeps the one-pass covariance well conditioned.
+    let o = -d * n;
+    let mut inliers = Vec::new();
+    let mut m1 = [0.0f64; 3];
+    let mut m2 = [0.0f64; 6];
+    for (i, p) in points.iter().enumerate() {
+        if (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs() < threshold {
+            inliers.push(i);
+            let (x, y, z) = (p[0] - o.x, p[1] - o.y, p[2] - o.z);
+            m1 = [m1[0] + x, m1[1] + y, m1[2] + z];
+            m2 = [
+                m2[0] + x * x,
+                m2[1] + x * y,
+                m2[2] + x * z,
+                m2[3] + y * y,
+                m2[4] + y * z,
+                m2[5] + z * z,
+            ];
+        }
     }
-    let mean = inliers
-        .iter()
-        .fold(Vector3::zeros(), |m, &i| m + Vector3::from(points[i]))
-        / inliers.len() as f64;
-    let cov = inliers.iter().fold(Matrix3::zeros(), |c, &i| {
-        let v = Vector3::from(points[i]) - mean;
-        c + v * v.transpose()
-    });
+    if inliers.len() < 3 {
+        return (inliers, None);
+    }
+    let k = inliers.len() as f64;
+    let mean = Vector3::from(m1) / k;
+    let cov = Matrix3::new(m2[0], m2[1], m2[2], m2[1], m2[3], m2[4], m2[2], m2[4], m2[5]) / k
+        - mean * mean.transpose();
     let eig = SymmetricEigen::new(cov);
-    let (k, _) = eig
+    let fit = eig
         .eigenvalues
         .iter()
         .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))?;
-    let n = Unit::try_new(eig.eigenvectors.column(k).into_owned(), 1e-12)?;
-    Some((n.into_inner(), -n.dot(&mean)))
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .and_then(|(j, _)| Unit::try_new(eig.eigenvectors.column(j).into_owned(), 1e-12))
+        .map(|normal| (normal.into_inner(), -normal.dot(&(mean + o))));
+    (inliers, fit)
 }
 
 #[cfg(test)]

@@ -75,16 +75,16 @@ pub fn cluster(
     }
     // Raw points of each cluster, in the robot frame.
     let mut raw: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); groups.len()];
-    let voxel_group: FxHashMap<usize, usize> = obstacle_voxels
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| (v, label[k]))
-        .collect();
+    let mut voxel_group = vec![u32::MAX; grid.len()];
+    for (k, &v) in obstacle_voxels.iter().enumerate() {
+        voxel_group[v] = label[k] as u32;
+    }
     for (p, &v) in cloud.points.iter().zip(&grid.point_voxel) {
-        if let Some(&g) = voxel_group.get(&(v as usize)) {
+        let g = voxel_group[v as usize];
+        if g != u32::MAX {
             let r = frame.to_robot(&[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]);
             if r.z > min_height_m {
-                raw[g].push(r);
+                raw[g as usize].push(r);
             }
         }
     }
