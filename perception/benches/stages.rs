@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use perception::io::load_pcd;
-use perception::{GroundSettings, PerceptionSettings, VoxelGrid, analyze, fit_ground};
+use perception::tracks::{self, TrackGeometry};
+use perception::{GroundSettings, PerceptionSettings, RobotFrame, VoxelGrid, analyze, fit_ground, obstacles};
 use planner_api::ExoParams;
 
 fn stages(c: &mut Criterion) {
@@ -30,6 +31,41 @@ fn stages(c: &mut Criterion) {
     };
     g.bench_function("ransac_3000_forced", |b| {
         b.iter(|| fit_ground(std::hint::black_box(&centroids), &forced))
+    });
+    let plane = fit_ground(&centroids, &settings.ground).expect("the frame has a floor");
+    g.bench_function("robot_frame", |b| {
+        b.iter(|| {
+            let frame =
+                RobotFrame::from_plane(std::hint::black_box(&plane), settings.frame).expect("a frame");
+            frame.split(&centroids, &plane, settings.obstacle_min_height_m)
+        })
+    });
+    let frame = RobotFrame::from_plane(&plane, settings.frame).expect("a frame");
+    let (floor, obstacle_voxels) = frame.split(&centroids, &plane, settings.obstacle_min_height_m);
+    let geometry = TrackGeometry::new(&params);
+    let cluster = || {
+        obstacles::cluster(
+            &grid,
+            &cloud,
+            &frame,
+            std::hint::black_box(&obstacle_voxels),
+            settings.obstacle_min_height_m,
+            settings.cluster_limits(),
+            &geometry,
+        )
+    };
+    g.bench_function("obstacles", |b| b.iter(cluster));
+    let found = cluster();
+    g.bench_function("tracks", |b| {
+        b.iter(|| {
+            tracks::evaluate(
+                &params,
+                &geometry,
+                &settings.score(),
+                std::hint::black_box(&found),
+                &floor,
+            )
+        })
     });
     g.bench_function("whole_module", |b| {
         b.iter(|| analyze(std::hint::black_box(&cloud), &params, &settings))

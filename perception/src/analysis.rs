@@ -61,6 +61,26 @@ impl Default for PerceptionSettings {
 }
 
 impl PerceptionSettings {
+    /// The clustering limits for [`obstacles::cluster`]: least voxels, least points,
+    /// reach in cells.
+    pub fn cluster_limits(&self) -> (usize, usize, i64) {
+        (
+            self.cluster_min_voxels,
+            self.cluster_min_points,
+            i64::from(self.cluster_reach_cells),
+        )
+    }
+
+    /// The track-scoring settings for [`tracks::evaluate`].
+    pub fn score(&self) -> ScoreSettings {
+        ScoreSettings {
+            sigma_m: self.score_sigma_m,
+            ramp_m: self.score_ramp_m,
+            window_step_m: self.window_step_m,
+            min_distance: self.min_distance,
+        }
+    }
+
     /// Checks every setting; errors name the key.
     pub fn validate(&self) -> Result<(), PerceptionError> {
         let positive = [
@@ -174,20 +194,7 @@ pub fn analyze(
     let ground = fit_ground(&centroids, &settings.ground)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
-    let mut inlier = vec![false; centroids.len()];
-    for &i in &ground.inliers {
-        inlier[i] = true;
-    }
-    let mut obstacle_voxels: Vec<usize> = Vec::new();
-    let mut floor_robot: Vec<Vector3<f64>> = Vec::with_capacity(ground.inliers.len());
-    for (i, c) in centroids.iter().enumerate() {
-        let r = frame.to_robot(c);
-        if inlier[i] {
-            floor_robot.push(r);
-        } else if r.z > settings.obstacle_min_height_m {
-            obstacle_voxels.push(i);
-        }
-    }
+    let (floor_robot, obstacle_voxels) = frame.split(&centroids, &ground, settings.obstacle_min_height_m);
     let t3 = Instant::now();
     let geometry = TrackGeometry::new(params);
     let obstacles = obstacles::cluster(
@@ -196,21 +203,11 @@ pub fn analyze(
         &frame,
         &obstacle_voxels,
         settings.obstacle_min_height_m,
-        (
-            settings.cluster_min_voxels,
-            settings.cluster_min_points,
-            i64::from(settings.cluster_reach_cells),
-        ),
+        settings.cluster_limits(),
         &geometry,
     );
     let t4 = Instant::now();
-    let score = ScoreSettings {
-        sigma_m: settings.score_sigma_m,
-        ramp_m: settings.score_ramp_m,
-        window_step_m: settings.window_step_m,
-        min_distance: settings.min_distance,
-    };
-    let tracks = tracks::evaluate(params, &geometry, &score, &obstacles, &floor_robot)?;
+    let tracks = tracks::evaluate(params, &geometry, &settings.score(), &obstacles, &floor_robot)?;
     let t5 = Instant::now();
     let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
     Ok(FootholdAnalysis {

@@ -50,6 +50,32 @@ impl RobotFrame {
     pub fn to_robot(&self, p: &[f64; 3]) -> Vector3<f64> {
         (self.robot_from_camera * nalgebra::Point3::from(Vector3::from(*p))).coords
     }
+
+    /// Splits the voxel centroids (input frame) by the plane: the floor (`plane`'s
+    /// inliers) in the robot frame, and the indices of the other voxels standing more
+    /// than `min_height_m` above the floor (the obstacle voxels).
+    pub fn split(
+        &self,
+        centroids: &[[f64; 3]],
+        plane: &GroundPlane,
+        min_height_m: f64,
+    ) -> (Vec<Vector3<f64>>, Vec<usize>) {
+        let mut inlier = vec![false; centroids.len()];
+        for &i in &plane.inliers {
+            inlier[i] = true;
+        }
+        let mut floor = Vec::with_capacity(plane.inliers.len());
+        let mut obstacle_voxels = Vec::new();
+        for (i, c) in centroids.iter().enumerate() {
+            let r = self.to_robot(c);
+            if inlier[i] {
+                floor.push(r);
+            } else if r.z > min_height_m {
+                obstacle_voxels.push(i);
+            }
+        }
+        (floor, obstacle_voxels)
+    }
 }
 
 #[cfg(test)]

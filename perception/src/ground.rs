@@ -40,9 +40,10 @@ pub struct GroundSettings {
     pub max_normal_angle_deg: f64,
     /// Least-squares refit rounds. PCL does one (refit on the best sample's inliers, then
     /// the inliers of the refit plane), so its plane depends on which random sample won:
-    /// on the real basement cloud one refit lands 0.6–17 mm from PCL's over seeds 0..20.
-    /// More rounds repeat refit-and-select until the inliers stop changing, which reaches
-    /// the same plane from nearly every sample. `1` is PCL's method exactly.
+    /// on the real basement cloud one refit lands −5 to +24 mm from PCL's own plane over
+    /// seeds 0..100. More rounds repeat refit-and-select until the inliers stop changing,
+    /// which reaches the same plane from nearly every sample, within 2 mm of the median of
+    /// the single refits on every PCL reference cloud. `1` is PCL's method exactly.
     pub refits: u32,
     /// Seed of the sampling.
     pub seed: u64,

@@ -77,14 +77,76 @@ fn voxel_grid_matches_pcl() {
 }
 
 /// 5 mm, except on the real basement floor: PCL's plane there is the single refit of
-/// its winning sample, and single refits land 0.6–17 mm from it over our seeds 0..20; the
-/// converged refit (the default) lands 5.1–5.3 mm from it from every seed. The folder's
-/// README puts that floor at 0.783 m: 3.3 mm from ours, 1.7 mm from PCL's.
+/// its winning sample, and PCL's method (`refits = 1`) rerun from 100 seeds lands a
+/// median 6.3 mm from it (−5 to +24 mm; `pcl_method_reproduces_its_reference_only_by_luck`).
+/// The converged refit (the default) lands 5.1–5.3 mm from it from every seed, 1.2 mm from
+/// that median. The folder's README puts that floor at 0.783 m: 3.3 mm from ours, 1.7 mm
+/// from PCL's.
 fn offset_tolerance_m(case: &str) -> f64 {
     if case == "depth_00000003_1580908154939" {
         0.0055
     } else {
         0.005
+    }
+}
+
+/// Which seeds of PCL's own method (one refit) meet the tolerances against PCL's
+/// reference, and where its planes fall. The converged plane (the default) sits in the
+/// middle of them on every case; on the basement floor the reference itself does not:
+/// the method's median plane is more than 5 mm from it.
+#[test]
+fn pcl_method_reproduces_its_reference_only_by_luck() {
+    for case in cases() {
+        let cloud = load_pcd(&case.input).unwrap();
+        let centroids = VoxelGrid::new(&cloud, 0.025).centroids();
+        let [a, b, c, d] = case.plane;
+        let norm = (a * a + b * b + c * c).sqrt();
+        let sign = if d < 0.0 { -1.0 } else { 1.0 };
+        let (n, off) = ([a, b, c].map(|v| sign * v / norm), sign * d / norm);
+        let fit = |seed: u64, refits: u32| {
+            let p = fit_ground(
+                &centroids,
+                &GroundSettings {
+                    seed,
+                    refits,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let cos = p.normal.x * n[0] + p.normal.y * n[1] + p.normal.z * n[2];
+            let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
+            let inliers = (p.inliers.len() as f64 - case.inliers as f64).abs() / case.inliers as f64;
+            (
+                p.offset_m - off,
+                angle < 0.5 && (p.offset_m - off).abs() < 0.005 && inliers < 0.01,
+            )
+        };
+        let runs: Vec<(f64, bool)> = (0..100).map(|seed| fit(seed, 1)).collect();
+        let mut offsets: Vec<f64> = runs.iter().map(|r| r.0).collect();
+        offsets.sort_by(f64::total_cmp);
+        let median = (offsets[49] + offsets[50]) / 2.0;
+        let converged = fit(GroundSettings::default().seed, GroundSettings::default().refits).0;
+        println!(
+            "{}: PCL's method meets the tolerances from {} of 100 seeds; its offsets {:+.2}..{:+.2} mm, median {median_mm:+.2} mm; converged {:+.2} mm",
+            case.name,
+            runs.iter().filter(|r| r.1).count(),
+            offsets[0] * 1e3,
+            offsets[99] * 1e3,
+            converged * 1e3,
+            median_mm = median * 1e3,
+        );
+        // The converged plane is the middle of PCL's method: within 2 mm of its median.
+        assert!(
+            (converged - median).abs() < 0.002,
+            "{}: converged {converged} vs the method's median {median}",
+            case.name
+        );
+        if case.name == "depth_00000003_1580908154939" {
+            assert!(
+                median.abs() > 0.005,
+                "the reference is a typical draw after all: median {median}"
+            );
+        }
     }
 }
 

@@ -37,6 +37,15 @@ fn binary_xyz(path: &Path, meta: &PcdMeta, data: &[u8], idx: [usize; 3]) -> Resu
         record += f.kind.byte_size() * f.count as usize;
     }
     let kinds = idx.map(|i| meta.field_defs.fields[i].kind);
+    if let Some(other) = kinds
+        .iter()
+        .find(|k| !matches!(k, ValueKind::F32 | ValueKind::F64))
+    {
+        return Err(LoadError::format(
+            path,
+            format!("unsupported type {other:?} for a coordinate"),
+        ));
+    }
     let n = meta.num_points as usize;
     let need = n
         .checked_mul(record)
@@ -52,21 +61,27 @@ fn binary_xyz(path: &Path, meta: &PcdMeta, data: &[u8], idx: [usize; 3]) -> Resu
         ));
     }
     let off = idx.map(|i| offsets[i]);
-    let value = |rec: &[u8], k: usize| -> Result<f32, LoadError> {
-        let b = &rec[off[k]..];
-        match kinds[k] {
-            ValueKind::F32 => Ok(f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
-            ValueKind::F64 => Ok(f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32),
-            other => Err(LoadError::format(
-                path,
-                format!("unsupported type {other:?} for a coordinate"),
-            )),
+    let records = data[..need].chunks_exact(record);
+    // The offsets and sizes come from the header, whose record length covers them.
+    let f32_at = |rec: &[u8], o: usize| {
+        let mut b = [0u8; 4];
+        b.copy_from_slice(&rec[o..o + 4]);
+        f32::from_le_bytes(b)
+    };
+    if kinds.iter().all(|k| *k == ValueKind::F32) {
+        return Ok(records
+            .map(|r| [f32_at(r, off[0]), f32_at(r, off[1]), f32_at(r, off[2])])
+            .collect());
+    }
+    let value = |rec: &[u8], k: usize| match kinds[k] {
+        ValueKind::F32 => f32_at(rec, off[k]),
+        _ => {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&rec[off[k]..off[k] + 8]);
+            f64::from_le_bytes(b) as f32
         }
     };
-    data[..need]
-        .chunks_exact(record)
-        .map(|rec| Ok([value(rec, 0)?, value(rec, 1)?, value(rec, 2)?]))
-        .collect()
+    Ok(records.map(|r| [value(r, 0), value(r, 1), value(r, 2)]).collect())
 }
 
 fn dynamic_xyz(path: &Path, bytes: &[u8], idx: [usize; 3]) -> Result<Vec<[f32; 3]>, LoadError> {
