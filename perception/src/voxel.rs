@@ -142,24 +142,24 @@ impl VoxelGrid {
         let mut keys = cell_keys(points, inv, lo, dx, dxy);
         // Runs of consecutive points in one cell; `keys` becomes each point's run. (The
         // loop has no data-dependent branch: a cloud in scan order changes cell every
-        // two or three points.)
+        // two or three points.) The points are summed later, run by run, per cell.
         let run_count = 1 + keys.windows(2).filter(|w| w[0] != w[1]).count();
         let mut runs: Vec<(u32, u32)> = vec![(0, 0); run_count];
-        let mut acc: Vec<([f64; 3], u32)> = vec![([0.0; 3], 0); run_count];
+        // Index of each run's last point: run r is `ends[r - 1] + 1 ..= ends[r]`.
+        let mut ends: Vec<u32> = vec![0; run_count];
         let (mut run, mut prev) = (0usize, keys[0]);
-        let (mut sum, mut count) = ([0.0f64; 3], 0u32);
-        for (key, p) in keys.iter_mut().zip(points) {
+        for (i, key) in keys.iter_mut().enumerate() {
             let new = *key != prev;
             prev = *key;
             run += usize::from(new);
-            let q = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
-            let more = [sum[0] + q[0], sum[1] + q[1], sum[2] + q[2]];
-            sum = if new { q } else { more };
-            count = if new { 1 } else { count + 1 };
             runs[run] = (prev, run as u32);
-            acc[run] = (sum, count);
+            ends[run] = i as u32;
             *key = run as u32;
         }
+        let run_points = |r: usize| {
+            let start = if r == 0 { 0 } else { ends[r - 1] as usize + 1 };
+            &points[start..=ends[r] as usize]
+        };
         radsort::sort_by_key(&mut runs, |r| r.0);
         let cells = 1 + runs.windows(2).filter(|w| w[0].0 != w[1].0).count();
         let mut voxels: Vec<Voxel> = Vec::with_capacity(cells);
@@ -170,9 +170,15 @@ impl VoxelGrid {
             let (mut sum, mut count) = ([0.0f64; 3], 0u32);
             while at < runs.len() && runs[at].0 == key {
                 let r = runs[at].1 as usize;
-                let (s, c) = acc[r];
-                sum = [sum[0] + s[0], sum[1] + s[1], sum[2] + s[2]];
-                count += c;
+                let run = run_points(r);
+                for p in run {
+                    sum = [
+                        sum[0] + f64::from(p[0]),
+                        sum[1] + f64::from(p[1]),
+                        sum[2] + f64::from(p[2]),
+                    ];
+                }
+                count += run.len() as u32;
                 run_voxel[r] = voxels.len() as u32;
                 at += 1;
             }

@@ -10,7 +10,7 @@
 use std::path::PathBuf;
 
 use perception::io::load_pcd;
-use perception::{GroundSettings, VoxelGrid, fit_ground};
+use perception::{GroundPlane, GroundSettings, VoxelGrid, fit_ground};
 
 fn shared() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared")
@@ -22,6 +22,33 @@ struct Case {
     voxels: usize,
     plane: [f64; 4],
     inliers: usize,
+}
+
+/// How a plane compares with PCL's: normal angle (deg), offset difference (m, after
+/// normalising PCL's sign) and relative inlier-count difference.
+struct Versus {
+    angle_deg: f64,
+    offset_m: f64,
+    inliers: f64,
+}
+
+impl Case {
+    fn centroids(&self) -> Vec<[f64; 3]> {
+        VoxelGrid::new(&load_pcd(&self.input).unwrap(), 0.025).centroids()
+    }
+
+    fn versus(&self, p: &GroundPlane) -> Versus {
+        let [a, b, c, d] = self.plane;
+        let norm = (a * a + b * b + c * c).sqrt();
+        let sign = if d < 0.0 { -1.0 } else { 1.0 };
+        let n = [a, b, c].map(|v| sign * v / norm);
+        let cos = p.normal.x * n[0] + p.normal.y * n[1] + p.normal.z * n[2];
+        Versus {
+            angle_deg: cos.clamp(-1.0, 1.0).acos().to_degrees(),
+            offset_m: p.offset_m - sign * d / norm,
+            inliers: (p.inliers.len() as f64 - self.inliers as f64).abs() / self.inliers as f64,
+        }
+    }
 }
 
 fn cases() -> Vec<Case> {
@@ -97,12 +124,7 @@ fn offset_tolerance_m(case: &str) -> f64 {
 #[test]
 fn pcl_method_reproduces_its_reference_only_by_luck() {
     for case in cases() {
-        let cloud = load_pcd(&case.input).unwrap();
-        let centroids = VoxelGrid::new(&cloud, 0.025).centroids();
-        let [a, b, c, d] = case.plane;
-        let norm = (a * a + b * b + c * c).sqrt();
-        let sign = if d < 0.0 { -1.0 } else { 1.0 };
-        let (n, off) = ([a, b, c].map(|v| sign * v / norm), sign * d / norm);
+        let centroids = case.centroids();
         let fit = |seed: u64, refits: u32| {
             let p = fit_ground(
                 &centroids,
@@ -113,12 +135,10 @@ fn pcl_method_reproduces_its_reference_only_by_luck() {
                 },
             )
             .unwrap();
-            let cos = p.normal.x * n[0] + p.normal.y * n[1] + p.normal.z * n[2];
-            let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
-            let inliers = (p.inliers.len() as f64 - case.inliers as f64).abs() / case.inliers as f64;
+            let v = case.versus(&p);
             (
-                p.offset_m - off,
-                angle < 0.5 && (p.offset_m - off).abs() < 0.005 && inliers < 0.01,
+                v.offset_m,
+                v.angle_deg < 0.5 && v.offset_m.abs() < 0.005 && v.inliers < 0.01,
             )
         };
         let runs: Vec<(f64, bool)> = (0..100).map(|seed| fit(seed, 1)).collect();
@@ -156,11 +176,9 @@ fn pcl_method_reproduces_its_reference_only_by_luck() {
 #[test]
 fn pcl_plane_counts_pcl_inliers_on_our_voxels() {
     for case in cases() {
-        let cloud = load_pcd(&case.input).unwrap();
-        let grid = VoxelGrid::new(&cloud, 0.025);
         let [a, b, c, d] = case.plane;
         let norm = (a * a + b * b + c * c).sqrt();
-        let count = grid
+        let count = case
             .centroids()
             .iter()
             .filter(|p| ((a * p[0] + b * p[1] + c * p[2] + d) / norm).abs() < 0.02)
@@ -179,12 +197,7 @@ fn pcl_plane_counts_pcl_inliers_on_our_voxels() {
 #[test]
 fn ransac_plane_matches_pcl_from_every_seed() {
     for case in cases() {
-        let cloud = load_pcd(&case.input).unwrap();
-        let centroids = VoxelGrid::new(&cloud, 0.025).centroids();
-        let [a, b, c, d] = case.plane;
-        let norm = (a * a + b * b + c * c).sqrt();
-        let sign = if d < 0.0 { -1.0 } else { 1.0 };
-        let (n, off) = ([a, b, c].map(|v| sign * v / norm), sign * d / norm);
+        let centroids = case.centroids();
         let mut counts: Vec<usize> = (0..20)
             .map(|seed| {
                 let p = fit_ground(
@@ -195,13 +208,12 @@ fn ransac_plane_matches_pcl_from_every_seed() {
                     },
                 )
                 .unwrap();
-                let cos = p.normal.x * n[0] + p.normal.y * n[1] + p.normal.z * n[2];
-                let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
+                let Versus { angle_deg: angle, offset_m, .. } = case.versus(&p);
                 if seed == GroundSettings::default().seed {
                     println!(
                         "{} (default seed): angle {angle:.4}°, offset {:+.2} mm, inliers {} vs PCL {}, {} iterations, {} before refit",
                         case.name,
-                        (p.offset_m - off) * 1e3,
+                        offset_m * 1e3,
                         p.inliers.len(),
                         case.inliers,
                         p.iterations,
@@ -210,10 +222,10 @@ fn ransac_plane_matches_pcl_from_every_seed() {
                 }
                 assert!(angle < 0.5, "{} seed {seed}: normal off by {angle}°", case.name);
                 assert!(
-                    (p.offset_m - off).abs() < offset_tolerance_m(&case.name),
-                    "{} seed {seed}: offset {} vs {off}",
+                    offset_m.abs() < offset_tolerance_m(&case.name),
+                    "{} seed {seed}: offset {:+.2} mm from PCL's",
                     case.name,
-                    p.offset_m
+                    offset_m * 1e3
                 );
                 p.inliers.len()
             })
