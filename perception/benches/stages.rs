@@ -1,5 +1,6 @@
 //! Each stage and the whole module on the synthetic 848×480 frame, and 3000 forced
-//! RANSAC iterations (PCL on the same file: 13.7 ms voxel grid + 3.6 ms plane).
+//! RANSAC iterations (PCL on the same file: 13.7 ms voxel grid + 3.6 ms plane); the whole
+//! module on the 424×240 frame.
 
 use std::path::PathBuf;
 
@@ -71,6 +72,12 @@ fn stages(c: &mut Criterion) {
         b.iter(|| analyze(std::hint::black_box(&cloud), &params, &settings))
     });
     g.finish();
+    // The D455's 424×240 mode: a quarter of the points.
+    let small =
+        load_pcd(&path.with_file_name("scene_r424x240_binary.pcd")).expect("the shared 424x240 frame");
+    c.bench_function("perception/424x240/whole_module", |b| {
+        b.iter(|| analyze(std::hint::black_box(&small), &params, &settings))
+    });
 }
 
 criterion_group!(benches, stages);
