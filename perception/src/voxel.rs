@@ -110,10 +110,11 @@ impl VoxelGrid {
     /// Downsamples `cloud` with cubic voxels of `leaf_m` (must be > 0).
     ///
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
-    /// points are first summed in runs of one cell, then the runs (several times fewer
-    /// than the points) are sorted by PCL's 32-bit linear cell index (radix sort) and the
-    /// runs of each cell merged. When the extent overflows that index (where PCL gives
-    /// up), the cells go into a hash map instead.
+    /// points are first cut into runs of one cell, then the runs (several times fewer
+    /// than the points) are sorted by PCL's 32-bit linear cell index (radix sort), and
+    /// each cell's points are summed from its runs. When the extent overflows that index
+    /// (where PCL gives up) or the cells lie beyond ±2²¹ of the origin, the cells go into
+    /// a hash map instead.
     pub fn new(cloud: &PointCloud, leaf_m: f64) -> Self {
         let points = &cloud.points;
         let inv = (1.0 / leaf_m) as f32;
@@ -129,12 +130,12 @@ impl VoxelGrid {
         let lo = lo.map(|v| floor_i64(v * inv));
         let hi = hi.map(|v| floor_i64(v * inv));
         let dims = [0, 1, 2].map(|k| hi[k].abs_diff(lo[k]).saturating_add(1));
-        let in_i32 = (0..3).all(|k| lo[k].abs() < 1 << 21 && hi[k].abs() < 1 << 21);
+        let near = (0..3).all(|k| lo[k].unsigned_abs() < 1 << 21 && hi[k].unsigned_abs() < 1 << 21);
         let fits = dims
             .iter()
             .try_fold(1u64, |acc, &d| acc.checked_mul(d))
             .is_some_and(|cells| cells <= u64::from(u32::MAX));
-        if !(fits && in_i32) {
+        if !(fits && near) {
             return Self::with_hash(cloud, leaf_m);
         }
         let lo = lo.map(|v| v as i32);
@@ -305,7 +306,7 @@ mod tests {
 
     #[test]
     fn a_huge_extent_does_not_overflow() {
-        // 8e7 cells per axis: the 64-bit index overflows, the hash path takes over.
+        // 8e7 cells per axis: the 32-bit index overflows, the hash path takes over.
         let cloud = PointCloud {
             points: vec![
                 [-1e6, -1e6, -1e6],
@@ -318,6 +319,18 @@ mod tests {
         assert_eq!(g.len(), 3);
         assert_eq!(g.voxels[2].count, 2);
         assert_eq!(g.point_voxel, vec![0, 2, 2, 1]);
+    }
+
+    #[test]
+    fn a_cloud_far_from_the_origin() {
+        // 60 km out (2.4e6 cells): beyond the fast floor's range, a small extent.
+        let cloud = PointCloud {
+            points: vec![[60_000.0, 1.0, 2.0], [60_000.01, 1.0, 2.0], [60_000.05, 1.0, 2.0]],
+        };
+        let g = VoxelGrid::new(&cloud, 0.025);
+        assert_eq!(g.voxels.iter().map(|v| v.count).collect::<Vec<_>>(), vec![2, 1]);
+        assert_eq!(g.voxels[0].cell, [2_400_000, 40, 80]);
+        assert_eq!(g, VoxelGrid::with_hash(&cloud, 0.025));
     }
 
     proptest::proptest! {
