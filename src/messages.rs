@@ -16,15 +16,16 @@ use crate::pipeline::{GaitState, Step};
 pub const PLAN_SAMPLES: usize = 101;
 
 /// The cloud of a `point_cloud_t` (points in the frame the configuration's
-/// `[perception] frame` names; non-finite and zero points dropped as for files).
-pub fn cloud_from_msg(m: &PointCloudT) -> anyhow::Result<PointCloud> {
+/// `[perception] frame` names; non-finite and zero points dropped as for files). Takes
+/// the message so that its points become the cloud without a copy.
+pub fn cloud_from_msg(m: PointCloudT) -> anyhow::Result<PointCloud> {
     ensure!(
         m.n >= 0 && m.points.len() == m.n as usize,
         "point_cloud_t: n = {} but {} points",
         m.n,
         m.points.len()
     );
-    let cloud = PointCloud::from_raw(m.points.iter().copied());
+    let cloud = PointCloud::from_raw(m.points);
     ensure!(!cloud.is_empty(), "point_cloud_t: no finite points among {}", m.n);
     Ok(cloud)
 }
@@ -298,12 +299,12 @@ mod tests {
     #[test]
     fn bad_clouds_and_depth_images_are_named() {
         let mut m = cloud_to_msg(&PointCloud::from_raw([[0.0, 0.0, 1.0]]), 1, "c");
-        assert_eq!(cloud_from_msg(&m).unwrap().len(), 1);
+        assert_eq!(cloud_from_msg(m.clone()).unwrap().len(), 1);
         m.n = 2;
-        assert!(err(cloud_from_msg(&m)).contains("n = 2 but 1 points"));
+        assert!(err(cloud_from_msg(m.clone())).contains("n = 2 but 1 points"));
         m.n = 1;
         m.points[0] = [f32::NAN, 0.0, 1.0];
-        assert!(err(cloud_from_msg(&m)).contains("no finite points"));
+        assert!(err(cloud_from_msg(m.clone())).contains("no finite points"));
         let d = DepthImageT {
             width: 2,
             height: 2,

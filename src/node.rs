@@ -99,7 +99,10 @@ impl Node<'_> {
         let decoded = if is_cloud {
             m.decode::<PointCloudT>()
                 .map_err(anyhow::Error::from)
-                .and_then(|p| messages::cloud_from_msg(&p).map(|c| (p.utime, c)))
+                .and_then(|p| {
+                    let utime = p.utime;
+                    messages::cloud_from_msg(p).map(|c| (utime, c))
+                })
         } else {
             m.decode::<DepthImageT>()
                 .map_err(anyhow::Error::from)
