@@ -4,8 +4,8 @@ use std::path::Path;
 
 use anyhow::Context;
 use perception::PerceptionSettings;
-use planner_api::ExoParams;
 use planner_api::kinematics::Side;
+use planner_api::{ExoParams, JointLimits};
 use serde::{Deserialize, Serialize};
 
 /// The documented default configuration, every key commented. A test proves that it
@@ -74,7 +74,8 @@ impl Default for LcmConfig {
     }
 }
 
-/// Joint PID gains and limits (used by the PID process).
+/// Joint PID gains, torque limit and watchdog (used by the PID process; its joint limits
+/// are the shared `[joints]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PidConfig {
@@ -90,16 +91,6 @@ pub struct PidConfig {
     pub kd: f64,
     /// Torque limit (N·m).
     pub max_torque_nm: f64,
-    /// Joint rate limit (rad/s).
-    pub max_rate_rad_s: f64,
-    /// Hip angle limits (deg).
-    pub hip_min_deg: f64,
-    /// Hip angle limits (deg).
-    pub hip_max_deg: f64,
-    /// Knee angle limits (deg).
-    pub knee_min_deg: f64,
-    /// Knee angle limits (deg).
-    pub knee_max_deg: f64,
     /// Hold position when no trajectory arrives within this time (s).
     pub watchdog_s: f64,
 }
@@ -113,11 +104,6 @@ impl Default for PidConfig {
             ki: 20.0,
             kd: 40.0,
             max_torque_nm: 120.0,
-            max_rate_rad_s: 6.0,
-            hip_min_deg: -30.0,
-            hip_max_deg: 110.0,
-            knee_min_deg: 0.0,
-            knee_max_deg: 150.0,
             watchdog_s: 0.2,
         }
     }
@@ -129,7 +115,6 @@ impl PidConfig {
             ("rate_hz", self.rate_hz),
             ("status_rate_hz", self.status_rate_hz),
             ("max_torque_nm", self.max_torque_nm),
-            ("max_rate_rad_s", self.max_rate_rad_s),
             ("watchdog_s", self.watchdog_s),
         ];
         for (k, v) in positive {
@@ -144,14 +129,6 @@ impl PidConfig {
                 "[pid] `{k}` = {v} must be finite and >= 0"
             );
         }
-        anyhow::ensure!(
-            self.hip_min_deg < self.hip_max_deg,
-            "[pid] hip_min_deg must be below hip_max_deg"
-        );
-        anyhow::ensure!(
-            self.knee_min_deg < self.knee_max_deg,
-            "[pid] knee_min_deg must be below knee_max_deg"
-        );
         Ok(())
     }
 }
@@ -218,6 +195,8 @@ impl NodeConfig {
 pub struct Config {
     /// The user's and the exoskeleton's parameters.
     pub exo: ExoParams,
+    /// The joint limits, shared by the planner's gates and the joint controller.
+    pub joints: JointLimits,
     /// Perception.
     pub perception: PerceptionSettings,
     /// The planner backend.
@@ -262,6 +241,7 @@ impl Config {
     /// Checks every section; errors name the section, the key and the value.
     pub fn validate(&self) -> anyhow::Result<()> {
         self.exo.validate().context("in section [exo]")?;
+        self.joints.validate()?;
         self.perception.validate().context("in section [perception]")?;
         self.planner
             .random
@@ -341,5 +321,20 @@ mod tests {
         assert!(format!("{err:#}").contains("degree"), "{err:#}");
         let err = Config::from_toml("[perception.ground]\nthreshold_m = -1.0\n", "t.toml").unwrap_err();
         assert!(format!("{err:#}").contains("threshold_m"), "{err:#}");
+        // The joint limits: an inverted range and a NaN name their keys; the old [pid]
+        // copies are gone.
+        let err = Config::from_toml("[joints]\nknee_min_deg = 160.0\n", "t.toml").unwrap_err();
+        assert!(
+            format!("{err:#}").contains("[joints] `knee_min_deg` = 160"),
+            "{err:#}"
+        );
+        let err = Config::from_toml("[joints]\nmax_rate_rad_s = nan\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("max_rate_rad_s"), "{err:#}");
+        let err = Config::from_toml("[pid]\nmax_rate_rad_s = 6.0\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("max_rate_rad_s"), "{err:#}");
+        let err = Config::from_toml("[exo]\nankle = \"floppy\"\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("floppy"), "{err:#}");
+        let err = Config::from_toml("[exo]\nmax_step_duration_s = 0.5\n", "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("max_step_duration_s"), "{err:#}");
     }
 }

@@ -120,7 +120,7 @@ fn node(args: ProcessArgs) -> anyhow::Result<()> {
 fn pid(args: ProcessArgs) -> anyhow::Result<()> {
     let config = load_config(args.config.as_deref())?;
     let lcm = open_lcm(&config, args.url.as_deref())?;
-    let mut legs = exoplan::pid::plant::SimulatedLegs::new([0.0; 4], config.pid.max_torque_nm);
+    let mut legs = exoplan::pid::plant::SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
     exoplan::pid::run(&config, &lcm, &mut legs, duration(args.duration_s)?)
 }
 

@@ -8,7 +8,7 @@ use lcm_types::exo::{
 };
 use perception::io::DepthIntrinsics;
 use perception::{FootholdAnalysis, PointCloud, Verdict};
-use planner_api::kinematics::{JOINT_NAMES, JointTrajectory, Side};
+use planner_api::kinematics::{JointTrajectory, Side, joint_by_name};
 
 use crate::pipeline::{GaitState, Step};
 
@@ -197,7 +197,8 @@ pub fn step_to_plan_msg(step: &Step, backend: &str, utime: i64) -> SwingPlanT {
             m.status = SwingPlanT::INFEASIBLE;
             m.reason = error.to_string();
         }
-        Step::Planned { plan, .. } => {
+        Step::Planned(step) => {
+            let plan = step.plan();
             m.status = match plan.status {
                 planner_api::PlanStatus::Optimal => SwingPlanT::OPTIMAL,
                 planner_api::PlanStatus::Feasible => SwingPlanT::FEASIBLE,
@@ -230,7 +231,7 @@ pub fn step_to_plan_msg(step: &Step, backend: &str, utime: i64) -> SwingPlanT {
 pub fn trajectory_to_msg(j: &JointTrajectory, utime: i64) -> JointTrajectoryT {
     JointTrajectoryT {
         utime,
-        num_joints: 4,
+        num_joints: j.names.len() as i32,
         joint_names: j.names.iter().map(|s| (*s).to_owned()).collect(),
         n: j.t_s.len() as i32,
         t_s: j.t_s.clone(),
@@ -239,15 +240,27 @@ pub fn trajectory_to_msg(j: &JointTrajectory, utime: i64) -> JointTrajectoryT {
     }
 }
 
-/// Checks a received joint trajectory: our joint names in order, increasing times from
-/// 0, finite angles and rates.
+/// Checks a received joint trajectory: known joint names, each once, as many as
+/// `num_joints` and as every sample has; increasing times from 0; finite angles and rates.
 pub fn check_trajectory(m: &JointTrajectoryT) -> anyhow::Result<()> {
+    let joints = usize::try_from(m.num_joints).unwrap_or(0);
     ensure!(
-        m.joint_names.iter().map(String::as_str).eq(JOINT_NAMES),
-        "joint_trajectory_t: joints {:?}, expected {:?}",
-        m.joint_names,
-        JOINT_NAMES
+        joints >= 1 && m.joint_names.len() == joints,
+        "joint_trajectory_t: num_joints = {} but {} names",
+        m.num_joints,
+        m.joint_names.len()
     );
+    for (k, name) in m.joint_names.iter().enumerate() {
+        ensure!(
+            joint_by_name(name).is_some(),
+            "joint_trajectory_t: unknown joint `{name}` (known: {:?})",
+            planner_api::kinematics::JOINT_NAMES
+        );
+        ensure!(
+            !m.joint_names[..k].contains(name),
+            "joint_trajectory_t: joint `{name}` named twice"
+        );
+    }
     let n = usize::try_from(m.n).unwrap_or(0);
     ensure!(
         n >= 2,
@@ -274,10 +287,16 @@ pub fn check_trajectory(m: &JointTrajectoryT) -> anyhow::Result<()> {
         );
     }
     for (i, (q, qd)) in m.q.iter().zip(&m.qd).enumerate() {
-        if let Some(j) = (0..4).find(|&j| !q[j].is_finite() || !qd[j].is_finite()) {
+        ensure!(
+            q.len() == joints && qd.len() == joints,
+            "joint_trajectory_t: sample {i} has {} q and {} qd for {joints} joints",
+            q.len(),
+            qd.len()
+        );
+        if let Some(j) = (0..joints).find(|&j| !q[j].is_finite() || !qd[j].is_finite()) {
             bail!(
                 "joint_trajectory_t: sample {i}, joint {}: q = {}, qd = {} (non-finite)",
-                JOINT_NAMES[j],
+                m.joint_names[j],
                 q[j],
                 qd[j]
             );
@@ -455,14 +474,15 @@ mod tests {
 
     #[test]
     fn received_trajectories_are_checked() {
+        let names = planner_api::kinematics::JOINT_NAMES;
         let good = JointTrajectoryT {
             utime: 1,
             num_joints: 4,
-            joint_names: JOINT_NAMES.map(String::from).to_vec(),
+            joint_names: names[..4].iter().map(|s| (*s).to_owned()).collect(),
             n: 2,
             t_s: vec![0.0, 0.01],
-            q: vec![[0.1; 4]; 2],
-            qd: vec![[0.0; 4]; 2],
+            q: vec![vec![0.1; 4]; 2],
+            qd: vec![vec![0.0; 4]; 2],
         };
         check_trajectory(&good).unwrap();
         let mut nan = good.clone();
@@ -474,11 +494,23 @@ mod tests {
         let short = JointTrajectoryT {
             n: 1,
             t_s: vec![0.0],
-            q: vec![[0.0; 4]],
-            qd: vec![[0.0; 4]],
+            q: vec![vec![0.0; 4]],
+            qd: vec![vec![0.0; 4]],
             ..good.clone()
         };
+        let mut unknown = good.clone();
+        unknown.joint_names[2] = "right_elbow".into();
+        let mut twice = good.clone();
+        twice.joint_names[2] = "left_hip".into();
+        let mut ragged = good.clone();
+        ragged.q[1].pop();
+        let mut miscounted = good.clone();
+        miscounted.num_joints = 6;
         for (bad, says) in [
+            (unknown, "unknown joint `right_elbow`"),
+            (twice, "`left_hip` named twice"),
+            (ragged, "sample 1 has 3 q"),
+            (miscounted, "num_joints = 6 but 4 names"),
             (nan, "right_knee"),
             (late, "t_s[0] = 0.5"),
             (back, "t_s[1] = 0 does not increase"),

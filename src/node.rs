@@ -166,7 +166,8 @@ impl Node<'_> {
             &c.lcm.swing_plan_channel,
             &messages::step_to_plan_msg(&step, self.planner.name(), utime),
         );
-        if let Step::Planned { kinematics, .. } = &step {
+        if let Step::Planned(safe) = &step {
+            let kinematics = safe.kinematics();
             let start = now + (c.node.trajectory_lead_s * 1e6) as i64;
             let t = messages::trajectory_to_msg(&kinematics.joints, start);
             let duration = kinematics.joints.t_s.last().copied().unwrap_or(0.0);
@@ -178,7 +179,7 @@ impl Node<'_> {
             self.counters.last_error = match &step {
                 Step::Blocked { verdict } => format!("step not planned: swing track {verdict:?}"),
                 Step::Infeasible { error, .. } => format!("step infeasible: {error}"),
-                Step::Planned { .. } => String::new(),
+                Step::Planned(_) => String::new(),
             };
         }
     }

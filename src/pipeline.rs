@@ -5,15 +5,11 @@
 use std::time::Instant;
 
 use perception::{FootholdAnalysis, PointCloud, Verdict, analyze};
-use planner_api::kinematics::{Side, StepKinematics, solve_step};
-use planner_api::referee::{LegClearance, leg_clearance};
-use planner_api::{PlanError, SwingPlan, SwingPlanner, SwingProblem};
+use planner_api::kinematics::Side;
+use planner_api::safe_step::{SafeStep, StepRequest, plan_safe_step};
+use planner_api::{PlanError, SwingPlanner, SwingProblem};
 
 use crate::config::Config;
-
-/// Samples of the joint trajectory (10 ms over a 1 s swing).
-pub const JOINT_SAMPLES: usize = 101;
-
 /// Where the walker stands when the step starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GaitState {
@@ -39,25 +35,17 @@ impl From<&perception::Walker> for GaitState {
 /// The step, planned or not.
 #[derive(Debug, Clone)]
 pub enum Step {
-    /// A trajectory, with its kinematics and the leg referee's verdict.
-    Planned {
-        /// The problem solved.
-        problem: Box<SwingProblem>,
-        /// The backend's plan.
-        plan: Box<SwingPlan>,
-        /// Both legs and the joint trajectory.
-        kinematics: Box<StepKinematics>,
-        /// Sole and shank against the raw obstacle.
-        leg: LegClearance,
-    },
+    /// A step that passed every gate (legs, floor, joint limits and rates): its problem,
+    /// plan, kinematics and what the gates measured.
+    Planned(Box<SafeStep>),
     /// The swing track is blocked or has no valid foothold: no step is planned into it.
     Blocked {
         /// The track's verdict.
         verdict: Verdict,
     },
-    /// No trajectory: the planner or the kinematics says why.
+    /// No admissible step: the planner, the kinematics or a gate says why.
     Infeasible {
-        /// The problem, when one was built.
+        /// The problem as first posed, when one could be built.
         problem: Option<Box<SwingProblem>>,
         /// Why.
         error: PlanError,
@@ -69,10 +57,8 @@ pub enum Step {
 pub struct PipelineTimings {
     /// Building the swing problem.
     pub problem_s: f64,
-    /// The backend's plan.
+    /// Planning, IK and the gates, re-plans included.
     pub plan_s: f64,
-    /// IK and the leg referee.
-    pub kinematics_s: f64,
     /// From the cloud in memory to the joint trajectory.
     pub total_s: f64,
 }
@@ -114,7 +100,8 @@ pub fn run(
     })
 }
 
-/// The stages after perception: swing problem, plan, IK, leg referee. Borrows the
+/// The stages after perception: the gated step ([`plan_safe_step`]: plan, IK, legs,
+/// floor, joint limits and rates, with time scaling and margin re-planning). Borrows the
 /// analysis, so a study can plan one analysis with several backends without copying it;
 /// `total_s` of the timings covers only these stages.
 pub fn plan_step(
@@ -124,7 +111,8 @@ pub fn plan_step(
     planner: &dyn SwingPlanner,
 ) -> anyhow::Result<(Step, PipelineTimings)> {
     let t0 = Instant::now();
-    let track = &analysis.tracks[usize::from(gait.swing == Side::Right)];
+    let track_of = |side: Side| &analysis.tracks[usize::from(side == Side::Right)];
+    let track = track_of(gait.swing);
     let mut timings = PipelineTimings::default();
     let goal = match (gait.goal_y_m, track.verdict, track.foothold_y_m) {
         (_, Verdict::Blocked, _) => None,
@@ -137,51 +125,47 @@ pub fn plan_step(
             verdict: track.verdict,
         },
         Some(goal) => {
-            let t1 = Instant::now();
+            // The problem as first posed: invalid input is an error, not an infeasible step.
             let problem =
                 SwingProblem::from_gait(&config.exo, gait.support_heel_y_m, goal, track.profile.clone())?;
-            let t2 = Instant::now();
-            timings.problem_s = (t2 - t1).as_secs_f64();
-            let planned = planner.plan(&problem);
-            let t3 = Instant::now();
-            timings.plan_s = (t3 - t2).as_secs_f64();
-            let step = match planned {
+            let t1 = Instant::now();
+            timings.problem_s = (t1 - t0).as_secs_f64();
+            let request = StepRequest {
+                swing: gait.swing,
+                support_heel_y_m: gait.support_heel_y_m,
+                goal_y_m: goal,
+                swing_profile: &track.profile,
+                support_profile: &track_of(gait.swing.other()).profile,
+            };
+            let planned = plan_safe_step(&config.exo, &config.joints, planner, &request);
+            timings.plan_s = t1.elapsed().as_secs_f64();
+            match planned {
+                Ok(step) => Step::Planned(Box::new(step)),
                 Err(error) => Step::Infeasible {
                     problem: Some(Box::new(problem)),
                     error,
                 },
-                Ok(plan) => {
-                    let curve = plan.trajectory.curve();
-                    match solve_step(
-                        &config.exo,
-                        gait.swing,
-                        gait.support_heel_y_m,
-                        curve,
-                        JOINT_SAMPLES,
-                    ) {
-                        Err(error) => Step::Infeasible {
-                            problem: Some(Box::new(problem)),
-                            error,
-                        },
-                        Ok(kinematics) => {
-                            let leg = leg_clearance(
-                                kinematics.poses.iter().map(|p| (p.t_s, &p.swing)),
-                                problem.profile(),
-                            );
-                            Step::Planned {
-                                problem: Box::new(problem),
-                                plan: Box::new(plan),
-                                kinematics: Box::new(kinematics),
-                                leg,
-                            }
-                        }
-                    }
-                }
-            };
-            timings.kinematics_s = t3.elapsed().as_secs_f64();
-            step
+            }
         }
     };
     timings.total_s = t0.elapsed().as_secs_f64();
     Ok((step, timings))
+}
+
+impl Step {
+    /// The gated step, when one was planned.
+    pub fn planned(&self) -> Option<&SafeStep> {
+        match self {
+            Step::Planned(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// Why there is no step, `None` when one was planned.
+    pub fn error(&self) -> Option<&PlanError> {
+        match self {
+            Step::Infeasible { error, .. } => Some(error),
+            _ => None,
+        }
+    }
 }

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use anyhow::{Context, anyhow};
+use planner_api::kinematics::AnkleModel;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
@@ -40,21 +41,23 @@ const CM: f64 = 100.0;
 
 /// `sagittal.svg`: legs at several instants, foot and hip paths, obstacles and f2.
 pub fn sagittal(out: &PipelineOutput, path: &Path) -> anyhow::Result<()> {
-    let Step::Planned {
-        problem,
-        plan,
-        kinematics,
-        ..
-    } = &out.step
-    else {
+    let Step::Planned(step) = &out.step else {
         return Ok(());
+    };
+    let (problem, plan, kinematics) = (step.problem(), step.plan(), step.kinematics());
+    let caption = match kinematics.ankle {
+        AnkleModel::Level => "Swing step, sagittal plane (robot frame), level ankle".to_owned(),
+        AnkleModel::Fixed => format!(
+            "Swing step, sagittal plane, thesis's fixed ankle: toe {:.1} cm below the floor",
+            -step.report().floor_clearance_m.min(0.0) * CM
+        ),
     };
     let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (y0, y1) = (-50.0, 90.0);
     let (z0, z1) = (-10.0, 90.0);
     let mut chart = ChartBuilder::on(&root)
-        .caption("Swing step, sagittal plane (robot frame)", ("sans-serif", 24))
+        .caption(caption, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(55)

@@ -50,31 +50,38 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
         })
         .collect();
     let (swing, joints) = match &out.step {
-        Step::Planned {
-            problem,
-            plan,
-            kinematics,
-            leg,
-        } => (
-            json!({
-                "backend": backend,
-                "status": status(plan.status),
-                "start_y_m": problem.start_y_m(),
-                "goal_y_m": problem.goal_y_m(),
-                "peak_height_m": plan.peak_height_m(),
-                "clearance_m": plan.clearance.min_clearance_m,
-                "leg_clearance_m": leg.min_distance_m,
-                "iterations": plan.stats.iterations,
-                "solve_time_s": plan.stats.solve_time_s,
-                "params": plan.params,
-            }),
-            json!({
-                "names": kinematics.joints.names,
-                "t_s": kinematics.joints.t_s,
-                "q_rad": kinematics.joints.q_rad,
-                "qd_rad": kinematics.joints.qd_rad_s,
-            }),
-        ),
+        Step::Planned(step) => {
+            let (problem, plan, kinematics, r) =
+                (step.problem(), step.plan(), step.kinematics(), step.report());
+            (
+                json!({
+                    "backend": backend,
+                    "status": status(plan.status),
+                    "start_y_m": problem.start_y_m(),
+                    "goal_y_m": problem.goal_y_m(),
+                    "peak_height_m": plan.peak_height_m(),
+                    "clearance_m": plan.clearance.min_clearance_m,
+                    "leg_clearance_m": r.leg_clearance_m(),
+                    "swing_leg": r.swing_leg,
+                    "support_leg": r.support_leg,
+                    "floor_clearance_m": r.floor_clearance_m,
+                    "duration_s": r.duration_s,
+                    "max_joint_rate_rad_s": r.max_joint_rate_rad_s,
+                    "extra_margin_m": r.extra_margin_m,
+                    "attempts": r.attempts,
+                    "ankle": kinematics.ankle,
+                    "iterations": plan.stats.iterations,
+                    "solve_time_s": plan.stats.solve_time_s,
+                    "params": plan.params,
+                }),
+                json!({
+                    "names": kinematics.joints.names,
+                    "t_s": kinematics.joints.t_s,
+                    "q_rad": kinematics.joints.q_rad,
+                    "qd_rad": kinematics.joints.qd_rad_s,
+                }),
+            )
+        }
         Step::Blocked { verdict: v } => (
             json!({ "backend": backend, "status": verdict(*v), "reason": "the swing track has no foothold" }),
             Value::Null,
@@ -118,7 +125,6 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
             "tracks": t.tracks_s,
             "problem": out.timings.problem_s,
             "plan": out.timings.plan_s,
-            "kinematics": out.timings.kinematics_s,
             "total": out.timings.total_s,
         },
     })
@@ -173,9 +179,8 @@ pub fn table(out: &PipelineOutput, backend: &str, truth: &[BoxTruth]) -> String 
         cm(out.gait.support_heel_y_m)
     );
     match &out.step {
-        Step::Planned {
-            problem, plan, leg, ..
-        } => {
+        Step::Planned(step) => {
+            let (problem, plan, r) = (step.problem(), step.plan(), step.report());
             let _ = writeln!(
                 s,
                 "| Swing's foot final placement (centroid) | - | {} |",
@@ -201,8 +206,18 @@ pub fn table(out: &PipelineOutput, backend: &str, truth: &[BoxTruth]) -> String 
             );
             let _ = writeln!(
                 s,
-                "| Sole and shank clearance (leg referee) | - | {} |",
-                leg.min_distance_m.map_or("no obstacle".into(), cm)
+                "| Leg clearance, thigh, shank and sole of both legs (leg referee) | - | {} |",
+                r.leg_clearance_m().map_or("no obstacle".into(), cm)
+            );
+            let _ = writeln!(
+                s,
+                "| Lowest point of the swing sole above the floor | - | {} |",
+                cm(r.floor_clearance_m)
+            );
+            let _ = writeln!(
+                s,
+                "| Swing duration (fastest joint {:.2} rad/s) | - | {:.3} s |",
+                r.max_joint_rate_rad_s, r.duration_s
             );
             let _ = writeln!(
                 s,

@@ -32,6 +32,12 @@ fn check_rejects_a_bad_file_naming_key_and_value() {
         ("[exo]\nknee_bend = 20\n", &["knee_bend"][..]),
         ("[exo]\nfoot_length_m = -0.25\n", &["foot_length_m", "-0.25"][..]),
         ("[exo\n", &["bad.toml"][..]),
+        (
+            "[joints]\nhip_min_deg = 120.0\n",
+            &["[joints]", "hip_min_deg", "120", "hip_max_deg"][..],
+        ),
+        ("[joints]\nankle_max_deg = nan\n", &["ankle_max_deg", "NaN"][..]),
+        ("[pid]\nknee_max_deg = 150.0\n", &["knee_max_deg"][..]),
     ] {
         let path = dir.path().join("bad.toml");
         std::fs::write(&path, body).unwrap();
@@ -100,8 +106,46 @@ fn plan_json_on_every_thesis_scenario() {
         assert_documented_keys(&v);
         assert_eq!(v["swing"]["status"], "optimal", "thesis-{name}: {}", v["swing"]);
         assert!(v["swing"]["clearance_m"].as_f64().is_none_or(|c| c >= 0.0));
+        let swing = &v["swing"];
+        for key in [
+            "floor_clearance_m",
+            "duration_s",
+            "max_joint_rate_rad_s",
+            "leg_clearance_m",
+            "swing_leg",
+            "support_leg",
+        ] {
+            assert!(swing.get(key).is_some(), "thesis-{name}: missing swing.{key}");
+        }
+        // The default limits and ankle: within 6 rad/s, the level sole out of the floor,
+        // the legs out of the obstacles; (b) and (f) only after stretching the swing.
+        let duration = swing["duration_s"].as_f64().unwrap();
+        assert!(
+            swing["max_joint_rate_rad_s"].as_f64().unwrap() <= 6.0,
+            "thesis-{name}: {swing}"
+        );
+        assert!(
+            swing["floor_clearance_m"].as_f64().unwrap() >= -1e-9,
+            "thesis-{name}: {swing}"
+        );
+        assert!(
+            swing["leg_clearance_m"].as_f64().unwrap() >= 0.0,
+            "thesis-{name}: {swing}"
+        );
+        assert_eq!(swing["ankle"], "level");
+        if name == "b" || name == "f" {
+            assert!(duration > 1.0, "thesis-{name} is too fast in 1 s: {swing}");
+        }
         let q = v["joints"]["q_rad"].as_array().unwrap();
-        assert_eq!(q.len(), 101);
+        let t = v["joints"]["t_s"].as_array().unwrap();
+        assert_eq!(q.len(), t.len());
+        assert_eq!(
+            q.len(),
+            (duration / 0.01).ceil() as usize + 1,
+            "thesis-{name}: 10 ms samples"
+        );
+        assert_eq!(t.last().unwrap().as_f64().unwrap(), duration);
+        assert_eq!(v["joints"]["names"].as_array().unwrap().len(), 6);
         assert!(
             q.iter()
                 .flat_map(|r| r.as_array().unwrap())
@@ -110,6 +154,67 @@ fn plan_json_on_every_thesis_scenario() {
         let obstacles = v["obstacles"].as_array().unwrap();
         assert!(!obstacles.is_empty(), "thesis-{name}");
     }
+}
+
+/// A limit no step can meet: the step is infeasible (exit 0, no trajectory) and the reason
+/// names the joint and the figure.
+#[test]
+fn a_limit_no_step_meets_is_infeasible_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, needles) in [
+        (
+            "[joints]\nknee_max_deg = 20.0\n",
+            &["knee", "outside", "20.0°"][..],
+        ),
+        (
+            "[joints]\nmax_rate_rad_s = 1.0\n[exo]\nmax_step_duration_s = 1.5\n",
+            &["rate", "above the limit 1 rad/s", "max_step_duration_s = 1.5"][..],
+        ),
+        (
+            "[exo]\nleg_margin_m = 0.5\n",
+            &["leg_margin_m = 0.5", "obstacle"][..],
+        ),
+    ] {
+        let path = dir.path().join("limits.toml");
+        std::fs::write(&path, body).unwrap();
+        let v = plan_json(&[
+            "--scenario",
+            &scenario("thesis-a"),
+            "--config",
+            path.to_str().unwrap(),
+        ]);
+        assert_eq!(v["swing"]["status"], "infeasible", "{body:?}: {}", v["swing"]);
+        assert!(v["joints"].is_null());
+        let reason = v["swing"]["reason"].as_str().unwrap();
+        for n in needles {
+            assert!(
+                reason.contains(n),
+                "{body:?}: the reason does not name {n}: {reason}"
+            );
+        }
+    }
+}
+
+/// The thesis's fixed ankle: planned with four joints, its toe's dip below the floor
+/// reported, not gated.
+#[test]
+fn the_fixed_ankle_reports_the_floor_penetration() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fixed.toml");
+    std::fs::write(&path, "[exo]\nankle = \"fixed\"\n").unwrap();
+    let v = plan_json(&[
+        "--scenario",
+        &scenario("thesis-a"),
+        "--config",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(v["swing"]["ankle"], "fixed");
+    let floor = v["swing"]["floor_clearance_m"].as_f64().unwrap();
+    assert!(
+        floor < -0.05,
+        "the thesis's toe dips 5-10 cm below the floor: {floor}"
+    );
+    assert_eq!(v["joints"]["names"].as_array().unwrap().len(), 4);
 }
 
 #[test]

@@ -172,27 +172,30 @@ fn step_over(name: &str) {
             goal_y_m: None,
         },
     );
-    let Step::Planned {
-        problem,
-        kinematics,
-        leg,
-        ..
-    } = &out.step
-    else {
+    let Step::Planned(step) = &out.step else {
         panic!("{name}: the step must be planned")
     };
+    let (problem, kinematics, report) = (step.problem(), step.kinematics(), step.report());
     // The node ran the same pipeline on the cloud it received over LCM.
+    assert_eq!(t.joint_names, kinematics.joints.names, "{name}: joints");
+    assert_eq!(t.q.len(), kinematics.joints.q_rad.len(), "{name}: samples");
     for (a, b) in t.q.iter().zip(&kinematics.joints.q_rad) {
-        for j in 0..4 {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
             assert!(
-                (a[j] - b[j]).abs() < 1e-9,
+                (x - y).abs() < 1e-9,
                 "{name}: node's trajectory differs: {a:?} vs {b:?}"
             );
         }
     }
-    let (hip_j, knee_j) = match kinematics.swing_side {
-        Side::Left => (0, 1),
-        Side::Right => (2, 3),
+    let side = kinematics.swing_side.as_str();
+    let column = |s: &JointStatusT, joint: &str| {
+        let k = s
+            .joint_names
+            .iter()
+            .position(|n| *n == format!("{side}_{joint}"))
+            .unwrap_or_else(|| panic!("{name}: no {side}_{joint} in the status"));
+        s.q[k]
     };
     let geom = LegGeometry::from(&Config::default().exo);
     let during: Vec<&JointStatusT> = statuses
@@ -209,7 +212,8 @@ fn step_over(name: &str) {
         .map(|s| {
             let ts = (s.utime - t.utime) as f64 * 1e-6;
             let (y, z) = kinematics.hip.eval(ts);
-            (ts, fk(&geom, Vector2::new(y.pos, z.pos), s.q[hip_j], s.q[knee_j]))
+            let q = [column(s, "hip"), column(s, "knee"), column(s, "ankle")];
+            (ts, fk(&geom, Vector2::new(y.pos, z.pos), q))
         })
         .collect();
     let measured = leg_clearance(poses.iter().map(|(t, p)| (*t, p)), problem.profile());
@@ -220,7 +224,7 @@ fn step_over(name: &str) {
     let rms = (squares.iter().sum::<f64>() / squares.len() as f64).sqrt();
     let worst = during
         .iter()
-        .flat_map(|s| s.tracking_error_rad)
+        .flat_map(|s| s.tracking_error_rad.iter().copied())
         .fold(0.0_f64, |m, e| m.max(e.abs()));
     println!(
         "FIGURE {name}: {} statuses in the step; tracking RMS {:.4} rad ({:.3}°), max {:.4} rad; leg clearance measured {:.1} mm, planned {:.1} mm; faults {:#x}",
@@ -229,13 +233,24 @@ fn step_over(name: &str) {
         rms.to_degrees(),
         worst,
         measured.min_distance_m.unwrap() * 1e3,
-        leg.min_distance_m.unwrap() * 1e3,
+        report.swing_leg.min_distance_m.unwrap() * 1e3,
         during.iter().fold(0, |f, s| f | s.fault_flags)
     );
     assert!(
         measured.min_distance_m.unwrap() >= 0.0,
         "{name}: measured leg hits the obstacle: {measured:?}"
     );
+    // The measured swing sole stays out of the floor (level ankle), up to tracking error.
+    let floor = planner_api::referee::floor_clearance(poses.iter().map(|(t, p)| (*t, p))).unwrap();
+    assert!(
+        floor.0 > -0.01,
+        "{name}: the measured sole goes {:.1} mm into the floor",
+        -floor.0 * 1e3
+    );
+    // The controller accepted every trajectory the node sent (none rejected).
+    let last = statuses.last().expect("statuses");
+    assert_eq!(last.commands_rejected, 0, "{name}: the pid rejected a trajectory");
+    assert!(last.trajectories_received > 0);
     assert!(rms < RMS_BOUND_RAD, "{name}: RMS tracking error {rms} rad");
     assert!(
         during.iter().all(|s| s.fault_flags == 0),
@@ -265,6 +280,32 @@ fn thesis_e_camera_node_pid() {
 fn inner_thesis_e() {
     assert_in_netns();
     step_over("thesis-e");
+}
+
+/// Thesis (b) and (f) exceed the 6 rad/s rate limit in a 1 s swing: the node publishes
+/// them stretched in time, and the controller accepts and follows them.
+#[test]
+fn thesis_b_camera_node_pid() {
+    outer("inner_thesis_b");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by thesis_b_camera_node_pid"]
+fn inner_thesis_b() {
+    assert_in_netns();
+    step_over("thesis-b");
+}
+
+#[test]
+fn thesis_f_camera_node_pid() {
+    outer("inner_thesis_f");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by thesis_f_camera_node_pid"]
+fn inner_thesis_f() {
+    assert_in_netns();
+    step_over("thesis-f");
 }
 
 #[test]
@@ -309,7 +350,7 @@ fn inner_watchdog() {
         late.iter()
             .all(|s| s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0)
     );
-    let spread = (0..4)
+    let spread = (0..late[0].q.len())
         .map(|j| {
             let (lo, hi) = late.iter().fold((f64::MAX, f64::MIN), |(lo, hi), s| {
                 (lo.min(s.q[j]), hi.max(s.q[j]))
@@ -319,9 +360,9 @@ fn inner_watchdog() {
         .fold(0.0_f64, f64::max);
     let rate = late
         .iter()
-        .flat_map(|s| s.qd)
+        .flat_map(|s| s.qd.iter().copied())
         .fold(0.0_f64, |m, v| m.max(v.abs()));
-    let drift = (0..4)
+    let drift = (0..late[0].q.len())
         .map(|j| (late[0].q[j] - fault.q[j]).abs())
         .fold(0.0_f64, f64::max);
     println!(
@@ -495,12 +536,17 @@ print(t.n, ",".join(t.joint_names), " ".join(repr(v) for v in t.q[0]))
     let line = lines.next().expect("the Python peer said nothing").unwrap();
     let mut parts = line.split(' ');
     assert_eq!(parts.next(), Some("101"));
-    assert_eq!(parts.next(), Some("left_hip,left_knee,right_hip,right_knee"));
+    assert_eq!(
+        parts.next(),
+        Some("left_hip,left_knee,right_hip,right_knee,left_ankle,right_ankle")
+    );
     let q0: Vec<f64> = parts.map(|v| v.parse().unwrap()).collect();
-    let Step::Planned { kinematics, .. } = &out.step else {
+    let Step::Planned(step) = &out.step else {
         panic!("the default-gait step must be planned")
     };
-    for (a, b) in q0.iter().zip(kinematics.joints.q_rad[0]) {
+    let kinematics = step.kinematics();
+    assert_eq!(q0.len(), kinematics.joints.q_rad[0].len());
+    for (a, b) in q0.iter().zip(&kinematics.joints.q_rad[0]) {
         assert!((a - b).abs() < 1e-9, "{q0:?} vs {:?}", kinematics.joints.q_rad[0]);
     }
     let s: PlannerStatusT = first(&planner, "planner status");

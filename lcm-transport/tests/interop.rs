@@ -161,14 +161,25 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
             "joint_trajectory_t",
             JointTrajectoryT {
                 utime: 15,
-                num_joints: 4,
-                joint_names: ["left_hip", "left_knee", "right_hip", "right_knee"]
-                    .map(String::from)
-                    .to_vec(),
+                num_joints: 6,
+                joint_names: [
+                    "left_hip",
+                    "left_knee",
+                    "right_hip",
+                    "right_knee",
+                    "left_ankle",
+                    "right_ankle",
+                ]
+                .map(String::from)
+                .to_vec(),
                 n: traj_n,
                 t_s: (0..traj_n).map(|i| f64::from(i) * 0.01).collect(),
-                q: (0..traj_n).map(|i| [0.1, -0.2, 0.3, f64::from(i)]).collect(),
-                qd: (0..traj_n).map(|i| [-0.1, 0.2, -0.3, -f64::from(i)]).collect(),
+                q: (0..traj_n)
+                    .map(|i| vec![0.1, -0.2, 0.3, f64::from(i), 0.4, -0.4])
+                    .collect(),
+                qd: (0..traj_n)
+                    .map(|i| vec![-0.1, 0.2, -0.3, -f64::from(i), 0.0, 2.0])
+                    .collect(),
             }
             .encode()
             .unwrap(),
@@ -190,10 +201,21 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
             "joint_status_t",
             JointStatusT {
                 utime: 17,
-                q: [0.1, 0.2, 0.3, 0.4],
-                qd: [0.01, 0.02, 0.03, 0.04],
-                tau_nm: [10.0, -20.0, 30.0, -40.0],
-                tracking_error_rad: [1e-3, -2e-3, 3e-3, -4e-3],
+                num_joints: 6,
+                joint_names: [
+                    "left_hip",
+                    "left_knee",
+                    "right_hip",
+                    "right_knee",
+                    "left_ankle",
+                    "right_ankle",
+                ]
+                .map(String::from)
+                .to_vec(),
+                q: vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+                qd: vec![0.01, 0.02, 0.03, 0.04, 0.05, 0.06],
+                tau_nm: vec![10.0, -20.0, 30.0, -40.0, 5.0, -5.0],
+                tracking_error_rad: vec![1e-3, -2e-3, 3e-3, -4e-3, 5e-3, -6e-3],
                 fault_flags: JointStatusT::FAULT_WATCHDOG | JointStatusT::FAULT_LIMIT,
                 trajectories_received: 12,
                 commands_rejected: 1,

@@ -26,14 +26,25 @@ fn trajectory() -> JointTrajectoryT {
     let n = 200;
     JointTrajectoryT {
         utime: 1,
-        num_joints: 4,
-        joint_names: ["left_hip", "left_knee", "right_hip", "right_knee"]
-            .map(String::from)
-            .to_vec(),
+        num_joints: 6,
+        joint_names: [
+            "left_hip",
+            "left_knee",
+            "right_hip",
+            "right_knee",
+            "left_ankle",
+            "right_ankle",
+        ]
+        .map(String::from)
+        .to_vec(),
         n,
         t_s: (0..n).map(|i| f64::from(i) * 0.005).collect(),
-        q: (0..n).map(|i| [0.1, -0.2, 0.3, f64::from(i) * 1e-3]).collect(),
-        qd: (0..n).map(|i| [-0.1, 0.2, -0.3, f64::from(i) * 1e-2]).collect(),
+        q: (0..n)
+            .map(|i| vec![0.1, -0.2, 0.3, f64::from(i) * 1e-3, 0.5, -0.5])
+            .collect(),
+        qd: (0..n)
+            .map(|i| vec![-0.1, 0.2, -0.3, f64::from(i) * 1e-2, 0.0, 1.0])
+            .collect(),
     }
 }
 

@@ -148,15 +148,16 @@ proptest! {
     }
 
     #[test]
-    fn joint_trajectories_round_trip(n in 0usize..30, names in proptest::collection::vec("[a-z_]{1,12}", 4)) {
+    fn joint_trajectories_round_trip(n in 0usize..30, names in proptest::collection::vec("[a-z_]{1,12}", 0..8)) {
+        let m = names.len();
         let t = JointTrajectoryT {
             utime: 5,
-            num_joints: 4,
+            num_joints: m as i32,
             joint_names: names,
             n: n as i32,
             t_s: (0..n).map(|i| i as f64 * 0.01).collect(),
-            q: (0..n).map(|i| [i as f64; 4]).collect(),
-            qd: (0..n).map(|i| [-(i as f64); 4]).collect(),
+            q: (0..n).map(|i| vec![i as f64; m]).collect(),
+            qd: (0..n).map(|i| vec![-(i as f64); m]).collect(),
         };
         prop_assert_eq!(JointTrajectoryT::decode(&t.encode().unwrap()).unwrap(), t);
     }

@@ -57,6 +57,14 @@ pub enum PlanError {
         /// What the referee found.
         reason: String,
     },
+    /// Every step found breaks a gate (DESIGN.md § Safe steps) even after re-planning.
+    #[error("no safe step: {reason}")]
+    Unsafe {
+        /// The gate that refused the last candidate.
+        gate: crate::safe_step::Gate,
+        /// What failed: the joint or body part and the figure.
+        reason: String,
+    },
     /// A point the leg must reach is out of its reach.
     #[error(
         "{leg} leg cannot reach its foot at t = {t_s:.4} s: hip-to-foot distance {distance_m:.4} m outside [{reach_min_m:.4}, {reach_max_m:.4}] m"

@@ -10,8 +10,11 @@
 //!   swing timing (smoothstep y(t) with a lift-off delay).
 //! - The referees ([`referee`]): the one clearance check every backend, test and study
 //!   uses, and the stricter leg check after inverse kinematics.
-//! - Leg kinematics ([`kinematics`]): hip trajectory, IK and FK of both legs, joint
-//!   trajectories.
+//! - Leg kinematics ([`kinematics`]): hip trajectory, IK and FK of both legs (with the
+//!   `level` or the thesis's `fixed` ankle), joint trajectories.
+//! - The joint limits ([`JointLimits`]) shared by the planner's gates and the joint
+//!   controller, and the gates themselves ([`safe_step`]): nothing becomes a
+//!   [`safe_step::SafeStep`] that a leg, the floor or a joint limit would refuse.
 //!
 //! Frames: the robot frame of DESIGN.md — origin on the floor under the camera, x right,
 //! y forward, z up. This crate only sees the sagittal (y, z) plane. It knows nothing of
@@ -19,18 +22,21 @@
 
 mod error;
 pub mod kinematics;
+mod limits;
 pub mod metrics;
 mod params;
 mod plan;
 mod problem;
 mod profile;
 pub mod referee;
+pub mod safe_step;
 pub mod traj;
 
 #[cfg(feature = "testing")]
 pub mod testing;
 
 pub use error::{PlanError, SettingError};
+pub use limits::{JointLimits, LimitViolation, LimitsError};
 pub use params::ExoParams;
 pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};
 pub use problem::{SwingProblem, SwingTiming};

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::kinematics::AnkleModel;
 use crate::{PlanError, Result};
 
 /// The exoskeleton's and the user's parameters.
@@ -24,6 +25,9 @@ pub struct ExoParams {
     pub max_step_length_m: f64,
     /// Duration of the swing (s).
     pub step_duration_s: f64,
+    /// Longest swing the gates may stretch a step to when its joint rates are too fast
+    /// (s); equal to `step_duration_s` disables time scaling.
+    pub max_step_duration_s: f64,
     /// Fraction of the swing during which the foot lifts without moving forward.
     pub lift_off_delay: f64,
     /// Minimum distance between a foothold and an obstacle (the thesis's `safeDist`, m).
@@ -44,6 +48,15 @@ pub struct ExoParams {
     pub hip_height_m: f64,
     /// Knee bend δ of the support leg at mid-stance (deg).
     pub knee_bend_deg: f64,
+    /// How the swing foot is held: `"level"` (sole parallel to the floor, driven ankle) or
+    /// `"fixed"` (the thesis's foot at 90° to the shank; its toe dips below the floor).
+    pub ankle: AnkleModel,
+    /// Smallest distance the legs (thigh, shank, sole of both) must keep from the raw
+    /// obstacle profile (m); 0 forbids only contact.
+    pub leg_margin_m: f64,
+    /// When the legs come closer than `leg_margin_m`, the step is re-planned with the
+    /// enlargement margin raised in 1 cm steps up to this much more (m); 0 disables it.
+    pub max_replan_margin_m: f64,
 }
 
 impl Default for ExoParams {
@@ -54,6 +67,7 @@ impl Default for ExoParams {
             feet_gap_m: 0.10,
             max_step_length_m: 0.75,
             step_duration_s: 1.0,
+            max_step_duration_s: 2.0,
             lift_off_delay: 0.3,
             safe_dist_m: 0.10,
             max_step_height_m: 0.40,
@@ -64,6 +78,9 @@ impl Default for ExoParams {
             shank_length_m: 0.45,
             hip_height_m: 0.75,
             knee_bend_deg: 20.0,
+            ankle: AnkleModel::Level,
+            leg_margin_m: 0.0,
+            max_replan_margin_m: 0.05,
         }
     }
 }
@@ -91,13 +108,22 @@ impl ExoParams {
             ("feet_gap_m", self.feet_gap_m),
             ("safe_dist_m", self.safe_dist_m),
             ("enlarge_margin_m", self.enlarge_margin_m),
+            ("leg_margin_m", self.leg_margin_m),
+            ("max_replan_margin_m", self.max_replan_margin_m),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(PlanError::param(field, value, "a finite value >= 0"));
             }
         }
-        check_range("lift_off_delay", self.lift_off_delay, 0.0, 0.9)?;
+        check_range("lift_off_delay", self.lift_off_delay, 0.0, MAX_LIFT_OFF_DELAY)?;
+        if !(self.max_step_duration_s.is_finite() && self.max_step_duration_s >= self.step_duration_s) {
+            return Err(PlanError::param(
+                "max_step_duration_s",
+                self.max_step_duration_s,
+                format!("finite and at least step_duration_s = {}", self.step_duration_s),
+            ));
+        }
         check_range("foot_tilt_deg", self.foot_tilt_deg, 0.0, 90.0)?;
         check_range("knee_bend_deg", self.knee_bend_deg, 0.0, 90.0)?;
         let leg_m = self.thigh_length_m + self.shank_length_m;
@@ -135,6 +161,9 @@ impl ExoParams {
         self.knee_bend_deg.to_radians()
     }
 }
+
+/// Largest lift-off delay (fraction of the swing): the foot must travel in what is left.
+pub const MAX_LIFT_OFF_DELAY: f64 = 0.9;
 
 fn check_range(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> {
     if value.is_finite() && (lo..=hi).contains(&value) {
@@ -207,6 +236,10 @@ mod tests {
             ("hip_height_m", |p| p.hip_height_m = 0.08),
             ("max_step_length_m", |p| p.max_step_length_m = 0.2),
             ("max_obstacle_height_m", |p| p.max_obstacle_height_m = 0.5),
+            ("max_step_duration_s", |p| p.max_step_duration_s = 0.5),
+            ("max_step_duration_s", |p| p.max_step_duration_s = f64::NAN),
+            ("leg_margin_m", |p| p.leg_margin_m = -0.01),
+            ("max_replan_margin_m", |p| p.max_replan_margin_m = f64::INFINITY),
         ];
         for (field, edit) in cases {
             let mut p = ExoParams::default();

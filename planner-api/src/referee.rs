@@ -7,9 +7,10 @@
 //! each run of constant f2 (found by bisection, since y(t) is monotone), so a backend
 //! cannot hide a violation between its own samples, nor at an obstacle's edge.
 //!
-//! [`leg_clearance`] is the stricter check after IK: the swing foot sole (heel to toe)
-//! and the shank (knee to heel) as segments, against the raw profile's bins as solid
-//! columns standing on the floor. Its distance is Euclidean, negative when penetrating.
+//! [`leg_clearance`] is the stricter check after IK: a leg's thigh (hip to knee), shank
+//! (knee to heel) and foot sole (heel to toe) as segments, against the raw profile's bins
+//! as solid columns standing on the floor. Its distance is Euclidean, negative when
+//! penetrating. [`floor_clearance`] is the lowest point of a sole above the floor.
 
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -131,13 +132,27 @@ fn crossing_time(curve: &dyn SwingCurve, y_m: f64, increasing: bool) -> f64 {
     0.5 * (a + b)
 }
 
-/// Which part of the swing leg came closest to the obstacle.
+/// Which part of a leg came closest to the obstacle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum LegPart {
     /// The foot sole, heel to toe.
     Sole,
     /// The shank, knee to heel.
     Shank,
+    /// The thigh, hip to knee.
+    Thigh,
+}
+
+impl LegPart {
+    /// The part's name in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LegPart::Sole => "sole",
+            LegPart::Shank => "shank",
+            LegPart::Thigh => "thigh",
+        }
+    }
 }
 
 /// What the leg referee found.
@@ -152,7 +167,8 @@ pub struct LegClearance {
     pub worst_part: Option<LegPart>,
 }
 
-/// Judges the swing leg's poses `(t_s, pose)` against the raw obstacle profile.
+/// Judges a leg's poses `(t_s, pose)` — thigh, shank and sole — against the raw obstacle
+/// profile.
 pub fn leg_clearance<'a>(
     poses: impl IntoIterator<Item = (f64, &'a LegPose)>,
     profile: &HeightProfile,
@@ -170,6 +186,7 @@ pub fn leg_clearance<'a>(
         for (part, a, b) in [
             (LegPart::Sole, pose.heel, pose.toe),
             (LegPart::Shank, pose.knee, pose.heel),
+            (LegPart::Thigh, pose.hip, pose.knee),
         ] {
             let d = segment_distance(a, b, &columns);
             if out.min_distance_m.is_none_or(|m| d < m) {
@@ -182,6 +199,15 @@ pub fn leg_clearance<'a>(
         }
     }
     out
+}
+
+/// The lowest point of the sole (heel to toe) over the poses `(t_s, pose)`: its height
+/// above the floor (m, negative below it) and when; `None` without poses.
+pub fn floor_clearance<'a>(poses: impl IntoIterator<Item = (f64, &'a LegPose)>) -> Option<(f64, f64)> {
+    poses
+        .into_iter()
+        .map(|(t, p)| (p.heel.y.min(p.toe.y), t))
+        .reduce(|a, b| if b.0 < a.0 { b } else { a })
 }
 
 /// Bottom of the obstacle columns: they stand on (and below) the floor.
@@ -380,6 +406,15 @@ mod tests {
     }
 
     #[test]
+    fn floor_clearance_is_the_lowest_sole_point() {
+        let a = pose((0.0, 0.02), (0.25, 0.05), (0.0, 0.45));
+        let b = pose((0.1, 0.01), (0.35, -0.03), (0.1, 0.45));
+        assert_eq!(floor_clearance([(0.0, &a), (0.5, &b)]), Some((-0.03, 0.5)));
+        assert_eq!(floor_clearance([(0.0, &a)]), Some((0.02, 0.0)));
+        assert_eq!(floor_clearance(std::iter::empty()), None);
+    }
+
+    #[test]
     fn leg_referee_distances() {
         let profile = HeightProfile::from_boxes(&[(0.30, 0.40, 0.10)], 0.01).unwrap();
         // Sole 3 cm above the box top.
@@ -400,6 +435,17 @@ mod tests {
         let c = leg_clearance([(0.0, &shank)], &profile);
         assert!(c.min_distance_m.unwrap() < 0.0, "{c:?}");
         assert_eq!(c.worst_part, Some(LegPart::Shank));
+        // The thigh over a tall column whose top the shank and sole stay clear of.
+        let tall = HeightProfile::from_boxes(&[(0.30, 0.40, 0.60)], 0.01).unwrap();
+        let thigh = LegPose {
+            hip: Vector2::new(0.10, 0.75),
+            knee: Vector2::new(0.45, 0.55),
+            heel: Vector2::new(0.50, 0.0),
+            toe: Vector2::new(0.60, 0.0),
+        };
+        let c = leg_clearance([(0.0, &thigh)], &tall);
+        assert!(c.min_distance_m.unwrap() < 0.0, "{c:?}");
+        assert_eq!(c.worst_part, Some(LegPart::Thigh));
         // No obstacle: nothing to judge.
         let none = HeightProfile::empty(0.01).unwrap();
         assert_eq!(leg_clearance([(0.0, &above)], &none).min_distance_m, None);

@@ -2,69 +2,107 @@
 //! samples) with a PID per joint plus a model feed-forward (inertia, damping, gravity),
 //! under position, rate and torque limits, with a watchdog.
 //!
+//! - It drives the plant's joints; a trajectory names the joints it moves (any of the
+//!   plant's, each once), and the plant's other joints hold where their reference was
+//!   when it arrived (the `fixed` ankle's four-joint trajectories leave the ankles still).
+//!
 //! - A trajectory starts at its `utime`; before that the reference holds its first
 //!   sample, after its end its last one. The reference moves at most `max_rate_rad_s`, so
 //!   a trajectory that begins away from the legs is approached, not jumped to.
-//! - A trajectory with non-finite values, wrong joints, a sample outside the joint limits
-//!   or a rate above the limit is rejected whole and counted (`FAULT_BAD_COMMAND` /
+//! - A trajectory with non-finite values, unknown or repeated joints, a sample outside
+//!   the shared `[joints]` limits or a rate above their limit ([`admissible`], the same
+//!   check the planner's bench applies) is rejected whole and counted (`FAULT_BAD_COMMAND` /
 //!   `FAULT_LIMIT`); the previous command stays in force.
 //! - When no trajectory (new or repeated) has arrived within `watchdog_s`, the controller
 //!   holds the position measured at that moment, at zero rate, and raises `FAULT_WATCHDOG`
 //!   until a valid trajectory arrives.
 
 use lcm_types::exo::{JointStatusT, JointTrajectoryT};
+use planner_api::JointLimits;
 use planner_api::kinematics::JOINT_NAMES;
 
-use super::plant::{JointState, gravity_nm, links};
+use super::plant::{JointState, LINKS, gravity_nm};
 use crate::config::PidConfig;
 use crate::messages::check_trajectory;
 
-/// A validated trajectory.
+/// Whether the controller accepts `m` under `limits`: well formed (known joints, each once,
+/// increasing times, finite values) and every sample within the limits. The reason names
+/// the joint, the sample and the figure.
+pub fn admissible(limits: &JointLimits, m: &JointTrajectoryT) -> Result<(), String> {
+    check_trajectory(m).map_err(|e| e.to_string())?;
+    limits
+        .check(
+            &m.joint_names,
+            m.t_s
+                .iter()
+                .zip(m.q.iter().zip(&m.qd))
+                .map(|(&t, (q, qd))| (t, q.as_slice(), qd.as_slice())),
+        )
+        .map_err(|e| e.to_string())
+}
+
+/// A validated trajectory, mapped onto the plant's joints.
 #[derive(Debug, Clone, PartialEq)]
 struct Active {
     start_utime: i64,
+    names: Vec<String>,
     t_s: Vec<f64>,
-    q: Vec<[f64; 4]>,
-    qd: Vec<[f64; 4]>,
+    q: Vec<Vec<f64>>,
+    qd: Vec<Vec<f64>>,
+    /// Per plant joint, its column in `q`, or `None` to hold `rest`.
+    columns: Vec<Option<usize>>,
+    /// Where the joints the trajectory does not name hold; `None` until the first tick
+    /// after it arrived sets it to the reference then.
+    rest: Option<Vec<f64>>,
 }
 
 /// Desired angle, rate and acceleration of each joint.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Desired {
     /// Angles (rad).
-    pub q: [f64; 4],
+    pub q: Vec<f64>,
     /// Rates (rad/s).
-    pub qd: [f64; 4],
+    pub qd: Vec<f64>,
     /// Accelerations (rad/s²).
-    pub qdd: [f64; 4],
+    pub qdd: Vec<f64>,
+}
+
+impl Desired {
+    fn hold(q: &[f64]) -> Self {
+        Self {
+            q: q.to_vec(),
+            qd: vec![0.0; q.len()],
+            qdd: vec![0.0; q.len()],
+        }
+    }
 }
 
 impl Active {
-    fn at(&self, now_utime: i64) -> Desired {
+    fn at(&self, now_utime: i64, rest: &[f64]) -> Desired {
         let t = (now_utime - self.start_utime) as f64 * 1e-6;
         let last = self.t_s.len() - 1;
-        if t <= 0.0 {
-            return Desired {
-                q: self.q[0],
-                ..Desired::default()
-            };
-        }
-        if t >= self.t_s[last] {
-            return Desired {
-                q: self.q[last],
-                ..Desired::default()
-            };
-        }
-        let i = self.t_s.partition_point(|&s| s <= t).clamp(1, last) - 1;
-        let h = self.t_s[i + 1] - self.t_s[i];
-        let s = (t - self.t_s[i]) / h;
-        let mut d = Desired::default();
-        for j in 0..4 {
+        let mut d = Desired::hold(self.rest.as_deref().unwrap_or(rest));
+        let (i, s, h) = if t <= 0.0 {
+            (0, 0.0, 1.0)
+        } else if t >= self.t_s[last] {
+            (last - 1, 1.0, 1.0)
+        } else {
+            let i = self.t_s.partition_point(|&s| s <= t).clamp(1, last) - 1;
+            let h = self.t_s[i + 1] - self.t_s[i];
+            (i, (t - self.t_s[i]) / h, h)
+        };
+        let inside = t > 0.0 && t < self.t_s[last];
+        for (j, col) in self.columns.iter().enumerate() {
+            let Some(c) = *col else { continue };
+            if !inside {
+                d.q[j] = if t <= 0.0 { self.q[0][c] } else { self.q[last][c] };
+                continue;
+            }
             let (p0, p1, m0, m1) = (
-                self.q[i][j],
-                self.q[i + 1][j],
-                self.qd[i][j] * h,
-                self.qd[i + 1][j] * h,
+                self.q[i][c],
+                self.q[i + 1][c],
+                self.qd[i][c] * h,
+                self.qd[i + 1][c] * h,
             );
             // Cubic Hermite basis and its derivatives in s.
             let (s2, s3) = (s * s, s * s * s);
@@ -89,6 +127,15 @@ impl Active {
     fn end_utime(&self) -> i64 {
         self.start_utime + (self.t_s[self.t_s.len() - 1] * 1e6) as i64
     }
+
+    /// The same trajectory (a repeat), whatever the plant's joints held when it came.
+    fn same_as(&self, m: &JointTrajectoryT) -> bool {
+        self.start_utime == m.utime
+            && self.names == m.joint_names
+            && self.t_s == m.t_s
+            && self.q == m.q
+            && self.qd == m.qd
+    }
 }
 
 /// What a received trajectory did.
@@ -100,18 +147,23 @@ pub enum Offer {
     Repeat,
 }
 
-/// The controller of four joints.
+/// The controller of a plant's joints.
 #[derive(Debug, Clone)]
 pub struct Controller {
     cfg: PidConfig,
-    q_min: [f64; 4],
-    q_max: [f64; 4],
+    limits: JointLimits,
+    names: Vec<&'static str>,
+    /// Per plant joint, its index in [`JOINT_NAMES`] (the model's order).
+    model: Vec<usize>,
+    q_min: Vec<f64>,
+    q_max: Vec<f64>,
     active: Option<Active>,
     last_rx_utime: Option<i64>,
-    hold: Option<[f64; 4]>,
-    reference: Option<[f64; 4]>,
-    integral: [f64; 4],
-    error: [f64; 4],
+    hold: Option<Vec<f64>>,
+    reference: Option<Vec<f64>>,
+    integral: Vec<f64>,
+    error: Vec<f64>,
+    tau: Vec<f64>,
     flags: i32,
     /// Valid trajectories received (new or repeated).
     pub received: i64,
@@ -122,32 +174,65 @@ pub struct Controller {
 }
 
 impl Controller {
-    /// A controller with `cfg`'s gains and limits (validated by the configuration).
-    pub fn new(cfg: &PidConfig) -> Self {
-        let (h0, h1) = (cfg.hip_min_deg.to_radians(), cfg.hip_max_deg.to_radians());
-        let (k0, k1) = (cfg.knee_min_deg.to_radians(), cfg.knee_max_deg.to_radians());
-        Self {
+    /// A controller of the joints `names` (a plant's, each one of [`JOINT_NAMES`]) with
+    /// `cfg`'s gains and the shared `limits` (both validated by the configuration).
+    pub fn new(cfg: &PidConfig, limits: &JointLimits, names: &[&'static str]) -> anyhow::Result<Self> {
+        let mut model = Vec::with_capacity(names.len());
+        let (mut q_min, mut q_max) = (Vec::new(), Vec::new());
+        for (k, name) in names.iter().enumerate() {
+            let i = JOINT_NAMES
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| anyhow::anyhow!("the plant's joint `{name}` is none of {JOINT_NAMES:?}"))?;
+            anyhow::ensure!(!names[..k].contains(name), "the plant names joint `{name}` twice");
+            let (lo, hi) = limits
+                .range_of(name)
+                .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+            model.push(i);
+            q_min.push(lo);
+            q_max.push(hi);
+        }
+        let n = names.len();
+        Ok(Self {
             cfg: cfg.clone(),
-            q_min: [h0, k0, h0, k0],
-            q_max: [h1, k1, h1, k1],
+            limits: limits.clone(),
+            names: names.to_vec(),
+            model,
+            q_min,
+            q_max,
             active: None,
             last_rx_utime: None,
             hold: None,
             reference: None,
-            integral: [0.0; 4],
-            error: [0.0; 4],
+            integral: vec![0.0; n],
+            error: vec![0.0; n],
+            tau: vec![0.0; n],
             flags: 0,
             received: 0,
             rejected: 0,
             last_rejection: None,
-        }
+        })
+    }
+
+    /// The plant's joints, in order.
+    pub fn joint_names(&self) -> &[&'static str] {
+        &self.names
     }
 
     /// Offers a received trajectory at `now_utime`.
     pub fn offer(&mut self, m: &JointTrajectoryT, now_utime: i64) -> Result<Offer, String> {
         let checked = check_trajectory(m)
             .map_err(|e| (JointStatusT::FAULT_BAD_COMMAND, e.to_string()))
-            .and_then(|()| self.check_limits(m).map_err(|e| (JointStatusT::FAULT_LIMIT, e)));
+            .and_then(
+                |()| match m.joint_names.iter().find(|n| !self.names.contains(&n.as_str())) {
+                    Some(n) => Err((
+                        JointStatusT::FAULT_BAD_COMMAND,
+                        format!("joint `{n}` is not one of this plant's {:?}", self.names),
+                    )),
+                    None => Ok(()),
+                },
+            )
+            .and_then(|()| admissible(&self.limits, m).map_err(|e| (JointStatusT::FAULT_LIMIT, e)));
         if let Err((flag, why)) = checked {
             self.rejected += 1;
             self.flags |= flag;
@@ -158,41 +243,27 @@ impl Controller {
         self.last_rx_utime = Some(now_utime);
         self.flags &=
             !(JointStatusT::FAULT_WATCHDOG | JointStatusT::FAULT_BAD_COMMAND | JointStatusT::FAULT_LIMIT);
-        self.hold = None;
-        let next = Active {
+        let was_holding = self.hold.take();
+        if self.active.as_ref().is_some_and(|a| a.same_as(m)) && was_holding.is_none() {
+            return Ok(Offer::Repeat);
+        }
+        let columns = self
+            .names
+            .iter()
+            .map(|n| m.joint_names.iter().position(|c| c == n))
+            .collect();
+        // Unnamed joints hold where they are being held now.
+        let rest = was_holding.or_else(|| self.reference.clone());
+        self.active = Some(Active {
             start_utime: m.utime,
+            names: m.joint_names.clone(),
             t_s: m.t_s.clone(),
             q: m.q.clone(),
             qd: m.qd.clone(),
-        };
-        if self.active.as_ref() == Some(&next) {
-            return Ok(Offer::Repeat);
-        }
-        self.active = Some(next);
+            columns,
+            rest,
+        });
         Ok(Offer::New)
-    }
-
-    fn check_limits(&self, m: &JointTrajectoryT) -> Result<(), String> {
-        for (i, (q, qd)) in m.q.iter().zip(&m.qd).enumerate() {
-            for j in 0..4 {
-                if q[j] < self.q_min[j] || q[j] > self.q_max[j] {
-                    return Err(format!(
-                        "sample {i}: {} = {:.1}° is outside [{:.1}°, {:.1}°]",
-                        JOINT_NAMES[j],
-                        q[j].to_degrees(),
-                        self.q_min[j].to_degrees(),
-                        self.q_max[j].to_degrees()
-                    ));
-                }
-                if qd[j].abs() > self.cfg.max_rate_rad_s {
-                    return Err(format!(
-                        "sample {i}: {} rate {:.2} rad/s is above the limit {} rad/s",
-                        JOINT_NAMES[j], qd[j], self.cfg.max_rate_rad_s
-                    ));
-                }
-            }
-        }
-        Ok(())
     }
 
     /// Whether the watchdog holds the legs.
@@ -200,58 +271,70 @@ impl Controller {
         self.hold.is_some()
     }
 
+    /// The position the watchdog holds, if it does.
+    pub fn hold_position(&self) -> Option<&[f64]> {
+        self.hold.as_deref()
+    }
+
     /// When the trajectory followed now ends (µs), if any.
     pub fn active_end_utime(&self) -> Option<i64> {
         self.active.as_ref().map(Active::end_utime)
     }
 
-    /// One control period: the torques to apply for `dt_s` given the measured `state`.
-    pub fn tick(&mut self, now_utime: i64, state: &[JointState; 4], dt_s: f64) -> [f64; 4] {
-        let measured = state.map(|s| s.q_rad);
+    /// One control period: the torques to apply for `dt_s` given the measured `state`
+    /// (one per plant joint), one per plant joint.
+    pub fn tick(&mut self, now_utime: i64, state: &[JointState], dt_s: f64) -> &[f64] {
+        let n = self.names.len();
+        let measured: Vec<f64> = state.iter().map(|s| s.q_rad).collect();
         let timed_out = self
             .last_rx_utime
             .is_none_or(|t| (now_utime - t) as f64 * 1e-6 > self.cfg.watchdog_s);
         if timed_out {
             self.flags |= JointStatusT::FAULT_WATCHDOG;
             if self.hold.is_none() {
-                self.hold = Some(measured);
+                self.hold = Some(measured.clone());
                 // The reference restarts from where the legs are: no jump back.
-                self.reference = Some(measured);
-                self.integral = [0.0; 4];
+                self.reference = Some(measured.clone());
+                self.integral.iter_mut().for_each(|i| *i = 0.0);
             }
         }
+        let current = self.reference.clone().unwrap_or_else(|| measured.clone());
+        if let Some(a) = &mut self.active
+            && a.rest.is_none()
+        {
+            a.rest = Some(current.clone());
+        }
         let desired = match (&self.hold, &self.active) {
-            (Some(h), _) => Desired {
-                q: *h,
-                ..Desired::default()
-            },
-            (None, Some(a)) => a.at(now_utime),
-            (None, None) => Desired {
-                q: measured,
-                ..Desired::default()
-            },
+            (Some(h), _) => Desired::hold(h),
+            (None, Some(a)) => a.at(now_utime, &current),
+            (None, None) => Desired::hold(&measured),
         };
         // Rate-limited reference.
-        let reference = self.reference.get_or_insert(measured);
-        let step = self.cfg.max_rate_rad_s * dt_s;
-        let mut r = desired;
+        let reference = self.reference.get_or_insert_with(|| measured.clone());
+        let max_rate = self.limits.max_rate_rad_s;
+        let step = max_rate * dt_s;
+        let mut r = desired.clone();
         for (j, rj) in reference.iter_mut().enumerate() {
             let gap = desired.q[j] - *rj;
             if gap.abs() > step {
                 r.q[j] = *rj + step * gap.signum();
-                r.qd[j] = self.cfg.max_rate_rad_s * gap.signum();
+                r.qd[j] = max_rate * gap.signum();
                 r.qdd[j] = 0.0;
             }
             *rj = r.q[j];
         }
-        let g = gravity_nm(r.q);
-        let links = links();
+        // The gravity model sees every joint it knows; joints the plant lacks are at 0.
+        let mut full = [0.0; 6];
+        for (j, &m) in self.model.iter().enumerate() {
+            full[m] = r.q[j];
+        }
+        let g = gravity_nm(&full);
         let limit = self.cfg.max_torque_nm;
-        let mut tau = [0.0; 4];
-        for j in 0..4 {
+        for j in 0..n {
+            let link = LINKS[self.model[j]];
             let e = r.q[j] - state[j].q_rad;
             self.error[j] = desired.q[j] - state[j].q_rad;
-            let ff = links[j].inertia_kg_m2 * r.qdd[j] + links[j].damping_nm_s * r.qd[j] - g[j];
+            let ff = link.inertia_kg_m2 * r.qdd[j] + link.damping_nm_s * r.qd[j] - g[self.model[j]];
             let unsat = ff + self.cfg.kp * e + self.cfg.kd * (r.qd[j] - state[j].qd_rad_s);
             // Anti-windup: integrate only while the output is not saturated.
             let candidate = self.integral[j] + e * dt_s;
@@ -259,25 +342,27 @@ impl Controller {
             if total.abs() < limit {
                 self.integral[j] = candidate;
             }
-            tau[j] = (unsat + self.cfg.ki * self.integral[j]).clamp(-limit, limit);
+            self.tau[j] = (unsat + self.cfg.ki * self.integral[j]).clamp(-limit, limit);
         }
         // Measured beyond a limit (by more than 0.05 rad of overshoot): flagged.
         let outside =
-            (0..4).any(|j| measured[j] < self.q_min[j] - 0.05 || measured[j] > self.q_max[j] + 0.05);
+            (0..n).any(|j| measured[j] < self.q_min[j] - 0.05 || measured[j] > self.q_max[j] + 0.05);
         if outside {
             self.flags |= JointStatusT::FAULT_LIMIT;
         }
-        tau
+        &self.tau
     }
 
     /// The status message at `now_utime`.
-    pub fn status(&self, now_utime: i64, state: &[JointState; 4], malformed: i64) -> JointStatusT {
+    pub fn status(&self, now_utime: i64, state: &[JointState], malformed: i64) -> JointStatusT {
         JointStatusT {
             utime: now_utime,
-            q: state.map(|s| s.q_rad),
-            qd: state.map(|s| s.qd_rad_s),
-            tau_nm: state.map(|s| s.tau_nm),
-            tracking_error_rad: self.error,
+            num_joints: self.names.len() as i32,
+            joint_names: self.names.iter().map(|n| (*n).to_owned()).collect(),
+            q: state.iter().map(|s| s.q_rad).collect(),
+            qd: state.iter().map(|s| s.qd_rad_s).collect(),
+            tau_nm: state.iter().map(|s| s.tau_nm).collect(),
+            tracking_error_rad: self.error.clone(),
             fault_flags: self.flags,
             trajectories_received: self.received,
             commands_rejected: self.rejected,
@@ -291,28 +376,39 @@ mod tests {
     use super::super::plant::{Plant, SimulatedLegs};
     use super::*;
 
-    fn traj(utime: i64, q_end: f64) -> JointTrajectoryT {
+    const FOUR: [&str; 4] = ["left_hip", "left_knee", "right_hip", "right_knee"];
+
+    /// Smoothstep from 0.2 rad to `q_end` on every joint named, over 1 s.
+    fn traj_of(names: &[&str], utime: i64, q_end: f64) -> JointTrajectoryT {
         let n = 101;
+        let m = names.len();
         let t_s: Vec<f64> = (0..n).map(|i| f64::from(i) * 0.01).collect();
-        // Smoothstep from 0.2 rad to q_end on every joint.
         let s = |t: f64| 3.0 * t * t - 2.0 * t * t * t;
         let sd = |t: f64| 6.0 * t - 6.0 * t * t;
         JointTrajectoryT {
             utime,
-            num_joints: 4,
-            joint_names: JOINT_NAMES.map(String::from).to_vec(),
+            num_joints: m as i32,
+            joint_names: names.iter().map(|s| (*s).to_owned()).collect(),
             n,
-            q: t_s.iter().map(|&t| [0.2 + (q_end - 0.2) * s(t); 4]).collect(),
-            qd: t_s.iter().map(|&t| [(q_end - 0.2) * sd(t); 4]).collect(),
+            q: t_s.iter().map(|&t| vec![0.2 + (q_end - 0.2) * s(t); m]).collect(),
+            qd: t_s.iter().map(|&t| vec![(q_end - 0.2) * sd(t); m]).collect(),
             t_s,
         }
+    }
+
+    fn traj(utime: i64, q_end: f64) -> JointTrajectoryT {
+        traj_of(&JOINT_NAMES, utime, q_end)
+    }
+
+    fn controller() -> Controller {
+        Controller::new(&PidConfig::default(), &JointLimits::default(), &JOINT_NAMES).unwrap()
     }
 
     fn run(c: &mut Controller, p: &mut SimulatedLegs, from_us: i64, to_us: i64) -> f64 {
         let mut worst: f64 = 0.0;
         let mut t = from_us;
         while t < to_us {
-            let tau = c.tick(t, &p.state(), 1e-3);
+            let tau = c.tick(t, p.state(), 1e-3);
             p.apply(tau, 1e-3);
             worst = c.error.iter().fold(worst, |w, e| w.max(e.abs()));
             t += 1000;
@@ -322,9 +418,8 @@ mod tests {
 
     #[test]
     fn tracks_a_smooth_trajectory_closely() {
-        let cfg = PidConfig::default();
-        let mut c = Controller::new(&cfg);
-        let mut p = SimulatedLegs::new([0.2; 4], cfg.max_torque_nm);
+        let mut c = controller();
+        let mut p = SimulatedLegs::new([0.2; 6], PidConfig::default().max_torque_nm);
         assert_eq!(c.offer(&traj(100_000, 0.8), 0), Ok(Offer::New));
         assert_eq!(c.offer(&traj(100_000, 0.8), 0), Ok(Offer::Repeat));
         // Keep the watchdog fed as a node would, every 50 ms.
@@ -335,39 +430,65 @@ mod tests {
         }
         assert!(worst < 0.01, "worst tracking error {worst} rad");
         assert!(p.state().iter().all(|s| (s.q_rad - 0.8).abs() < 0.005));
-        assert_eq!(c.status(0, &p.state(), 0).fault_flags, 0);
+        assert_eq!(c.status(0, p.state(), 0).fault_flags, 0);
     }
 
     #[test]
-    fn watchdog_holds_where_the_legs_are_when_commands_stop() {
-        let cfg = PidConfig::default();
-        let mut c = Controller::new(&cfg);
-        let mut p = SimulatedLegs::new([0.2; 4], cfg.max_torque_nm);
+    fn joints_a_trajectory_does_not_name_hold_still() {
+        let mut c = controller();
+        let mut p = SimulatedLegs::new(
+            [0.2, 0.2, 0.2, 0.2, 0.3, -0.1],
+            PidConfig::default().max_torque_nm,
+        );
+        for k in 0..24 {
+            c.offer(&traj_of(&FOUR, 100_000, 0.8), k * 50_000).unwrap();
+            run(&mut c, &mut p, k * 50_000, (k + 1) * 50_000);
+        }
+        let s = p.state();
+        assert!(s[..4].iter().all(|s| (s.q_rad - 0.8).abs() < 0.005), "{s:?}");
+        assert!(
+            (s[4].q_rad - 0.3).abs() < 0.005 && (s[5].q_rad + 0.1).abs() < 0.005,
+            "{s:?}"
+        );
+        let status = c.status(0, s, 0);
+        assert_eq!(status.joint_names, JOINT_NAMES);
+        assert_eq!((status.num_joints, status.q.len()), (6, 6));
+    }
+
+    #[test]
+    fn watchdog_holds_the_pose_the_legs_had_when_commands_stopped() {
+        let mut c = controller();
+        let mut p = SimulatedLegs::new([0.2; 6], PidConfig::default().max_torque_nm);
         c.offer(&traj(0, 0.8), 0).unwrap();
-        // Commands stop at t = 0; the watchdog fires at 0.2 s, mid-motion.
+        // Commands stop at t = 0; the watchdog fires after 0.2 s, mid-motion.
         run(&mut c, &mut p, 0, 200_000);
         assert!(!c.holding());
+        let before: Vec<f64> = p.state().iter().map(|s| s.q_rad).collect();
         run(&mut c, &mut p, 200_000, 202_000);
         assert!(c.holding());
-        let flags = c.status(0, &p.state(), 0).fault_flags;
-        assert_eq!(flags & JointStatusT::FAULT_WATCHDOG, JointStatusT::FAULT_WATCHDOG);
-        run(&mut c, &mut p, 202_000, 3_000_000);
-        let settled = p.state();
-        run(&mut c, &mut p, 3_000_000, 4_000_000);
-        for (a, b) in settled.iter().zip(p.state()) {
+        let hold = c.hold_position().unwrap().to_vec();
+        // The hold is the measured pose at the instant the watchdog fired (within the
+        // 2 ms it took), well short of the trajectory's 0.8 rad.
+        for (h, b) in hold.iter().zip(&before) {
             assert!(
-                (a.q_rad - b.q_rad).abs() < 1e-4 && b.qd_rad_s.abs() < 1e-3,
-                "{a:?} {b:?}"
+                (h - b).abs() < 0.01 && *h < 0.6,
+                "hold {hold:?} vs before {before:?}"
             );
         }
-        // The hold is near where the legs were, far from the trajectory's end.
-        assert!(p.state()[0].q_rad < 0.75, "{:?}", p.state());
+        let flags = c.status(0, p.state(), 0).fault_flags;
+        assert_eq!(flags & JointStatusT::FAULT_WATCHDOG, JointStatusT::FAULT_WATCHDOG);
+        run(&mut c, &mut p, 202_000, 3_000_000);
+        for (s, h) in p.state().iter().zip(&hold) {
+            assert!(
+                (s.q_rad - h).abs() < 2e-3 && s.qd_rad_s.abs() < 1e-3,
+                "{s:?} vs {h}"
+            );
+        }
     }
 
     #[test]
     fn bad_trajectories_are_rejected_whole_and_counted() {
-        let cfg = PidConfig::default();
-        let mut c = Controller::new(&cfg);
+        let mut c = controller();
         let mut nan = traj(0, 0.8);
         nan.q[50][1] = f64::NAN;
         assert!(c.offer(&nan, 0).unwrap_err().contains("left_knee"));
@@ -375,10 +496,60 @@ mod tests {
         assert!(c.offer(&high, 0).unwrap_err().contains("outside"));
         let mut names = traj(0, 0.8);
         names.joint_names.swap(0, 1);
-        assert!(c.offer(&names, 0).is_err());
+        names.joint_names[0] = "left_elbow".into();
+        assert!(c.offer(&names, 0).unwrap_err().contains("left_elbow"));
         assert_eq!((c.rejected, c.received), (3, 0));
-        let flags = c.status(0, &[JointState::default(); 4], 0).fault_flags;
+        let flags = c.status(0, &[JointState::default(); 6], 0).fault_flags;
         assert_ne!(flags & JointStatusT::FAULT_BAD_COMMAND, 0);
         assert_ne!(flags & JointStatusT::FAULT_LIMIT, 0);
+    }
+
+    #[test]
+    fn a_trajectory_faster_than_the_rate_limit_is_rejected_naming_the_joint() {
+        let limits = JointLimits::default();
+        // Inside every position limit (0.2 -> 0.9 rad), but 0.7 rad in 0.1 s peaks at
+        // 10.5 rad/s on the right knee only.
+        let mut fast = traj_of(&FOUR, 0, 0.2);
+        for (i, (q, qd)) in fast.q.iter_mut().zip(&mut fast.qd).enumerate().take(11) {
+            let t = i as f64 / 10.0;
+            q[3] = 0.2 + 0.7 * (3.0 * t * t - 2.0 * t * t * t);
+            qd[3] = 0.7 * (6.0 * t - 6.0 * t * t) * 10.0;
+        }
+        for q in &mut fast.q[11..] {
+            q[3] = 0.9;
+        }
+        let why = admissible(&limits, &fast).unwrap_err();
+        assert!(
+            why.contains("right_knee") && why.contains("rate") && why.contains("10.50"),
+            "{why}"
+        );
+        let mut c = controller();
+        assert_eq!(c.offer(&fast, 0).unwrap_err(), why);
+        assert_ne!(
+            c.status(0, &[JointState::default(); 6], 0).fault_flags & JointStatusT::FAULT_LIMIT,
+            0
+        );
+        // The same motion over 1 s is within the limit and accepted.
+        let slow = traj_of(&FOUR, 0, 0.9);
+        admissible(&limits, &slow).unwrap();
+        assert_eq!(c.offer(&slow, 0), Ok(Offer::New));
+    }
+
+    #[test]
+    fn a_plant_with_unknown_joints_is_an_error() {
+        let e = Controller::new(
+            &PidConfig::default(),
+            &JointLimits::default(),
+            &["left_hip", "tail"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("tail"), "{e}");
+        let e = Controller::new(
+            &PidConfig::default(),
+            &JointLimits::default(),
+            &["left_hip", "left_hip"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("twice"), "{e}");
     }
 }

@@ -1,6 +1,7 @@
 //! `exoplan pid`, the joint PID controller process: subscribes to the joint trajectory,
 //! runs the [`controller::Controller`] at `rate_hz` on a [`plant::Plant`] (the simulated
-//! legs by default) and publishes the joint status at `status_rate_hz`.
+//! legs by default: hips, knees and ankles) under the shared `[joints]` limits, and
+//! publishes the joint status at `status_rate_hz`.
 //!
 //! Ticks are scheduled on the wall clock; a late tick is caught up with fixed `1/rate_hz`
 //! steps, so the simulated joints keep real time. Undecodable messages on the trajectory
@@ -31,7 +32,7 @@ pub fn run(
         &lcm_transport::escape(&channels.joint_trajectory_channel),
         SubscribeOptions::latest(),
     )?;
-    let mut controller = Controller::new(cfg);
+    let mut controller = Controller::new(cfg, &config.joints, plant.joint_names())?;
     let dt = 1.0 / cfg.rate_hz;
     let period = Duration::from_secs_f64(dt);
     let status_every = (cfg.rate_hz / cfg.status_rate_hz).round().max(1.0) as u64;
@@ -79,12 +80,11 @@ pub fn run(
                 }
             }
         }
-        let state = plant.state();
-        let tau = controller.tick(now, &state, dt);
+        let tau = controller.tick(now, plant.state(), dt);
         plant.apply(tau, dt);
         if tick.is_multiple_of(status_every) {
             let transport = lcm.stats().udpm.malformed as i64;
-            let status = controller.status(now, &plant.state(), malformed + transport);
+            let status = controller.status(now, plant.state(), malformed + transport);
             if let Err(e) = lcm.publish_message(&channels.joint_status_channel, &status) {
                 eprintln!("exoplan pid: publishing the status failed: {e}");
             }

@@ -28,8 +28,19 @@ pub struct Row {
     pub status: String,
     /// Referee clearance above f2 (m).
     pub clearance_m: Option<f64>,
-    /// Leg referee: sole and shank to the raw obstacle (m).
+    /// Leg referee: thigh, shank and sole of both legs to the raw obstacle (m).
     pub leg_clearance_m: Option<f64>,
+    /// Lowest point of the swing sole above the floor (m).
+    pub floor_clearance_m: Option<f64>,
+    /// The swing's duration after time scaling (s).
+    pub duration_s: Option<f64>,
+    /// Whether the gates had to lengthen the swing for the rate limit.
+    pub stretched: Option<bool>,
+    /// Why no step was planned (the planner's or a gate's words), `None` when planned.
+    pub reason: Option<String>,
+    /// Whether the joint controller would refuse the published trajectory (must never be
+    /// true: the gates enforce the controller's own limits).
+    pub controller_refuses: Option<bool>,
     /// Peak centroid height (m).
     pub peak_m: Option<f64>,
     /// Goal − start (m).
@@ -62,6 +73,11 @@ impl Row {
             status: status.to_owned(),
             clearance_m: None,
             leg_clearance_m: None,
+            floor_clearance_m: None,
+            duration_s: None,
+            stretched: None,
+            reason: None,
+            controller_refuses: None,
             peak_m: None,
             step_length_m: None,
             path_length_m: None,
@@ -106,18 +122,25 @@ fn evaluate(
             let (step, _) = plan_step(&analysis, &gait, config, planner.as_ref())?;
             Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, crate::report::verdict(*verdict)),
-                Step::Infeasible { .. } => Row::empty(name, b, "infeasible"),
-                Step::Planned {
-                    problem,
-                    plan,
-                    kinematics,
-                    leg,
-                } => {
+                Step::Infeasible { error, .. } => Row {
+                    reason: Some(error.to_string()),
+                    ..Row::empty(name, b, "infeasible")
+                },
+                Step::Planned(step) => {
+                    let (problem, plan, kinematics, r) =
+                        (step.problem(), step.plan(), step.kinematics(), step.report());
                     let (acc, jerk, length) = metrics::curve_integrals(plan.trajectory.curve());
+                    let message = crate::messages::trajectory_to_msg(&kinematics.joints, 0);
                     Row {
                         status: format!("{:?}", plan.status).to_lowercase(),
                         clearance_m: plan.clearance.min_clearance_m,
-                        leg_clearance_m: leg.min_distance_m,
+                        leg_clearance_m: r.leg_clearance_m(),
+                        floor_clearance_m: Some(r.floor_clearance_m),
+                        duration_s: Some(r.duration_s),
+                        stretched: Some(r.duration_s > config.exo.step_duration_s),
+                        controller_refuses: Some(
+                            crate::pid::controller::admissible(&config.joints, &message).is_err(),
+                        ),
                         peak_m: Some(plan.peak_height_m()),
                         step_length_m: Some(problem.goal_y_m() - problem.start_y_m()),
                         path_length_m: Some(length),

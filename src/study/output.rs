@@ -16,25 +16,31 @@ fn cell(v: Option<f64>) -> String {
 /// `results.csv`: one row per scenario × backend.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "scenario,backend,status,clearance_m,leg_clearance_m,peak_m,step_length_m,path_length_m,int_sq_acc,int_sq_jerk,max_joint_speed_rad_s,iterations,solve_time_s\n",
+        "scenario,backend,status,clearance_m,leg_clearance_m,floor_clearance_m,duration_s,max_joint_rate_rad_s,controller_refuses,peak_m,step_length_m,path_length_m,int_sq_acc,int_sq_jerk,iterations,solve_time_s,reason\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.scenario,
             r.backend,
             r.status,
             cell(r.clearance_m),
             cell(r.leg_clearance_m),
+            cell(r.floor_clearance_m),
+            cell(r.duration_s),
+            cell(r.max_joint_speed_rad_s),
+            r.controller_refuses.map_or_else(String::new, |b| b.to_string()),
             cell(r.peak_m),
             cell(r.step_length_m),
             cell(r.path_length_m),
             cell(r.int_sq_acc),
             cell(r.int_sq_jerk),
-            cell(r.max_joint_speed_rad_s),
             r.iterations.map_or_else(String::new, |i| i.to_string()),
-            cell(r.solve_time_s)
+            cell(r.solve_time_s),
+            r.reason
+                .as_deref()
+                .map_or_else(String::new, |w| format!("\"{}\"", w.replace('"', "'")))
         );
     }
     s
@@ -52,15 +58,22 @@ pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
 
 type Metric = (&'static str, fn(&Row) -> Option<f64>, f64, &'static str);
 
-const METRICS: [Metric; 10] = [
+const METRICS: [Metric; 12] = [
     ("clearance", |r| r.clearance_m, 100.0, "cm"),
     ("leg clearance", |r| r.leg_clearance_m, 100.0, "cm"),
+    (
+        "floor clearance of the swing sole",
+        |r| r.floor_clearance_m,
+        100.0,
+        "cm",
+    ),
+    ("swing duration", |r| r.duration_s, 1.0, "s"),
     ("peak height", |r| r.peak_m, 100.0, "cm"),
     ("step length", |r| r.step_length_m, 100.0, "cm"),
     ("path length", |r| r.path_length_m, 100.0, "cm"),
     ("∫‖a‖² dt", |r| r.int_sq_acc, 1.0, "m²/s³"),
     ("∫‖j‖² dt", |r| r.int_sq_jerk, 1.0, "m²/s⁵"),
-    ("max joint speed", |r| r.max_joint_speed_rad_s, 1.0, "rad/s"),
+    ("max joint rate", |r| r.max_joint_speed_rad_s, 1.0, "rad/s"),
     ("iterations", |r| r.iterations.map(|i| i as f64), 1.0, ""),
     ("solve time", |r| r.solve_time_s, 1e3, "ms"),
 ];
@@ -96,6 +109,26 @@ pub fn summary(rows: &[Row], backends: &[String], header: &str) -> String {
             .collect::<Vec<_>>()
             .join(" | ")
     );
+    type Count = (&'static str, fn(&Row) -> bool);
+    let counts: [Count; 4] = [
+        ("steps the joint controller would refuse (must be 0)", |r| {
+            r.controller_refuses == Some(true)
+        }),
+        ("steps with a leg inside an obstacle (must be 0)", |r| {
+            r.leg_clearance_m.is_some_and(|c| c < -1e-9)
+        }),
+        ("steps with the swing sole below the floor", |r| {
+            r.floor_clearance_m.is_some_and(|c| c < -1e-9)
+        }),
+        ("steps stretched in time", |r| r.stretched == Some(true)),
+    ];
+    for (name, hit) in counts {
+        let cells: Vec<String> = backends
+            .iter()
+            .map(|b| of(rows, b).filter(|r| hit(r)).count().to_string())
+            .collect();
+        let _ = writeln!(s, "| {name} | {} |", cells.join(" | "));
+    }
     for (name, get, scale, unit) in METRICS {
         let cells: Vec<String> = backends
             .iter()

@@ -83,6 +83,26 @@ pub fn ik_swing(geom: &LegGeometry, hip: Vector2<f64>, centroid: Vector2<f64>, t
     Ok(LegPose { hip, knee, heel, toe })
 }
 
+/// IK of the swing leg with the `level` ankle: hip and foot centroid given; the sole is
+/// parallel to the floor, so the heel is the centroid less half the foot and the two-link
+/// chain hip–knee–heel is solved for the heel. `t_s` only labels an error.
+pub fn ik_swing_level(
+    geom: &LegGeometry,
+    hip: Vector2<f64>,
+    centroid: Vector2<f64>,
+    t_s: f64,
+) -> Result<LegPose> {
+    let half = Vector2::new(geom.foot_m / 2.0, 0.0);
+    let heel = centroid - half;
+    let knee = knee(hip, heel, geom.thigh_m, geom.shank_m, "swing", t_s)?;
+    Ok(LegPose {
+        hip,
+        knee,
+        heel,
+        toe: centroid + half,
+    })
+}
+
 /// IK of the support leg: hip and heel given, the foot flat on the floor.
 pub fn ik_support(geom: &LegGeometry, hip: Vector2<f64>, heel: Vector2<f64>, t_s: f64) -> Result<LegPose> {
     let knee = knee(hip, heel, geom.thigh_m, geom.shank_m, "support", t_s)?;
@@ -94,24 +114,33 @@ pub fn ik_support(geom: &LegGeometry, hip: Vector2<f64>, heel: Vector2<f64>, t_s
     })
 }
 
-/// Hip and knee flexion of a pose (rad): hip = thigh from the downward vertical, positive
-/// with the knee ahead; knee = thigh angle minus shank angle, 0 straight, positive bent.
-pub fn joint_angles(pose: &LegPose) -> (f64, f64) {
-    let hip = from_down(pose.hip, pose.knee);
-    let shank = from_down(pose.knee, pose.heel);
-    let knee = hip - shank;
-    // Into (−π, π]: atan2 wraps the shank's angle when the foot points up behind.
-    let knee = knee - std::f64::consts::TAU * ((knee + std::f64::consts::PI) / std::f64::consts::TAU).floor();
-    (hip, knee)
+/// Into (−π, π].
+fn wrap(a: f64) -> f64 {
+    a - std::f64::consts::TAU * ((a + std::f64::consts::PI) / std::f64::consts::TAU).floor()
 }
 
-/// FK: knee and heel from the hip and the joint angles, and the toe with the foot at 90°
-/// to the shank (the swing leg's passive ankle).
-pub fn fk(geom: &LegGeometry, hip: Vector2<f64>, hip_rad: f64, knee_rad: f64) -> LegPose {
+/// Hip, knee and ankle angles of a pose (rad): hip = thigh from the downward vertical,
+/// positive with the knee ahead; knee = thigh angle minus shank angle, 0 straight,
+/// positive bent; ankle = the sole's pitch (toes up positive) minus the shank's angle, 0
+/// with the foot perpendicular to the shank, positive toes up.
+pub fn joint_angles(pose: &LegPose) -> [f64; 3] {
+    let hip = from_down(pose.hip, pose.knee);
+    let shank = from_down(pose.knee, pose.heel);
+    // atan2 wraps the shank's angle when the foot points up behind.
+    let knee = wrap(hip - shank);
+    let sole = pose.toe - pose.heel;
+    let ankle = wrap(sole.y.atan2(sole.x) - shank);
+    [hip, knee, ankle]
+}
+
+/// FK: knee, heel and toe from the hip and the joint angles `[hip, knee, ankle]` (rad); an
+/// ankle of 0 holds the foot at 90° to the shank (the thesis's passive ankle).
+pub fn fk(geom: &LegGeometry, hip: Vector2<f64>, [hip_rad, knee_rad, ankle_rad]: [f64; 3]) -> LegPose {
     let knee = hip + Vector2::new(hip_rad.sin(), -hip_rad.cos()) * geom.thigh_m;
     let shank = hip_rad - knee_rad;
     let heel = knee + Vector2::new(shank.sin(), -shank.cos()) * geom.shank_m;
-    let toe = heel + Vector2::new(shank.cos(), shank.sin()) * geom.foot_m;
+    let pitch = shank + ankle_rad;
+    let toe = heel + Vector2::new(pitch.cos(), pitch.sin()) * geom.foot_m;
     LegPose { hip, knee, heel, toe }
 }
 
@@ -145,15 +174,16 @@ mod tests {
             // The knee-ahead branch bends the swing knee by at least ρ (see `ik_swing`).
             let qk = qk + (foot / 2.0).atan2(l2);
             let hip = Vector2::new(hy, hz);
-            let want = fk(&geom, hip, qh, qk);
+            let want = fk(&geom, hip, [qh, qk, 0.0]);
             let got = ik_swing(&geom, hip, want.centroid(), 0.0).unwrap();
             prop_assert!(dist(got.knee, want.knee) < 1e-9, "knee {:?} vs {:?}", got.knee, want.knee);
             prop_assert!(dist(got.heel, want.heel) < 1e-9);
             prop_assert!(dist(got.toe, want.toe) < 1e-9);
-            let (h, k) = joint_angles(&got);
+            let [h, k, a] = joint_angles(&got);
             prop_assert!((h - qh).abs() < 1e-8 && (k - qk).abs() < 1e-8, "{} {} vs {} {}", h, k, qh, qk);
+            prop_assert!(a.abs() < 1e-9, "the fixed ankle is at 0: {}", a);
             // And forward again: the angles put through FK land on the centroid.
-            let again = fk(&geom, hip, h, k);
+            let again = fk(&geom, hip, [h, k, a]);
             prop_assert!(dist(again.centroid(), want.centroid()) < 1e-9);
         }
 
@@ -162,12 +192,34 @@ mod tests {
             hy in -0.4f64..0.6, hz in 0.3f64..1.0, qh in -0.9f64..1.3, qk in 0.05f64..2.4,
         ) {
             let hip = Vector2::new(hy, hz);
-            let want = fk(&GEOM, hip, qh, qk);
+            let want = fk(&GEOM, hip, [qh, qk, 0.0]);
             let got = ik_support(&GEOM, hip, want.heel, 0.0).unwrap();
             prop_assert!(dist(got.knee, want.knee) < 1e-9);
-            let (h, k) = joint_angles(&got);
-            let again = fk(&GEOM, hip, h, k);
+            let q = joint_angles(&got);
+            let again = fk(&GEOM, hip, q);
             prop_assert!(dist(again.heel, want.heel) < 1e-9);
+            prop_assert!(dist(again.toe, got.toe) < 1e-9, "the flat foot's toe: {:?} vs {:?}", again.toe, got.toe);
+        }
+
+        /// The level ankle: the sole stays parallel to the floor and FK of the three
+        /// angles reproduces heel, toe and centroid.
+        #[test]
+        fn level_swing_fk_of_ik_reproduces_the_sole(
+            hy in -0.4f64..0.6, hz in 0.5f64..0.9, cy in -0.4f64..0.8, cz in 0.0f64..0.4,
+        ) {
+            let hip = Vector2::new(hy, hz);
+            let centroid = Vector2::new(cy, cz);
+            let Ok(got) = ik_swing_level(&GEOM, hip, centroid, 0.0) else {
+                // Out of reach: the heel is beyond the leg.
+                let heel = centroid - Vector2::new(GEOM.foot_m / 2.0, 0.0);
+                prop_assert!((heel - hip).norm() > GEOM.thigh_m + GEOM.shank_m - 1e-9);
+                return Ok(());
+            };
+            prop_assert!((got.heel.y - got.toe.y).abs() < 1e-12, "level sole");
+            let again = fk(&GEOM, hip, joint_angles(&got));
+            prop_assert!(dist(again.heel, got.heel) < 1e-9);
+            prop_assert!(dist(again.toe, got.toe) < 1e-9);
+            prop_assert!(dist(again.centroid(), centroid) < 1e-9);
         }
     }
 
@@ -175,8 +227,8 @@ mod tests {
     fn straight_leg_has_zero_angles() {
         let hip = Vector2::new(0.0, 0.9);
         let pose = ik_support(&GEOM, hip, Vector2::new(0.0, 0.0), 0.0).unwrap();
-        let (h, k) = joint_angles(&pose);
-        assert!(h.abs() < 1e-6 && k.abs() < 1e-6, "{h} {k}");
+        let [h, k, a] = joint_angles(&pose);
+        assert!(h.abs() < 1e-6 && k.abs() < 1e-6 && a.abs() < 1e-6, "{h} {k} {a}");
     }
 
     #[test]
@@ -186,10 +238,12 @@ mod tests {
         let p = ik_support(&GEOM, hip, Vector2::new(0.2, 0.0), 0.0).unwrap();
         let theta_h = (p.hip.y - p.knee.y).atan2(p.knee.x - p.hip.x);
         let theta_k = theta_h - (p.knee.y - p.heel.y).atan2(p.heel.x - p.knee.x);
-        let (h, k) = joint_angles(&p);
+        let [h, k, a] = joint_angles(&p);
         assert!((h - (std::f64::consts::FRAC_PI_2 - theta_h)).abs() < 1e-12);
         assert!((k + theta_k).abs() < 1e-12);
         assert!(k > 0.0, "knee bends forward");
+        // The flat support foot: dorsiflexion = −(shank's lean) = knee − hip.
+        assert!((a - (k - h)).abs() < 1e-12, "{a} vs {}", k - h);
     }
 
     #[test]
@@ -235,7 +289,7 @@ mod round_trip {
             for j in 0..=200 {
                 let qh = -0.9 + 2.2 * i as f64 / 200.0;
                 let qk = rho + 0.02 + 2.3 * j as f64 / 200.0;
-                let want = fk(&geom, hip, qh, qk);
+                let want = fk(&geom, hip, [qh, qk, 0.0]);
                 let got = ik_swing(&geom, hip, want.centroid(), 0.0).unwrap();
                 worst = worst
                     .max((got.knee - want.knee).norm())

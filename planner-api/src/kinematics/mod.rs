@@ -3,14 +3,18 @@
 //! Sagittal plane of the robot frame, points as `Vector2(y, z)`. The hip trajectory
 //! ([`hip`]) runs from midway between the heels at lift-off to midway at touch-down and
 //! dips by the piston-motion drop `s` (eq. 2.22–2.30) as it passes over the support heel.
-//! IK ([`leg`]) places the knee ahead of the hip–foot line; the swing foot is held at 90°
-//! to the shank (passive ankle), so the shank's virtual length to the centroid is
-//! `L2' = √(L2² + (foot/2)²)`, which DESIGN.md says eq. 2.34 must use for the swing leg.
+//! IK ([`leg`]) places the knee ahead of the hip–foot line. Two ankle models
+//! ([`AnkleModel`]): `level` (the default) keeps the swing sole parallel to the floor, so
+//! the heel is the centroid minus half the foot and the ankle is a driven joint; `fixed`
+//! is the thesis's, the swing foot held at 90° to the shank (passive ankle), so the
+//! shank's virtual length to the centroid is `L2' = √(L2² + (foot/2)²)`, which DESIGN.md
+//! says eq. 2.34 must use for the swing leg — its toe dips below the floor at lift-off.
 //!
 //! Joint angles leave in the convention of exoskeleton controllers (torso upright):
 //! hip flexion = thigh angle from the downward vertical, positive with the knee ahead of
-//! the hip; knee flexion = 0 straight, positive bent. The thesis's θH, θK (eq. 2.31–2.32,
-//! from the horizontal) convert as `hip = 90° − θH`, `knee = −θK`.
+//! the hip; knee flexion = 0 straight, positive bent; ankle dorsiflexion = 0 with the foot
+//! perpendicular to the shank, positive toes up. The thesis's θH, θK (eq. 2.31–2.32, from
+//! the horizontal) convert as `hip = 90° − θH`, `knee = −θK`.
 
 pub mod hip;
 pub mod leg;
@@ -20,8 +24,8 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 pub use hip::{HipTrajectory, piston_drop_m};
-pub use leg::{LegGeometry, fk, ik_support, ik_swing, joint_angles};
-pub use step::{JOINT_NAMES, JointTrajectory, StepKinematics, StepPose, solve_step};
+pub use leg::{LegGeometry, fk, ik_support, ik_swing, ik_swing_level, joint_angles};
+pub use step::{JointTrajectory, StepKinematics, StepPose, solve_step};
 
 /// Which leg.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -34,6 +38,17 @@ pub enum Side {
 }
 
 impl Side {
+    /// Both legs, left first.
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// The config's and the messages' spelling: `"left"` or `"right"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+
     /// The other leg.
     pub fn other(self) -> Self {
         match self {
@@ -61,4 +76,65 @@ impl LegPose {
     pub fn centroid(&self) -> Vector2<f64> {
         (self.heel + self.toe) * 0.5
     }
+}
+
+/// How the swing foot is held (`[exo] ankle`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AnkleModel {
+    /// The swing sole stays parallel to the floor; the ankle is a driven, published joint.
+    #[default]
+    Level,
+    /// The thesis's model: the swing foot at 90° to the shank (passive ankle). Its toe
+    /// goes below the floor at lift-off and touch-down; kept to reproduce the thesis.
+    Fixed,
+}
+
+/// A joint of one leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    /// Hip flexion.
+    Hip,
+    /// Knee flexion.
+    Knee,
+    /// Ankle dorsiflexion.
+    Ankle,
+}
+
+/// Every joint exoplan can drive, in the order of every joint vector it emits: hips and
+/// knees first (the thesis's four), then the ankles. A joint trajectory carries the first
+/// four with the `fixed` ankle and all six with `level`.
+pub const JOINTS: [(Side, JointKind); 6] = [
+    (Side::Left, JointKind::Hip),
+    (Side::Left, JointKind::Knee),
+    (Side::Right, JointKind::Hip),
+    (Side::Right, JointKind::Knee),
+    (Side::Left, JointKind::Ankle),
+    (Side::Right, JointKind::Ankle),
+];
+
+/// The names of [`JOINTS`], as the joint trajectory and status messages spell them.
+pub const JOINT_NAMES: [&str; 6] = [
+    "left_hip",
+    "left_knee",
+    "right_hip",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+];
+
+impl AnkleModel {
+    /// The joints this model publishes, a prefix of [`JOINT_NAMES`].
+    pub fn joint_names(self) -> &'static [&'static str] {
+        match self {
+            AnkleModel::Level => &JOINT_NAMES,
+            AnkleModel::Fixed => &JOINT_NAMES[..4],
+        }
+    }
+}
+
+/// The joint a name denotes, `None` for a name exoplan does not know.
+pub fn joint_by_name(name: &str) -> Option<(Side, JointKind)> {
+    JOINT_NAMES.iter().position(|n| *n == name).map(|i| JOINTS[i])
 }

@@ -3,29 +3,43 @@
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use super::{HipTrajectory, LegGeometry, LegPose, Side, ik_support, ik_swing, joint_angles};
+use super::{
+    AnkleModel, HipTrajectory, JOINTS, JointKind, LegGeometry, LegPose, Side, ik_support, ik_swing,
+    ik_swing_level, joint_angles,
+};
 use crate::{ExoParams, PlanError, Result, SwingCurve};
 
-/// Joint order of every joint vector exoplan emits.
-pub const JOINT_NAMES: [&str; 4] = ["left_hip", "left_knee", "right_hip", "right_knee"];
-
-/// Joint angles and rates over a step, in [`JOINT_NAMES`] order.
+/// Joint angles and rates over a step; the joints are a prefix of
+/// [`super::JOINT_NAMES`] (four with the `fixed` ankle, six with `level`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointTrajectory {
     /// Joint names.
-    pub names: [&'static str; 4],
+    pub names: &'static [&'static str],
     /// Sample times from lift-off (s).
     pub t_s: Vec<f64>,
-    /// Joint angles (rad) per sample.
-    pub q_rad: Vec<[f64; 4]>,
-    /// Joint rates (rad/s) per sample.
-    pub qd_rad_s: Vec<[f64; 4]>,
+    /// Joint angles (rad) per sample, one per name.
+    pub q_rad: Vec<Vec<f64>>,
+    /// Joint rates (rad/s) per sample, one per name.
+    pub qd_rad_s: Vec<Vec<f64>>,
 }
 
 impl JointTrajectory {
     /// Largest absolute joint rate (rad/s).
     pub fn max_rate_rad_s(&self) -> f64 {
         self.qd_rad_s.iter().flatten().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    /// The fastest joint: `(name, sample, rate)` with the largest `|rate|`.
+    pub fn fastest(&self) -> Option<(&'static str, usize, f64)> {
+        let mut best: Option<(&'static str, usize, f64)> = None;
+        for (i, qd) in self.qd_rad_s.iter().enumerate() {
+            for (name, &v) in self.names.iter().zip(qd) {
+                if best.is_none_or(|b| v.abs() > b.2.abs()) {
+                    best = Some((name, i, v));
+                }
+            }
+        }
+        best
     }
 }
 
@@ -45,6 +59,8 @@ pub struct StepPose {
 pub struct StepKinematics {
     /// Which leg swings.
     pub swing_side: Side,
+    /// How the swing foot was held.
+    pub ankle: AnkleModel,
     /// The hip's path.
     pub hip: HipTrajectory,
     /// Both legs at each sample.
@@ -59,6 +75,7 @@ struct Solver<'a> {
     support_heel: Vector2<f64>,
     curve: &'a dyn SwingCurve,
     swing_side: Side,
+    ankle: AnkleModel,
 }
 
 impl Solver<'_> {
@@ -66,29 +83,45 @@ impl Solver<'_> {
         let (y, z) = self.hip.eval(t_s);
         let hip = Vector2::new(y.pos, z.pos);
         let s = self.curve.state(t_s);
-        let swing = ik_swing(&self.geom, hip, Vector2::new(s.y_m, s.z_m), t_s)?;
+        let centroid = Vector2::new(s.y_m, s.z_m);
+        let swing = match self.ankle {
+            AnkleModel::Level => ik_swing_level(&self.geom, hip, centroid, t_s)?,
+            AnkleModel::Fixed => ik_swing(&self.geom, hip, centroid, t_s)?,
+        };
         let support = ik_support(&self.geom, hip, self.support_heel, t_s)?;
         Ok(StepPose { t_s, swing, support })
     }
 
-    fn angles(&self, t_s: f64) -> Result<[f64; 4]> {
+    fn angles(&self, t_s: f64) -> Result<Vec<f64>> {
         let p = self.pose(t_s)?;
         Ok(self.order(joint_angles(&p.swing), joint_angles(&p.support)))
     }
 
-    fn order(&self, swing: (f64, f64), support: (f64, f64)) -> [f64; 4] {
-        let (left, right) = match self.swing_side {
-            Side::Left => (swing, support),
-            Side::Right => (support, swing),
-        };
-        [left.0, left.1, right.0, right.1]
+    /// The joint vector in [`JOINTS`] order, as many joints as the ankle model publishes.
+    fn order(&self, swing: [f64; 3], support: [f64; 3]) -> Vec<f64> {
+        let n = self.ankle.joint_names().len();
+        JOINTS[..n]
+            .iter()
+            .map(|&(side, kind)| {
+                let leg = if side == self.swing_side { swing } else { support };
+                leg[kind.index()]
+            })
+            .collect()
     }
 }
 
-/// Solves both legs over the swing `curve` at `samples` evenly spaced instants.
+impl JointKind {
+    /// Index into `[hip, knee, ankle]`.
+    const fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Solves both legs over the swing `curve` at `samples` evenly spaced instants, with the
+/// ankle model of `params`.
 ///
 /// The swing starts where `curve` starts and ends where it ends; the support heel stays
-/// at `(support_heel_y_m, 0)`. Joint rates are central differences of the exact IK
+/// at `(support_heel_y_m, 0)`, its foot flat. Joint rates are central differences of the exact IK
 /// (step 1 µs·T, one-sided at the ends). An unreachable instant is an error naming it.
 pub fn solve_step(
     params: &ExoParams,
@@ -117,11 +150,12 @@ pub fn solve_step(
         support_heel: Vector2::new(support_heel_y_m, 0.0),
         curve,
         swing_side,
+        ankle: params.ankle,
     };
     let h = 1e-6 * duration;
     let mut poses = Vec::with_capacity(samples);
     let mut joints = JointTrajectory {
-        names: JOINT_NAMES,
+        names: params.ankle.joint_names(),
         t_s: Vec::with_capacity(samples),
         q_rad: Vec::with_capacity(samples),
         qd_rad_s: Vec::with_capacity(samples),
@@ -132,7 +166,7 @@ pub fn solve_step(
         let q = solver.order(joint_angles(&pose.swing), joint_angles(&pose.support));
         let (ta, tb) = ((t - h).max(0.0), (t + h).min(duration));
         let (qa, qb) = (solver.angles(ta)?, solver.angles(tb)?);
-        let qd = std::array::from_fn(|j| (qb[j] - qa[j]) / (tb - ta));
+        let qd = qa.iter().zip(&qb).map(|(a, b)| (b - a) / (tb - ta)).collect();
         poses.push(pose);
         joints.t_s.push(t);
         joints.q_rad.push(q);
@@ -140,6 +174,7 @@ pub fn solve_step(
     }
     Ok(StepKinematics {
         swing_side,
+        ankle: params.ankle,
         hip: solver.hip,
         poses,
         joints,
@@ -159,22 +194,55 @@ mod tests {
 
     #[test]
     fn thesis_a_step_is_reachable_and_consistent() {
-        let p = ExoParams::default();
-        let curve = thesis_a();
-        let k = solve_step(&p, Side::Right, 0.235, &curve, 101).unwrap();
-        let geom = LegGeometry::from(&p);
-        for (pose, q) in k.poses.iter().zip(&k.joints.q_rad) {
-            let s = curve.state(pose.t_s);
-            assert!((pose.swing.centroid() - Vector2::new(s.y_m, s.z_m)).norm() < 1e-9);
-            assert!((pose.support.heel - Vector2::new(0.235, 0.0)).norm() < 1e-12);
-            // Right leg swings: q[2], q[3]; FK of the emitted angles lands on the centroid.
-            let fwd = fk(&geom, pose.swing.hip, q[2], q[3]);
-            assert!((fwd.centroid() - pose.swing.centroid()).norm() < 1e-9);
-            let sup = fk(&geom, pose.support.hip, q[0], q[1]);
-            assert!((sup.heel - pose.support.heel).norm() < 1e-9);
+        for ankle in [AnkleModel::Fixed, AnkleModel::Level] {
+            let p = ExoParams {
+                ankle,
+                ..ExoParams::default()
+            };
+            let curve = thesis_a();
+            let k = solve_step(&p, Side::Right, 0.235, &curve, 101).unwrap();
+            assert_eq!(k.joints.names, ankle.joint_names());
+            let geom = LegGeometry::from(&p);
+            for (pose, q) in k.poses.iter().zip(&k.joints.q_rad) {
+                assert_eq!(q.len(), k.joints.names.len());
+                let s = curve.state(pose.t_s);
+                assert!((pose.swing.centroid() - Vector2::new(s.y_m, s.z_m)).norm() < 1e-9);
+                assert!((pose.support.heel - Vector2::new(0.235, 0.0)).norm() < 1e-12);
+                // Right leg swings: hip q[2], knee q[3], ankle q[5] (0 when fixed).
+                let ankle_of = |j: usize| q.get(j).copied().unwrap_or(0.0);
+                let fwd = fk(&geom, pose.swing.hip, [q[2], q[3], ankle_of(5)]);
+                assert!((fwd.centroid() - pose.swing.centroid()).norm() < 1e-9);
+                assert!((fwd.toe - pose.swing.toe).norm() < 1e-9);
+                let sup = fk(&geom, pose.support.hip, [q[0], q[1], ankle_of(4)]);
+                assert!((sup.heel - pose.support.heel).norm() < 1e-9);
+                if ankle == AnkleModel::Level {
+                    assert!((sup.toe - pose.support.toe).norm() < 1e-9, "support foot flat");
+                    assert!(
+                        (pose.swing.heel.y - pose.swing.toe.y).abs() < 1e-12,
+                        "swing sole level"
+                    );
+                }
+            }
+            assert!(k.joints.max_rate_rad_s().is_finite());
+            assert!(k.joints.q_rad.iter().flatten().all(|q| q.is_finite()));
         }
-        assert!(k.joints.max_rate_rad_s().is_finite());
-        assert!(k.joints.q_rad.iter().flatten().all(|q| q.is_finite()));
+    }
+
+    #[test]
+    fn the_level_sole_never_goes_below_the_floor_and_the_fixed_toe_does() {
+        let lowest = |ankle| {
+            let p = ExoParams {
+                ankle,
+                ..ExoParams::default()
+            };
+            let k = solve_step(&p, Side::Right, 0.235, &thesis_a(), 101).unwrap();
+            k.poses
+                .iter()
+                .map(|s| s.swing.heel.y.min(s.swing.toe.y))
+                .fold(f64::INFINITY, f64::min)
+        };
+        assert!(lowest(AnkleModel::Level) >= -1e-12);
+        assert!(lowest(AnkleModel::Fixed) < -0.05, "the thesis's toe dips 5-10 cm");
     }
 
     #[test]
@@ -182,8 +250,9 @@ mod tests {
         let p = ExoParams::default();
         let k = solve_step(&p, Side::Left, 0.235, &thesis_a(), 1001).unwrap();
         let dt = k.joints.t_s[1] - k.joints.t_s[0];
+        assert_eq!(k.joints.names.len(), 6);
         for i in 1..1000 {
-            for j in 0..4 {
+            for j in 0..6 {
                 let fd = (k.joints.q_rad[i + 1][j] - k.joints.q_rad[i - 1][j]) / (2.0 * dt);
                 let qd = k.joints.qd_rad_s[i][j];
                 assert!(
