@@ -184,13 +184,19 @@ impl<'a> Reader<'a> {
         })
     }
     /// An array length read from a field's value: negative is an error, and it may not
-    /// exceed what the remaining bytes can hold at `min_elem` bytes per element.
+    /// exceed what the remaining bytes can hold at `min_elem` bytes per element. Elements
+    /// that encode to nothing (rows of a zero-length inner dimension) are allowed up to
+    /// [`ZERO_WIDTH_ROWS`] or one per remaining byte, whichever is more.
     pub fn count(&mut self, field: &'static str, value: i64, min_elem: usize) -> Result<usize, DecodeError> {
         if value < 0 {
             return Err(DecodeError::NegativeLength { field, value });
         }
         let n = value as u64;
-        let cap = (self.remaining() / min_elem.max(1)) as u64;
+        let cap = if min_elem == 0 {
+            self.remaining().max(ZERO_WIDTH_ROWS) as u64
+        } else {
+            (self.remaining() / min_elem) as u64
+        };
         if n > cap {
             return Err(DecodeError::Truncated {
                 field,
@@ -201,6 +207,9 @@ impl<'a> Reader<'a> {
         Ok(n as usize)
     }
 }
+
+/// Most empty rows an array of zero-width elements may declare beyond the remaining bytes.
+pub const ZERO_WIDTH_ROWS: usize = 1 << 16;
 
 /// Appends big-endian values.
 pub trait Put {

@@ -426,8 +426,10 @@ fn decode_member(m: &Member) -> String {
     let id = rust_ident(&m.name);
     let field = &m.name;
     let mut expr = read_scalar(&m.ty, field);
-    // Innermost dimension first: each level collects `count` of the level inside.
-    let mut min = min_size(&m.ty);
+    // Innermost dimension first: each level collects `count` of the level inside. `min` is
+    // the smallest encoding of one element of the current level, as an expression: a
+    // level inside a variable dimension is as large as that dimension's value says.
+    let mut min = min_size(&m.ty).to_string();
     for d in m.dims.iter().rev() {
         let n = match d {
             Dim::Const(n) => format!("{n}i64"),
@@ -435,7 +437,7 @@ fn decode_member(m: &Member) -> String {
         };
         expr = match fixed_len(d) {
             Some(len) => {
-                min *= len.max(1);
+                min = format!("({min}) * {}", len.max(1));
                 format!(
                     "{{ let mut a: [_; {len}] = Default::default(); for x in a.iter_mut() {{ *x = {expr}; }} a }}"
                 )
@@ -444,7 +446,7 @@ fn decode_member(m: &Member) -> String {
                 let e = format!(
                     "{{ let n = r.count(\"{field}\", {n}, {min})?; let mut v = Vec::with_capacity(n); for _ in 0..n {{ v.push({expr}); }} v }}"
                 );
-                min = 1;
+                min = format!("usize::try_from({n}).unwrap_or(0).saturating_mul({min})");
                 e
             }
         };

@@ -245,6 +245,44 @@ mod tests {
         assert!(lowest(AnkleModel::Fixed) < -0.05, "the thesis's toe dips 5-10 cm");
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+
+        /// For random reachable footholds and swings, FK of the published angles (looked up
+        /// by name, ankles included) reproduces the planned heel, toe and centroid of the
+        /// swing leg and the flat support foot.
+        #[test]
+        fn fk_of_the_published_angles_reproduces_the_feet(
+            support in 0.0f64..0.35, goal in 0.15f64..0.7, height in 0.03f64..0.38,
+            mult in 1.4f64..3.0, level in proptest::bool::ANY, left in proptest::bool::ANY,
+        ) {
+            let ankle = if level { AnkleModel::Level } else { AnkleModel::Fixed };
+            let side = if left { Side::Left } else { Side::Right };
+            let p = ExoParams { ankle, ..ExoParams::default() };
+            let y = swing_y(-support + p.foot_length_m / 2.0, goal, 1.0, 0.3).unwrap();
+            let curve = PolySwing::thesis(y, mult, height).unwrap();
+            let Ok(k) = solve_step(&p, side, support, &curve, 41) else {
+                // Out of reach is an error, never NaN angles; nothing more to check.
+                return Ok(());
+            };
+            let geom = LegGeometry::from(&p);
+            let index = |leg: Side, joint: &str| {
+                k.joints.names.iter().position(|n| *n == format!("{}_{joint}", leg.as_str()))
+            };
+            for (pose, q) in k.poses.iter().zip(&k.joints.q_rad) {
+                for (leg, want) in [(side, &pose.swing), (side.other(), &pose.support)] {
+                    let angle = |j: &str| index(leg, j).map_or(0.0, |i| q[i]);
+                    let got = fk(&geom, want.hip, [angle("hip"), angle("knee"), angle("ankle")]);
+                    proptest::prop_assert!((got.heel - want.heel).norm() < 1e-9, "heel {:?} vs {:?}", got.heel, want.heel);
+                    proptest::prop_assert!((got.toe - want.toe).norm() < 1e-9, "toe {:?} vs {:?}", got.toe, want.toe);
+                    proptest::prop_assert!((got.centroid() - want.centroid()).norm() < 1e-9);
+                }
+                let s = curve.state(pose.t_s);
+                proptest::prop_assert!((pose.swing.centroid() - Vector2::new(s.y_m, s.z_m)).norm() < 1e-9);
+            }
+        }
+    }
+
     #[test]
     fn rates_match_the_change_of_angles() {
         let p = ExoParams::default();
