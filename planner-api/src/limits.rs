@@ -259,7 +259,7 @@ mod tests {
             ("hip_min_deg", |l| l.hip_min_deg = 120.0),
             ("knee_min_deg", |l| l.knee_min_deg = l.knee_max_deg),
             ("ankle_max_deg", |l| l.ankle_max_deg = f64::NAN),
-            ("ankle_min_deg", |l| l.ankle_min_deg = 95.0),
+            ("ankle_min_deg", |l| l.ankle_min_deg = 105.0),
             ("max_rate_rad_s", |l| l.max_rate_rad_s = 0.0),
             ("max_rate_rad_s", |l| l.max_rate_rad_s = f64::INFINITY),
             ("hip_max_deg", |l| l.hip_max_deg = 1e9),

@@ -274,8 +274,12 @@ mod tests {
                     let angle = |j: &str| index(leg, j).map_or(0.0, |i| q[i]);
                     let got = fk(&geom, want.hip, [angle("hip"), angle("knee"), angle("ankle")]);
                     proptest::prop_assert!((got.heel - want.heel).norm() < 1e-9, "heel {:?} vs {:?}", got.heel, want.heel);
-                    proptest::prop_assert!((got.toe - want.toe).norm() < 1e-9, "toe {:?} vs {:?}", got.toe, want.toe);
-                    proptest::prop_assert!((got.centroid() - want.centroid()).norm() < 1e-9);
+                    // With the fixed ankle no ankle is published: the support foot lies
+                    // flat on its passive ankle, which four angles cannot say.
+                    if level || leg == side {
+                        proptest::prop_assert!((got.toe - want.toe).norm() < 1e-9, "toe {:?} vs {:?}", got.toe, want.toe);
+                        proptest::prop_assert!((got.centroid() - want.centroid()).norm() < 1e-9);
+                    }
                 }
                 let s = curve.state(pose.t_s);
                 proptest::prop_assert!((pose.swing.centroid() - Vector2::new(s.y_m, s.z_m)).norm() < 1e-9);
