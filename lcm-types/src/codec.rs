@@ -192,11 +192,10 @@ impl<'a> Reader<'a> {
             return Err(DecodeError::NegativeLength { field, value });
         }
         let n = value as u64;
-        let cap = if min_elem == 0 {
-            self.remaining().max(ZERO_WIDTH_ROWS) as u64
-        } else {
-            (self.remaining() / min_elem) as u64
-        };
+        let cap = self
+            .remaining()
+            .checked_div(min_elem)
+            .unwrap_or_else(|| self.remaining().max(ZERO_WIDTH_ROWS)) as u64;
         if n > cap {
             return Err(DecodeError::Truncated {
                 field,
