@@ -55,8 +55,6 @@ pub enum Step {
 /// Wall time of the stages after perception (s).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PipelineTimings {
-    /// Building the swing problem.
-    pub problem_s: f64,
     /// Planning, IK and the gates, re-plans included.
     pub plan_s: f64,
     /// From the cloud in memory to the joint trajectory.
@@ -125,11 +123,6 @@ pub fn plan_step(
             verdict: track.verdict,
         },
         Some(goal) => {
-            // The problem as first posed: invalid input is an error, not an infeasible step.
-            let problem =
-                SwingProblem::from_gait(&config.exo, gait.support_heel_y_m, goal, track.profile.clone())?;
-            let t1 = Instant::now();
-            timings.problem_s = (t1 - t0).as_secs_f64();
             let request = StepRequest {
                 swing: gait.swing,
                 support_heel_y_m: gait.support_heel_y_m,
@@ -138,13 +131,24 @@ pub fn plan_step(
                 support_profile: &track_of(gait.swing.other()).profile,
             };
             let planned = plan_safe_step(&config.exo, &config.joints, planner, &request);
-            timings.plan_s = t1.elapsed().as_secs_f64();
+            timings.plan_s = t0.elapsed().as_secs_f64();
             match planned {
                 Ok(step) => Step::Planned(Box::new(step)),
-                Err(error) => Step::Infeasible {
-                    problem: Some(Box::new(problem)),
-                    error,
-                },
+                Err(error) => {
+                    // The problem as first posed, for the report; input it cannot even
+                    // pose (a goal beyond any step, a non-finite heel) is an error, not an
+                    // infeasible step.
+                    let problem = SwingProblem::from_gait(
+                        &config.exo,
+                        gait.support_heel_y_m,
+                        goal,
+                        track.profile.clone(),
+                    )?;
+                    Step::Infeasible {
+                        problem: Some(Box::new(problem)),
+                        error,
+                    }
+                }
             }
         }
     };

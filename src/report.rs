@@ -123,7 +123,6 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
             "frame": t.frame_s,
             "obstacles": t.obstacles_s,
             "tracks": t.tracks_s,
-            "problem": out.timings.problem_s,
             "plan": out.timings.plan_s,
             "total": out.timings.total_s,
         },

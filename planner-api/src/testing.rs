@@ -190,6 +190,23 @@ pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String
             return Err(format!("{what} = {got}, expected {want}"));
         }
     }
+    // The joint rates are the legs' Jacobians applied to the curve's velocities: they must
+    // be the derivatives of its positions.
+    let h = 1e-6 * duration;
+    for i in 1..100 {
+        let t = duration * f64::from(i) / 100.0;
+        let (a, b, s) = (curve.state(t - h), curve.state(t + h), curve.state(t));
+        for (what, v, fd) in [
+            ("vy", s.vy_mps, (b.y_m - a.y_m) / (2.0 * h)),
+            ("vz", s.vz_mps, (b.z_m - a.z_m) / (2.0 * h)),
+        ] {
+            if (v - fd).is_nan() || (v - fd).abs() > 1e-4 * fd.abs().max(1.0) {
+                return Err(format!(
+                    "{what} = {v} at t = {t} s, but the positions change at {fd}"
+                ));
+            }
+        }
+    }
     let samples = plan.trajectory.samples();
     if samples.len() < 2 {
         return Err("fewer than 2 samples".into());

@@ -68,20 +68,24 @@ pub struct Desired {
 }
 
 impl Desired {
-    fn hold(q: &[f64]) -> Self {
-        Self {
-            q: q.to_vec(),
-            qd: vec![0.0; q.len()],
-            qdd: vec![0.0; q.len()],
-        }
+    /// Holds still at `q`, reusing the buffers.
+    fn hold(&mut self, q: &[f64]) {
+        self.q.clear();
+        self.q.extend_from_slice(q);
+        self.qd.clear();
+        self.qd.resize(q.len(), 0.0);
+        self.qdd.clear();
+        self.qdd.resize(q.len(), 0.0);
     }
 }
 
 impl Active {
-    fn at(&self, now_utime: i64, rest: &[f64]) -> Desired {
+    /// The reference at `now_utime` into `d`; joints the trajectory does not name hold at
+    /// `rest`, or at `current` before the first tick has set it.
+    fn at(&self, now_utime: i64, current: &[f64], d: &mut Desired) {
         let t = (now_utime - self.start_utime) as f64 * 1e-6;
         let last = self.t_s.len() - 1;
-        let mut d = Desired::hold(self.rest.as_deref().unwrap_or(rest));
+        d.hold(self.rest.as_deref().unwrap_or(current));
         let (i, s, h) = if t <= 0.0 {
             (0, 0.0, 1.0)
         } else if t >= self.t_s[last] {
@@ -121,7 +125,6 @@ impl Active {
                 + (6.0 * s - 2.0) * m1)
                 / (h * h);
         }
-        d
     }
 
     fn end_utime(&self) -> i64 {
@@ -164,6 +167,9 @@ pub struct Controller {
     integral: Vec<f64>,
     error: Vec<f64>,
     tau: Vec<f64>,
+    /// Per-tick buffers: the trajectory's reference and the rate-limited one.
+    desired: Desired,
+    limited: Desired,
     flags: i32,
     /// Valid trajectories received (new or repeated).
     pub received: i64,
@@ -207,6 +213,8 @@ impl Controller {
             integral: vec![0.0; n],
             error: vec![0.0; n],
             tau: vec![0.0; n],
+            desired: Desired::default(),
+            limited: Desired::default(),
             flags: 0,
             received: 0,
             rejected: 0,
@@ -285,35 +293,36 @@ impl Controller {
     /// (one per plant joint), one per plant joint.
     pub fn tick(&mut self, now_utime: i64, state: &[JointState], dt_s: f64) -> &[f64] {
         let n = self.names.len();
-        let measured: Vec<f64> = state.iter().map(|s| s.q_rad).collect();
         let timed_out = self
             .last_rx_utime
             .is_none_or(|t| (now_utime - t) as f64 * 1e-6 > self.cfg.watchdog_s);
+        let measured = || state.iter().map(|s| s.q_rad).collect::<Vec<f64>>();
         if timed_out {
             self.flags |= JointStatusT::FAULT_WATCHDOG;
             if self.hold.is_none() {
-                self.hold = Some(measured.clone());
+                self.hold = Some(measured());
                 // The reference restarts from where the legs are: no jump back.
-                self.reference = Some(measured.clone());
+                self.reference = Some(measured());
                 self.integral.iter_mut().for_each(|i| *i = 0.0);
             }
         }
-        let current = self.reference.clone().unwrap_or_else(|| measured.clone());
+        let reference = self.reference.get_or_insert_with(measured);
         if let Some(a) = &mut self.active
             && a.rest.is_none()
         {
-            a.rest = Some(current.clone());
+            a.rest = Some(reference.clone());
         }
-        let desired = match (&self.hold, &self.active) {
-            (Some(h), _) => Desired::hold(h),
-            (None, Some(a)) => a.at(now_utime, &current),
-            (None, None) => Desired::hold(&measured),
-        };
+        let desired = &mut self.desired;
+        match (&self.hold, &self.active) {
+            (Some(h), _) => desired.hold(h),
+            (None, Some(a)) => a.at(now_utime, reference, desired),
+            (None, None) => desired.hold(reference),
+        }
         // Rate-limited reference.
-        let reference = self.reference.get_or_insert_with(|| measured.clone());
         let max_rate = self.limits.max_rate_rad_s;
         let step = max_rate * dt_s;
-        let mut r = desired.clone();
+        let r = &mut self.limited;
+        r.clone_from(desired);
         for (j, rj) in reference.iter_mut().enumerate() {
             let gap = desired.q[j] - *rj;
             if gap.abs() > step {
@@ -345,8 +354,10 @@ impl Controller {
             self.tau[j] = (unsat + self.cfg.ki * self.integral[j]).clamp(-limit, limit);
         }
         // Measured beyond a limit (by more than 0.05 rad of overshoot): flagged.
-        let outside =
-            (0..n).any(|j| measured[j] < self.q_min[j] - 0.05 || measured[j] > self.q_max[j] + 0.05);
+        let outside = (0..n).any(|j| {
+            let q = state[j].q_rad;
+            q < self.q_min[j] - 0.05 || q > self.q_max[j] + 0.05
+        });
         if outside {
             self.flags |= JointStatusT::FAULT_LIMIT;
         }

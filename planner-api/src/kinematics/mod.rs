@@ -102,6 +102,17 @@ pub enum JointKind {
     Ankle,
 }
 
+impl JointKind {
+    /// Index into a leg's `[hip, knee, ankle]`, as [`joint_angles`] returns them.
+    pub const fn index(self) -> usize {
+        match self {
+            JointKind::Hip => 0,
+            JointKind::Knee => 1,
+            JointKind::Ankle => 2,
+        }
+    }
+}
+
 /// Every joint exoplan can drive, in the order of every joint vector it emits: hips and
 /// knees first (the thesis's four), then the ankles. A joint trajectory carries the first
 /// four with the `fixed` ankle and all six with `level`.

@@ -4,8 +4,8 @@ use nalgebra::Vector2;
 use serde::Serialize;
 
 use super::{
-    AnkleModel, HipTrajectory, JOINTS, JointKind, LegGeometry, LegPose, Side, ik_support, ik_swing,
-    ik_swing_level, joint_angles,
+    AnkleModel, HipTrajectory, JOINTS, LegGeometry, LegPose, Side, ik_support, ik_swing, ik_swing_level,
+    joint_angles,
 };
 use crate::{ExoParams, PlanError, Result, SwingCurve};
 
@@ -97,6 +97,68 @@ impl Solver<'_> {
         Ok(self.order(joint_angles(&p.swing), joint_angles(&p.support)))
     }
 
+    /// Joint rates `[hip, knee, ankle]` of both legs at `pose` from the chain's Jacobian:
+    /// the hip and the swing centroid move at their trajectories' velocities, the support
+    /// heel stands still. `None` near a straight knee, where the Jacobian is singular.
+    fn rates(&self, pose: &StepPose) -> Option<([f64; 3], [f64; 3])> {
+        let t = pose.t_s;
+        let (hy, hz) = self.hip.eval(t);
+        let hip_v = Vector2::new(hy.vel, hz.vel);
+        let s = self.curve.state(t);
+        let centroid_v = Vector2::new(s.vy_mps, s.vz_mps);
+        let g = &self.geom;
+        // The swing chain ends at the heel (level) or, on the virtual shank, the centroid.
+        let (swing_end, swing_l2) = match self.ankle {
+            AnkleModel::Level => (pose.swing.heel, g.shank_m),
+            AnkleModel::Fixed => (pose.swing.centroid(), g.virtual_shank_m()),
+        };
+        let swing = chain_rates(&pose.swing, swing_end, g.thigh_m, swing_l2, centroid_v - hip_v)?;
+        let support = chain_rates(&pose.support, pose.support.heel, g.thigh_m, g.shank_m, -hip_v)?;
+        let ankle_rate = |shank_rate: f64| match self.ankle {
+            // The sole keeps its pitch (0): the ankle turns against the shank.
+            AnkleModel::Level => -shank_rate,
+            AnkleModel::Fixed => 0.0,
+        };
+        Some((
+            [swing.0, swing.0 - swing.1, ankle_rate(swing.1)],
+            // The support foot lies flat whatever the ankle model.
+            [support.0, support.0 - support.1, -support.1],
+        ))
+    }
+}
+
+/// Rates `(thigh, lower link)` of the angles from the downward vertical of a two-link
+/// chain hip–knee–`end` (links `l1`, `l2`) whose end moves at `relative_v` with respect to
+/// the hip: `l1·(cos θ, sin θ)·θ' + l2·(cos β, sin β)·β' = v`. `None` when singular.
+fn chain_rates(
+    pose: &LegPose,
+    end: Vector2<f64>,
+    l1: f64,
+    l2: f64,
+    relative_v: Vector2<f64>,
+) -> Option<(f64, f64)> {
+    let thigh = (pose.knee - pose.hip) / l1;
+    let lower = (end - pose.knee) / l2;
+    // (cos θ, sin θ) = (−thigh.z, thigh.y) for a link (sin θ, −cos θ).
+    let a = Vector2::new(-thigh.y, thigh.x) * l1;
+    let b = Vector2::new(-lower.y, lower.x) * l2;
+    let det = a.x * b.y - a.y * b.x;
+    if det.abs() < 1e-6 * l1 * l2 {
+        return None;
+    }
+    let v = relative_v;
+    Some(((v.x * b.y - v.y * b.x) / det, (a.x * v.y - a.y * v.x) / det))
+}
+
+impl Solver<'_> {
+    /// Rates by central differences of the exact IK (step `h_s`, one-sided at the ends):
+    /// the fallback where the Jacobian is singular.
+    fn rates_by_difference(&self, t: f64, duration: f64, h_s: f64) -> Result<Vec<f64>> {
+        let (ta, tb) = ((t - h_s).max(0.0), (t + h_s).min(duration));
+        let (qa, qb) = (self.angles(ta)?, self.angles(tb)?);
+        Ok(qa.iter().zip(&qb).map(|(a, b)| (b - a) / (tb - ta)).collect())
+    }
+
     /// The joint vector in [`JOINTS`] order, as many joints as the ankle model publishes.
     fn order(&self, swing: [f64; 3], support: [f64; 3]) -> Vec<f64> {
         let n = self.ankle.joint_names().len();
@@ -110,19 +172,13 @@ impl Solver<'_> {
     }
 }
 
-impl JointKind {
-    /// Index into `[hip, knee, ankle]`.
-    const fn index(self) -> usize {
-        self as usize
-    }
-}
-
 /// Solves both legs over the swing `curve` at `samples` evenly spaced instants, with the
 /// ankle model of `params`.
 ///
 /// The swing starts where `curve` starts and ends where it ends; the support heel stays
-/// at `(support_heel_y_m, 0)`, its foot flat. Joint rates are central differences of the exact IK
-/// (step 1 µs·T, one-sided at the ends). An unreachable instant is an error naming it.
+/// at `(support_heel_y_m, 0)`, its foot flat. Joint rates are exact: the legs' Jacobians
+/// applied to the hip's and the curve's velocities (central differences of the exact IK,
+/// step 1 µs·T, only where a knee is straight). An unreachable instant is an error naming it.
 pub fn solve_step(
     params: &ExoParams,
     swing_side: Side,
@@ -164,9 +220,10 @@ pub fn solve_step(
         let t = duration * i as f64 / (samples - 1) as f64;
         let pose = solver.pose(t)?;
         let q = solver.order(joint_angles(&pose.swing), joint_angles(&pose.support));
-        let (ta, tb) = ((t - h).max(0.0), (t + h).min(duration));
-        let (qa, qb) = (solver.angles(ta)?, solver.angles(tb)?);
-        let qd = qa.iter().zip(&qb).map(|(a, b)| (b - a) / (tb - ta)).collect();
+        let qd = match solver.rates(&pose) {
+            Some((swing, support)) => solver.order(swing, support),
+            None => solver.rates_by_difference(t, duration, h)?,
+        };
         poses.push(pose);
         joints.t_s.push(t);
         joints.q_rad.push(q);
@@ -300,6 +357,43 @@ mod tests {
                 assert!(
                     (fd - qd).abs() < 0.05 * qd.abs().max(1.0),
                     "joint {j} at {i}: {fd} vs {qd}"
+                );
+            }
+        }
+    }
+
+    /// The Jacobian rates equal central differences of the exact IK (1 µs) at every
+    /// sample, for both ankle models and both legs.
+    #[test]
+    fn jacobian_rates_equal_differences_of_the_exact_ik() {
+        for ankle in [AnkleModel::Level, AnkleModel::Fixed] {
+            for side in Side::BOTH {
+                let p = ExoParams {
+                    ankle,
+                    ..ExoParams::default()
+                };
+                let curve = thesis_a();
+                let k = solve_step(&p, side, 0.235, &curve, 201).unwrap();
+                let solver = Solver {
+                    geom: LegGeometry::from(&p),
+                    hip: k.hip.clone(),
+                    support_heel: Vector2::new(0.235, 0.0),
+                    curve: &curve,
+                    swing_side: side,
+                    ankle,
+                };
+                let mut worst: f64 = 0.0;
+                for (t, qd) in k.joints.t_s.iter().zip(&k.joints.qd_rad_s) {
+                    let fd = solver.rates_by_difference(*t, 1.0, 1e-6).unwrap();
+                    for (a, b) in qd.iter().zip(&fd) {
+                        worst = worst.max((a - b).abs());
+                    }
+                }
+                // The one-sided differences at lift-off and touch-down are good to
+                // h·|q̈| ≈ 1e-6 s · 50 rad/s²: the bound is theirs, not the Jacobian's.
+                assert!(
+                    worst < 1e-4,
+                    "{ankle:?} {side:?}: worst rate difference {worst} rad/s"
                 );
             }
         }
