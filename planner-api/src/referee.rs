@@ -188,7 +188,7 @@ pub fn leg_clearance<'a>(
             (LegPart::Shank, pose.knee, pose.heel),
             (LegPart::Thigh, pose.hip, pose.knee),
         ] {
-            let d = segment_distance(a, b, &columns);
+            let d = segment_distance(a, b, &columns, out.min_distance_m.unwrap_or(f64::INFINITY));
             if out.min_distance_m.is_none_or(|m| d < m) {
                 out = LegClearance {
                     min_distance_m: Some(d),
@@ -213,9 +213,23 @@ pub fn floor_clearance<'a>(poses: impl IntoIterator<Item = (f64, &'a LegPose)>) 
 /// Bottom of the obstacle columns: they stand on (and below) the floor.
 const COLUMN_BOTTOM_M: f64 = -10.0;
 
-/// Signed distance of segment `a`–`b` to a union of columns `(y_lo, y_hi, top)`.
-fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, columns: &[(f64, f64, f64)]) -> f64 {
-    if columns.iter().any(|c| segment_hits_box(a, b, c)) {
+/// Signed distance of segment `a`–`b` to a union of columns `(y_lo, y_hi, top)`, exact
+/// when it is below `cutoff` (m); otherwise some value at least `cutoff`. Columns farther
+/// than the cutoff (by their bounding boxes) are skipped, so a leg far from most of a
+/// profile costs a few comparisons per column.
+fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, columns: &[(f64, f64, f64)], cutoff: f64) -> f64 {
+    let (y0, y1) = (a.x.min(b.x), a.x.max(b.x));
+    let z0 = a.y.min(b.y);
+    // A lower bound of the distance to a column; 0 where the bounding boxes touch.
+    let bound = |&(lo, hi, top): &(f64, f64, f64)| {
+        let dy = (lo - y1).max(y0 - hi).max(0.0);
+        let dz = (z0 - top).max(0.0);
+        dy.hypot(dz)
+    };
+    // Only a column the segment's box touches can be hit; keep those and the near ones.
+    let limit = cutoff.max(0.0);
+    let near = || columns.iter().filter(move |c| bound(c) <= limit);
+    if near().any(|c| segment_hits_box(a, b, c)) {
         // Penetration depth: the deepest of points sampled every millimetre.
         let n = ((b - a).norm() / 1e-3).ceil().max(1.0) as usize;
         let depth = (0..=n)
@@ -223,8 +237,7 @@ fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, columns: &[(f64, f64, f64)
             .fold(0.0, f64::max);
         return -depth.max(TOLERANCE_M);
     }
-    columns
-        .iter()
+    near()
         .map(|&(lo, hi, top)| {
             let corners = [Vector2::new(lo, top), Vector2::new(hi, top)];
             let ends = [a, b].map(|p| point_box_distance(p, lo, hi, top));
@@ -402,6 +415,38 @@ mod tests {
             knee: Vector2::new(knee.0, knee.1),
             heel: Vector2::new(heel.0, heel.1),
             toe: Vector2::new(toe.0, toe.1),
+        }
+    }
+
+    proptest::proptest! {
+        /// The pruned leg referee finds what checking every column of every segment finds.
+        #[test]
+        fn pruning_columns_changes_no_verdict(
+            boxes in proptest::collection::vec((0.0f64..0.8, 0.01f64..0.3, 0.01f64..0.3), 1..4),
+            legs in proptest::collection::vec(
+                ((-0.3f64..1.0, 0.0f64..0.9), (-0.3f64..1.0, -0.05f64..0.6), (-0.3f64..1.0, -0.05f64..0.5)),
+                1..30,
+            ),
+        ) {
+            let boxes: Vec<(f64, f64, f64)> = boxes.iter().map(|&(y, l, h)| (y, y + l, h)).collect();
+            let profile = HeightProfile::from_boxes(&boxes, 0.01).unwrap();
+            let columns = profile.runs();
+            let poses: Vec<LegPose> = legs
+                .iter()
+                .map(|&(knee, heel, toe)| LegPose {
+                    hip: Vector2::new(knee.0, knee.1 + 0.45),
+                    knee: Vector2::new(knee.0, knee.1),
+                    heel: Vector2::new(heel.0, heel.1),
+                    toe: Vector2::new(toe.0, toe.1),
+                })
+                .collect();
+            let got = leg_clearance(poses.iter().map(|p| (0.0, p)), &profile).min_distance_m.unwrap();
+            let brute = poses
+                .iter()
+                .flat_map(|p| [(p.heel, p.toe), (p.knee, p.heel), (p.hip, p.knee)])
+                .map(|(a, b)| segment_distance(a, b, &columns, f64::INFINITY))
+                .fold(f64::INFINITY, f64::min);
+            proptest::prop_assert_eq!(got, brute);
         }
     }
 
