@@ -170,6 +170,103 @@ fn leg_failure(leg: &str, c: &LegClearance, margin_m: f64) -> Option<PlanError> 
     })
 }
 
+/// What the gates said of one candidate step.
+enum Verdict {
+    /// It passed.
+    Safe(Box<SafeStep>),
+    /// A leg, the floor or a joint's range refused it: a larger margin may help.
+    Refused(PlanError),
+    /// A joint is too fast: a longer swing helps.
+    TooFast {
+        /// The violation, in words.
+        why: String,
+        /// The fastest rate (rad/s).
+        rate_rad_s: f64,
+    },
+}
+
+/// Plans one candidate: `params` with the swing duration and margin of this attempt.
+fn plan_candidate(
+    p: &ExoParams,
+    planner: &dyn SwingPlanner,
+    request: &StepRequest<'_>,
+) -> Result<(SwingProblem, SwingPlan, StepKinematics)> {
+    let problem = SwingProblem::from_gait(
+        p,
+        request.support_heel_y_m,
+        request.goal_y_m,
+        request.swing_profile.clone(),
+    )?;
+    let plan = planner.plan(&problem)?;
+    let samples = joint_samples(p.step_duration_s);
+    let kinematics = solve_step(
+        p,
+        request.swing,
+        request.support_heel_y_m,
+        plan.trajectory.curve(),
+        samples,
+    )?;
+    Ok((problem, plan, kinematics))
+}
+
+/// Judges a candidate by every gate, in the module's order.
+fn judge_candidate(
+    p: &ExoParams,
+    limits: &JointLimits,
+    request: &StepRequest<'_>,
+    (problem, plan, kinematics): (SwingProblem, SwingPlan, StepKinematics),
+) -> Verdict {
+    let swing_poses = || kinematics.poses.iter().map(|s| (s.t_s, &s.swing));
+    let swing_leg = leg_clearance(swing_poses(), request.swing_profile);
+    let support_leg = leg_clearance(
+        kinematics.poses.iter().map(|s| (s.t_s, &s.support)),
+        request.support_profile,
+    );
+    let (floor_m, floor_t_s) = floor_clearance(swing_poses()).unwrap_or((0.0, 0.0));
+    let legs = leg_failure("swing", &swing_leg, p.leg_margin_m)
+        .or_else(|| leg_failure("support", &support_leg, p.leg_margin_m))
+        .or_else(|| {
+            (p.ankle == AnkleModel::Level && floor_m < -TOLERANCE_M).then(|| {
+                refused(
+                    Gate::Floor,
+                    format!(
+                        "the swing sole goes {:.1} mm below the floor at t = {floor_t_s:.3} s",
+                        -floor_m * 1e3
+                    ),
+                )
+            })
+        });
+    if let Some(e) = legs {
+        return Verdict::Refused(e);
+    }
+    match limits.check_trajectory(&kinematics.joints) {
+        Ok(()) => {
+            let report = SafetyReport {
+                swing_leg,
+                support_leg,
+                floor_clearance_m: floor_m,
+                floor_t_s,
+                duration_s: p.step_duration_s,
+                max_joint_rate_rad_s: kinematics.joints.max_rate_rad_s(),
+                // The caller knows these.
+                extra_margin_m: 0.0,
+                attempts: 0,
+            };
+            Verdict::Safe(Box::new(SafeStep {
+                problem,
+                plan,
+                kinematics,
+                report,
+            }))
+        }
+        Err(v @ LimitViolation::Rate { rate_rad_s, .. }) => Verdict::TooFast {
+            why: v.to_string(),
+            rate_rad_s,
+        },
+        Err(v) => Verdict::Refused(refused(Gate::JointPosition, v.to_string())),
+    }
+}
+
 /// Plans `request` with `planner` and returns it only if it passes every gate, after time
 /// scaling and margin re-planning as the module describes; otherwise the planner's error
 /// (when even the first plan fails) or the gate's, naming what failed.
@@ -186,116 +283,62 @@ pub fn plan_safe_step(
         expected: e.reason,
     })?;
     let margins = (params.max_replan_margin_m / REPLAN_MARGIN_STEP_M + 1e-9).floor() as usize;
+    let max_s = params.max_step_duration_s;
     let mut attempts = 0;
+    // Why the last candidate at a smaller margin was refused.
     let mut refusal: Option<PlanError> = None;
     for k in 0..=margins {
         let extra = k as f64 * REPLAN_MARGIN_STEP_M;
-        let mut duration = params.step_duration_s;
-        let mut too_fast: Option<String> = None;
-        for _ in 0..=MAX_TIME_SCALINGS {
-            let p = ExoParams {
-                step_duration_s: duration,
-                enlarge_margin_m: params.enlarge_margin_m + extra,
-                ..params.clone()
-            };
+        let mut p = ExoParams {
+            enlarge_margin_m: params.enlarge_margin_m + extra,
+            ..params.clone()
+        };
+        for scaling in 0..=MAX_TIME_SCALINGS {
             attempts += 1;
-            let planned = SwingProblem::from_gait(
-                &p,
-                request.support_heel_y_m,
-                request.goal_y_m,
-                request.swing_profile.clone(),
-            )
-            .and_then(|problem| planner.plan(&problem).map(|plan| (problem, plan)))
-            .and_then(|(problem, plan)| {
-                solve_step(
-                    &p,
-                    request.swing,
-                    request.support_heel_y_m,
-                    plan.trajectory.curve(),
-                    joint_samples(duration),
-                )
-                .map(|k| (problem, plan, k))
-            });
-            let (problem, plan, kinematics) = match planned {
-                Ok(x) => x,
+            let candidate = match plan_candidate(&p, planner, request) {
+                Ok(c) => c,
                 // A re-plan that finds nothing keeps the reason the first plan was refused.
                 Err(e) => return Err(refusal.unwrap_or(e)),
             };
-            let swing_poses = || kinematics.poses.iter().map(|s| (s.t_s, &s.swing));
-            let swing_leg = leg_clearance(swing_poses(), request.swing_profile);
-            let support_leg = leg_clearance(
-                kinematics.poses.iter().map(|s| (s.t_s, &s.support)),
-                request.support_profile,
-            );
-            let (floor_m, floor_t_s) = floor_clearance(swing_poses()).unwrap_or((0.0, 0.0));
-            let legs = leg_failure("swing", &swing_leg, params.leg_margin_m)
-                .or_else(|| leg_failure("support", &support_leg, params.leg_margin_m))
-                .or_else(|| {
-                    (params.ankle == AnkleModel::Level && floor_m < -TOLERANCE_M).then(|| {
-                        refused(
-                            Gate::Floor,
-                            format!(
-                                "the swing sole goes {:.1} mm below the floor at t = {floor_t_s:.3} s",
-                                -floor_m * 1e3
-                            ),
-                        )
-                    })
-                });
-            if let Some(e) = legs {
-                refusal = Some(e);
-                too_fast = None;
-                break;
-            }
-            match limits.check_trajectory(&kinematics.joints) {
-                Ok(()) => {
-                    let report = SafetyReport {
-                        swing_leg,
-                        support_leg,
-                        floor_clearance_m: floor_m,
-                        floor_t_s,
-                        duration_s: duration,
-                        max_joint_rate_rad_s: kinematics.joints.max_rate_rad_s(),
-                        extra_margin_m: extra,
-                        attempts,
-                    };
-                    return Ok(SafeStep {
-                        problem,
-                        plan,
-                        kinematics,
-                        report,
-                    });
+            match judge_candidate(&p, limits, request, candidate) {
+                Verdict::Safe(mut step) => {
+                    step.report.extra_margin_m = extra;
+                    step.report.attempts = attempts;
+                    return Ok(*step);
                 }
-                Err(v @ (LimitViolation::Position { .. } | LimitViolation::UnknownJoint { .. })) => {
-                    refusal = Some(refused(Gate::JointPosition, v.to_string()));
-                    too_fast = None;
+                Verdict::Refused(e) => {
+                    refusal = Some(e);
                     break;
                 }
-                Err(v @ LimitViolation::Rate { rate_rad_s, .. }) => {
-                    let max = params.max_step_duration_s;
-                    if duration >= max {
-                        return Err(refused(
-                            Gate::JointRate,
-                            format!("{v}, even with the swing stretched to max_step_duration_s = {max} s"),
-                        ));
-                    }
+                // Stretched as far as allowed and still too fast: a larger margin only
+                // lifts the foot higher, which is faster still.
+                Verdict::TooFast { why, .. } if p.step_duration_s >= max_s => {
+                    return Err(refused(
+                        Gate::JointRate,
+                        format!("{why}, even with the swing stretched to max_step_duration_s = {max_s} s"),
+                    ));
+                }
+                Verdict::TooFast { why, .. } if scaling == MAX_TIME_SCALINGS => {
+                    return Err(refused(
+                        Gate::JointRate,
+                        format!(
+                            "{why} after {MAX_TIME_SCALINGS} time scalings to {} s",
+                            p.step_duration_s
+                        ),
+                    ));
+                }
+                Verdict::TooFast { rate_rad_s, .. } => {
                     // Rates scale as 1/duration when the whole swing scales in time.
-                    let needed = duration * rate_rad_s.abs() / limits.max_rate_rad_s * (1.0 + RATE_HEADROOM);
+                    let d = p.step_duration_s;
+                    let needed = d * rate_rad_s.abs() / limits.max_rate_rad_s * (1.0 + RATE_HEADROOM);
                     let needed = (needed * 1e3).ceil() * 1e-3;
-                    duration = needed.max(duration + 1e-3).min(max);
-                    too_fast = Some(v.to_string());
+                    p.step_duration_s = needed.max(d + 1e-3).min(max_s);
                 }
             }
         }
-        // Stretched as often as allowed and still too fast: a larger margin only lifts
-        // the foot higher, which is faster still.
-        if let Some(v) = too_fast {
-            return Err(refused(
-                Gate::JointRate,
-                format!("{v} after {MAX_TIME_SCALINGS} time scalings to {duration} s"),
-            ));
-        }
     }
-    Err(refusal.unwrap_or_else(|| refused(Gate::JointRate, format!("no step fits after {attempts} plans"))))
+    // Every margin was tried and refused (a refusal is recorded before each break).
+    Err(refusal.unwrap_or_else(|| refused(Gate::Legs, format!("no step fits after {attempts} plans"))))
 }
 
 #[cfg(test)]
