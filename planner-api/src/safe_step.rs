@@ -332,7 +332,7 @@ pub fn plan_safe_step(
                     let d = p.step_duration_s;
                     let needed = d * rate_rad_s.abs() / limits.max_rate_rad_s * (1.0 + RATE_HEADROOM);
                     let needed = (needed * 1e3).ceil() * 1e-3;
-                    p.step_duration_s = needed.max(d + 1e-3).min(max_s);
+                    p.step_duration_s = needed.min(max_s);
                 }
             }
         }
@@ -352,9 +352,20 @@ mod tests {
 
     /// The thesis's curve `above_m` over algorithm 10's initial height (so a larger
     /// enlargement margin lifts it), at the first mult of a grid that the referee accepts.
-    #[derive(Debug)]
+    #[derive(Debug, Default)]
     struct Lift {
         above_m: f64,
+        /// Plans asked of it.
+        calls: std::sync::atomic::AtomicUsize,
+    }
+
+    impl Lift {
+        fn new(above_m: f64) -> Self {
+            Self {
+                above_m,
+                ..Self::default()
+            }
+        }
     }
 
     impl SwingPlanner for Lift {
@@ -363,6 +374,7 @@ mod tests {
         }
 
         fn plan(&self, problem: &SwingProblem) -> Result<SwingPlan> {
+            self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let height = problem.initial_height_m() + self.above_m;
             let mut last = None;
             for i in 0..40 {
@@ -408,7 +420,7 @@ mod tests {
             swing_profile: &swing,
             support_profile: support,
         };
-        plan_safe_step(params, limits, &Lift { above_m: 0.09 }, &request)
+        plan_safe_step(params, limits, &Lift::new(0.09), &request)
     }
 
     fn none() -> HeightProfile {
@@ -550,10 +562,23 @@ mod tests {
         let support = profile(&[(0.30, 0.40, 0.05)]);
         let e = thesis_a(&ExoParams::default(), &JointLimits::default(), &support).unwrap_err();
         assert!(e.to_string().contains("support sole"), "{e}");
+        assert!(e.to_string().contains("mm into the obstacle"), "{e}");
         // The same box well ahead of the support toe is fine.
         let ahead = profile(&[(0.70, 0.80, 0.05)]);
         let step = thesis_a(&ExoParams::default(), &JointLimits::default(), &ahead).unwrap();
-        assert!(step.report().support_leg.min_distance_m.unwrap() > 0.2);
+        let r = step.report();
+        assert!(r.support_leg.min_distance_m.unwrap() > 0.2);
+        // The step's leg clearance is the nearer of the two legs'.
+        let both = [
+            r.swing_leg.min_distance_m.unwrap(),
+            r.support_leg.min_distance_m.unwrap(),
+        ];
+        assert_eq!(r.leg_clearance_m(), Some(both[0].min(both[1])));
+        let only_swing = thesis_a(&ExoParams::default(), &JointLimits::default(), &none()).unwrap();
+        assert_eq!(
+            only_swing.report().leg_clearance_m(),
+            only_swing.report().swing_leg.min_distance_m
+        );
     }
 
     #[test]
@@ -567,5 +592,70 @@ mod tests {
         assert_eq!(step.kinematics().joints.names.len(), 4);
         let level = thesis_a(&ExoParams::default(), &JointLimits::default(), &none()).unwrap();
         assert_eq!(level.kinematics().joints.names.len(), 6);
+    }
+
+    /// A swing sole below the floor is refused with the level ankle, whatever let it
+    /// through (here a plan built around the referee), and only reported with `fixed`.
+    #[test]
+    fn the_floor_gate_refuses_a_level_sole_below_the_floor() {
+        let problem = SwingProblem::from_gait(&ExoParams::default(), 0.2, 0.5, none()).unwrap();
+        // The thesis's curve with a negative peak: 3 cm into the floor.
+        let curve = PolySwing::thesis(problem.y_trajectory().unwrap(), 2.0, -0.03).unwrap();
+        let plan = SwingPlan {
+            backend: "test".into(),
+            status: PlanStatus::Feasible,
+            clearance: crate::referee::judge(&curve, &problem),
+            trajectory: crate::SwingTrajectory::sample(Arc::new(curve), 101),
+            params: BTreeMap::new(),
+            stats: PlanStats::default(),
+        };
+        let empty = none();
+        let request = StepRequest {
+            swing: Side::Left,
+            support_heel_y_m: 0.2,
+            goal_y_m: 0.5,
+            swing_profile: &empty,
+            support_profile: &empty,
+        };
+        for (ankle, refused_by_floor) in [(AnkleModel::Level, true), (AnkleModel::Fixed, false)] {
+            let p = ExoParams {
+                ankle,
+                ..ExoParams::default()
+            };
+            let kinematics = solve_step(&p, Side::Left, 0.2, plan.trajectory.curve(), 101).unwrap();
+            let verdict = judge_candidate(
+                &p,
+                &JointLimits::default(),
+                &request,
+                (problem.clone(), plan.clone(), kinematics),
+            );
+            match verdict {
+                Verdict::Refused(PlanError::Unsafe {
+                    gate: Gate::Floor,
+                    reason,
+                }) => {
+                    assert!(refused_by_floor, "{ankle:?}: {reason}");
+                    assert!(reason.contains("30.0 mm below the floor"), "{reason}");
+                }
+                Verdict::Refused(e) => panic!("{ankle:?}: {e}"),
+                Verdict::Safe(s) => {
+                    assert!(!refused_by_floor, "{ankle:?} passed the floor gate");
+                    assert!(s.report().floor_clearance_m < -0.03);
+                }
+                Verdict::TooFast { why, .. } => panic!("{ankle:?}: {why}"),
+            }
+        }
+    }
+
+    #[test]
+    fn gates_have_their_report_names() {
+        for (gate, name) in [
+            (Gate::Legs, "legs"),
+            (Gate::Floor, "floor"),
+            (Gate::JointPosition, "joint-position"),
+            (Gate::JointRate, "joint-rate"),
+        ] {
+            assert_eq!(gate.as_str(), name);
+        }
     }
 }
