@@ -226,8 +226,9 @@ fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, columns: &[(f64, f64, f64)
         let dz = (z0 - top).max(0.0);
         dy.hypot(dz)
     };
-    // Only a column the segment's box touches can be hit; keep those and the near ones.
-    let limit = cutoff.max(0.0);
+    // Only a column the segment's box touches can be hit; keep those and the near ones
+    // (the bound may round above the distance it bounds: keep a tolerance's worth more).
+    let limit = cutoff.max(0.0) + TOLERANCE_M;
     let near = || columns.iter().filter(move |c| bound(c) <= limit);
     if near().any(|c| segment_hits_box(a, b, c)) {
         // Penetration depth: the deepest of points sampled every millimetre.
