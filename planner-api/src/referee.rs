@@ -420,6 +420,8 @@ mod tests {
     }
 
     proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(2000))]
+
         /// The pruned leg referee finds what checking every column of every segment finds.
         #[test]
         fn pruning_columns_changes_no_verdict(

@@ -28,19 +28,6 @@ impl JointTrajectory {
     pub fn max_rate_rad_s(&self) -> f64 {
         self.qd_rad_s.iter().flatten().fold(0.0, |m, v| m.max(v.abs()))
     }
-
-    /// The fastest joint: `(name, sample, rate)` with the largest `|rate|`.
-    pub fn fastest(&self) -> Option<(&'static str, usize, f64)> {
-        let mut best: Option<(&'static str, usize, f64)> = None;
-        for (i, qd) in self.qd_rad_s.iter().enumerate() {
-            for (name, &v) in self.names.iter().zip(qd) {
-                if best.is_none_or(|b| v.abs() > b.2.abs()) {
-                    best = Some((name, i, v));
-                }
-            }
-        }
-        best
-    }
 }
 
 /// Both legs at one instant.
@@ -382,21 +369,55 @@ mod tests {
                     swing_side: side,
                     ankle,
                 };
-                let mut worst: f64 = 0.0;
-                for (t, qd) in k.joints.t_s.iter().zip(&k.joints.qd_rad_s) {
+                for ((t, qd), pose) in k.joints.t_s.iter().zip(&k.joints.qd_rad_s).zip(&k.poses) {
+                    // The published rates are the Jacobian's: no knee is straight here.
+                    let (swing, support) = solver.rates(pose).expect("a bent knee");
+                    assert_eq!(*qd, solver.order(swing, support));
                     let fd = solver.rates_by_difference(*t, 1.0, 1e-6).unwrap();
+                    assert_eq!(fd.len(), qd.len());
                     for (a, b) in qd.iter().zip(&fd) {
-                        worst = worst.max((a - b).abs());
+                        // The one-sided differences at lift-off and touch-down are good to
+                        // h·|q̈| ≈ 1e-6 s · 50 rad/s²: the bound is theirs, not the Jacobian's.
+                        assert!(
+                            (a - b).abs() < 1e-4,
+                            "{ankle:?} {side:?} at {t} s: {qd:?} vs {fd:?}"
+                        );
                     }
                 }
-                // The one-sided differences at lift-off and touch-down are good to
-                // h·|q̈| ≈ 1e-6 s · 50 rad/s²: the bound is theirs, not the Jacobian's.
-                assert!(
-                    worst < 1e-4,
-                    "{ankle:?} {side:?}: worst rate difference {worst} rad/s"
-                );
             }
         }
+    }
+
+    /// With the hip as high as the legs are long, both knees are straight at lift-off:
+    /// the Jacobian is singular there and the rates come from differences of the IK.
+    #[test]
+    fn a_straight_knee_falls_back_to_differences() {
+        let p = ExoParams {
+            hip_height_m: 0.9,
+            ..ExoParams::default()
+        };
+        // A step on the spot: the swing foot lifts and lands beside the support foot, the
+        // hip stays over both heels.
+        let y = swing_y(p.foot_length_m / 2.0, p.foot_length_m / 2.0, 1.0, 0.3).unwrap();
+        let curve = PolySwing::thesis(y, 2.0, 0.1).unwrap();
+        let k = solve_step(&p, Side::Right, 0.0, &curve, 101).unwrap();
+        let solver = Solver {
+            geom: LegGeometry::from(&p),
+            hip: k.hip.clone(),
+            support_heel: Vector2::new(0.0, 0.0),
+            curve: &curve,
+            swing_side: Side::Right,
+            ankle: p.ankle,
+        };
+        assert!(solver.rates(&k.poses[0]).is_none(), "straight knees at lift-off");
+        let fd = solver.rates_by_difference(0.0, 1.0, 1e-6).unwrap();
+        assert_eq!(k.joints.qd_rad_s[0], fd);
+        assert!(fd.iter().all(|v| v.is_finite()), "{fd:?}");
+        assert!(solver.rates(&k.poses[50]).is_some(), "bent mid-swing");
+        assert!(
+            solve_step(&p, Side::Right, 0.0, &curve, 1).is_err(),
+            "one sample is no trajectory"
+        );
     }
 
     #[test]
