@@ -57,6 +57,9 @@ pub struct Row {
     pub iterations: Option<u64>,
     /// Backend wall time (s).
     pub solve_time_s: Option<f64>,
+    /// Wall time of the whole step after perception: swing problem, plans, IK and the
+    /// gates, re-plans included (s).
+    pub step_time_s: Option<f64>,
     /// Centroid path `(y, z)` for the sagittal plot, and the raw/enlarged profiles.
     pub path: Vec<(f64, f64)>,
     /// Raw obstacle runs `(y_lo, y_hi, z)`.
@@ -86,6 +89,7 @@ impl Row {
             max_joint_speed_rad_s: None,
             iterations: None,
             solve_time_s: None,
+            step_time_s: None,
             path: Vec::new(),
             obstacle: Vec::new(),
             enlarged: Vec::new(),
@@ -119,7 +123,7 @@ fn evaluate(
         .iter()
         .map(|b| {
             let planner = registry::build(b, &config.planner)?;
-            let (step, _) = plan_step(&analysis, &gait, config, planner.as_ref())?;
+            let (step, timings) = plan_step(&analysis, &gait, config, planner.as_ref())?;
             Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, crate::report::verdict(*verdict)),
                 Step::Infeasible { error, .. } => Row {
@@ -149,6 +153,7 @@ fn evaluate(
                         max_joint_speed_rad_s: Some(metrics::max_joint_speed(&kinematics.joints)),
                         iterations: Some(plan.stats.iterations),
                         solve_time_s: Some(plan.stats.solve_time_s),
+                        step_time_s: Some(timings.total_s),
                         path: plan.trajectory.samples().iter().map(|s| (s.y_m, s.z_m)).collect(),
                         obstacle: problem.profile().runs(),
                         enlarged: problem.enlarged().runs(),
@@ -203,6 +208,7 @@ mod tests {
         rows.iter()
             .map(|r| Row {
                 solve_time_s: r.solve_time_s.map(|_| 0.0),
+                step_time_s: r.step_time_s.map(|_| 0.0),
                 ..r.clone()
             })
             .collect()

@@ -16,12 +16,12 @@ fn cell(v: Option<f64>) -> String {
 /// `results.csv`: one row per scenario × backend.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "scenario,backend,status,clearance_m,leg_clearance_m,floor_clearance_m,duration_s,max_joint_rate_rad_s,controller_refuses,peak_m,step_length_m,path_length_m,int_sq_acc,int_sq_jerk,iterations,solve_time_s,reason\n",
+        "scenario,backend,status,clearance_m,leg_clearance_m,floor_clearance_m,duration_s,max_joint_rate_rad_s,controller_refuses,peak_m,step_length_m,path_length_m,int_sq_acc,int_sq_jerk,iterations,solve_time_s,step_time_s,reason\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.scenario,
             r.backend,
             r.status,
@@ -38,6 +38,7 @@ pub fn csv(rows: &[Row]) -> String {
             cell(r.int_sq_jerk),
             r.iterations.map_or_else(String::new, |i| i.to_string()),
             cell(r.solve_time_s),
+            cell(r.step_time_s),
             r.reason
                 .as_deref()
                 .map_or_else(String::new, |w| format!("\"{}\"", w.replace('"', "'")))
@@ -58,7 +59,7 @@ pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
 
 type Metric = (&'static str, fn(&Row) -> Option<f64>, f64, &'static str);
 
-const METRICS: [Metric; 12] = [
+const METRICS: [Metric; 13] = [
     ("clearance", |r| r.clearance_m, 100.0, "cm"),
     ("leg clearance", |r| r.leg_clearance_m, 100.0, "cm"),
     (
@@ -76,6 +77,7 @@ const METRICS: [Metric; 12] = [
     ("max joint rate", |r| r.max_joint_speed_rad_s, 1.0, "rad/s"),
     ("iterations", |r| r.iterations.map(|i| i as f64), 1.0, ""),
     ("solve time", |r| r.solve_time_s, 1e3, "ms"),
+    ("step time: plans, IK and gates", |r| r.step_time_s, 1e3, "ms"),
 ];
 
 /// `summary.md`: per backend success and the median / p95 of every metric; pairwise win
