@@ -511,6 +511,7 @@ fn inner_logger() {
         .map(|(t, b)| (format!("T_{t}"), b))
         .collect();
     let lcm = Lcm::new(URL).unwrap();
+    let started_us = lcm_transport::now_utime();
     // Publish every message until the log holds each at least once (a datagram may be
     // lost; the logger gives no acknowledgement, so the log itself is polled).
     let deadline = Instant::now() + WAIT;
@@ -536,7 +537,35 @@ fn inner_logger() {
         assert_eq!(&e.data, want, "{}", e.channel);
         assert_eq!(e.event_number, k as i64);
     }
-    assert!(events.windows(2).all(|w| w[0].timestamp_us <= w[1].timestamp_us));
+    // liblcm stamps each message with its receive time; seen here, two datagrams sent
+    // back to back were stamped 29 µs out of order (kernel receive timestamps). The log
+    // must still be in time order to within a millisecond and inside this test's run.
+    const REORDER_US: i64 = 1_000;
+    let window = (started_us - 1_000_000)..=(lcm_transport::now_utime() + 1_000_000);
+    for e in &events {
+        assert!(
+            window.contains(&e.timestamp_us),
+            "{} stamped {} outside {window:?}",
+            e.channel,
+            e.timestamp_us
+        );
+    }
+    let backwards: Vec<String> = events
+        .windows(2)
+        .filter(|w| w[0].timestamp_us > w[1].timestamp_us + REORDER_US)
+        .map(|w| {
+            format!(
+                "#{} {} at {} then #{} {} at {}",
+                w[0].event_number,
+                w[0].channel,
+                w[0].timestamp_us,
+                w[1].event_number,
+                w[1].channel,
+                w[1].timestamp_us
+            )
+        })
+        .collect();
+    assert!(backwards.is_empty(), "timestamps go backwards: {backwards:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
