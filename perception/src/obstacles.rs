@@ -88,32 +88,67 @@ pub fn cluster(
             }
         }
     }
-    groups
+    let mut measured: Vec<Obstacle> = groups
         .iter()
         .zip(raw)
         .filter(|(members, pts)| members.len() >= min_voxels && pts.len() >= min_points.max(1))
-        .map(|(_, pts)| {
-            let fold = |f: fn(&Vector3<f64>) -> f64| {
-                pts.iter()
-                    .map(f)
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                        (lo.min(v), hi.max(v))
-                    })
-            };
-            let (y0, y1) = fold(|p| p.y);
-            let (x0, x1) = fold(|p| p.x);
-            let mut z: Vec<f64> = pts.iter().map(|p| p.z).collect();
-            z.sort_by(f64::total_cmp);
-            let height = z[((z.len() - 1) as f64 * 0.98).round() as usize];
-            Obstacle {
-                distance_m: y0,
-                length_m: y1 - y0,
-                width_m: x1 - x0,
-                height_m: height,
-                x_range_m: (x0, x1),
-                tracks: tracks.touched(x0, x1),
-                points_robot: pts,
+        .map(|(_, pts)| measure(pts, tracks))
+        .collect();
+    merge_contained(&mut measured, tracks);
+    measured
+}
+
+/// Measures one cluster from its raw points (not empty) in the robot frame.
+fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
+    let fold = |f: fn(&Vector3<f64>) -> f64| {
+        pts.iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (y0, y1) = fold(|p| p.y);
+    let (x0, x1) = fold(|p| p.x);
+    let mut z: Vec<f64> = pts.iter().map(|p| p.z).collect();
+    z.sort_by(f64::total_cmp);
+    let height = z[((z.len() - 1) as f64 * 0.98).round() as usize];
+    Obstacle {
+        distance_m: y0,
+        length_m: y1 - y0,
+        width_m: x1 - x0,
+        height_m: height,
+        x_range_m: (x0, x1),
+        tracks: tracks.touched(x0, x1),
+        points_robot: pts,
+    }
+}
+
+/// A cluster whose footprint lies inside another's is part of the same obstacle in the
+/// floor's 2.5-D view — typically a side face seen at a grazing angle, whose points fall in
+/// lines of constant depth more than the clustering reach below the top face. It joins
+/// the larger cluster (largest footprint first), which is measured again.
+fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
+    let area = |o: &Obstacle| o.length_m * o.width_m;
+    let inside = |small: &Obstacle, big: &Obstacle| {
+        small.x_range_m.0 >= big.x_range_m.0
+            && small.x_range_m.1 <= big.x_range_m.1
+            && small.distance_m >= big.distance_m
+            && small.distance_m + small.length_m <= big.distance_m + big.length_m
+    };
+    // Largest first; the survivors keep the clustering's order.
+    let mut by_area: Vec<(usize, Obstacle)> = obstacles.drain(..).enumerate().collect();
+    by_area.sort_by(|a, b| area(&b.1).total_cmp(&area(&a.1)));
+    let mut kept: Vec<(usize, Obstacle)> = Vec::with_capacity(by_area.len());
+    for (order, o) in by_area {
+        match kept.iter().position(|(_, k)| inside(&o, k)) {
+            Some(i) => {
+                let mut pts = std::mem::take(&mut kept[i].1.points_robot);
+                pts.extend(o.points_robot);
+                kept[i].1 = measure(pts, tracks);
             }
-        })
-        .collect()
+            None => kept.push((order, o)),
+        }
+    }
+    kept.sort_by_key(|(order, _)| *order);
+    obstacles.extend(kept.into_iter().map(|(_, o)| o));
 }

@@ -15,54 +15,36 @@ fn scenarios_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios")
 }
 
-/// The detected obstacle that best matches a true box (overlap in x and y).
-fn matching<'a>(truth: &BoxTruth, found: &'a [Obstacle]) -> Option<&'a Obstacle> {
-    found.iter().min_by(|a, b| {
-        let score = |o: &Obstacle| {
-            (o.distance_m - truth.distance_m).abs()
-                + ((o.x_range_m.0 + o.x_range_m.1) - (truth.x_range_m.0 + truth.x_range_m.1)).abs()
-        };
-        score(a).total_cmp(&score(b))
-    })
-}
+mod common;
+use common::{Errors, Sensor, Truth};
 
-#[derive(Default)]
-struct Errors {
-    distance: Vec<f64>,
-    length: Vec<f64>,
-    height: Vec<f64>,
-    width: Vec<f64>,
-}
-
-impl Errors {
-    fn add(&mut self, t: &BoxTruth, o: &Obstacle) {
-        self.distance.push((o.distance_m - t.distance_m).abs());
-        self.length.push((o.length_m - t.length_m).abs());
-        self.height.push((o.height_m - t.height_m).abs());
-        self.width.push((o.width_m - t.width_m).abs());
+fn truth(b: &BoxTruth) -> Truth {
+    Truth {
+        distance_m: b.distance_m,
+        length_m: b.length_m,
+        width_m: b.width_m,
+        height_m: b.height_m,
+        x_range_m: b.x_range_m,
     }
+}
 
-    fn report(&self, what: &str) {
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * 100.0;
-        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max) * 100.0;
-        println!(
-            "{what}: {} boxes; mean/max abs error (cm): distance {:.2}/{:.2}, length {:.2}/{:.2}, height {:.2}/{:.2}, width {:.2}/{:.2}",
-            self.distance.len(),
-            mean(&self.distance),
-            max(&self.distance),
-            mean(&self.length),
-            max(&self.length),
-            mean(&self.height),
-            max(&self.height),
-            mean(&self.width),
-            max(&self.width)
-        );
-        assert!(mean(&self.distance) <= 0.5, "{what}: distance MAE");
-        assert!(mean(&self.height) <= 0.5, "{what}: height MAE");
-        assert!(mean(&self.length) <= 1.0, "{what}: length MAE");
-        for v in [&self.distance, &self.length, &self.height] {
-            assert!(max(v) <= 2.0, "{what}: an error above 2 cm");
-        }
+/// The D455 model `synth` renders with: σ = 1e-3·z², 1 mm quantum.
+fn sensor(camera: &CameraSpec) -> Sensor {
+    let k = camera.preset.intrinsics();
+    Sensor {
+        height_m: camera.height_m,
+        focal_px: k.fx.min(k.fy),
+        noise_k_per_m: 1e-3,
+        quantum_m: 1e-3,
+    }
+}
+
+/// Matches one to one, checks every measure within the sensor's bound.
+fn grade(what: &str, camera: &CameraSpec, boxes: &[BoxTruth], found: &[Obstacle], errors: &mut Errors) {
+    let truths: Vec<Truth> = boxes.iter().map(truth).collect();
+    let pairs = common::assign(&truths, found, what);
+    for (t, &j) in truths.iter().zip(&pairs) {
+        errors.check(what, t, &found[j], sensor(camera).bound(t));
     }
 }
 
@@ -74,24 +56,13 @@ fn thesis_scenarios_are_measured_accurately() {
         let s = Scenario::load(&scenarios_dir().join(format!("thesis-{name}.toml"))).unwrap();
         let r = s.render();
         let a = analyze(&r.cloud, &params, &PerceptionSettings::default()).unwrap();
-        let found: Vec<(f64, f64, f64)> = a
-            .obstacles
-            .iter()
-            .map(|o| (o.distance_m, o.length_m, o.height_m))
-            .collect();
-        assert_eq!(
-            a.obstacles.len(),
-            s.boxes.len(),
-            "thesis-{name}: found (distance, length, height) {found:.3?}"
+        grade(
+            &format!("thesis-{name}"),
+            &s.camera,
+            &r.boxes,
+            &a.obstacles,
+            &mut errors,
         );
-        for t in &r.boxes {
-            let o = matching(t, &a.obstacles).unwrap();
-            println!(
-                "thesis-{name}: truth d {:.3} l {:.3} h {:.3} | found d {:.3} l {:.3} h {:.3}",
-                t.distance_m, t.length_m, t.height_m, o.distance_m, o.length_m, o.height_m
-            );
-            errors.add(t, o);
-        }
     }
     errors.report("thesis scenarios");
 }
@@ -131,10 +102,63 @@ fn random_scenes_are_measured_accurately() {
         }
         let r = render(&camera, &boxes);
         let a = analyze(&r.cloud, &params, &PerceptionSettings::default()).unwrap();
-        for t in &r.boxes {
-            let o = matching(t, &a.obstacles).unwrap_or_else(|| panic!("scene {scene}: box {t:?} not found"));
-            errors.add(t, o);
-        }
+        grade(
+            &format!("scene {scene}"),
+            &camera,
+            &r.boxes,
+            &a.obstacles,
+            &mut errors,
+        );
     }
     errors.report("50 random scenes");
+}
+
+/// Two boxes side by side on the right track, `gap_m` apart along y.
+fn pair(gap_m: f64) -> [SceneBox; 2] {
+    let first = SceneBox {
+        center_x_m: 0.15,
+        near_y_m: 0.45,
+        length_m: 0.12,
+        width_m: 0.15,
+        height_m: 0.10,
+        yaw_deg: 0.0,
+    };
+    let second = SceneBox {
+        near_y_m: first.near_y_m + first.length_m + gap_m,
+        height_m: 0.16,
+        ..first
+    };
+    [first, second]
+}
+
+#[test]
+fn boxes_farther_apart_than_the_reach_are_two_obstacles() {
+    // The clustering joins voxels within 2 cells (5 cm) per axis; 9 cm leaves a voxel
+    // column of floor between them wherever the voxel boundaries fall.
+    let camera = CameraSpec::default();
+    let r = render(&camera, &pair(0.09));
+    let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+    let mut errors = Errors::default();
+    grade("9 cm apart", &camera, &r.boxes, &a.obstacles, &mut errors);
+    errors.report("two boxes 9 cm apart");
+}
+
+#[test]
+fn boxes_closer_than_the_reach_are_one_obstacle_covering_both() {
+    // 2 cm apart: one cluster, spanning both footprints, as tall as the taller box (the
+    // step must clear both; a foot does not fit in the gap).
+    let camera = CameraSpec::default();
+    let r = render(&camera, &pair(0.02));
+    let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+    assert_eq!(a.obstacles.len(), 1, "{:?}", a.obstacles);
+    let o = &a.obstacles[0];
+    let (near, far) = (&r.boxes[0], &r.boxes[1]);
+    let merged = Truth {
+        distance_m: near.distance_m,
+        length_m: far.distance_m + far.length_m - near.distance_m,
+        width_m: near.width_m,
+        height_m: far.height_m,
+        x_range_m: near.x_range_m,
+    };
+    Errors::default().check("2 cm apart", &merged, o, sensor(&camera).bound(&merged));
 }
