@@ -2,7 +2,10 @@
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
-use lcm_types::exo::{FootholdAnalysisT, JointTrajectoryT, ObstacleT, PlannerStatusT, PointCloudT};
+use lcm_types::exo::{
+    DepthImageT, FootholdAnalysisT, GaitStateT, JointCommandT, JointStatusT, JointTrajectoryT, ObstacleT,
+    PlannerStatusT, PointCloudT, SwingPlanT,
+};
 use lcm_types::rtest::{HeaderT, JointNamesT};
 use lcm_types::{DecodeError, EncodeError, Message};
 use proptest::prelude::*;
@@ -127,14 +130,18 @@ fn encoding_checks_lengths_and_nul() {
 proptest! {
     #[test]
     fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
-        for prefix in [PointCloudT::FINGERPRINT, JointNamesT::FINGERPRINT, HeaderT::FINGERPRINT, FootholdAnalysisT::FINGERPRINT] {
-            let mut b = prefix.to_be_bytes().to_vec();
-            b.extend_from_slice(&bytes);
-            let _ = PointCloudT::decode(&b);
-            let _ = JointNamesT::decode(&b);
-            let _ = FootholdAnalysisT::decode(&b);
-            let _ = JointTrajectoryT::decode(&b);
+        // Every decoder behind every fingerprint: each reaches its body with its own.
+        macro_rules! all {
+            ($($t:ty),*) => {
+                for prefix in [$(<$t>::FINGERPRINT),*] {
+                    let mut b = prefix.to_be_bytes().to_vec();
+                    b.extend_from_slice(&bytes);
+                    $(let _ = <$t>::decode(&b);)*
+                }
+            };
         }
+        all!(DepthImageT, FootholdAnalysisT, GaitStateT, JointCommandT, JointStatusT, JointTrajectoryT,
+            ObstacleT, PlannerStatusT, PointCloudT, SwingPlanT, JointNamesT, HeaderT);
     }
 
     #[test]
