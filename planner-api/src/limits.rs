@@ -89,6 +89,12 @@ pub enum LimitViolation {
     },
 }
 
+/// How far the mean rate between two samples may exceed the rate limit: a smooth motion
+/// whose sampled rates are within the limit can peak slightly above it between samples,
+/// and its chord with it; at the 100 Hz of the published trajectories the excess is far
+/// below this.
+pub const CHORD_RATE_TOLERANCE: f64 = 1.05;
+
 impl JointLimits {
     /// Every key finite, each minimum below its maximum, the rate positive.
     pub fn validate(&self) -> Result<(), LimitsError> {
@@ -154,7 +160,9 @@ impl JointLimits {
     }
 
     /// Checks samples `(t_s, q, qd)` of the joints `names`: every angle in its range, every
-    /// rate within the limit. The first violation of position (earliest sample) is
+    /// rate within the limit — the declared rate of each sample, and the mean rate between
+    /// consecutive samples (so a jump declared with a zero rate is caught), the latter within
+    /// [`CHORD_RATE_TOLERANCE`]. The first violation of position (earliest sample) is
     /// reported before any rate violation, and among rate violations the fastest.
     pub fn check<'a, N: AsRef<str>>(
         &self,
@@ -172,7 +180,25 @@ impl JointLimits {
             .collect::<Result<_, _>>()?;
         let mut fastest: Option<LimitViolation> = None;
         let mut fastest_rate = self.max_rate_rad_s;
+        let chord_limit = self.max_rate_rad_s * CHORD_RATE_TOLERANCE;
+        let mut previous: Option<(f64, &[f64])> = None;
         for (t_s, q, qd) in samples {
+            if let Some((t0, q0)) = previous.replace((t_s, q))
+                && t_s > t0
+            {
+                for (j, (&a, &b)) in q0.iter().zip(q).enumerate().take(ranges.len()) {
+                    let r = (b - a) / (t_s - t0);
+                    if r.abs() > chord_limit && r.abs() / CHORD_RATE_TOLERANCE > fastest_rate {
+                        fastest_rate = r.abs() / CHORD_RATE_TOLERANCE;
+                        fastest = Some(LimitViolation::Rate {
+                            joint: names[j].as_ref().to_owned(),
+                            t_s,
+                            rate_rad_s: r,
+                            limit_rad_s: self.max_rate_rad_s,
+                        });
+                    }
+                }
+            }
             for (j, &(lo, hi)) in ranges.iter().enumerate() {
                 let (v, r) = (
                     q.get(j).copied().unwrap_or(f64::NAN),
@@ -250,6 +276,27 @@ mod tests {
             .check(&["left_elbow"], [(0.0, &[0.0][..], &[0.0][..])])
             .unwrap_err();
         assert!(e.to_string().contains("left_elbow"), "{e}");
+    }
+
+    #[test]
+    fn a_jump_between_samples_is_a_rate_whatever_rate_is_declared() {
+        let l = JointLimits::default();
+        let names = ["left_hip", "left_knee"];
+        let (a, b, c) = ([0.1, 0.2], [0.1, 0.3], [0.1, 0.3]);
+        // 0.1 rad in 10 ms on the knee: 10 rad/s, declared as still.
+        let e = l
+            .check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.01, &b[..], &[0.0; 2][..]), (0.02, &c[..], &[0.0; 2][..])])
+            .unwrap_err();
+        assert!(
+            matches!(&e, LimitViolation::Rate { joint, t_s, rate_rad_s, .. } if joint == "left_knee" && *t_s == 0.01 && (rate_rad_s - 10.0).abs() < 1e-9),
+            "{e}"
+        );
+        // The same step over 20 ms (5 rad/s) and a chord up to the tolerance pass.
+        l.check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.02, &b[..], &[0.0; 2][..])]).unwrap();
+        let edge = [0.1, 0.2 + 0.01 * 6.0 * CHORD_RATE_TOLERANCE * 0.999];
+        l.check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.01, &edge[..], &[6.0; 2][..])]).unwrap();
+        let over = [0.1, 0.2 + 0.01 * 6.0 * CHORD_RATE_TOLERANCE * 1.001];
+        assert!(l.check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.01, &over[..], &[6.0; 2][..])]).is_err());
     }
 
     #[test]

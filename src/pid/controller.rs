@@ -478,6 +478,7 @@ mod tests {
         run(&mut c, &mut p, 200_000, 202_000);
         assert!(c.holding());
         let hold = c.hold_position().unwrap().to_vec();
+        assert_eq!((hold.len(), before.len()), (6, 6));
         // The hold is the measured pose at the instant the watchdog fired (within the
         // 2 ms it took), well short of the trajectory's 0.8 rad.
         for (h, b) in hold.iter().zip(&before) {
@@ -489,6 +490,7 @@ mod tests {
         let flags = c.status(0, p.state(), 0).fault_flags;
         assert_eq!(flags & JointStatusT::FAULT_WATCHDOG, JointStatusT::FAULT_WATCHDOG);
         run(&mut c, &mut p, 202_000, 3_000_000);
+        assert_eq!(p.state().len(), hold.len());
         for (s, h) in p.state().iter().zip(&hold) {
             assert!(
                 (s.q_rad - h).abs() < 2e-3 && s.qd_rad_s.abs() < 1e-3,
@@ -544,6 +546,22 @@ mod tests {
         let slow = traj_of(&FOUR, 0, 0.9);
         admissible(&limits, &slow).unwrap();
         assert_eq!(c.offer(&slow, 0), Ok(Offer::New));
+    }
+
+    #[test]
+    fn a_jump_declared_as_still_is_rejected_as_a_rate() {
+        // Within every range and every declared rate zero, but the right knee jumps by
+        // 0.3 rad between two samples 10 ms apart: the legs would be slammed.
+        let mut jump = traj_of(&FOUR, 0, 0.2);
+        for (i, (q, qd)) in jump.q.iter_mut().zip(&mut jump.qd).enumerate() {
+            qd.iter_mut().for_each(|v| *v = 0.0);
+            if i >= 50 {
+                q[3] = 0.5;
+            }
+        }
+        let why = admissible(&JointLimits::default(), &jump).unwrap_err();
+        assert!(why.contains("right_knee") && why.contains("30.00 rad/s"), "{why}");
+        assert_eq!(controller().offer(&jump, 0).unwrap_err(), why);
     }
 
     #[test]

@@ -185,6 +185,7 @@ mod tests {
         for _ in 0..1000 {
             p.apply(&g.map(|t| -t), 1e-3);
         }
+        assert_eq!(p.state().len(), q.len());
         for (s, q0) in p.state().iter().zip(q) {
             assert!((s.q_rad - q0).abs() < 1e-9, "{s:?} vs {q0}");
         }

@@ -233,6 +233,17 @@ pub fn run(
     planner: &dyn SwingPlanner,
     duration: Option<Duration>,
 ) -> anyhow::Result<()> {
+    let start = Instant::now();
+    run_until(config, lcm, planner, &|| duration.is_some_and(|d| start.elapsed() >= d))
+}
+
+/// Runs the node until `stop` says so (asked at least every `1/trajectory_repeat_hz`).
+pub fn run_until(
+    config: &Config,
+    lcm: &Lcm,
+    planner: &dyn SwingPlanner,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> anyhow::Result<()> {
     let ch = &config.lcm;
     let bell = Doorbell::new();
     let latest = || SubscribeOptions::latest().with_doorbell(&bell);
@@ -284,7 +295,7 @@ pub fn run(
         });
         let mut next_beat = start;
         let mut rings = 0;
-        while duration.is_none_or(|d| start.elapsed() < d) {
+        while !stop() {
             rings = bell.wait(
                 rings,
                 next_beat.saturating_duration_since(Instant::now()).min(repeat),
@@ -310,3 +321,6 @@ pub fn run(
     });
     Ok(())
 }
+
+#[cfg(test)]
+mod tests;
