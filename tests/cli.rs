@@ -2,13 +2,22 @@
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use lcm_transport::official::output_within;
+
+/// Every run of the binary is killed, failing the test, after this long.
+const RUN_TIMEOUT: Duration = Duration::from_secs(300);
 
 fn exoplan(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_exoplan"))
-        .args(args)
-        .output()
-        .expect("run exoplan")
+    output_within(
+        Command::new(env!("CARGO_BIN_EXE_exoplan"))
+            .args(args)
+            .stdin(Stdio::null()),
+        RUN_TIMEOUT,
+    )
+    .unwrap_or_else(|e| panic!("exoplan {args:?}: {e}"))
 }
 
 #[test]

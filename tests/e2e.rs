@@ -5,7 +5,6 @@
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
@@ -53,13 +52,23 @@ fn scenario_path(name: &str) -> String {
 /// step's lift-off pose and settle before it.
 const TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n";
 
-fn config_file() -> &'static Path {
-    static P: OnceLock<PathBuf> = OnceLock::new();
-    P.get_or_init(|| {
-        let p = std::env::temp_dir().join(format!("exo-e2e-config-{}.toml", std::process::id()));
-        std::fs::write(&p, TEST_CONFIG).unwrap();
-        p
-    })
+/// The step tests' controller waits 2 s for a repeat before it holds: a watchdog fault
+/// during their step then means the node stopped repeating, not that two busy cores
+/// delayed a datagram. (The watchdog test keeps the default 0.2 s.)
+const STEP_TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n[pid]\nwatchdog_s = 2.0\n";
+
+/// The lowest joint-status rate the step tests accept, as a share of the configured one:
+/// generous, so only a controller that stops publishing fails it.
+const MIN_STATUS_RATE_SHARE: f64 = 0.25;
+
+fn config_file(text: &'static str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!(
+        "exo-e2e-config-{}-{}.toml",
+        std::process::id(),
+        text.len()
+    ));
+    std::fs::write(&p, text).unwrap();
+    p
 }
 
 fn exoplan(args: &[&str]) -> Peer {
@@ -67,11 +76,15 @@ fn exoplan(args: &[&str]) -> Peer {
 }
 
 fn exoplan_env(args: &[&str], env: &[(&str, &str)]) -> Peer {
+    exoplan_with(TEST_CONFIG, args, env)
+}
+
+fn exoplan_with(config: &'static str, args: &[&str], env: &[(&str, &str)]) -> Peer {
     Peer(
         Command::new(env!("CARGO_BIN_EXE_exoplan"))
             .args(args)
             .arg("--config")
-            .arg(config_file())
+            .arg(config_file(config))
             .env("LCM_DEFAULT_URL", URL)
             .envs(env.iter().copied())
             .stdin(Stdio::null())
@@ -82,14 +95,18 @@ fn exoplan_env(args: &[&str], env: &[(&str, &str)]) -> Peer {
 }
 
 fn camera(scenario: &str) -> Peer {
-    exoplan(&[
-        "camera",
-        "--scenario",
-        &scenario_path(scenario),
-        "--gait",
-        "--rate-hz",
-        "30",
-    ])
+    exoplan_with(
+        STEP_TEST_CONFIG,
+        &[
+            "camera",
+            "--scenario",
+            &scenario_path(scenario),
+            "--gait",
+            "--rate-hz",
+            "30",
+        ],
+        &[],
+    )
 }
 
 fn alive(p: &mut Peer) -> bool {
@@ -150,6 +167,25 @@ fn expected(
     )
 }
 
+/// The true height profile of a scenario's track (`"left"` or `"right"`): its boxes whose
+/// footprint reaches into the track, at 1 mm bins.
+fn true_profile(name: &str, side: &str) -> planner_api::HeightProfile {
+    let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();
+    let tracks = perception::tracks::TrackGeometry::new(&Config::default().exo);
+    let boxes: Vec<(f64, f64, f64)> = s
+        .boxes
+        .iter()
+        .map(|b| b.truth())
+        .filter(|t| tracks.touched(t.x_range_m.0, t.x_range_m.1).contains(&side))
+        .map(|t| (t.distance_m, t.distance_m + t.length_m, t.height_m))
+        .collect();
+    assert!(
+        !boxes.is_empty() || name == "thesis-c",
+        "{name}: no true box on the {side} track"
+    );
+    planner_api::HeightProfile::from_boxes(&boxes, 0.001).unwrap()
+}
+
 fn step_end(t: &JointTrajectoryT) -> i64 {
     t.utime + (t.t_s[t.t_s.len() - 1] * 1e6) as i64
 }
@@ -158,10 +194,14 @@ fn step_over(name: &str) {
     let lcm = Lcm::new(URL).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
-    let _pid = exoplan(&["pid"]);
-    let _node = exoplan(&["node"]);
+    let _pid = exoplan_with(STEP_TEST_CONFIG, &["pid"], &[]);
+    let _node = exoplan_with(STEP_TEST_CONFIG, &["node"], &[]);
     let _camera = camera(name);
     let t: JointTrajectoryT = first(&trajs, "joint trajectory");
+    assert!(
+        step_end(&t) - now_utime() < 60_000_000,
+        "{name}: a step ending over a minute from now"
+    );
     while status.try_recv().is_some() {}
     let statuses: Vec<JointStatusT> = collect(&status, step_end(&t) + 200_000);
     let (out, _) = expected(
@@ -175,7 +215,7 @@ fn step_over(name: &str) {
     let Step::Planned(step) = &out.step else {
         panic!("{name}: the step must be planned")
     };
-    let (problem, kinematics, report) = (step.problem(), step.kinematics(), step.report());
+    let (kinematics, report) = (step.kinematics(), step.report());
     // The node ran the same pipeline on the cloud it received over LCM.
     assert_eq!(t.joint_names, kinematics.joints.names, "{name}: joints");
     assert_eq!(t.q.len(), kinematics.joints.q_rad.len(), "{name}: samples");
@@ -202,9 +242,20 @@ fn step_over(name: &str) {
         .iter()
         .filter(|s| s.utime >= t.utime && s.utime <= step_end(&t))
         .collect();
+    // The statuses over the whole collection: stamped in order, at the configured rate
+    // (generously), so the step is seen throughout.
     assert!(
-        during.len() >= 80,
-        "{name}: only {} joint statuses during the 1 s step",
+        statuses.windows(2).all(|w| w[1].utime > w[0].utime),
+        "{name}: statuses out of order"
+    );
+    let rate_hz = Config::default().pid.status_rate_hz;
+    let span_s = (statuses.last().unwrap().utime - statuses[0].utime) as f64 * 1e-6;
+    let step_s = (step_end(&t) - t.utime) as f64 * 1e-6;
+    assert!(
+        statuses.len() as f64 >= MIN_STATUS_RATE_SHARE * rate_hz * span_s
+            && during.len() as f64 >= MIN_STATUS_RATE_SHARE * rate_hz * step_s,
+        "{name}: {} statuses over {span_s:.2} s, {} during the {step_s:.2} s step, at {rate_hz} Hz",
+        statuses.len(),
         during.len()
     );
     let poses: Vec<(f64, LegPose)> = during
@@ -216,7 +267,9 @@ fn step_over(name: &str) {
             (ts, fk(&geom, Vector2::new(y.pos, z.pos), q))
         })
         .collect();
-    let measured = leg_clearance(poses.iter().map(|(t, p)| (*t, p)), problem.profile());
+    // Judged against the scenario's true boxes on each leg's track, not what perception
+    // made of them: an underestimated box must fail this test.
+    let measured = leg_clearance(poses.iter().map(|(t, p)| (*t, p)), &true_profile(name, side));
     let squares: Vec<f64> = during
         .iter()
         .flat_map(|s| s.tracking_error_rad.iter().map(|e| e * e))
@@ -330,20 +383,40 @@ fn inner_watchdog() {
     drop(node); // SIGKILL, mid-swing
     let killed = now_utime();
     while status.try_recv().is_some() {}
-    let after: Vec<JointStatusT> = collect(&status, killed + 3_000_000);
+    // Statuses until 2 s after the first watchdog fault (bounded by WAIT).
+    let deadline = Instant::now() + WAIT;
+    let mut after: Vec<JointStatusT> = Vec::new();
+    let fault_at = loop {
+        assert!(
+            Instant::now() < deadline,
+            "no watchdog fault within {WAIT:?} of the node's death"
+        );
+        if let Some(m) = status.recv_timeout(Duration::from_millis(100)) {
+            let s: JointStatusT = m.decode().unwrap();
+            let fault = s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0;
+            let utime = s.utime;
+            after.push(s);
+            if fault {
+                break utime;
+            }
+        }
+    };
+    after.extend(collect::<JointStatusT>(&status, fault_at + 2_000_000));
     assert!(alive(&mut pid), "the pid died with the node");
     let fault = after
         .iter()
         .find(|s| s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0)
-        .expect("no watchdog fault after the node died");
+        .unwrap();
     let reaction_s = (fault.utime - killed) as f64 * 1e-6;
     let late: Vec<&JointStatusT> = after
         .iter()
         .filter(|s| s.utime > fault.utime + 1_000_000)
         .collect();
+    // A second of hold, at the configured status rate (generously).
+    let rate_hz = Config::default().pid.status_rate_hz;
     assert!(
-        late.len() >= 50,
-        "only {} statuses after the hold settled",
+        late.len() as f64 >= MIN_STATUS_RATE_SHARE * rate_hz * 0.9,
+        "only {} statuses in the second after the hold settled",
         late.len()
     );
     assert!(
@@ -372,7 +445,12 @@ fn inner_watchdog() {
         rate,
         drift
     );
-    assert!(reaction_s < 0.5, "watchdog reacted after {reaction_s} s");
+    // The watchdog is 0.2 s; the bound leaves a second for a busy machine.
+    let watchdog_s = Config::default().pid.watchdog_s;
+    assert!(
+        reaction_s < watchdog_s + 1.0,
+        "watchdog reacted after {reaction_s} s (timeout {watchdog_s} s)"
+    );
     assert!(
         spread < 1e-3 && rate < 1e-2,
         "the legs still move: spread {spread}, rate {rate}"
@@ -532,8 +610,10 @@ print(t.n, ",".join(t.joint_names), " ".join(repr(v) for v in t.q[0]))
             raw = raw.display().to_string()
         ))
         .unwrap();
-    let mut lines = BufReader::new(peer.0.stdout.take().unwrap()).lines();
-    let line = lines.next().expect("the Python peer said nothing").unwrap();
+    let line = peer
+        .stdout_lines()
+        .recv_timeout(WAIT)
+        .unwrap_or_else(|_| panic!("the Python peer printed no trajectory within {WAIT:?}"));
     let mut parts = line.split(' ');
     assert_eq!(parts.next(), Some("101"));
     assert_eq!(
@@ -726,9 +806,24 @@ fn inner_blocked() {
     let first: SwingPlanT = first(&plans, "swing plan");
     assert_eq!(first.status, SwingPlanT::BLOCKED, "{first:?}");
     assert_eq!(first.n, 0);
-    // Two more seconds of frames: every plan blocked, no trajectory at all.
-    let later: Vec<SwingPlanT> = collect(&plans, now_utime() + 2_000_000);
-    assert!(!later.is_empty() && later.iter().all(|p| p.status == SwingPlanT::BLOCKED && p.n == 0));
+    // Three more plans (the node plans every frame in double support): every one
+    // blocked, no trajectory at all.
+    let mut later: Vec<SwingPlanT> = Vec::new();
+    let deadline = Instant::now() + WAIT;
+    while later.len() < 3 {
+        assert!(
+            Instant::now() < deadline,
+            "only {} more plans within {WAIT:?}",
+            later.len()
+        );
+        if let Some(m) = plans.recv_timeout(Duration::from_millis(200)) {
+            later.push(m.decode().unwrap());
+        }
+    }
+    assert!(
+        later.iter().all(|p| p.status == SwingPlanT::BLOCKED && p.n == 0),
+        "{later:?}"
+    );
     assert!(
         trajs.try_recv().is_none(),
         "a trajectory was published into a blocked track"

@@ -2,8 +2,52 @@
 //! venv, Python types of our schemas made by its lcm-gen, and private network namespaces
 //! for udpm traffic. Used by the interop and end-to-end tests and the udpm benchmark.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// How long preparing the toolkit (a venv, `pip install` from PyPI) may take.
+pub const TOOLKIT_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// How long the inner half of a namespace test may run.
+pub const INNER_TEST_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// Runs `cmd` to completion like [`Command::output`], but kills it and fails with
+/// `TimedOut`, naming it, when it has not exited within `timeout`.
+pub fn output_within(cmd: &mut Command, timeout: Duration) -> std::io::Result<Output> {
+    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn()?;
+    fn drain(pipe: Option<impl Read + Send + 'static>) -> std::thread::JoinHandle<Vec<u8>> {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    }
+    let (stdout, stderr) = (drain(child.stdout.take()), drain(child.stderr.take()));
+    let deadline = Instant::now() + timeout;
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                format!("{cmd:?} was still running after {timeout:?} and was killed"),
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Ok(Output {
+        status,
+        stdout: stdout.join().unwrap_or_default(),
+        stderr: stderr.join().unwrap_or_default(),
+    })
+}
 
 /// The official LCM release the tests compare against.
 pub const LCM_VERSION: &str = "1.5.3";
@@ -27,9 +71,7 @@ pub struct Toolkit {
 pub struct ToolkitError(String);
 
 fn run(cmd: &mut Command, what: &str) -> Result<(), ToolkitError> {
-    let out = cmd
-        .stdin(Stdio::null())
-        .output()
+    let out = output_within(cmd.stdin(Stdio::null()), TOOLKIT_TIMEOUT)
         .map_err(|e| ToolkitError(format!("{what}: {e}")))?;
     if out.status.success() {
         Ok(())
@@ -65,10 +107,12 @@ impl Toolkit {
                 "pip install lcm",
             )?;
         }
-        let out = Command::new(&python)
-            .args(["-c", "import lcm, os; print(os.path.realpath(os.path.join(os.path.dirname(lcm.__file__), '..', 'bin')))"])
-            .output()
-            .map_err(|e| ToolkitError(format!("locating the LCM executables: {e}")))?;
+        let out = output_within(
+            Command::new(&python)
+                .args(["-c", "import lcm, os; print(os.path.realpath(os.path.join(os.path.dirname(lcm.__file__), '..', 'bin')))"]),
+            TOOLKIT_TIMEOUT,
+        )
+        .map_err(|e| ToolkitError(format!("locating the LCM executables: {e}")))?;
         let bin = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
         if !bin.join("lcm-logger").exists() {
             return Err(ToolkitError(format!("no lcm-logger in {}", bin.display())));
@@ -128,6 +172,38 @@ impl Toolkit {
 #[derive(Debug)]
 pub struct Peer(pub Child);
 
+impl Peer {
+    /// Its stdout (which must be piped), line by line on a channel, so every wait on it
+    /// can be bounded with `recv_timeout`.
+    ///
+    /// # Panics
+    /// When its stdout was not piped or was taken already.
+    pub fn stdout_lines(&mut self) -> std::sync::mpsc::Receiver<String> {
+        use std::io::BufRead;
+        let out = self.0.stdout.take().expect("the peer's stdout is piped");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        rx
+    }
+}
+
+/// The next line of a peer within `timeout`, which must be `want`.
+///
+/// # Panics
+/// When no line comes in time or another comes.
+pub fn expect_line_within(rx: &std::sync::mpsc::Receiver<String>, want: &str, timeout: Duration) {
+    let got = rx
+        .recv_timeout(timeout)
+        .unwrap_or_else(|_| panic!("the peer did not say `{want}` within {timeout:?}"));
+    assert_eq!(got, want);
+}
+
 impl Drop for Peer {
     fn drop(&mut self) {
         let _ = self.0.kill();
@@ -152,7 +228,7 @@ pub fn assert_in_netns() {
 }
 
 /// Runs `program args` inside a new network namespace (`unshare -n`) whose loopback
-/// carries multicast; no packet can leave it.
+/// carries multicast; no packet can leave it. It is killed after [`INNER_TEST_TIMEOUT`].
 pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::io::Result<Output> {
     let quoted: Vec<String> = std::iter::once(program.display().to_string())
         .chain(args.iter().map(|a| (*a).to_owned()))
@@ -166,7 +242,7 @@ pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::
     for (k, v) in env {
         cmd.env(k, v);
     }
-    cmd.output()
+    output_within(&mut cmd, INNER_TEST_TIMEOUT)
 }
 
 /// Runs the ignored test `inner` of the current test binary inside a network namespace

@@ -7,14 +7,15 @@
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
-use std::sync::mpsc::{Receiver, channel};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
-use lcm_transport::official::{Peer, Toolkit, assert_in_netns, run_inner_test};
+use lcm_transport::official::{
+    Peer, Toolkit, assert_in_netns, expect_line_within, output_within, run_inner_test,
+};
 use lcm_transport::{Lcm, SubscribeOptions, eventlog};
 use lcm_types::Message;
 use lcm_types::exo::*;
@@ -44,25 +45,12 @@ fn inside() -> Toolkit {
     Toolkit::from_env().expect("run by the outer test, which passes the toolkit down")
 }
 
-/// The peer's stdout, line by line, on a channel (so waits are bounded).
 fn lines(peer: &mut Peer) -> Receiver<String> {
-    let out = peer.0.stdout.take().unwrap();
-    let (tx, rx) = channel();
-    std::thread::spawn(move || {
-        for l in BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    rx
+    peer.stdout_lines()
 }
 
 fn expect_line(rx: &Receiver<String>, want: &str) {
-    let got = rx
-        .recv_timeout(WAIT)
-        .unwrap_or_else(|_| panic!("the peer never said `{want}`"));
-    assert_eq!(got, want);
+    expect_line_within(rx, want, WAIT);
 }
 
 fn obstacle(i: u8) -> ObstacleT {
@@ -465,7 +453,11 @@ while not done:
         sha256_hex(&bytes)
     );
     assert_eq!(got, want);
-    std::thread::sleep(Duration::from_millis(200));
+    // The bystander's receive thread counts what it skipped: wait for it, bounded.
+    let deadline = Instant::now() + WAIT;
+    while bystander.stats().udpm.unwanted == 0 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let b = bystander.stats().udpm;
     println!("FIGURE bystander: {b:?}");
     assert!(b.unwanted >= 1, "{b:?}");
@@ -476,7 +468,7 @@ while not done:
 fn sha256_hex(bytes: &[u8]) -> String {
     let p = std::env::temp_dir().join(format!("exo-sha-{}", std::process::id()));
     std::fs::write(&p, bytes).unwrap();
-    let out = Command::new("sha256sum").arg(&p).output().unwrap();
+    let out = output_within(Command::new("sha256sum").arg(&p), WAIT).unwrap();
     std::fs::remove_file(&p).unwrap();
     String::from_utf8(out.stdout)
         .unwrap()
@@ -629,13 +621,15 @@ print("done")
     let deadline = Instant::now() + WAIT;
     'replay: loop {
         assert!(Instant::now() < deadline, "Python got only {got:?}");
-        let ok = Command::new(tk.bin.join("lcm-logplayer"))
-            .args(["-s", "10", &format!("--lcm-url={URL}")])
-            .arg(&log)
-            .stdout(std::process::Stdio::null())
-            .status()
-            .unwrap()
-            .success();
+        let ok = output_within(
+            Command::new(tk.bin.join("lcm-logplayer"))
+                .args(["-s", "10", &format!("--lcm-url={URL}")])
+                .arg(&log),
+            WAIT,
+        )
+        .unwrap()
+        .status
+        .success();
         assert!(ok, "lcm-logplayer failed on our log");
         while let Ok(l) = rx.recv_timeout(Duration::from_millis(500)) {
             if l == "done" {

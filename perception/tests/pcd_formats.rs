@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 use perception::io::load_pcd;
 
 fn shared(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/data")
+        .join(rel)
 }
 
 fn bits(points: &[[f32; 3]]) -> Vec<[u32; 3]> {
@@ -59,16 +61,39 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn ascii_with_extra_fields_loads_the_written_points() {
     let points = sample();
-    let mut text = header("intensity x y z rgb", "4 4 4 4 4", "F F F F U", points.len(), "ascii");
+    let mut text = header(
+        "intensity x y z rgb",
+        "4 4 4 4 4",
+        "F F F F U",
+        points.len(),
+        "ascii",
+    );
     for (i, p) in points.iter().enumerate() {
         // Display prints the shortest decimal that reads back to the same f32; PCL writes
         // invalid points as "nan".
-        let c = |v: f32| if v.is_nan() { "nan".to_string() } else { v.to_string() };
-        text.push_str(&format!("{} {} {} {} {}\n", i % 7, c(p[0]), c(p[1]), c(p[2]), 4_278_190_080u32));
+        let c = |v: f32| {
+            if v.is_nan() {
+                "nan".to_string()
+            } else {
+                v.to_string()
+            }
+        };
+        text.push_str(&format!(
+            "{} {} {} {} {}\n",
+            i % 7,
+            c(p[0]),
+            c(p[1]),
+            c(p[2]),
+            4_278_190_080u32
+        ));
     }
     let dir = scratch("ascii");
     let loaded = load_written(&dir, "a.pcd", text.as_bytes());
-    let valid: Vec<[f32; 3]> = points.iter().copied().filter(|p| p.iter().all(|v| v.is_finite())).collect();
+    let valid: Vec<[f32; 3]> = points
+        .iter()
+        .copied()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .collect();
     assert_eq!(loaded.len(), points.len() - 1, "the NaN point is dropped");
     assert_eq!(bits(&loaded), bits(&valid));
     std::fs::remove_dir_all(dir).unwrap();
@@ -77,10 +102,17 @@ fn ascii_with_extra_fields_loads_the_written_points() {
 #[test]
 fn double_coordinates_load_the_written_points() {
     let points = sample();
-    let valid: Vec<[f32; 3]> = points.iter().copied().filter(|p| p.iter().all(|v| v.is_finite())).collect();
+    let valid: Vec<[f32; 3]> = points
+        .iter()
+        .copied()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .collect();
     let dir = scratch("f64");
     // All three coordinates doubles, behind a label; then only y a float between doubles.
-    for (name, sizes, kinds) in [("d.pcd", [8, 8, 8], "U F F F U"), ("m.pcd", [8, 4, 8], "U F F F U")] {
+    for (name, sizes, kinds) in [
+        ("d.pcd", [8, 8, 8], "U F F F U"),
+        ("m.pcd", [8, 4, 8], "U F F F U"),
+    ] {
         let size = format!("4 {} {} {} 4", sizes[0], sizes[1], sizes[2]);
         let mut bytes = header("label x y z rgba", &size, kinds, points.len(), "binary").into_bytes();
         for (i, p) in points.iter().enumerate() {

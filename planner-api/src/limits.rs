@@ -285,18 +285,39 @@ mod tests {
         let (a, b, c) = ([0.1, 0.2], [0.1, 0.3], [0.1, 0.3]);
         // 0.1 rad in 10 ms on the knee: 10 rad/s, declared as still.
         let e = l
-            .check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.01, &b[..], &[0.0; 2][..]), (0.02, &c[..], &[0.0; 2][..])])
+            .check(
+                &names,
+                [
+                    (0.0, &a[..], &[0.0; 2][..]),
+                    (0.01, &b[..], &[0.0; 2][..]),
+                    (0.02, &c[..], &[0.0; 2][..]),
+                ],
+            )
             .unwrap_err();
         assert!(
             matches!(&e, LimitViolation::Rate { joint, t_s, rate_rad_s, .. } if joint == "left_knee" && *t_s == 0.01 && (rate_rad_s - 10.0).abs() < 1e-9),
             "{e}"
         );
         // The same step over 20 ms (5 rad/s) and a chord up to the tolerance pass.
-        l.check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.02, &b[..], &[0.0; 2][..])]).unwrap();
+        l.check(
+            &names,
+            [(0.0, &a[..], &[0.0; 2][..]), (0.02, &b[..], &[0.0; 2][..])],
+        )
+        .unwrap();
         let edge = [0.1, 0.2 + 0.01 * 6.0 * CHORD_RATE_TOLERANCE * 0.999];
-        l.check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.01, &edge[..], &[6.0; 2][..])]).unwrap();
+        l.check(
+            &names,
+            [(0.0, &a[..], &[0.0; 2][..]), (0.01, &edge[..], &[6.0; 2][..])],
+        )
+        .unwrap();
         let over = [0.1, 0.2 + 0.01 * 6.0 * CHORD_RATE_TOLERANCE * 1.001];
-        assert!(l.check(&names, [(0.0, &a[..], &[0.0; 2][..]), (0.01, &over[..], &[6.0; 2][..])]).is_err());
+        assert!(
+            l.check(
+                &names,
+                [(0.0, &a[..], &[0.0; 2][..]), (0.01, &over[..], &[6.0; 2][..])]
+            )
+            .is_err()
+        );
     }
 
     #[test]

@@ -234,7 +234,9 @@ pub fn run(
     duration: Option<Duration>,
 ) -> anyhow::Result<()> {
     let start = Instant::now();
-    run_until(config, lcm, planner, &|| duration.is_some_and(|d| start.elapsed() >= d))
+    run_until(config, lcm, planner, &|| {
+        duration.is_some_and(|d| start.elapsed() >= d)
+    })
 }
 
 /// Runs the node until `stop` says so (asked at least every `1/trajectory_repeat_hz`).

@@ -47,18 +47,35 @@ fn gait(double_support: bool) -> GaitStateT {
 }
 
 fn all(lcm: &Lcm, channel: &str) -> Subscription {
-    lcm.subscribe(&escape(channel), SubscribeOptions::default()).unwrap()
+    lcm.subscribe(&escape(channel), SubscribeOptions::default())
+        .unwrap()
 }
 
 /// Publishes the gait state and a fresh frame every 50 ms until `done` holds of the
 /// footholds received so far (their count), failing at the deadline.
-fn feed_until(lcm: &Lcm, c: &Config, g: &GaitStateT, footholds: &Subscription, seen: &mut usize, want: usize) {
+fn feed_until(
+    lcm: &Lcm,
+    c: &Config,
+    g: &GaitStateT,
+    footholds: &Subscription,
+    seen: &mut usize,
+    want: usize,
+) {
     let start = Instant::now();
     let mut cloud = frame();
     while *seen < want {
-        assert!(start.elapsed() < DEADLINE, "only {seen} of {want} foothold analyses by the deadline");
-        lcm.publish_message(&c.lcm.gait_state_channel, &GaitStateT { utime: now_utime(), ..g.clone() })
-            .unwrap();
+        assert!(
+            start.elapsed() < DEADLINE,
+            "only {seen} of {want} foothold analyses by the deadline"
+        );
+        lcm.publish_message(
+            &c.lcm.gait_state_channel,
+            &GaitStateT {
+                utime: now_utime(),
+                ..g.clone()
+            },
+        )
+        .unwrap();
         cloud.utime = now_utime();
         lcm.publish_message(&c.lcm.point_cloud_channel, &cloud).unwrap();
         while let Some(m) = footholds.recv_timeout(Duration::from_millis(50)) {
@@ -85,13 +102,20 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
     let statuses = all(&lcm, &c.lcm.planner_status_channel);
     let stop = AtomicBool::new(false);
     std::thread::scope(|scope| {
-        let node = scope.spawn(|| super::run_until(&c, &lcm, planner.as_ref(), &|| stop.load(Ordering::Relaxed)));
+        let node =
+            scope.spawn(|| super::run_until(&c, &lcm, planner.as_ref(), &|| stop.load(Ordering::Relaxed)));
         let mut seen = 0;
 
         // Single support: frames are analysed, no step is planned.
         feed_until(&lcm, &c, &gait(false), &footholds, &mut seen, 4);
-        assert!(drain::<JointTrajectoryT>(&trajectories).is_empty(), "a trajectory in single support");
-        assert!(drain::<SwingPlanT>(&plans).is_empty(), "a swing plan in single support");
+        assert!(
+            drain::<JointTrajectoryT>(&trajectories).is_empty(),
+            "a trajectory in single support"
+        );
+        assert!(
+            drain::<SwingPlanT>(&plans).is_empty(),
+            "a swing plan in single support"
+        );
 
         // Double support: one step, starting the lead time after it was published.
         let t0 = Instant::now();
@@ -105,7 +129,8 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
         };
         let lead_us = first.1.utime - first.0;
         assert!(
-            lead_us <= (c.node.trajectory_lead_s * 1e6) as i64 && lead_us > ((c.node.trajectory_lead_s - 10.0) * 1e6) as i64,
+            lead_us <= (c.node.trajectory_lead_s * 1e6) as i64
+                && lead_us > ((c.node.trajectory_lead_s - 10.0) * 1e6) as i64,
             "the trajectory starts {lead_us} µs after it arrived, lead {} s",
             c.node.trajectory_lead_s
         );
@@ -122,7 +147,11 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
             repeats.iter().all(|(_, t)| *t == first.1),
             "a second step was planned mid-step"
         );
-        assert_eq!(drain::<SwingPlanT>(&plans).len(), 1, "one swing plan for the one step");
+        assert_eq!(
+            drain::<SwingPlanT>(&plans).len(),
+            1,
+            "one swing plan for the one step"
+        );
 
         // The repeat rate over the whole run after the first send, generously bounded.
         let last = repeats.last().map_or(first.0, |r| r.0);
@@ -142,7 +171,9 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
         for w in beats.windows(2) {
             let (a, b) = (&w[0].1, &w[1].1);
             assert!(
-                b.frames_received >= a.frames_received && b.frames_planned >= a.frames_planned && b.steps_planned >= a.steps_planned,
+                b.frames_received >= a.frames_received
+                    && b.frames_planned >= a.frames_planned
+                    && b.steps_planned >= a.steps_planned,
                 "counters went back: {a:?} then {b:?}"
             );
         }
@@ -156,6 +187,9 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
         let last = &beats.last().unwrap().1;
         assert_eq!(last.steps_planned, 1);
         assert!(!last.using_default_gait);
-        assert!(last.frames_planned >= seen as i64 - 1, "{last:?} after {seen} analyses");
+        assert!(
+            last.frames_planned >= seen as i64 - 1,
+            "{last:?} after {seen} analyses"
+        );
     });
 }
