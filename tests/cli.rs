@@ -11,9 +11,14 @@ use lcm_transport::official::output_within;
 const RUN_TIMEOUT: Duration = Duration::from_secs(300);
 
 fn exoplan(args: &[&str]) -> std::process::Output {
+    exoplan_env(args, &[])
+}
+
+fn exoplan_env(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
     output_within(
         Command::new(env!("CARGO_BIN_EXE_exoplan"))
             .args(args)
+            .envs(env.iter().copied())
             .stdin(Stdio::null()),
         RUN_TIMEOUT,
     )
@@ -469,5 +474,55 @@ fn node_and_pid_run_for_their_duration_on_memq() {
             String::from_utf8_lossy(&out.stderr)
         );
         assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("exoplan {what}:")));
+    }
+}
+
+/// Which LCM URL a process opens: `--url`, else the config's `[lcm] url`, else
+/// `LCM_DEFAULT_URL`. Each level is given a URL that fails to open (a log that does not
+/// exist, named in the error) or one that opens (`memq://`), so the winner shows.
+#[test]
+fn the_url_flag_beats_the_config_which_beats_the_environment() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = |who: &str| format!("file://{}/{who}.lcm", dir.path().display());
+    let config = |url: &str| {
+        let p = dir.path().join(format!("{}.toml", url.len()));
+        std::fs::write(&p, format!("[lcm]\nurl = \"{url}\"\n")).unwrap();
+        p.to_str().unwrap().to_owned()
+    };
+    let (memq, env_bad, config_bad, flag_bad) = (
+        "memq://".to_owned(),
+        missing("env"),
+        missing("config"),
+        missing("flag"),
+    );
+    let empty = dir.path().join("empty.toml");
+    std::fs::write(&empty, "").unwrap();
+    let empty = empty.to_str().unwrap().to_owned();
+    // (config file, --url, LCM_DEFAULT_URL, the log named in the error or None for success)
+    let cases: [(String, Option<&str>, &str, Option<&str>); 6] = [
+        (config(&config_bad), Some(&memq), &env_bad, None),
+        (config(&memq), Some(&flag_bad), &memq, Some("flag.lcm")),
+        (config(&memq), None, &env_bad, None),
+        (config(&config_bad), None, &memq, Some("config.lcm")),
+        (empty.clone(), None, &memq, None),
+        (empty.clone(), None, &env_bad, Some("env.lcm")),
+    ];
+    for (cfg, flag, env, fails_on) in &cases {
+        let mut args = vec!["node", "--duration-s", "0.2", "--config", cfg.as_str()];
+        if let Some(f) = flag {
+            args.extend(["--url", f]);
+        }
+        let out = exoplan_env(&args, &[("LCM_DEFAULT_URL", env)]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        match fails_on {
+            None => assert!(
+                out.status.success(),
+                "{args:?} with LCM_DEFAULT_URL={env}: {stderr}"
+            ),
+            Some(log) => assert!(
+                !out.status.success() && stderr.contains(log),
+                "{args:?} with LCM_DEFAULT_URL={env} must fail on {log}: {stderr}"
+            ),
+        }
     }
 }

@@ -522,6 +522,61 @@ mod tests {
         }
     }
 
+    /// A log of events 0.4 s apart in log time, the first at 1 s.
+    fn paced_log(name: &str) -> std::path::PathBuf {
+        let mut bytes = Vec::new();
+        for i in 0..4 {
+            let e = eventlog::Event {
+                event_number: i,
+                timestamp_us: 1_000_000 + i * 400_000,
+                channel: format!("P{i}"),
+                data: vec![i as u8],
+            };
+            eventlog::write(&e, &mut bytes).unwrap();
+        }
+        let p = std::env::temp_dir().join(format!("lcm-paced-{name}-{}.lcm", std::process::id()));
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    /// Plays `url` and returns each event's channel and its arrival after the first.
+    fn arrivals(url: &str) -> Vec<(String, Duration)> {
+        let r = Lcm::new(url).unwrap();
+        let sub = r.subscribe(".*", SubscribeOptions::default()).unwrap();
+        r.start().unwrap();
+        let mut out = Vec::new();
+        let mut first: Option<Instant> = None;
+        while let Some(m) = sub.recv_timeout(WAIT) {
+            let t0 = *first.get_or_insert_with(Instant::now);
+            out.push((m.channel, t0.elapsed()));
+        }
+        out
+    }
+
+    #[test]
+    fn a_log_plays_at_its_speed_from_its_start_timestamp() {
+        let p = paced_log("speed");
+        // Half speed: 0.8 s apart at the least (a player never sends early; at speed 1 or
+        // with the factor inverted they would come 0.4 or 0.2 s apart). Log times from
+        // 1.4 s on: the first event is skipped.
+        let got = arrivals(&format!(
+            "file://{}?speed=0.5&start_timestamp=1400000",
+            p.display()
+        ));
+        let channels: Vec<&str> = got.iter().map(|(c, _)| c.as_str()).collect();
+        assert_eq!(channels, ["P1", "P2", "P3"]);
+        for (k, (_, at)) in got.iter().enumerate() {
+            assert!(
+                *at >= Duration::from_millis(800 * k as u64),
+                "{channels:?} arrived at {got:?}"
+            );
+        }
+        // As fast as possible: all four.
+        let fast = arrivals(&format!("file://{}?speed=0", p.display()));
+        assert_eq!(fast.len(), 4);
+        std::fs::remove_file(&p).unwrap();
+    }
+
     #[test]
     fn missing_and_malformed_logs_are_named() {
         let e = Lcm::new("file:///nonexistent/x.lcm").err().unwrap().to_string();
