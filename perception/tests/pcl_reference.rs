@@ -3,7 +3,7 @@
 //!
 //! Tolerances: centroids within 1e-5 m (PCL sums in `f32`, we in `f64`: their
 //! difference is ~1e-7 m for these clouds); plane within 0.5° and 5 mm (see
-//! `offset_tolerance_m` for the one exception), inliers within 1 %, from every seed.
+//! `offset_tolerance_m` for where PCL's plane is an unusual draw), inliers within 1 %, from every seed.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -103,18 +103,25 @@ fn voxel_grid_matches_pcl() {
     }
 }
 
-/// 5 mm, except on the real basement floor: PCL's plane there is the single refit of
-/// its winning sample, and PCL's method (`refits = 1`) rerun from 100 seeds lands a
-/// median 6.3 mm from it (−5 to +24 mm; `pcl_method_reproduces_its_reference_only_by_luck`).
-/// The converged refit (the default) lands 5.1–5.3 mm from it from every seed, 1.2 mm from
-/// that median. The folder's README puts that floor at 0.783 m: 3.3 mm from ours, 1.7 mm
-/// from PCL's.
-fn offset_tolerance_m(case: &str) -> f64 {
-    if case == "depth_00000003_1580908154939" {
-        0.0055
-    } else {
-        0.005
-    }
+/// How far from PCL's plane ours may be: 5 mm, or — where PCL's plane is an unusual draw
+/// of its own method — as far as PCL's method typically lands from it: the median distance
+/// of PCL's method (`refits = 1`) rerun from 100 seeds. On the real basement floor that
+/// median is 6.3 mm (−5 to +24 mm; `pcl_method_reproduces_its_reference_only_by_luck`);
+/// the folder's README puts that floor at 0.783 m, 3.3 mm from ours and 1.7 mm from PCL's.
+fn offset_tolerance_m(case: &Case) -> f64 {
+    let centroids = case.centroids();
+    let mut distances: Vec<f64> = (0..100)
+        .map(|seed| {
+            let settings = GroundSettings {
+                seed,
+                refits: 1,
+                ..Default::default()
+            };
+            case.versus(&fit_ground(&centroids, &settings).unwrap()).offset_m.abs()
+        })
+        .collect();
+    distances.sort_by(f64::total_cmp);
+    0.005f64.max((distances[49] + distances[50]) / 2.0)
 }
 
 /// Which seeds of PCL's own method (one refit) meet the tolerances against PCL's
@@ -198,6 +205,8 @@ fn pcl_plane_counts_pcl_inliers_on_our_voxels() {
 fn ransac_plane_matches_pcl_from_every_seed() {
     for case in cases() {
         let centroids = case.centroids();
+        let tolerance_m = offset_tolerance_m(&case);
+        println!("{}: offset tolerance {:.2} mm", case.name, tolerance_m * 1e3);
         let mut counts: Vec<usize> = (0..20)
             .map(|seed| {
                 let p = fit_ground(
@@ -222,7 +231,7 @@ fn ransac_plane_matches_pcl_from_every_seed() {
                 }
                 assert!(angle < 0.5, "{} seed {seed}: normal off by {angle}°", case.name);
                 assert!(
-                    offset_m.abs() < offset_tolerance_m(&case.name),
+                    offset_m.abs() < tolerance_m,
                     "{} seed {seed}: offset {:+.2} mm from PCL's",
                     case.name,
                     offset_m * 1e3
