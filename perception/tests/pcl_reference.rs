@@ -117,7 +117,9 @@ fn offset_tolerance_m(case: &Case) -> f64 {
                 refits: 1,
                 ..Default::default()
             };
-            case.versus(&fit_ground(&centroids, &settings).unwrap()).offset_m.abs()
+            case.versus(&fit_ground(&centroids, &settings).unwrap())
+                .offset_m
+                .abs()
         })
         .collect();
     distances.sort_by(f64::total_cmp);

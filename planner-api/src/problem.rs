@@ -25,6 +25,7 @@ pub struct SwingProblem {
     enlarged: HeightProfile,
     foot_length_m: f64,
     max_step_height_m: f64,
+    enlarge_dy_m: f64,
     enlarge_dz_m: f64,
     timing: SwingTiming,
 }
@@ -55,6 +56,7 @@ impl SwingProblem {
             enlarged,
             foot_length_m: params.foot_length_m,
             max_step_height_m: params.max_step_height_m,
+            enlarge_dy_m: params.enlarge_dy_m(),
             enlarge_dz_m: params.enlarge_dz_m(),
             timing: SwingTiming {
                 duration_s: params.step_duration_s,
@@ -111,6 +113,11 @@ impl SwingProblem {
     /// Highest allowed centroid height (m).
     pub fn max_step_height_m(&self) -> f64 {
         self.max_step_height_m
+    }
+
+    /// The horizontal enlargement (m): foot/2 plus the margin.
+    pub fn enlarge_dy_m(&self) -> f64 {
+        self.enlarge_dy_m
     }
 
     /// The vertical enlargement (m).

@@ -152,14 +152,70 @@ pub fn infeasible_problems(params: &ExoParams) -> Vec<NamedProblem> {
     ]
 }
 
-/// Checks a returned plan: the referee's clearance >= 0 (re-judged here), peak <= max
-/// step height, start, goal and zero end velocities exact to [`ENDPOINT_TOL`], finite
-/// samples. Returns what is wrong.
+/// Instants at which [`brute_force_clearance`] looks at a plan.
+pub const BRUTE_FORCE_SAMPLES: usize = 20_000;
+
+/// The plan's clearance judged without the referee: at [`BRUTE_FORCE_SAMPLES`] instants
+/// (and at the plan's own samples), the centroid's height above every raw obstacle bin
+/// within the horizontal enlargement of it, less the vertical one — the continuous
+/// dilation the referee's binned f2 bounds from above. `None` when the path passes over
+/// no obstacle.
+pub fn brute_force_clearance(problem: &SwingProblem, plan: &SwingPlan) -> Option<f64> {
+    let curve = plan.trajectory.curve();
+    let duration = curve.duration_s();
+    let bins: Vec<(f64, f64, f64)> = problem.profile().bins().collect();
+    let (dy, dz) = (problem.enlarge_dy_m(), problem.enlarge_dz_m());
+    let instants = (0..BRUTE_FORCE_SAMPLES)
+        .map(|i| duration * i as f64 / (BRUTE_FORCE_SAMPLES - 1) as f64)
+        .chain(plan.trajectory.samples().iter().map(|s| s.t_s));
+    let mut worst: Option<f64> = None;
+    for t in instants {
+        let s = curve.state(t);
+        for &(lo, hi, h) in &bins {
+            let gap = (lo - s.y_m).max(s.y_m - hi).max(0.0);
+            if gap <= dy {
+                let c = s.z_m - (h + dz);
+                worst = Some(worst.map_or(c, |w: f64| w.min(c)));
+            }
+        }
+    }
+    worst
+}
+
+/// Checks a returned plan: the referee's clearance >= 0 (re-judged here) and the same
+/// clearance found without the referee ([`brute_force_clearance`]), peak <= max step
+/// height, start, goal and zero end velocities exact to [`ENDPOINT_TOL`], finite samples.
+/// Returns what is wrong.
 pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String> {
     let curve = plan.trajectory.curve();
     let verdict = referee::judge(curve, problem);
     if let Some(reason) = verdict.rejection(problem) {
         return Err(reason);
+    }
+    // The binned f2 is at least the continuous dilation, so the referee can be stricter
+    // than the brute force, never laxer by more than its sampling allows (half its spacing
+    // at the path's top speed); a referee that misses an obstacle is caught here.
+    if let Some(c) = brute_force_clearance(problem, plan) {
+        if c < -1e-9 {
+            return Err(format!(
+                "the path comes {:.4} m into the enlarged obstacles (brute force)",
+                -c
+            ));
+        }
+        let top_speed = plan
+            .trajectory
+            .samples()
+            .iter()
+            .map(|s| s.vy_mps.hypot(s.vz_mps))
+            .fold(0.0, f64::max);
+        let sampling = 0.5 * curve.duration_s() / (referee::DENSE_SAMPLES - 1) as f64 * top_speed;
+        if let Some(r) = verdict.min_clearance_m
+            && r > c + sampling + 1e-9
+        {
+            return Err(format!(
+                "the referee finds {r} m of clearance, brute force only {c} m (sampling allows {sampling} m)"
+            ));
+        }
     }
     if verdict != plan.clearance {
         return Err(format!(
