@@ -85,6 +85,14 @@ fn feed_until(
     }
 }
 
+struct StopOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for StopOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
 fn drain<M: lcm_types::Message>(sub: &Subscription) -> Vec<(i64, M)> {
     std::iter::from_fn(|| sub.try_recv())
         .map(|m| (m.recv_utime, m.decode::<M>().unwrap()))
@@ -104,6 +112,9 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
     std::thread::scope(|scope| {
         let node =
             scope.spawn(|| super::run_until(&c, &lcm, planner.as_ref(), &|| stop.load(Ordering::Relaxed)));
+        // However the checks below end (a failed assertion included), the node stops, so
+        // the scope ends and the failure is reported instead of hanging.
+        let _stop_on_exit = StopOnDrop(&stop);
         let mut seen = 0;
 
         // Single support: frames are analysed, no step is planned.
@@ -135,9 +146,14 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
             c.node.trajectory_lead_s
         );
 
-        // More frames while the step is under way: analysed, never re-planned.
+        // More frames while the step is under way, for at least 3 s (the rates are
+        // judged over that span): analysed, never re-planned.
         let target = seen + 6;
         feed_until(&lcm, &c, &gait(true), &footholds, &mut seen, target);
+        while now_utime() < first.0 + 3_000_000 {
+            let target = seen + 1;
+            feed_until(&lcm, &c, &gait(true), &footholds, &mut seen, target);
+        }
         std::thread::sleep(Duration::from_millis(300));
         stop.store(true, Ordering::Relaxed);
         node.join().unwrap().unwrap();
@@ -157,7 +173,7 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
         let last = repeats.last().map_or(first.0, |r| r.0);
         let span_s = (last - first.0) as f64 * 1e-6;
         let rate = repeats.len() as f64 / span_s;
-        assert!(span_s > 0.2, "the run after the step was {span_s} s");
+        assert!(span_s > 2.0, "the repeats span only {span_s} s");
         assert!(
             rate > 0.25 * c.node.trajectory_repeat_hz && rate < 1.5 * c.node.trajectory_repeat_hz,
             "repeated at {rate:.1} Hz, configured {} Hz",
