@@ -117,6 +117,22 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
         let _stop_on_exit = StopOnDrop(&stop);
         let mut seen = 0;
 
+        // The gait state first: a frame before it would be planned with the defaults.
+        let t0 = Instant::now();
+        loop {
+            assert!(t0.elapsed() < DEADLINE, "the node never took the gait state");
+            let g = GaitStateT {
+                utime: now_utime(),
+                ..gait(false)
+            };
+            lcm.publish_message(&c.lcm.gait_state_channel, &g).unwrap();
+            if let Some(m) = statuses.recv_timeout(Duration::from_millis(100))
+                && !m.decode::<PlannerStatusT>().unwrap().using_default_gait
+            {
+                break;
+            }
+        }
+
         // Single support: frames are analysed, no step is planned.
         feed_until(&lcm, &c, &gait(false), &footholds, &mut seen, 4);
         assert!(
