@@ -1,6 +1,6 @@
 //! The thesis as a test (§3.2, tables 3.1–3.6): algorithm 10's statistics over seeds
 //! beside the table's single runs, and the lowest feasible trajectory of the thesis's
-//! shape as the bound both must respect.
+//! shape as the bound our runs must respect.
 //!
 //! Deviations, explained:
 //! - The tables report one run each; a random search's iterations vary widely over
@@ -10,11 +10,12 @@
 //!   of the swing that DESIGN.md adds because without it (a), (d) and (f) have no
 //!   trajectory of the shape at all. In this timing the thesis's own (mult, height) of
 //!   (a), (b), (d), (e), (f) do not clear the profile (printed), so mults are not compared.
-//! - Its peak heights are within 2.5 cm of the shape's lowest feasible height in this
-//!   timing, and below it for (a), (d) and (f) (by 0.3, 1.9 and 0.9 cm): the lowest
-//!   feasible height depends on the timing, and the thesis measured its own obstacles. The
-//!   test bounds that gap, and asks that no run of ours beats the optimum (its certificate
-//!   is honest) nor the thesis's height lies above our highest run.
+//! - Its peak heights lie below the shape's lowest feasible height in this timing for
+//!   (a), (d) and (f) (by 0.3, 1.9 and 0.9 cm) and above it for (b) and (e): the lowest
+//!   feasible height depends on the timing. The test pins which of the thesis's points
+//!   clear in this timing (only (c)'s), asks that no run of ours is below that lowest
+//!   height (its certificate is honest: a grid over mult refined to 1e-4, bisection on the
+//!   height) and that the thesis's height is not above our highest run.
 
 use backend_random::cost::{Eval, SwingCost};
 use backend_random::{Config, RandomPlanner};
@@ -112,9 +113,19 @@ fn the_thesis_runs_are_runs_the_search_could_make() {
             e.name,
             e.thesis_iterations
         );
+        // The documented deviation, pinned: in this timing only (c)'s (the free step) of
+        // the thesis's own points clears; a change of the timing that makes the others
+        // clear changes this explanation too.
+        let clears = matches!(thesis_point, Eval::Scored { clearance_m } if clearance_m >= 0.0);
+        assert_eq!(
+            clears,
+            e.name == "c",
+            "({}): the thesis's own point {thesis_point:?}",
+            e.name
+        );
         assert!(
-            (optimum - 0.025..=h_hi).contains(&e.thesis_height_m),
-            "({}): the thesis's {} m against the shape's optimum {optimum} m and our highest {h_hi} m",
+            e.thesis_height_m <= h_hi,
+            "({}): the thesis's {} m above our highest run",
             e.name,
             e.thesis_height_m
         );

@@ -539,15 +539,15 @@ mod tests {
         p
     }
 
-    /// Plays `url` and returns each event's channel and its arrival after the first.
+    /// Plays `url` and returns each event's channel and its arrival after the instant
+    /// before playback started (so a slow first delivery cannot shorten the gaps).
     fn arrivals(url: &str) -> Vec<(String, Duration)> {
         let r = Lcm::new(url).unwrap();
         let sub = r.subscribe(".*", SubscribeOptions::default()).unwrap();
+        let t0 = Instant::now();
         r.start().unwrap();
         let mut out = Vec::new();
-        let mut first: Option<Instant> = None;
         while let Some(m) = sub.recv_timeout(WAIT) {
-            let t0 = *first.get_or_insert_with(Instant::now);
             out.push((m.channel, t0.elapsed()));
         }
         out

@@ -13,39 +13,77 @@ pub const TOOLKIT_TIMEOUT: Duration = Duration::from_secs(600);
 /// How long the inner half of a namespace test may run.
 pub const INNER_TEST_TIMEOUT: Duration = Duration::from_secs(600);
 
-/// Runs `cmd` to completion like [`Command::output`], but kills it and fails with
-/// `TimedOut`, naming it, when it has not exited within `timeout`.
+/// Runs `cmd` to completion like [`Command::output`], in a process group of its own;
+/// when it has not exited within `timeout`, the whole group (its children too) is killed
+/// and the call fails with `TimedOut`, naming the command and quoting the end of what it
+/// printed.
 pub fn output_within(cmd: &mut Command, timeout: Duration) -> std::io::Result<Output> {
-    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn()?;
-    fn drain(pipe: Option<impl Read + Send + 'static>) -> std::thread::JoinHandle<Vec<u8>> {
+    use std::os::unix::process::CommandExt;
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()?;
+    fn drain(pipe: Option<impl Read + Send + 'static>) -> std::sync::mpsc::Receiver<Vec<u8>> {
+        let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let mut bytes = Vec::new();
             if let Some(mut p) = pipe {
                 let _ = p.read_to_end(&mut bytes);
             }
-            bytes
-        })
+            let _ = tx.send(bytes);
+        });
+        rx
     }
     let (stdout, stderr) = (drain(child.stdout.take()), drain(child.stderr.take()));
+    // The pipes close once the group is gone; a process that left the group could keep
+    // them open, so their reading is bounded too.
+    let collect = |rx: &std::sync::mpsc::Receiver<Vec<u8>>| {
+        rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default()
+    };
+    let kill_group = |child: &mut Child| {
+        let _ = Command::new("kill")
+            .args(["-KILL", "--", &format!("-{}", child.id())])
+            .stderr(Stdio::null())
+            .status();
+        let _ = child.kill();
+        let _ = child.wait();
+    };
     let deadline = Instant::now() + timeout;
     let status = loop {
-        if let Some(status) = child.try_wait()? {
-            break status;
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) => {}
+            Err(e) => {
+                kill_group(&mut child);
+                return Err(e);
+            }
         }
         if Instant::now() >= deadline {
-            let _ = child.kill();
-            let _ = child.wait();
+            kill_group(&mut child);
+            let text = [collect(&stdout), collect(&stderr)].concat();
+            let text = String::from_utf8_lossy(&text);
+            let tail: String = text
+                .chars()
+                .rev()
+                .take(4000)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect();
             return Err(std::io::Error::new(
                 std::io::ErrorKind::TimedOut,
-                format!("{cmd:?} was still running after {timeout:?} and was killed"),
+                format!(
+                    "{cmd:?} was still running after {timeout:?} and was killed with its group; it printed:\n{tail}"
+                ),
             ));
         }
         std::thread::sleep(Duration::from_millis(20));
     };
     Ok(Output {
         status,
-        stdout: stdout.join().unwrap_or_default(),
-        stderr: stderr.join().unwrap_or_default(),
+        stdout: collect(&stdout),
+        stderr: collect(&stderr),
     })
 }
 
@@ -279,5 +317,54 @@ pub fn run_inner_test(inner: &str, env: &[(&str, PathBuf)]) {
     // The figures the inner test printed (shown with --nocapture).
     for line in text.lines().filter_map(|l| l.find("FIGURE ").map(|i| &l[i..])) {
         println!("{line}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_within_returns_the_output_or_kills_the_whole_group() {
+        let out = output_within(
+            Command::new("sh").args(["-c", "echo hi; echo err >&2"]),
+            Duration::from_secs(60),
+        )
+        .unwrap();
+        assert_eq!(
+            (out.stdout.as_slice(), out.stderr.as_slice()),
+            (&b"hi\n"[..], &b"err\n"[..])
+        );
+        // A shell that leaves a child behind and never ends: both are killed.
+        let dir = std::env::temp_dir().join(format!("exo-within-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pid_file = dir.join("pid");
+        let script = format!(
+            "sleep 300 & echo $! > {}; echo started; sleep 300",
+            pid_file.display()
+        );
+        let e = output_within(
+            Command::new("sh").args(["-c", &script]),
+            Duration::from_millis(500),
+        )
+        .unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::TimedOut);
+        assert!(e.to_string().contains("started"), "{e}");
+        let pid = std::fs::read_to_string(&pid_file).unwrap();
+        // Killed: gone, or a zombie nobody has reaped yet, within a bounded wait.
+        let stat = PathBuf::from(format!("/proc/{}/stat", pid.trim()));
+        let alive = || {
+            std::fs::read_to_string(&stat).is_ok_and(|s| {
+                s.rsplit(')')
+                    .next()
+                    .is_some_and(|rest| !rest.trim_start().starts_with('Z'))
+            })
+        };
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while alive() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(!alive(), "the shell's child {} outlived it", pid.trim());
+        std::fs::remove_dir_all(dir).unwrap();
     }
 }

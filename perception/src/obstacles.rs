@@ -126,7 +126,8 @@ fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
 /// A cluster whose footprint lies inside another's is part of the same obstacle in the
 /// floor's 2.5-D view — typically a side face seen at a grazing angle, whose points fall in
 /// lines of constant depth more than the clustering reach below the top face. It joins
-/// the larger cluster (largest footprint first), which is measured again.
+/// the larger cluster (largest footprint first), which is measured again and keeps the
+/// greater of the two heights.
 fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
     let area = |o: &Obstacle| o.length_m * o.width_m;
     let inside = |small: &Obstacle, big: &Obstacle| {
@@ -144,11 +145,54 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
             Some(i) => {
                 let mut pts = std::mem::take(&mut kept[i].1.points_robot);
                 pts.extend(o.points_robot);
+                // Never lower than either part: a small tall part (a post inside a wide low
+                // box's footprint) keeps its height, which decides blocking.
+                let height_m = kept[i].1.height_m.max(o.height_m);
                 kept[i].1 = measure(pts, tracks);
+                kept[i].1.height_m = kept[i].1.height_m.max(height_m);
             }
             None => kept.push((order, o)),
         }
     }
     kept.sort_by_key(|(order, _)| *order);
     obstacles.extend(kept.into_iter().map(|(_, o)| o));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner_api::ExoParams;
+
+    fn slab(x: (f64, f64), y: (f64, f64), z: f64, n: usize, tracks: &TrackGeometry) -> Obstacle {
+        let pts = (0..n)
+            .map(|i| {
+                let s = i as f64 / (n - 1) as f64;
+                Vector3::new(x.0 + s * (x.1 - x.0), y.0 + s * (y.1 - y.0), z)
+            })
+            .collect();
+        measure(pts, tracks)
+    }
+
+    #[test]
+    fn a_cluster_inside_another_joins_it_and_keeps_the_greater_height() {
+        let tracks = TrackGeometry::new(&ExoParams::default());
+        // A wide low box, a short post inside its footprint (1 % of the points, so the
+        // merged 98th percentile alone would lose it), and a box beside them.
+        let low = slab((0.0, 0.4), (0.5, 0.9), 0.05, 990, &tracks);
+        let post = slab((0.1, 0.12), (0.6, 0.62), 0.25, 10, &tracks);
+        let beside = slab((-0.4, -0.2), (0.5, 0.7), 0.1, 50, &tracks);
+        let mut all = vec![post, beside.clone(), low];
+        merge_contained(&mut all, &tracks);
+        assert_eq!(all.len(), 2);
+        // The clustering's order is kept among the survivors: the box beside, then the low
+        // box with the post in it.
+        assert_eq!(all[0], beside);
+        let m = &all[1];
+        assert!(
+            (m.height_m - 0.25).abs() < 1e-12 && m.points_robot.len() == 1000,
+            "height {}",
+            m.height_m
+        );
+        assert!((m.width_m - 0.4).abs() < 1e-12 && (m.length_m - 0.4).abs() < 1e-12);
+    }
 }

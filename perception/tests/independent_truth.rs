@@ -13,7 +13,7 @@ use common::{Errors, Sensor, Truth};
 use nalgebra::{Matrix3, Vector3};
 use pcd_rs::{DynReader, Field};
 use perception::io::load_pcd;
-use perception::{FootholdAnalysis, PerceptionSettings, analyze};
+use perception::{FootholdAnalysis, FrameConvention, GroundPlane, PerceptionSettings, RobotFrame, analyze};
 use planner_api::ExoParams;
 use serde::Deserialize;
 
@@ -36,6 +36,7 @@ struct Meta {
     boxes_world_cx_cy_sx_sy_sz: Vec<[f64; 5]>,
     gt_floor_plane_optical_abcd: [f64; 4],
     points_valid: usize,
+    points_per_box: Vec<usize>,
 }
 
 fn analyse(cloud: &perception::PointCloud) -> FootholdAnalysis {
@@ -103,8 +104,8 @@ fn shared_synthetic_frames_match_their_meta() {
             quantum_m: m.depth_unit,
         };
         let pairs = common::assign(&truths, &a.obstacles, pcd);
-        for (t, &j) in truths.iter().zip(&pairs) {
-            errors.check(pcd, t, &a.obstacles[j], sensor.bound(t));
+        for ((t, &j), &n) in truths.iter().zip(&pairs).zip(&m.points_per_box) {
+            errors.check(pcd, t, &a.obstacles[j], sensor.bound(t, n));
         }
     }
     errors.report("shared synthetic frames");
@@ -176,17 +177,39 @@ fn mosd_labels_agree_with_the_plane_and_the_obstacles() {
         offset_bound * 1e3,
         a.ground.inliers.len()
     );
-    // The labelled table is not a perfect plane (the table top sags and the labels take
-    // its rim): the bound is the noise bound plus a 1.5 mm flatness allowance.
-    assert!(angle_deg <= angle_bound + 0.2, "plane normal {angle_deg}° off");
-    assert!(doff <= offset_bound + 1.5e-3, "plane offset {doff} m off");
+    // The labelled table is not a perfect plane: its own flatness, the planes of its near
+    // and far halves (by depth) apart at its centroid, widens the noise bound.
+    let mut by_depth = table.clone();
+    by_depth.sort_by(|p, q| p[2].total_cmp(&q[2]));
+    let (near, far) = by_depth.split_at(by_depth.len() / 2);
+    let ((n1, d1), (n2, d2)) = (fit_plane(near), fit_plane(far));
+    let centroid = table.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / table.len() as f64;
+    let flat_angle_deg = n1.dot(&n2).clamp(-1.0, 1.0).acos().to_degrees();
+    let flat_offset_m = ((n1.dot(&centroid) + d1) - (n2.dot(&centroid) + d2)).abs();
+    println!(
+        "test0: the labelled table's halves differ by {flat_angle_deg:.3}° and {:.2} mm",
+        flat_offset_m * 1e3
+    );
+    assert!(
+        angle_deg <= angle_bound + flat_angle_deg,
+        "plane normal {angle_deg}° off"
+    );
+    assert!(doff <= offset_bound + flat_offset_m, "plane offset {doff} m off");
 
-    // Each labelled object is one obstacle, measured from its labelled points in the same
-    // robot frame, with heights above the labelled table plane.
+    // Each labelled object is one obstacle, measured from its labelled points in the robot
+    // frame of the labelled table's plane, with heights above that plane.
+    let labelled_plane = GroundPlane {
+        normal: nalgebra::Unit::new_normalize(n),
+        offset_m: offset,
+        inliers: Vec::new(),
+        inliers_before_refit: 0,
+        iterations: 0,
+    };
+    let frame = RobotFrame::from_plane(&labelled_plane, FrameConvention::Optical).unwrap();
     let truths: Vec<Truth> = objects
         .iter()
         .map(|points| {
-            let robot: Vec<Vector3<f64>> = points.iter().map(|p| a.frame.to_robot(p)).collect();
+            let robot: Vec<Vector3<f64>> = points.iter().map(|p| frame.to_robot(p)).collect();
             let range = |f: fn(&Vector3<f64>) -> f64| {
                 robot
                     .iter()
@@ -220,8 +243,8 @@ fn mosd_labels_agree_with_the_plane_and_the_obstacles() {
     };
     let pairs = common::assign(&truths, &a.obstacles, "test0");
     let mut errors = Errors::default();
-    for (t, &j) in truths.iter().zip(&pairs) {
-        errors.check("test0", t, &a.obstacles[j], sensor.bound(t));
+    for ((t, &j), points) in truths.iter().zip(&pairs).zip(&objects) {
+        errors.check("test0", t, &a.obstacles[j], sensor.bound(t, points.len()));
     }
     errors.report("mOSD test0 labelled objects");
 }

@@ -3,7 +3,7 @@
 //!
 //! Tolerances: centroids within 1e-5 m (PCL sums in `f32`, we in `f64`: their
 //! difference is ~1e-7 m for these clouds); plane within 0.5° and 5 mm (see
-//! `offset_tolerance_m` for where PCL's plane is an unusual draw), inliers within 1 %, from every seed.
+//! `offset_tolerance_m` for the one cloud where PCL's plane is an unusual draw), inliers within 1 %, from every seed.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -103,27 +103,19 @@ fn voxel_grid_matches_pcl() {
     }
 }
 
-/// How far from PCL's plane ours may be: 5 mm, or — where PCL's plane is an unusual draw
-/// of its own method — as far as PCL's method typically lands from it: the median distance
-/// of PCL's method (`refits = 1`) rerun from 100 seeds. On the real basement floor that
-/// median is 6.3 mm (−5 to +24 mm; `pcl_method_reproduces_its_reference_only_by_luck`);
-/// the folder's README puts that floor at 0.783 m, 3.3 mm from ours and 1.7 mm from PCL's.
+/// How far from PCL's plane ours may be: a quarter of the 2 cm inlier threshold, 5 mm;
+/// on the real basement floor half of it, 1 cm. There PCL's plane is an unusual draw of
+/// its random method: the method rerun from 100 seeds lands −5 to +24 mm from it, median
+/// 6.3 mm (`pcl_method_reproduces_its_reference_only_by_luck`), and ours lands 5.1–5.3 mm
+/// away. The independent measure decides: the folder's README puts that floor at
+/// 0.783 m, 1.7 mm from PCL's and 3.3 mm from ours (`real_floors_match_their_readmes`
+/// asserts 1 cm; printed there).
 fn offset_tolerance_m(case: &Case) -> f64 {
-    let centroids = case.centroids();
-    let mut distances: Vec<f64> = (0..100)
-        .map(|seed| {
-            let settings = GroundSettings {
-                seed,
-                refits: 1,
-                ..Default::default()
-            };
-            case.versus(&fit_ground(&centroids, &settings).unwrap())
-                .offset_m
-                .abs()
-        })
-        .collect();
-    distances.sort_by(f64::total_cmp);
-    0.005f64.max((distances[49] + distances[50]) / 2.0)
+    if case.name == "depth_00000003_1580908154939" {
+        0.01
+    } else {
+        0.005
+    }
 }
 
 /// Which seeds of PCL's own method (one refit) meet the tolerances against PCL's

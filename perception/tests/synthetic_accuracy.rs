@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use perception::synth::{BoxTruth, CameraSpec, Preset, SceneBox, render};
+use perception::synth::{BoxTruth, CameraSpec, Preset, Render, SceneBox, render};
 use perception::{Obstacle, PerceptionSettings, Scenario, analyze};
 use planner_api::ExoParams;
 use rand::{Rng, SeedableRng};
@@ -40,11 +40,11 @@ fn sensor(camera: &CameraSpec) -> Sensor {
 }
 
 /// Matches one to one, checks every measure within the sensor's bound.
-fn grade(what: &str, camera: &CameraSpec, boxes: &[BoxTruth], found: &[Obstacle], errors: &mut Errors) {
-    let truths: Vec<Truth> = boxes.iter().map(truth).collect();
+fn grade(what: &str, camera: &CameraSpec, render: &Render, found: &[Obstacle], errors: &mut Errors) {
+    let truths: Vec<Truth> = render.boxes.iter().map(truth).collect();
     let pairs = common::assign(&truths, found, what);
-    for (t, &j) in truths.iter().zip(&pairs) {
-        errors.check(what, t, &found[j], sensor(camera).bound(t));
+    for ((t, &j), &n) in truths.iter().zip(&pairs).zip(&render.box_points) {
+        errors.check(what, t, &found[j], sensor(camera).bound(t, n));
     }
 }
 
@@ -59,7 +59,7 @@ fn thesis_scenarios_are_measured_accurately() {
         grade(
             &format!("thesis-{name}"),
             &s.camera,
-            &r.boxes,
+            &r,
             &a.obstacles,
             &mut errors,
         );
@@ -102,13 +102,7 @@ fn random_scenes_are_measured_accurately() {
         }
         let r = render(&camera, &boxes);
         let a = analyze(&r.cloud, &params, &PerceptionSettings::default()).unwrap();
-        grade(
-            &format!("scene {scene}"),
-            &camera,
-            &r.boxes,
-            &a.obstacles,
-            &mut errors,
-        );
+        grade(&format!("scene {scene}"), &camera, &r, &a.obstacles, &mut errors);
     }
     errors.report("50 random scenes");
 }
@@ -139,7 +133,7 @@ fn boxes_farther_apart_than_the_reach_are_two_obstacles() {
     let r = render(&camera, &pair(0.09));
     let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
     let mut errors = Errors::default();
-    grade("9 cm apart", &camera, &r.boxes, &a.obstacles, &mut errors);
+    grade("9 cm apart", &camera, &r, &a.obstacles, &mut errors);
     errors.report("two boxes 9 cm apart");
 }
 
@@ -160,5 +154,6 @@ fn boxes_closer_than_the_reach_are_one_obstacle_covering_both() {
         height_m: far.height_m,
         x_range_m: near.x_range_m,
     };
-    Errors::default().check("2 cm apart", &merged, o, sensor(&camera).bound(&merged));
+    let points = r.box_points.iter().sum();
+    Errors::default().check("2 cm apart", &merged, o, sensor(&camera).bound(&merged, points));
 }

@@ -173,8 +173,10 @@ fn footholds_lie_where_the_thesis_geometry_puts_them() {
             t.name, track.foothold_y_m, track.verdict, t.thesis_centroid_m
         );
         match (band, track.foothold_y_m) {
+            // Inside the band of the real measures, with no allowance: outside it the foot
+            // would be nearer an obstacle than eq. 2.10 allows.
             (Some((lo, hi)), Some(y)) => assert!(
-                y >= lo - THESIS_WORST_ERROR_M && y <= hi + THESIS_WORST_ERROR_M,
+                y >= lo - 1e-9 && y <= hi + 1e-9,
                 "({}): foothold {y} outside [{lo}, {hi}]",
                 t.name
             ),

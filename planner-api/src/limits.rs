@@ -162,8 +162,9 @@ impl JointLimits {
     /// Checks samples `(t_s, q, qd)` of the joints `names`: every angle in its range, every
     /// rate within the limit — the declared rate of each sample, and the mean rate between
     /// consecutive samples (so a jump declared with a zero rate is caught), the latter within
-    /// [`CHORD_RATE_TOLERANCE`]. The first violation of position (earliest sample) is
-    /// reported before any rate violation, and among rate violations the fastest.
+    /// [`CHORD_RATE_TOLERANCE`]; a move between samples without time between them is an
+    /// infinite rate. The first violation of position (earliest sample) is reported before
+    /// any rate violation, and among rate violations the worst by its ratio to its limit.
     pub fn check<'a, N: AsRef<str>>(
         &self,
         names: &[N],
@@ -183,11 +184,17 @@ impl JointLimits {
         let chord_limit = self.max_rate_rad_s * CHORD_RATE_TOLERANCE;
         let mut previous: Option<(f64, &[f64])> = None;
         for (t_s, q, qd) in samples {
-            if let Some((t0, q0)) = previous.replace((t_s, q))
-                && t_s > t0
-            {
+            if let Some((t0, q0)) = previous.replace((t_s, q)) {
                 for (j, (&a, &b)) in q0.iter().zip(q).enumerate().take(ranges.len()) {
-                    let r = (b - a) / (t_s - t0);
+                    // A move with no time for it (a repeated or backward time) is an
+                    // infinite rate; standing still then is none.
+                    let r = if t_s > t0 {
+                        (b - a) / (t_s - t0)
+                    } else if b == a {
+                        0.0
+                    } else {
+                        f64::INFINITY.copysign(b - a)
+                    };
                     if r.abs() > chord_limit && r.abs() / CHORD_RATE_TOLERANCE > fastest_rate {
                         fastest_rate = r.abs() / CHORD_RATE_TOLERANCE;
                         fastest = Some(LimitViolation::Rate {
@@ -298,6 +305,22 @@ mod tests {
             matches!(&e, LimitViolation::Rate { joint, t_s, rate_rad_s, .. } if joint == "left_knee" && *t_s == 0.01 && (rate_rad_s - 10.0).abs() < 1e-9),
             "{e}"
         );
+        // A jump at a repeated time is an infinite rate; a repeated sample is none.
+        let e = l
+            .check(
+                &names,
+                [(0.0, &a[..], &[0.0; 2][..]), (0.0, &b[..], &[0.0; 2][..])],
+            )
+            .unwrap_err();
+        assert!(
+            matches!(&e, LimitViolation::Rate { rate_rad_s, .. } if *rate_rad_s == f64::INFINITY),
+            "{e}"
+        );
+        l.check(
+            &names,
+            [(0.0, &a[..], &[0.0; 2][..]), (0.0, &a[..], &[0.0; 2][..])],
+        )
+        .unwrap();
         // The same step over 20 ms (5 rad/s) and a chord up to the tolerance pass.
         l.check(
             &names,

@@ -239,7 +239,8 @@ pub fn run(
     })
 }
 
-/// Runs the node until `stop` says so (asked at least every `1/trajectory_repeat_hz`).
+/// Runs the node until `stop` says so: it is asked once per loop, at least every
+/// `1/trajectory_repeat_hz` while no frame is being processed.
 pub fn run_until(
     config: &Config,
     lcm: &Lcm,

@@ -18,10 +18,16 @@ use crate::pipeline::GaitState;
 /// Every wait ends by this deadline, with a message.
 const DEADLINE: Duration = Duration::from_secs(120);
 
+/// A step lasts this long here (s): the test's frames all arrive while it is under way.
+const STEP_S: f64 = 30.0;
+
 fn config() -> Config {
     let mut c = Config::default();
-    // A step that does not end during the test: no re-plan may happen at all.
-    c.node.trajectory_lead_s = 30.0;
+    // A step that starts 2 s after it is sent and lasts 30 s: the frames sent after its
+    // start arrive during it, and none may be planned into a new step.
+    c.exo.step_duration_s = STEP_S;
+    c.exo.max_step_duration_s = STEP_S;
+    c.node.trajectory_lead_s = 2.0;
     c.node.trajectory_repeat_hz = 20.0;
     c.node.status_rate_hz = 10.0;
     c.node.stale_after_s = 30.0;
@@ -154,22 +160,36 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
                 break (m.recv_utime, m.decode::<JointTrajectoryT>().unwrap());
             }
         };
+        // It starts the lead time after it was sent; memq delivers as it is published, so
+        // the arrival is within a second of the send even on a busy machine.
         let lead_us = first.1.utime - first.0;
+        let lead_s = c.node.trajectory_lead_s;
         assert!(
-            lead_us <= (c.node.trajectory_lead_s * 1e6) as i64
-                && lead_us > ((c.node.trajectory_lead_s - 10.0) * 1e6) as i64,
-            "the trajectory starts {lead_us} µs after it arrived, lead {} s",
-            c.node.trajectory_lead_s
+            lead_us <= (lead_s * 1e6) as i64 && lead_us > ((lead_s - 1.0) * 1e6) as i64,
+            "the trajectory starts {lead_us} µs after it arrived, lead {lead_s} s"
+        );
+        let step_end = first.1.utime + (first.1.t_s.last().unwrap() * 1e6) as i64;
+        assert!(
+            (first.1.t_s.last().unwrap() - STEP_S).abs() < 1e-9,
+            "a {STEP_S} s step"
         );
 
-        // More frames while the step is under way, for at least 3 s (the rates are
-        // judged over that span): analysed, never re-planned.
+        // Frames once the step is under way: at least 6, for at least 3 s after it was
+        // sent (the rates are judged over that span), all inside the step; analysed, never
+        // re-planned.
+        while now_utime() < first.1.utime {
+            let target = seen + 1;
+            feed_until(&lcm, &c, &gait(true), &footholds, &mut seen, target);
+        }
+        let during_from = seen;
         let target = seen + 6;
         feed_until(&lcm, &c, &gait(true), &footholds, &mut seen, target);
         while now_utime() < first.0 + 3_000_000 {
             let target = seen + 1;
             feed_until(&lcm, &c, &gait(true), &footholds, &mut seen, target);
         }
+        assert!(now_utime() < step_end, "the test outlasted the {STEP_S} s step");
+        assert!(seen - during_from >= 6);
         std::thread::sleep(Duration::from_millis(300));
         stop.store(true, Ordering::Relaxed);
         node.join().unwrap().unwrap();

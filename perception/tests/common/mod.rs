@@ -31,17 +31,21 @@ pub struct Sensor {
 /// What a measure may be off by, from the sensor model alone.
 #[derive(Debug, Clone, Copy)]
 pub struct Bound {
-    /// Distance, length and width (m): 3σ at the box's far top edge, plus one and a half
-    /// pixel footprints there on the top face (the last ray that hits it may fall that far
-    /// short of the edge), plus a depth quantum.
+    /// Distance, length and width (m): an extent is a minimum or maximum over the box's
+    /// points, so its noise is the expected extreme of that many normal draws, σ·√(2 ln n),
+    /// with σ at the box's far top edge; plus one pixel footprint there on the top face
+    /// (the last ray that hits the face may fall that far short of its edge), plus a depth
+    /// quantum.
     pub extent_m: f64,
-    /// Height (m): 3σ plus a quantum (the 98th percentile of the top face's points).
+    /// Height (m): the 98th percentile of the top face's points, 2.05σ above the face,
+    /// plus a quantum.
     pub height_m: f64,
 }
 
 impl Sensor {
-    /// The bound for one box: evaluated at its far top corner, the worst-seen point.
-    pub fn bound(&self, t: &Truth) -> Bound {
+    /// The bound for one box seen by `points` valid points: evaluated at its far top
+    /// corner, the worst-seen point.
+    pub fn bound(&self, t: &Truth, points: usize) -> Bound {
         let x = t.x_range_m.0.abs().max(t.x_range_m.1.abs());
         let far_y = t.distance_m + t.length_m;
         let drop = self.height_m - t.height_m;
@@ -49,9 +53,10 @@ impl Sensor {
         let range = horizontal.hypot(drop);
         let depression = drop.atan2(horizontal);
         let sigma = self.noise_k_per_m * range * range;
+        let extreme = (2.0 * (points.max(2) as f64).ln()).sqrt();
         Bound {
-            extent_m: 3.0 * sigma + 1.5 * range / (self.focal_px * depression.sin()) + self.quantum_m,
-            height_m: 3.0 * sigma + self.quantum_m,
+            extent_m: extreme * sigma + range / (self.focal_px * depression.sin()) + self.quantum_m,
+            height_m: 2.05 * sigma + self.quantum_m,
         }
     }
 }
