@@ -17,6 +17,8 @@
 //!   height (its certificate is honest: a grid over mult refined to 1e-4, bisection on the
 //!   height) and that the thesis's height is not above our highest run.
 
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
 use backend_random::cost::{Eval, SwingCost};
 use backend_random::{Config, RandomPlanner};
 use planner_api::testing::thesis_experiments;

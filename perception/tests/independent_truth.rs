@@ -199,7 +199,7 @@ fn mosd_labels_agree_with_the_plane_and_the_obstacles() {
     // Each labelled object is one obstacle, measured from its labelled points in the robot
     // frame of the labelled table's plane, with heights above that plane.
     let labelled_plane = GroundPlane {
-        normal: nalgebra::Unit::new_normalize(n),
+        normal: nalgebra::Unit::try_new(n, 1e-9).unwrap(),
         offset_m: offset,
         inliers: Vec::new(),
         inliers_before_refit: 0,

@@ -43,7 +43,7 @@ fn analytic_depth(c: &CameraSpec, b: Option<&SceneBox>, u: usize, v: usize) -> f
     let sides = [x0, x1].map(|x| if ra.abs() > 1e-12 { x / ra } else { f64::INFINITY });
     [top, front, sides[0], sides[1]]
         .into_iter()
-        .filter(|&s| s > 0.0 && inside(s + 1e-12) || s > 0.0 && inside(s - 1e-12))
+        .filter(|&s| s > 0.0 && (inside(s + 1e-12) || inside(s - 1e-12)))
         .fold(floor, f64::min)
 }
 
