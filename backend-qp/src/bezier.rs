@@ -10,15 +10,27 @@ pub fn binom(n: usize, k: usize) -> f64 {
     (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
 }
 
-/// The curve's value at τ by de Casteljau.
+/// Curves up to this many control points are evaluated without allocating.
+const STACK_POINTS: usize = 24;
+
+/// The curve's value at τ by de Casteljau (0 for no control points); on a stack buffer
+/// up to [`STACK_POINTS`] control points, on the heap beyond.
 pub fn eval(ctrl: &[f64], tau: f64) -> f64 {
-    let mut b = ctrl.to_vec();
-    for level in 1..b.len() {
-        for i in 0..b.len() - level {
-            b[i] = (1.0 - tau) * b[i] + tau * b[i + 1];
+    fn levels(b: &mut [f64], tau: f64) -> f64 {
+        for level in 1..b.len() {
+            for i in 0..b.len() - level {
+                b[i] = (1.0 - tau) * b[i] + tau * b[i + 1];
+            }
         }
+        b.first().copied().unwrap_or(0.0)
     }
-    b.first().copied().unwrap_or(0.0)
+    if ctrl.len() <= STACK_POINTS {
+        let mut b = [0.0; STACK_POINTS];
+        b[..ctrl.len()].copy_from_slice(ctrl);
+        levels(&mut b[..ctrl.len()], tau)
+    } else {
+        levels(&mut ctrl.to_vec(), tau)
+    }
 }
 
 /// Control points of the derivative d/dτ (one fewer).
@@ -114,6 +126,17 @@ mod tests {
             let t = i as f64 / 20.0;
             assert!((eval(&CTRL, t) - bernstein_eval(&CTRL, t)).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn long_curves_are_evaluated_whole_on_the_heap() {
+        // More control points than the stack buffer holds: the same value as Bernstein.
+        let ctrl: Vec<f64> = (0..40).map(|i| f64::from(i % 7) * 0.1).collect();
+        for i in 0..=20 {
+            let t = f64::from(i) / 20.0;
+            assert!((eval(&ctrl, t) - bernstein_eval(&ctrl, t)).abs() < 1e-12, "{t}");
+        }
+        assert_eq!(eval(&[], 0.5), 0.0);
     }
 
     #[test]

@@ -41,19 +41,6 @@ impl BezierSwing {
     }
 }
 
-/// de Casteljau on a stack buffer.
-fn eval(ctrl: &[f64], tau: f64) -> f64 {
-    let mut b = [0.0; MAX_DEGREE + 1];
-    let n = ctrl.len().min(MAX_DEGREE + 1);
-    b[..n].copy_from_slice(&ctrl[..n]);
-    for level in 1..n {
-        for i in 0..n - level {
-            b[i] = (1.0 - tau) * b[i] + tau * b[i + 1];
-        }
-    }
-    if n == 0 { 0.0 } else { b[0] }
-}
-
 impl SwingCurve for BezierSwing {
     fn duration_s(&self) -> f64 {
         self.duration_s
@@ -67,13 +54,13 @@ impl SwingCurve for BezierSwing {
         SwingState {
             t_s,
             y_m: y.pos,
-            z_m: eval(&self.ctrl, tau),
+            z_m: bezier::eval(&self.ctrl, tau),
             vy_mps: y.vel,
-            vz_mps: eval(&self.d1, tau) * k,
+            vz_mps: bezier::eval(&self.d1, tau) * k,
             ay_mps2: y.acc,
-            az_mps2: eval(&self.d2, tau) * k * k,
+            az_mps2: bezier::eval(&self.d2, tau) * k * k,
             jy_mps3: y.jerk,
-            jz_mps3: eval(&self.d3, tau) * k * k * k,
+            jz_mps3: bezier::eval(&self.d3, tau) * k * k * k,
         }
     }
 }
