@@ -12,9 +12,6 @@ use planner_api::kinematics::{JointTrajectory, Side, joint_by_name};
 
 use crate::pipeline::{GaitState, Step};
 
-/// Samples of the swing curve in a published swing plan (10 ms over a 1 s swing).
-pub const PLAN_SAMPLES: usize = 101;
-
 /// The cloud of a `point_cloud_t` (points in the frame the configuration's
 /// `[perception] frame` names; non-finite and zero points dropped as for files). Takes
 /// the message so that its points become the cloud without a copy.
@@ -211,17 +208,15 @@ pub fn step_to_plan_msg(step: &Step, backend: &str, utime: i64) -> SwingPlanT {
             m.clearance_m = plan.clearance.min_clearance_m.unwrap_or(f64::NAN);
             m.iterations = i32::try_from(plan.stats.iterations).unwrap_or(i32::MAX);
             m.solve_time_s = plan.stats.solve_time_s;
-            let curve = plan.trajectory.curve();
-            let d = curve.duration_s();
-            for i in 0..PLAN_SAMPLES {
-                let s = curve.state(d * i as f64 / (PLAN_SAMPLES - 1) as f64);
+            // The plan's own samples (planner_api::DEFAULT_SAMPLES over the swing).
+            for s in plan.trajectory.samples() {
                 m.t_s.push(s.t_s);
                 m.y_m.push(s.y_m);
                 m.z_m.push(s.z_m);
                 m.vy_mps.push(s.vy_mps);
                 m.vz_mps.push(s.vz_mps);
             }
-            m.n = PLAN_SAMPLES as i32;
+            m.n = m.t_s.len() as i32;
         }
     }
     m
