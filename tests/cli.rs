@@ -526,3 +526,19 @@ fn the_url_flag_beats_the_config_which_beats_the_environment() {
         }
     }
 }
+
+/// `[planner.random] method` is no key: the backend's name chooses the search, and a file
+/// that tries to is told so rather than silently overridden.
+#[test]
+fn a_search_method_in_the_config_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("method.toml");
+    std::fs::write(
+        &path,
+        "[planner]\nbackend = \"random\"\n[planner.random]\nmethod = \"nelder-mead\"\n",
+    )
+    .unwrap();
+    let out = exoplan(&["config", "--check", path.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("method"), "{stderr}");
+}

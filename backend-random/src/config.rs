@@ -20,7 +20,10 @@ pub enum Method {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
-    /// Search method.
+    /// Search method. Not a settings key: an application chooses it (exoplan by the
+    /// backend's name: `random`, `nelder-mead`, `particle-swarm`), so a config file cannot
+    /// say one thing while the backend name says another.
+    #[serde(skip)]
     pub method: Method,
     /// Seed of the random draws (thesis and particle swarm); same seed, same plan.
     pub seed: u64,
@@ -164,15 +167,13 @@ mod tests {
     }
 
     #[test]
-    fn unknown_keys_and_methods_are_rejected() {
+    fn unknown_keys_and_the_method_key_are_rejected() {
         let e = toml::from_str::<Config>("methd = \"thesis\"").unwrap_err();
         assert!(e.to_string().contains("methd"), "{e}");
-        let e = toml::from_str::<Config>("method = \"simplex\"").unwrap_err();
-        assert!(
-            e.to_string().contains("simplex") && e.to_string().contains("nelder-mead"),
-            "{e}"
-        );
-        let c: Config = toml::from_str("method = \"nelder-mead\"\nseed = 3").unwrap();
-        assert_eq!((c.method, c.seed), (Method::NelderMead, 3));
+        // The method is the application's choice, never a file's.
+        let e = toml::from_str::<Config>("method = \"nelder-mead\"").unwrap_err();
+        assert!(e.to_string().contains("method"), "{e}");
+        let c: Config = toml::from_str("seed = 3").unwrap();
+        assert_eq!((c.method, c.seed), (Method::Thesis, 3));
     }
 }
