@@ -188,7 +188,7 @@ pub fn step_to_plan_msg(step: &Step, backend: &str, utime: i64) -> SwingPlanT {
     match step {
         Step::Blocked { verdict } => {
             m.status = SwingPlanT::BLOCKED;
-            m.reason = format!("swing track verdict: {verdict:?}");
+            m.reason = format!("swing track verdict: {verdict}");
         }
         Step::Infeasible { error, .. } => {
             m.status = SwingPlanT::INFEASIBLE;
@@ -425,7 +425,7 @@ mod tests {
             (blocked.status, blocked.n, blocked.t_s.len()),
             (SwingPlanT::BLOCKED, 0, 0)
         );
-        assert!(blocked.reason.contains("Blocked"));
+        assert!(blocked.reason.contains("blocked"));
         let infeasible = step_to_plan_msg(
             &Step::Infeasible {
                 problem: None,

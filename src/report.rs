@@ -3,31 +3,10 @@
 
 use std::fmt::Write as _;
 
-use perception::Verdict;
 use perception::synth::BoxTruth;
-use planner_api::PlanStatus;
 use serde_json::{Value, json};
 
 use crate::pipeline::{PipelineOutput, Step};
-
-/// The verdict as the JSON and the study spell it.
-pub fn verdict(v: Verdict) -> &'static str {
-    match v {
-        Verdict::Free => "free",
-        Verdict::Obstacle => "obstacle",
-        Verdict::Blocked => "blocked",
-        Verdict::NoValidWindow => "no-valid-window",
-    }
-}
-
-fn status(s: PlanStatus) -> &'static str {
-    match s {
-        PlanStatus::Optimal => "optimal",
-        PlanStatus::Feasible => "feasible",
-        PlanStatus::Approximate => "approximate",
-        _ => "other",
-    }
-}
 
 /// The JSON document of `exoplan plan --json` (documented in the README).
 pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
@@ -44,7 +23,7 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
                     "min_dist_m": t.min_dist_m,
                     "foothold_y_m": t.foothold_y_m,
                     "score": t.score,
-                    "verdict": verdict(t.verdict),
+                    "verdict": t.verdict.as_str(),
                 }),
             )
         })
@@ -56,7 +35,7 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
             (
                 json!({
                     "backend": backend,
-                    "status": status(plan.status),
+                    "status": plan.status.as_str(),
                     "start_y_m": problem.start_y_m(),
                     "goal_y_m": problem.goal_y_m(),
                     "peak_height_m": plan.peak_height_m(),
@@ -83,7 +62,7 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
             )
         }
         Step::Blocked { verdict: v } => (
-            json!({ "backend": backend, "status": verdict(*v), "reason": "the swing track has no foothold" }),
+            json!({ "backend": backend, "status": v.as_str(), "reason": "the swing track has no foothold" }),
             Value::Null,
         ),
         Step::Infeasible { problem, error } => (
@@ -230,7 +209,7 @@ pub fn table(out: &PipelineOutput, backend: &str, truth: &[BoxTruth]) -> String 
             );
         }
         Step::Blocked { verdict: v } => {
-            let _ = writeln!(s, "| Swing | - | no step: the swing track is {} |", verdict(*v));
+            let _ = writeln!(s, "| Swing | - | no step: the swing track is {} |", v.as_str());
         }
         Step::Infeasible { error, .. } => {
             let _ = writeln!(s, "| Swing | - | no trajectory: {error} |");

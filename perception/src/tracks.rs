@@ -85,6 +85,25 @@ pub enum Verdict {
     NoValidWindow,
 }
 
+impl Verdict {
+    /// Its name in reports, JSON and messages (as it serialises): `free`, `obstacle`,
+    /// `blocked`, `no-valid-window`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Free => "free",
+            Verdict::Obstacle => "obstacle",
+            Verdict::Blocked => "blocked",
+            Verdict::NoValidWindow => "no-valid-window",
+        }
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// One track's analysis.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Track {
@@ -322,6 +341,19 @@ fn best_window(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_verdict_is_spelt_one_way() {
+        for v in [
+            Verdict::Free,
+            Verdict::Obstacle,
+            Verdict::Blocked,
+            Verdict::NoValidWindow,
+        ] {
+            assert_eq!(serde_json::to_value(v).unwrap(), v.as_str());
+            assert_eq!(v.to_string(), v.as_str());
+        }
+    }
     use proptest::prelude::{ProptestConfig, prop_assert, proptest};
 
     fn obstacle(x: f64, y0: f64, len: f64, h: f64) -> Obstacle {

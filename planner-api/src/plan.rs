@@ -21,6 +21,23 @@ pub enum PlanStatus {
     Approximate,
 }
 
+impl PlanStatus {
+    /// Its name in reports, studies and messages: `optimal`, `feasible`, `approximate`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanStatus::Optimal => "optimal",
+            PlanStatus::Feasible => "feasible",
+            PlanStatus::Approximate => "approximate",
+        }
+    }
+}
+
+impl std::fmt::Display for PlanStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// What it took to plan.
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct PlanStats {

@@ -177,7 +177,7 @@ impl Node<'_> {
             self.current = Some(t);
         } else {
             self.counters.last_error = match &step {
-                Step::Blocked { verdict } => format!("step not planned: swing track {verdict:?}"),
+                Step::Blocked { verdict } => format!("step not planned: swing track {verdict}"),
                 Step::Infeasible { error, .. } => format!("step infeasible: {error}"),
                 Step::Planned(_) => String::new(),
             };

@@ -125,7 +125,7 @@ fn evaluate(
             let planner = registry::build(b, &config.planner)?;
             let (step, timings) = plan_step(&analysis, &gait, config, planner.as_ref())?;
             Ok(match &step {
-                Step::Blocked { verdict } => Row::empty(name, b, crate::report::verdict(*verdict)),
+                Step::Blocked { verdict } => Row::empty(name, b, verdict.as_str()),
                 Step::Infeasible { error, .. } => Row {
                     reason: Some(error.to_string()),
                     ..Row::empty(name, b, "infeasible")
@@ -136,7 +136,7 @@ fn evaluate(
                     let (acc, jerk, length) = metrics::curve_integrals(plan.trajectory.curve());
                     let message = crate::messages::trajectory_to_msg(&kinematics.joints, 0);
                     Row {
-                        status: format!("{:?}", plan.status).to_lowercase(),
+                        status: plan.status.as_str().to_owned(),
                         clearance_m: plan.clearance.min_clearance_m,
                         leg_clearance_m: r.leg_clearance_m(),
                         floor_clearance_m: Some(r.floor_clearance_m),
