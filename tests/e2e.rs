@@ -612,6 +612,7 @@ print(t.n, ",".join(t.joint_names), " ".join(repr(v) for v in t.q[0]))
         .unwrap();
     let line = peer
         .stdout_lines()
+        .unwrap()
         .recv_timeout(WAIT)
         .unwrap_or_else(|_| panic!("the Python peer printed no trajectory within {WAIT:?}"));
     let mut parts = line.split(' ');

@@ -211,14 +211,16 @@ impl Toolkit {
 pub struct Peer(pub Child);
 
 impl Peer {
-    /// Its stdout (which must be piped), line by line on a channel, so every wait on it
-    /// can be bounded with `recv_timeout`.
-    ///
-    /// # Panics
-    /// When its stdout was not piped or was taken already.
-    pub fn stdout_lines(&mut self) -> std::sync::mpsc::Receiver<String> {
+    /// Its stdout, line by line on a channel, so every wait on it can be bounded with
+    /// `recv_timeout`; an error when its stdout was not piped or was taken already.
+    pub fn stdout_lines(&mut self) -> std::io::Result<std::sync::mpsc::Receiver<String>> {
         use std::io::BufRead;
-        let out = self.0.stdout.take().expect("the peer's stdout is piped");
+        let out = self.0.stdout.take().ok_or_else(|| {
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "the peer's stdout is not piped or already taken",
+            )
+        })?;
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
@@ -227,7 +229,7 @@ impl Peer {
                 }
             }
         });
-        rx
+        Ok(rx)
     }
 }
 

@@ -45,8 +45,22 @@ fn inside() -> Toolkit {
     Toolkit::from_env().expect("run by the outer test, which passes the toolkit down")
 }
 
+/// The six joints of the exoskeleton, as the schemas' users name them.
+fn joint_names() -> Vec<String> {
+    [
+        "left_hip",
+        "left_knee",
+        "right_hip",
+        "right_knee",
+        "left_ankle",
+        "right_ankle",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
 fn lines(peer: &mut Peer) -> Receiver<String> {
-    peer.stdout_lines()
+    peer.stdout_lines().unwrap()
 }
 
 fn expect_line(rx: &Receiver<String>, want: &str) {
@@ -150,16 +164,7 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
             JointTrajectoryT {
                 utime: 15,
                 num_joints: 6,
-                joint_names: [
-                    "left_hip",
-                    "left_knee",
-                    "right_hip",
-                    "right_knee",
-                    "left_ankle",
-                    "right_ankle",
-                ]
-                .map(String::from)
-                .to_vec(),
+                joint_names: joint_names(),
                 n: traj_n,
                 t_s: (0..traj_n).map(|i| f64::from(i) * 0.01).collect(),
                 q: (0..traj_n)
@@ -190,16 +195,7 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
             JointStatusT {
                 utime: 17,
                 num_joints: 6,
-                joint_names: [
-                    "left_hip",
-                    "left_knee",
-                    "right_hip",
-                    "right_knee",
-                    "left_ankle",
-                    "right_ankle",
-                ]
-                .map(String::from)
-                .to_vec(),
+                joint_names: joint_names(),
                 q: vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
                 qd: vec![0.01, 0.02, 0.03, 0.04, 0.05, 0.06],
                 tau_nm: vec![10.0, -20.0, 30.0, -40.0, 5.0, -5.0],
