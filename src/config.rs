@@ -6,6 +6,8 @@ use anyhow::Context;
 use perception::PerceptionSettings;
 use planner_api::kinematics::Side;
 use planner_api::{ExoParams, JointLimits};
+
+pub use controller::PidConfig;
 use serde::{Deserialize, Serialize};
 
 /// The documented default configuration, every key commented. A test proves that it
@@ -71,65 +73,6 @@ impl Default for LcmConfig {
             joint_status_channel: "EXO_JOINT_STATUS".into(),
             planner_status_channel: "EXO_PLANNER_STATUS".into(),
         }
-    }
-}
-
-/// Joint PID gains, torque limit and watchdog (used by the PID process; its joint limits
-/// are the shared `[joints]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PidConfig {
-    /// Control rate (Hz).
-    pub rate_hz: f64,
-    /// Status publication rate (Hz).
-    pub status_rate_hz: f64,
-    /// Proportional gain (N·m/rad).
-    pub kp: f64,
-    /// Integral gain (N·m/(rad·s)).
-    pub ki: f64,
-    /// Derivative gain (N·m·s/rad).
-    pub kd: f64,
-    /// Torque limit (N·m).
-    pub max_torque_nm: f64,
-    /// Hold position when no trajectory arrives within this time (s).
-    pub watchdog_s: f64,
-}
-
-impl Default for PidConfig {
-    fn default() -> Self {
-        Self {
-            rate_hz: 1000.0,
-            status_rate_hz: 100.0,
-            kp: 400.0,
-            ki: 20.0,
-            kd: 40.0,
-            max_torque_nm: 120.0,
-            watchdog_s: 0.2,
-        }
-    }
-}
-
-impl PidConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        let positive = [
-            ("rate_hz", self.rate_hz),
-            ("status_rate_hz", self.status_rate_hz),
-            ("max_torque_nm", self.max_torque_nm),
-            ("watchdog_s", self.watchdog_s),
-        ];
-        for (k, v) in positive {
-            anyhow::ensure!(
-                v.is_finite() && v > 0.0,
-                "[pid] `{k}` = {v} must be finite and > 0"
-            );
-        }
-        for (k, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
-            anyhow::ensure!(
-                v.is_finite() && v >= 0.0,
-                "[pid] `{k}` = {v} must be finite and >= 0"
-            );
-        }
-        Ok(())
     }
 }
 
@@ -210,6 +153,15 @@ pub struct Config {
 }
 
 impl Config {
+    /// The sections the pipeline reads.
+    pub fn pipeline(&self) -> crate::pipeline::Settings<'_> {
+        crate::pipeline::Settings {
+            exo: &self.exo,
+            joints: &self.joints,
+            perception: &self.perception,
+        }
+    }
+
     /// The LCM URL: the configuration's, else `LCM_DEFAULT_URL`, else liblcm's default.
     pub fn lcm_url(&self) -> String {
         if !self.lcm.url.is_empty() {

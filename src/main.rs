@@ -120,7 +120,7 @@ fn node(args: ProcessArgs) -> anyhow::Result<()> {
 fn pid(args: ProcessArgs) -> anyhow::Result<()> {
     let config = load_config(args.config.as_deref())?;
     let lcm = open_lcm(&config, args.url.as_deref())?;
-    let mut legs = exoplan::pid::plant::SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
+    let mut legs = controller::SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
     exoplan::pid::run(&config, &lcm, &mut legs, duration(args.duration_s)?)
 }
 
@@ -270,7 +270,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
     let render = scenario.render();
     let planner = registry::build(&config.planner.backend, &config.planner)?;
     let gait = GaitState::from(&scenario.walker);
-    let out = pipeline::run(&render.cloud, &gait, &config, planner.as_ref())?;
+    let out = pipeline::run(&render.cloud, &gait, config.pipeline(), planner.as_ref())?;
     println!(
         "exoplan demo: thesis experiment (a), {} points from the synthetic D455, backend {}\n",
         render.cloud.len(),
@@ -325,7 +325,7 @@ fn plan(args: PlanArgs) -> anyhow::Result<()> {
     if let Some(y) = args.support_heel_m {
         gait.support_heel_y_m = y;
     }
-    let out = pipeline::run(&cloud, &gait, &config, planner.as_ref())?;
+    let out = pipeline::run(&cloud, &gait, config.pipeline(), planner.as_ref())?;
     if args.json {
         println!(
             "{}",

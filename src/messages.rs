@@ -8,7 +8,7 @@ use lcm_types::exo::{
 };
 use perception::io::DepthIntrinsics;
 use perception::{FootholdAnalysis, PointCloud, Verdict};
-use planner_api::kinematics::{JointTrajectory, Side, joint_by_name};
+use planner_api::kinematics::{JointTrajectory, Side};
 
 use crate::pipeline::{GaitState, Step};
 
@@ -235,71 +235,6 @@ pub fn trajectory_to_msg(j: &JointTrajectory, utime: i64) -> JointTrajectoryT {
     }
 }
 
-/// Checks a received joint trajectory: known joint names, each once, as many as
-/// `num_joints` and as every sample has; increasing times from 0; finite angles and rates.
-pub fn check_trajectory(m: &JointTrajectoryT) -> anyhow::Result<()> {
-    let joints = usize::try_from(m.num_joints).unwrap_or(0);
-    ensure!(
-        joints >= 1 && m.joint_names.len() == joints,
-        "joint_trajectory_t: num_joints = {} but {} names",
-        m.num_joints,
-        m.joint_names.len()
-    );
-    for (k, name) in m.joint_names.iter().enumerate() {
-        ensure!(
-            joint_by_name(name).is_some(),
-            "joint_trajectory_t: unknown joint `{name}` (known: {:?})",
-            planner_api::kinematics::JOINT_NAMES
-        );
-        ensure!(
-            !m.joint_names[..k].contains(name),
-            "joint_trajectory_t: joint `{name}` named twice"
-        );
-    }
-    let n = usize::try_from(m.n).unwrap_or(0);
-    ensure!(
-        n >= 2,
-        "joint_trajectory_t: n = {} (need at least 2 samples)",
-        m.n
-    );
-    ensure!(
-        m.t_s.len() == n && m.q.len() == n && m.qd.len() == n,
-        "joint_trajectory_t: n = {n} but {} times, {} q, {} qd",
-        m.t_s.len(),
-        m.q.len(),
-        m.qd.len()
-    );
-    ensure!(
-        m.t_s[0].is_finite() && m.t_s[0].abs() < 1e-9,
-        "joint_trajectory_t: t_s[0] = {} (must be 0)",
-        m.t_s[0]
-    );
-    for i in 1..n {
-        ensure!(
-            m.t_s[i].is_finite() && m.t_s[i] > m.t_s[i - 1],
-            "joint_trajectory_t: t_s[{i}] = {} does not increase",
-            m.t_s[i]
-        );
-    }
-    for (i, (q, qd)) in m.q.iter().zip(&m.qd).enumerate() {
-        ensure!(
-            q.len() == joints && qd.len() == joints,
-            "joint_trajectory_t: sample {i} has {} q and {} qd for {joints} joints",
-            q.len(),
-            qd.len()
-        );
-        if let Some(j) = (0..joints).find(|&j| !q[j].is_finite() || !qd[j].is_finite()) {
-            bail!(
-                "joint_trajectory_t: sample {i}, joint {}: q = {}, qd = {} (non-finite)",
-                m.joint_names[j],
-                q[j],
-                qd[j]
-            );
-        }
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -465,53 +400,5 @@ mod tests {
         }
         assert_eq!(m.camera_height_m, a.frame.camera_height_m);
         assert!(m.stage_time_s.iter().all(|t| t.is_finite() && *t >= 0.0));
-    }
-
-    #[test]
-    fn received_trajectories_are_checked() {
-        let names = planner_api::kinematics::JOINT_NAMES;
-        let good = JointTrajectoryT {
-            utime: 1,
-            num_joints: 4,
-            joint_names: names[..4].iter().map(|s| (*s).to_owned()).collect(),
-            n: 2,
-            t_s: vec![0.0, 0.01],
-            q: vec![vec![0.1; 4]; 2],
-            qd: vec![vec![0.0; 4]; 2],
-        };
-        check_trajectory(&good).unwrap();
-        let mut nan = good.clone();
-        nan.qd[1][3] = f64::NAN;
-        let mut late = good.clone();
-        late.t_s[0] = 0.5;
-        let mut back = good.clone();
-        back.t_s[1] = 0.0;
-        let short = JointTrajectoryT {
-            n: 1,
-            t_s: vec![0.0],
-            q: vec![vec![0.0; 4]],
-            qd: vec![vec![0.0; 4]],
-            ..good.clone()
-        };
-        let mut unknown = good.clone();
-        unknown.joint_names[2] = "right_elbow".into();
-        let mut twice = good.clone();
-        twice.joint_names[2] = "left_hip".into();
-        let mut ragged = good.clone();
-        ragged.q[1].pop();
-        let mut miscounted = good.clone();
-        miscounted.num_joints = 6;
-        for (bad, says) in [
-            (unknown, "unknown joint `right_elbow`"),
-            (twice, "`left_hip` named twice"),
-            (ragged, "sample 1 has 3 q"),
-            (miscounted, "num_joints = 6 but 4 names"),
-            (nan, "right_knee"),
-            (late, "t_s[0] = 0.5"),
-            (back, "t_s[1] = 0 does not increase"),
-            (short, "at least 2"),
-        ] {
-            assert!(err(check_trajectory(&bad).map(|()| 0)).contains(says), "{says}");
-        }
     }
 }

@@ -1,15 +1,43 @@
 //! The pipeline: cloud (+ gait state) → foothold analysis → swing problem → plan → IK →
 //! joint trajectory, returning every stage's result and time. The nodes, the study
-//! harness, the CLI and the examples all call [`run`].
+//! harness, the CLI and the examples all call [`run`] (or [`plan_step`] on an analysis).
+//! It takes only what it needs ([`Settings`]: the exoskeleton, its joint limits and
+//! perception) and returns a typed [`Error`], so a program embedding it can match on why.
 
 use std::time::Instant;
 
-use perception::{FootholdAnalysis, PointCloud, Verdict, analyze};
+use perception::{FootholdAnalysis, PerceptionError, PerceptionSettings, PointCloud, Verdict, analyze};
 use planner_api::kinematics::Side;
 use planner_api::safe_step::{SafeStep, StepRequest, plan_safe_step};
-use planner_api::{PlanError, SwingPlanner, SwingProblem};
+use planner_api::{ExoParams, JointLimits, PlanError, SwingPlanner, SwingProblem};
 
-use crate::config::Config;
+/// What the pipeline reads: the `[exo]`, `[joints]` and `[perception]` sections (see
+/// [`crate::config::Config::pipeline`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Settings<'a> {
+    /// The user's and the exoskeleton's parameters.
+    pub exo: &'a ExoParams,
+    /// The joint limits the gates enforce.
+    pub joints: &'a JointLimits,
+    /// Perception's settings.
+    pub perception: &'a PerceptionSettings,
+}
+
+/// Why the pipeline produced no result at all. A blocked track or an infeasible step is
+/// not an error: it is a [`Step`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The gait state's support heel is not a finite number.
+    #[error("gait state: support heel y = {0} m is not finite")]
+    SupportHeel(f64),
+    /// Perception refused the cloud (too few points, no floor, bad settings, ...).
+    #[error("perception: {0}")]
+    Perception(#[from] PerceptionError),
+    /// The step cannot even be posed (a goal beyond any step, bad parameters).
+    #[error("the step cannot be posed: {0}")]
+    Problem(#[source] PlanError),
+}
 /// Where the walker stands when the step starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GaitState {
@@ -78,17 +106,15 @@ pub struct PipelineOutput {
 pub fn run(
     cloud: &PointCloud,
     gait: &GaitState,
-    config: &Config,
+    settings: Settings<'_>,
     planner: &dyn SwingPlanner,
-) -> anyhow::Result<PipelineOutput> {
-    anyhow::ensure!(
-        gait.support_heel_y_m.is_finite(),
-        "support heel y = {} is not finite",
-        gait.support_heel_y_m
-    );
+) -> Result<PipelineOutput, Error> {
+    if !gait.support_heel_y_m.is_finite() {
+        return Err(Error::SupportHeel(gait.support_heel_y_m));
+    }
     let t0 = Instant::now();
-    let analysis = analyze(cloud, &config.exo, &config.perception)?;
-    let (step, mut timings) = plan_step(&analysis, gait, config, planner)?;
+    let analysis = analyze(cloud, settings.exo, settings.perception)?;
+    let (step, mut timings) = plan_step(&analysis, gait, settings, planner)?;
     timings.total_s = t0.elapsed().as_secs_f64();
     Ok(PipelineOutput {
         analysis,
@@ -105,9 +131,9 @@ pub fn run(
 pub fn plan_step(
     analysis: &FootholdAnalysis,
     gait: &GaitState,
-    config: &Config,
+    settings: Settings<'_>,
     planner: &dyn SwingPlanner,
-) -> anyhow::Result<(Step, PipelineTimings)> {
+) -> Result<(Step, PipelineTimings), Error> {
     let t0 = Instant::now();
     let track_of = |side: Side| &analysis.tracks[usize::from(side == Side::Right)];
     let track = track_of(gait.swing);
@@ -130,7 +156,7 @@ pub fn plan_step(
                 swing_profile: &track.profile,
                 support_profile: &track_of(gait.swing.other()).profile,
             };
-            let planned = plan_safe_step(&config.exo, &config.joints, planner, &request);
+            let planned = plan_safe_step(settings.exo, settings.joints, planner, &request);
             timings.plan_s = t0.elapsed().as_secs_f64();
             match planned {
                 Ok(step) => Step::Planned(Box::new(step)),
@@ -139,11 +165,12 @@ pub fn plan_step(
                     // pose (a goal beyond any step, a non-finite heel) is an error, not an
                     // infeasible step.
                     let problem = SwingProblem::from_gait(
-                        &config.exo,
+                        settings.exo,
                         gait.support_heel_y_m,
                         goal,
                         track.profile.clone(),
-                    )?;
+                    )
+                    .map_err(Error::Problem)?;
                     Step::Infeasible {
                         problem: Some(Box::new(problem)),
                         error,

@@ -162,7 +162,7 @@ fn expected(
         ),
     };
     (
-        pipeline::run(&cloud, &gait, &config, planner.as_ref()).unwrap(),
+        pipeline::run(&cloud, &gait, config.pipeline(), planner.as_ref()).unwrap(),
         cloud,
     )
 }

@@ -153,7 +153,7 @@ impl Node<'_> {
             },
             |(g, _)| g,
         );
-        let step = match plan_step(&analysis, &gait, c, self.planner) {
+        let step = match plan_step(&analysis, &gait, c.pipeline(), self.planner) {
             Ok((step, _)) => step,
             Err(e) => {
                 self.degraded = true;

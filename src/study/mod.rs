@@ -123,7 +123,7 @@ fn evaluate(
         .iter()
         .map(|b| {
             let planner = registry::build(b, &config.planner)?;
-            let (step, timings) = plan_step(&analysis, &gait, config, planner.as_ref())?;
+            let (step, timings) = plan_step(&analysis, &gait, config.pipeline(), planner.as_ref())?;
             Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, verdict.as_str()),
                 Step::Infeasible { error, .. } => Row {
@@ -142,9 +142,7 @@ fn evaluate(
                         floor_clearance_m: Some(r.floor_clearance_m),
                         duration_s: Some(r.duration_s),
                         stretched: Some(r.duration_s > config.exo.step_duration_s),
-                        controller_refuses: Some(
-                            crate::pid::controller::admissible(&config.joints, &message).is_err(),
-                        ),
+                        controller_refuses: Some(controller::admissible(&config.joints, &message).is_err()),
                         peak_m: Some(plan.peak_height_m()),
                         step_length_m: Some(problem.goal_y_m() - problem.start_y_m()),
                         path_length_m: Some(length),

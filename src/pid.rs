@@ -1,5 +1,5 @@
 //! `exoplan pid`, the joint PID controller process: subscribes to the joint trajectory,
-//! runs the [`controller::Controller`] at `rate_hz` on a [`plant::Plant`] (the simulated
+//! runs the [`controller::Controller`] at `rate_hz` on a [`controller::Plant`] (the simulated
 //! legs by default: hips, knees and ankles) under the shared `[joints]` limits, and
 //! publishes the joint status at `status_rate_hz`.
 //!
@@ -7,17 +7,13 @@
 //! steps, so the simulated joints keep real time. Undecodable messages on the trajectory
 //! channel are counted and reported in the status; nothing a peer sends stops the loop.
 
-pub mod controller;
-pub mod plant;
-
 use std::time::{Duration, Instant};
 
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::exo::JointTrajectoryT;
 
 use crate::config::Config;
-use controller::Controller;
-use plant::Plant;
+use controller::{Controller, Plant};
 
 /// Runs the controller on `plant` until `duration` passes (forever when `None`).
 pub fn run(

@@ -21,25 +21,10 @@ use lcm_types::exo::{JointStatusT, JointTrajectoryT};
 use planner_api::JointLimits;
 use planner_api::kinematics::JOINT_NAMES;
 
-use super::plant::{JointState, LINKS, gravity_nm};
-use crate::config::PidConfig;
-use crate::messages::check_trajectory;
-
-/// Whether the controller accepts `m` under `limits`: well formed (known joints, each once,
-/// increasing times, finite values) and every sample within the limits. The reason names
-/// the joint, the sample and the figure.
-pub fn admissible(limits: &JointLimits, m: &JointTrajectoryT) -> Result<(), String> {
-    check_trajectory(m).map_err(|e| e.to_string())?;
-    limits
-        .check(
-            &m.joint_names,
-            m.t_s
-                .iter()
-                .zip(m.q.iter().zip(&m.qd))
-                .map(|(&t, (q, qd))| (t, q.as_slice(), qd.as_slice())),
-        )
-        .map_err(|e| e.to_string())
-}
+use crate::Error;
+use crate::plant::{JointState, LINKS, gravity_nm};
+use crate::settings::PidConfig;
+use crate::trajectory::{admissible, check_trajectory};
 
 /// A validated trajectory, mapped onto the plant's joints.
 #[derive(Debug, Clone, PartialEq)]
@@ -182,15 +167,16 @@ pub struct Controller {
 impl Controller {
     /// A controller of the joints `names` (a plant's, each one of [`JOINT_NAMES`]) with
     /// `cfg`'s gains and the shared `limits` (both validated by the configuration).
-    pub fn new(cfg: &PidConfig, limits: &JointLimits, names: &[&'static str]) -> anyhow::Result<Self> {
+    pub fn new(cfg: &PidConfig, limits: &JointLimits, names: &[&'static str]) -> Result<Self, Error> {
         let mut model = Vec::with_capacity(names.len());
         let (mut q_min, mut q_max) = (Vec::new(), Vec::new());
         for (k, name) in names.iter().enumerate() {
-            let i = JOINT_NAMES
-                .iter()
-                .position(|n| n == name)
-                .ok_or_else(|| anyhow::anyhow!("the plant's joint `{name}` is none of {JOINT_NAMES:?}"))?;
-            anyhow::ensure!(!names[..k].contains(name), "the plant names joint `{name}` twice");
+            let i = JOINT_NAMES.iter().position(|n| n == name).ok_or_else(|| {
+                Error::Plant(format!("the plant's joint `{name}` is none of {JOINT_NAMES:?}"))
+            })?;
+            if names[..k].contains(name) {
+                return Err(Error::Plant(format!("the plant names joint `{name}` twice")));
+            }
             let (lo, hi) = limits
                 .range_of(name)
                 .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -240,7 +226,9 @@ impl Controller {
                     None => Ok(()),
                 },
             )
-            .and_then(|()| admissible(&self.limits, m).map_err(|e| (JointStatusT::FAULT_LIMIT, e)));
+            .and_then(|()| {
+                admissible(&self.limits, m).map_err(|e| (JointStatusT::FAULT_LIMIT, e.to_string()))
+            });
         if let Err((flag, why)) = checked {
             self.rejected += 1;
             self.flags |= flag;
@@ -384,8 +372,8 @@ impl Controller {
 
 #[cfg(test)]
 mod tests {
-    use super::super::plant::{Plant, SimulatedLegs};
     use super::*;
+    use crate::plant::{Plant, SimulatedLegs};
 
     const FOUR: [&str; 4] = ["left_hip", "left_knee", "right_hip", "right_knee"];
 
@@ -531,7 +519,7 @@ mod tests {
         for q in &mut fast.q[11..] {
             q[3] = 0.9;
         }
-        let why = admissible(&limits, &fast).unwrap_err();
+        let why = admissible(&limits, &fast).unwrap_err().to_string();
         assert!(
             why.contains("right_knee") && why.contains("rate") && why.contains("10.50"),
             "{why}"
@@ -559,7 +547,9 @@ mod tests {
                 q[3] = 0.5;
             }
         }
-        let why = admissible(&JointLimits::default(), &jump).unwrap_err();
+        let why = admissible(&JointLimits::default(), &jump)
+            .unwrap_err()
+            .to_string();
         assert!(why.contains("right_knee") && why.contains("30.00 rad/s"), "{why}");
         assert_eq!(controller().offer(&jump, 0).unwrap_err(), why);
     }
