@@ -4,6 +4,7 @@
 //! every backend.
 
 pub mod camera;
+pub mod cli;
 pub mod config;
 pub mod messages;
 pub mod node;
@@ -13,3 +14,5 @@ pub mod plots;
 pub mod registry;
 pub mod report;
 pub mod study;
+
+pub use registry::{Backend, Registry};

@@ -1,99 +1,312 @@
-//! The backend registry: a name in the config becomes a `Box<dyn SwingPlanner>`.
-//! Adding a backend takes its crate and one entry in [`BACKENDS`].
+//! The backend registry: a backend's name, in the config (`[planner] backend`) or on the
+//! command line (`--backend`), becomes a `Box<dyn SwingPlanner>` built from the backend's
+//! own `[planner.<section>]` table, deserialised with its own settings type. The built-in
+//! backends are registered by [`Registry::with_builtins`] through [`Registry::register`],
+//! the same call a lab uses for its own backend (`examples/custom_backend.rs`); a lab's
+//! binary then runs the whole CLI with its registry ([`crate::cli::main`]).
 
-use anyhow::{Context, bail};
 use planner_api::SwingPlanner;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
 
 use crate::config::PlannerConfig;
 
-type Build = fn(&PlannerConfig) -> anyhow::Result<Box<dyn SwingPlanner>>;
+/// What a backend's builder may fail with; shown after the section's name.
+pub type BuildError = Box<dyn std::error::Error + Send + Sync>;
 
-/// Known backends: name, what it is, constructor.
-pub const BACKENDS: &[(&str, &str, Build)] = &[
-    (
-        "random",
-        "the thesis's randomized search (algorithm 10), [planner.random]",
-        |c| {
-            let cfg = backend_random::Config {
-                method: backend_random::Method::Thesis,
-                ..c.random.clone()
-            };
-            Ok(Box::new(
-                backend_random::RandomPlanner::new(cfg).context("[planner.random]")?,
-            ))
-        },
-    ),
-    (
-        "nelder-mead",
-        "argmin's Nelder–Mead on the same cost, [planner.random]",
-        |c| {
-            let cfg = backend_random::Config {
-                method: backend_random::Method::NelderMead,
-                ..c.random.clone()
-            };
-            Ok(Box::new(
-                backend_random::RandomPlanner::new(cfg).context("[planner.random]")?,
-            ))
-        },
-    ),
-    (
-        "particle-swarm",
-        "argmin's particle swarm on the same cost, [planner.random]",
-        |c| {
-            let cfg = backend_random::Config {
-                method: backend_random::Method::ParticleSwarm,
-                ..c.random.clone()
-            };
-            Ok(Box::new(
-                backend_random::RandomPlanner::new(cfg).context("[planner.random]")?,
-            ))
-        },
-    ),
-    ("qp", "Bezier swing as a Clarabel QP, [planner.qp]", |c| {
-        Ok(Box::new(
-            backend_qp::QpPlanner::new(c.qp.clone()).context("[planner.qp]")?,
-        ))
-    }),
-];
+type Builder = Box<dyn Fn(Option<&toml::Value>) -> Result<Box<dyn SwingPlanner>, BuildError> + Send + Sync>;
 
-/// The names of the known backends.
-pub fn names() -> Vec<&'static str> {
-    BACKENDS.iter().map(|b| b.0).collect()
+/// Why the registry cannot give a planner.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// No backend of that name is registered.
+    #[error("unknown planner backend `{name}`; registered backends: {}", known.join(", "))]
+    UnknownBackend {
+        /// The name asked for.
+        name: String,
+        /// The registered names.
+        known: Vec<String>,
+    },
+    /// A `[planner]` key that is neither `backend` nor a registered backend's section.
+    #[error("[planner] `{key}` is neither `backend` nor the section of a registered backend ({})", known.join(", "))]
+    UnknownSection {
+        /// The key.
+        key: String,
+        /// The registered sections.
+        known: Vec<String>,
+    },
+    /// The backend's section does not parse, or its builder refuses a value.
+    #[error("in section [planner.{section}] (backend `{backend}`): {source}")]
+    Setting {
+        /// The backend.
+        backend: String,
+        /// Its section.
+        section: String,
+        /// What its settings type or builder said.
+        source: BuildError,
+    },
+    /// A second backend with a registered name.
+    #[error("a backend named `{0}` is already registered")]
+    Duplicate(String),
 }
 
-/// Builds the backend called `name` with the settings of `config`.
-pub fn build(name: &str, config: &PlannerConfig) -> anyhow::Result<Box<dyn SwingPlanner>> {
-    match BACKENDS.iter().find(|b| b.0 == name) {
-        Some((_, _, make)) => make(config),
-        None => bail!(
-            "unknown planner backend `{name}`; known backends: {}",
-            names().join(", ")
-        ),
+/// One registered backend: its name, a line about it, its settings section and builder.
+pub struct Backend {
+    name: String,
+    about: String,
+    section: String,
+    documented: Option<String>,
+    defaults: toml::Table,
+    build: Builder,
+}
+
+impl std::fmt::Debug for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Backend")
+            .field("name", &self.name)
+            .field("section", &self.section)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Backend {
+    /// A backend called `name` whose builder takes its settings type `S`, deserialised from
+    /// `[planner.<name>]` (or `S::default()` when the file has no such section).
+    pub fn new<S, F, E>(name: &str, about: &str, build: F) -> Self
+    where
+        S: Serialize + DeserializeOwned + Default + 'static,
+        F: Fn(S) -> Result<Box<dyn SwingPlanner>, E> + Send + Sync + 'static,
+        E: Into<BuildError>,
+    {
+        let defaults = match toml::Value::try_from(S::default()) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        };
+        Self {
+            name: name.to_owned(),
+            about: about.to_owned(),
+            section: name.to_owned(),
+            documented: None,
+            defaults,
+            build: Box::new(move |value| {
+                let settings = match value {
+                    None => S::default(),
+                    Some(v) => v.clone().try_into::<S>()?,
+                };
+                build(settings).map_err(Into::into)
+            }),
+        }
+    }
+
+    /// Reads its settings from `[planner.<section>]` instead (backends sharing one).
+    pub fn section(mut self, section: &str) -> Self {
+        self.section = section.to_owned();
+        self
+    }
+
+    /// The section's defaults as `config --print-default` prints them: a TOML body, every
+    /// key commented (without it, the defaults are printed bare).
+    pub fn documented(mut self, text: &str) -> Self {
+        self.documented = Some(text.to_owned());
+        self
+    }
+
+    /// The backend's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The line about it.
+    pub fn about(&self) -> &str {
+        &self.about
+    }
+
+    /// Its settings section under `[planner]`.
+    pub fn section_name(&self) -> &str {
+        &self.section
+    }
+
+    /// Its settings' defaults, as a TOML table.
+    pub fn defaults(&self) -> &toml::Table {
+        &self.defaults
+    }
+
+    /// The documented defaults, when given.
+    pub fn documented_defaults(&self) -> Option<&str> {
+        self.documented.as_deref()
+    }
+
+    fn build(&self, planner: &PlannerConfig) -> Result<Box<dyn SwingPlanner>, Error> {
+        (self.build)(planner.sections.get(&self.section)).map_err(|source| Error::Setting {
+            backend: self.name.clone(),
+            section: self.section.clone(),
+            source,
+        })
+    }
+}
+
+/// The backends a program knows, by name.
+#[derive(Debug, Default)]
+pub struct Registry {
+    backends: Vec<Backend>,
+}
+
+fn boxed(p: impl SwingPlanner + 'static) -> Box<dyn SwingPlanner> {
+    Box::new(p)
+}
+
+impl Registry {
+    /// A registry without backends.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// exoplan's own backends: `random` (the thesis's algorithm 10), `nelder-mead` and
+    /// `particle-swarm` (argmin on the same cost; all three read `[planner.random]`) and
+    /// `qp` (`[planner.qp]`).
+    pub fn with_builtins() -> Self {
+        use backend_random::{Config as RandomConfig, Method, RandomPlanner};
+        let mut r = Self::new();
+        let random = |method: Method| {
+            move |c: RandomConfig| RandomPlanner::new(RandomConfig { method, ..c }).map(boxed)
+        };
+        let builtins = [
+            Backend::new(
+                "random",
+                "the thesis's randomized search (algorithm 10)",
+                random(Method::Thesis),
+            ),
+            Backend::new(
+                "nelder-mead",
+                "argmin's Nelder–Mead on algorithm 10's cost",
+                random(Method::NelderMead),
+            ),
+            Backend::new(
+                "particle-swarm",
+                "argmin's particle swarm on algorithm 10's cost",
+                random(Method::ParticleSwarm),
+            ),
+        ];
+        for b in builtins {
+            // Distinct names in an empty registry: registering cannot fail.
+            let _ = r.register(
+                b.section("random")
+                    .documented(backend_random::DOCUMENTED_DEFAULTS),
+            );
+        }
+        let _ = r.register(
+            Backend::new(
+                "qp",
+                "the swing as a Bezier curve, a convex QP solved by Clarabel",
+                |c: backend_qp::Config| backend_qp::QpPlanner::new(c).map(boxed),
+            )
+            .documented(backend_qp::DOCUMENTED_DEFAULTS),
+        );
+        r
+    }
+
+    /// Adds `backend`; a name already registered is an error.
+    pub fn register(&mut self, backend: Backend) -> Result<&mut Self, Error> {
+        if self.get(&backend.name).is_some() {
+            return Err(Error::Duplicate(backend.name));
+        }
+        self.backends.push(backend);
+        Ok(self)
+    }
+
+    /// The registered backends, in registration order.
+    pub fn backends(&self) -> &[Backend] {
+        &self.backends
+    }
+
+    /// The registered names.
+    pub fn names(&self) -> Vec<&str> {
+        self.backends.iter().map(|b| b.name.as_str()).collect()
+    }
+
+    fn get(&self, name: &str) -> Option<&Backend> {
+        self.backends.iter().find(|b| b.name == name)
+    }
+
+    fn unknown(&self, name: &str) -> Error {
+        Error::UnknownBackend {
+            name: name.to_owned(),
+            known: self.names().into_iter().map(str::to_owned).collect(),
+        }
+    }
+
+    /// Builds the configured backend (`planner.backend`) from its section.
+    pub fn build(&self, planner: &PlannerConfig) -> Result<Box<dyn SwingPlanner>, Error> {
+        self.build_named(&planner.backend, planner)
+    }
+
+    /// Builds the backend `name` from its section of `planner`.
+    pub fn build_named(&self, name: &str, planner: &PlannerConfig) -> Result<Box<dyn SwingPlanner>, Error> {
+        self.get(name).ok_or_else(|| self.unknown(name))?.build(planner)
+    }
+
+    /// Checks the whole `[planner]` section: every key is `backend` or a registered
+    /// backend's section, every section present is valid for every backend reading it, and
+    /// the configured backend is registered.
+    pub fn check(&self, planner: &PlannerConfig) -> Result<(), Error> {
+        for key in planner.sections.keys() {
+            if !self.backends.iter().any(|b| &b.section == key) {
+                let mut known: Vec<String> = self.backends.iter().map(|b| b.section.clone()).collect();
+                known.dedup();
+                return Err(Error::UnknownSection {
+                    key: key.clone(),
+                    known,
+                });
+            }
+        }
+        for b in self
+            .backends
+            .iter()
+            .filter(|b| planner.sections.contains_key(&b.section))
+        {
+            b.build(planner)?;
+        }
+        self.build(planner).map(drop)
+    }
+
+    /// The documented default configuration: every section, the registered backends'
+    /// included, every key commented.
+    pub fn default_toml(&self) -> String {
+        let mut out = String::from(crate::config::DEFAULT_TOML);
+        out.push_str("\n[planner]\n# The swing planner, one of the registered backends:\n");
+        for b in &self.backends {
+            out.push_str(&format!(
+                "#   {}: {} ([planner.{}])\n",
+                b.name, b.about, b.section
+            ));
+        }
+        out.push_str(&format!("backend = \"{}\"\n", PlannerConfig::default().backend));
+        let mut printed: Vec<&str> = Vec::new();
+        for b in &self.backends {
+            if printed.contains(&b.section.as_str()) {
+                continue;
+            }
+            printed.push(&b.section);
+            let users: Vec<&str> = self
+                .backends
+                .iter()
+                .filter(|o| o.section == b.section)
+                .map(|o| o.name.as_str())
+                .collect();
+            out.push_str(&format!(
+                "\n[planner.{}]\n# Settings of {}.\n",
+                b.section,
+                users.join(", ")
+            ));
+            match &b.documented {
+                Some(text) => out.push_str(text),
+                None => out.push_str(&toml::to_string(&b.defaults).unwrap_or_default()),
+            }
+        }
+        out
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_backend_builds_and_unknown_names_list_the_known() {
-        let config = PlannerConfig::default();
-        for name in names() {
-            assert_eq!(build(name, &config).unwrap().name(), name);
-        }
-        let err = build("rrt-star", &config).err().unwrap().to_string();
-        assert!(
-            err.contains("rrt-star") && err.contains("qp") && err.contains("random"),
-            "{err}"
-        );
-    }
-
-    #[test]
-    fn a_bad_backend_setting_is_named() {
-        let mut config = PlannerConfig::default();
-        config.qp.degree = 2;
-        let err = format!("{:#}", build("qp", &config).err().unwrap());
-        assert!(err.contains("degree") && err.contains("[planner.qp]"), "{err}");
-    }
-}
+mod tests;

@@ -313,7 +313,7 @@ fn bad_inputs_fail_naming_the_problem() {
                 "--config",
                 bad_cfg.to_str().unwrap(),
             ],
-            &["rrt", "known backends"],
+            &["rrt", "registered backends"],
         ),
         (
             vec!["plan", "--scenario", bad_scn.to_str().unwrap()],

@@ -12,7 +12,6 @@ use std::time::{Duration, Instant};
 
 use exoplan::config::Config;
 use exoplan::pipeline::{self, GaitState, Step};
-use exoplan::registry;
 use lcm_transport::official::{Peer, Toolkit, assert_in_netns, run_inner_test};
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT};
@@ -146,7 +145,7 @@ fn expected(
     cloud_gait: GaitState,
 ) -> (pipeline::PipelineOutput, perception::PointCloud) {
     let config = Config::default();
-    let planner = registry::build(&config.planner.backend, &config.planner).unwrap();
+    let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     let (cloud, gait) = match scenario {
         Some(name) => {
             let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();

@@ -27,6 +27,10 @@ use clarabel::solver::SolverStatus;
 use planner_api::{PlanError, PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
 
 pub use config::{Config, ConfigError, Delay, LinearSolver, Objective};
+
+/// [`Config`]'s defaults as a TOML section body, every key commented: what
+/// `exoplan config --print-default` prints under `[planner.qp]`.
+pub const DOCUMENTED_DEFAULTS: &str = include_str!("../default-config.toml");
 use curve::BezierSwing;
 use qp::{Shape, Solved};
 

@@ -23,6 +23,10 @@ use argmin::core::{Executor, State};
 use planner_api::{PlanError, PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
 
 pub use config::{Config, ConfigError, Method};
+
+/// [`Config`]'s defaults as a TOML section body, every key commented: what
+/// `exoplan config --print-default` prints under `[planner.random]`.
+pub const DOCUMENTED_DEFAULTS: &str = include_str!("../default-config.toml");
 use cost::{Eval, SwingCost};
 use thesis::{ThesisSearch, TraceObserver, TracePoint};
 

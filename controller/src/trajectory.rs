@@ -34,7 +34,7 @@ pub fn check_trajectory(m: &JointTrajectoryT) -> Result<(), Error> {
         }
     }
     let n = usize::try_from(m.n).unwrap_or(0);
-    if !(n >= 2) {
+    if n < 2 {
         return Err(Error(format!("n = {} (need at least 2 samples)", m.n)));
     }
     if !(m.t_s.len() == n && m.q.len() == n && m.qd.len() == n) {

@@ -109,7 +109,7 @@ fn drain<M: lcm_types::Message>(sub: &Subscription) -> Vec<(i64, M)> {
 fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
     let c = config();
     let lcm = Lcm::new("memq://").unwrap();
-    let planner = crate::registry::build(&c.planner.backend, &c.planner).unwrap();
+    let planner = crate::Registry::with_builtins().build(&c.planner).unwrap();
     let footholds = all(&lcm, &c.lcm.footholds_channel);
     let trajectories = all(&lcm, &c.lcm.joint_trajectory_channel);
     let plans = all(&lcm, &c.lcm.swing_plan_channel);

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::pipeline::{GaitState, Step, plan_step};
-use crate::registry;
+use crate::registry::Registry;
 
 /// One scenario × backend.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,6 +106,7 @@ fn evaluate(
     name: &str,
     scenario: &Scenario,
     config: &Config,
+    registry: &Registry,
     backends: &[String],
 ) -> anyhow::Result<Vec<Row>> {
     let render = scenario.render();
@@ -122,7 +123,7 @@ fn evaluate(
     backends
         .iter()
         .map(|b| {
-            let planner = registry::build(b, &config.planner)?;
+            let planner = registry.build_named(b, &config.planner)?;
             let (step, timings) = plan_step(&analysis, &gait, config.pipeline(), planner.as_ref())?;
             Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, verdict.as_str()),
@@ -167,12 +168,15 @@ fn evaluate(
 pub fn run(
     scenarios: &[(String, Scenario)],
     config: &Config,
+    registry: &Registry,
     backends: &[String],
     jobs: usize,
     progress: bool,
 ) -> anyhow::Result<Vec<Row>> {
     for b in backends {
-        registry::build(b, &config.planner).with_context(|| format!("--backends {b}"))?;
+        registry
+            .build_named(b, &config.planner)
+            .with_context(|| format!("--backends {b}"))?;
     }
     let bar = if progress {
         ProgressBar::new(scenarios.len() as u64)
@@ -188,7 +192,8 @@ pub fn run(
         scenarios
             .par_iter()
             .map(|(name, s)| {
-                let r = evaluate(name, s, config, backends).with_context(|| format!("scenario {name}"));
+                let r =
+                    evaluate(name, s, config, registry, backends).with_context(|| format!("scenario {name}"));
                 bar.inc(1);
                 r
             })
@@ -217,8 +222,9 @@ mod tests {
         let scenarios = suite::random(6, 9);
         let config = Config::default();
         let backends = vec!["random".to_owned(), "qp".to_owned()];
-        let one = run(&scenarios, &config, &backends, 1, false).unwrap();
-        let two = run(&scenarios, &config, &backends, 2, false).unwrap();
+        let registry = Registry::with_builtins();
+        let one = run(&scenarios, &config, &registry, &backends, 1, false).unwrap();
+        let two = run(&scenarios, &config, &registry, &backends, 2, false).unwrap();
         assert_eq!(one.len(), 12);
         assert_eq!(strip_times(&one), strip_times(&two));
         // Every planned step clears the enlarged obstacle.
@@ -230,11 +236,12 @@ mod tests {
         let err = run(
             &suite::random(1, 1),
             &Config::default(),
+            &Registry::with_builtins(),
             &["warp".to_owned()],
             1,
             false,
         )
         .unwrap_err();
-        assert!(format!("{err:#}").contains("known backends"));
+        assert!(format!("{err:#}").contains("registered backends"));
     }
 }

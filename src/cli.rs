@@ -1,0 +1,465 @@
+//! The `exoplan` command line, as a library: [`main`] runs the whole CLI with a given
+//! [`Registry`], so a lab's own binary with its backend added is a few lines (see
+//! `examples/custom_backend/`). `anyhow` is confined to this edge.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use crate::config::Config;
+use crate::pipeline::{self, GaitState};
+use crate::registry::Registry;
+use crate::{plots, report};
+use anyhow::{Context, bail};
+use clap::{Args, Parser, Subcommand};
+use perception::Scenario;
+use perception::io::load_cloud;
+use planner_api::kinematics::Side;
+
+/// The gait state of `plan` on a cloud, before `--swing` and `--support-heel-m`.
+const DEFAULT_GAIT: GaitState = GaitState {
+    swing: Side::Right,
+    support_heel_y_m: 0.2,
+    goal_y_m: None,
+};
+
+/// The embedded default scenario: thesis experiment (a).
+const DEFAULT_SCENARIO: &str = include_str!("../scenarios/thesis-a.toml");
+
+#[derive(Parser)]
+#[command(
+    name = "exoplan",
+    version,
+    about = "Vision-based collision-free swing planning for a lower-limb exoskeleton"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The embedded default: thesis experiment (a) rendered, planned, reported and drawn.
+    Demo(DemoArgs),
+    /// Plan one step from a cloud or a scenario.
+    Plan(PlanArgs),
+    /// Render a scenario to a PCD file with its ground truth.
+    Scene(SceneArgs),
+    /// The comparative study of trajectory generators.
+    Bench(BenchArgs),
+    /// Print the documented default configuration, or check a configuration file.
+    Config(ConfigArgs),
+    /// The planner process: clouds and gait state in, footholds, plans and joint trajectories out (LCM).
+    Node(ProcessArgs),
+    /// The joint PID controller process on simulated joints (LCM).
+    Pid(ProcessArgs),
+    /// Publish a scenario render, a cloud file or a depth image as a depth camera would (LCM).
+    Camera(CameraArgs),
+}
+
+#[derive(Args)]
+struct ProcessArgs {
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// LCM URL (overrides the config and LCM_DEFAULT_URL).
+    #[arg(long)]
+    url: Option<String>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long, allow_hyphen_values = true)]
+    duration_s: Option<f64>,
+    /// Planner backend (node only; overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+}
+
+#[derive(Args)]
+struct CameraArgs {
+    /// A scenario TOML, rendered once by the synthetic camera.
+    #[arg(long, required_unless_present_any = ["cloud", "depth"], conflicts_with_all = ["cloud", "depth"])]
+    scenario: Option<PathBuf>,
+    /// A .pcd or .ply cloud.
+    #[arg(long, conflicts_with = "depth")]
+    cloud: Option<PathBuf>,
+    /// A 16-bit depth PNG, published as depth images (with --intrinsics).
+    #[arg(long, requires = "intrinsics")]
+    depth: Option<PathBuf>,
+    /// Intrinsics JSON of the depth image.
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
+    /// Frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    rate_hz: f64,
+    /// Also publish the scenario's walker as the gait state with every frame.
+    #[arg(long, requires = "scenario")]
+    gait: bool,
+    #[command(flatten)]
+    process: ProcessArgs,
+}
+
+fn open_lcm(config: &Config, url: Option<&str>) -> anyhow::Result<lcm_transport::Lcm> {
+    let url = url.map_or_else(|| config.lcm_url(), str::to_owned);
+    lcm_transport::Lcm::new(&url).with_context(|| format!("opening LCM at {url}"))
+}
+
+fn duration(s: Option<f64>) -> anyhow::Result<Option<std::time::Duration>> {
+    s.map(|s| {
+        std::time::Duration::try_from_secs_f64(s)
+            .map_err(|_| anyhow::anyhow!("--duration-s {s} is not a duration"))
+    })
+    .transpose()
+}
+
+fn node(args: ProcessArgs, registry: &Registry) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref(), registry)?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let planner = registry.build(&config.planner)?;
+    let lcm = open_lcm(&config, args.url.as_deref())?;
+    crate::node::run(&config, &lcm, planner.as_ref(), duration(args.duration_s)?)
+}
+
+fn pid(args: ProcessArgs, registry: &Registry) -> anyhow::Result<()> {
+    let config = load_config(args.config.as_deref(), registry)?;
+    let lcm = open_lcm(&config, args.url.as_deref())?;
+    let mut legs = controller::SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
+    crate::pid::run(&config, &lcm, &mut legs, duration(args.duration_s)?)
+}
+
+fn camera(args: CameraArgs, registry: &Registry) -> anyhow::Result<()> {
+    use crate::camera::Frame;
+    let config = load_config(args.process.config.as_deref(), registry)?;
+    let frames = if let Some(path) = &args.scenario {
+        let s = Scenario::load(path)?;
+        crate::camera::Frames {
+            frame: Frame::cloud(&s.render().cloud, "camera_optical"),
+            gait: args.gait.then_some(GaitState::from(&s.walker)),
+        }
+    } else if let Some(path) = &args.cloud {
+        crate::camera::Frames {
+            frame: Frame::cloud(&load_cloud(path)?, "camera"),
+            gait: None,
+        }
+    } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
+        let k = perception::io::DepthIntrinsics::load(k)?;
+        let image = perception::io::read_depth_png(path)?;
+        crate::camera::Frames {
+            frame: Frame::depth(&image, &k, "camera_optical").with_context(|| path.display().to_string())?,
+            gait: None,
+        }
+    } else {
+        bail!("give --scenario, --cloud, or --depth with --intrinsics");
+    };
+    let lcm = open_lcm(&config, args.process.url.as_deref())?;
+    crate::camera::run(
+        &config,
+        &lcm,
+        frames,
+        args.rate_hz,
+        duration(args.process.duration_s)?,
+    )
+}
+
+#[derive(Args)]
+struct DemoArgs {
+    /// Output folder for sagittal.svg and tracks.svg.
+    #[arg(long, default_value = "exoplan-out")]
+    out: PathBuf,
+    /// Configuration file (default: the built-in defaults).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Planner backend (overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+}
+
+#[derive(Args)]
+struct PlanArgs {
+    /// A .pcd or .ply cloud (camera frame of [perception] frame).
+    #[arg(long, required_unless_present_any = ["scenario", "depth"], conflicts_with_all = ["scenario", "depth"])]
+    cloud: Option<PathBuf>,
+    /// A 16-bit depth PNG (with --intrinsics).
+    #[arg(long, requires = "intrinsics", conflicts_with = "scenario")]
+    depth: Option<PathBuf>,
+    /// Intrinsics JSON of the depth image (Open3D layout or fx, fy, cx, cy; depth_scale m/unit).
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
+    /// A scenario TOML: rendered by the synthetic camera.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Planner backend (overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+    /// The swing leg (default: the scenario's, else right).
+    #[arg(long, value_parser = ["left", "right"])]
+    swing: Option<String>,
+    /// The support heel's y in m (default: the scenario's, else 0.2).
+    #[arg(long, allow_hyphen_values = true)]
+    support_heel_m: Option<f64>,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+    /// Also write sagittal.svg and tracks.svg here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// `thesis`, `random:N` or a folder of scenario TOML files.
+    #[arg(long, default_value = "thesis")]
+    suite: String,
+    /// Comma-separated backends.
+    #[arg(long, default_value = "random,qp", value_delimiter = ',')]
+    backends: Vec<String>,
+    /// Seed of the random suite.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output folder.
+    #[arg(long, default_value = "exoplan-bench")]
+    out: PathBuf,
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// The scenario TOML.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// The PCD file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write the ground truth as JSON.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Override the scenario's noise seed.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+#[derive(Args)]
+#[group(required = true, multiple = false)]
+struct ConfigArgs {
+    /// Print the full default configuration, every key commented.
+    #[arg(long)]
+    print_default: bool,
+    /// Check FILE: parse it and validate every value.
+    #[arg(long, value_name = "FILE")]
+    check: Option<PathBuf>,
+}
+
+/// The configuration file (or the defaults), its `[planner]` checked against `registry`.
+fn load_config(path: Option<&Path>, registry: &Registry) -> anyhow::Result<Config> {
+    let Some(path) = path else {
+        return Ok(Config::default());
+    };
+    let config = Config::load(path)?;
+    registry
+        .check(&config.planner)
+        .with_context(|| format!("{}: invalid value", path.display()))?;
+    Ok(config)
+}
+
+fn demo(args: DemoArgs, registry: &Registry) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref(), registry)?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let scenario = Scenario::from_toml(DEFAULT_SCENARIO, "embedded thesis-a scenario")?;
+    let render = scenario.render();
+    let planner = registry.build(&config.planner)?;
+    let gait = GaitState::from(&scenario.walker);
+    let out = pipeline::run(&render.cloud, &gait, config.pipeline(), planner.as_ref())?;
+    println!(
+        "exoplan demo: thesis experiment (a), {} points from the synthetic D455, backend {}\n",
+        render.cloud.len(),
+        planner.name()
+    );
+    print!("{}", report::table(&out, planner.name(), &render.boxes));
+    write_plots(&out, &config, &args.out)?;
+    Ok(())
+}
+
+fn write_plots(out: &pipeline::PipelineOutput, config: &Config, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (s, t) = (dir.join("sagittal.svg"), dir.join("tracks.svg"));
+    plots::sagittal(out, &s)?;
+    plots::tracks(
+        out,
+        config.exo.foot_length_m,
+        config.exo.foot_width_m,
+        config.exo.feet_gap_m,
+        &t,
+    )?;
+    eprintln!("wrote {} and {}", s.display(), t.display());
+    Ok(())
+}
+
+fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref(), registry)?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let planner = registry.build(&config.planner)?;
+    let t = Instant::now();
+    let (cloud, mut gait, truth) = if let Some(path) = &args.cloud {
+        let cloud = load_cloud(path)?;
+        (cloud, DEFAULT_GAIT, Vec::new())
+    } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
+        let k = perception::io::DepthIntrinsics::load(k)?;
+        let cloud = perception::io::load_depth_png(path, &k)?;
+        (cloud, DEFAULT_GAIT, Vec::new())
+    } else if let Some(path) = &args.scenario {
+        let s = Scenario::load(path)?;
+        let r = s.render();
+        let gait = GaitState::from(&s.walker);
+        (r.cloud, gait, r.boxes)
+    } else {
+        bail!("give --cloud, --depth with --intrinsics, or --scenario");
+    };
+    let load_s = t.elapsed().as_secs_f64();
+    if let Some(side) = args.swing.as_deref() {
+        gait.swing = if side == "left" { Side::Left } else { Side::Right };
+    }
+    if let Some(y) = args.support_heel_m {
+        gait.support_heel_y_m = y;
+    }
+    let out = pipeline::run(&cloud, &gait, config.pipeline(), planner.as_ref())?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::json(&out, planner.name(), load_s))?
+        );
+    } else {
+        print!("{}", report::table(&out, planner.name(), &truth));
+    }
+    if let Some(dir) = &args.out {
+        write_plots(&out, &config, dir)?;
+    }
+    Ok(())
+}
+
+fn scene(args: SceneArgs) -> anyhow::Result<()> {
+    let mut s = Scenario::load(&args.scenario)?;
+    if let Some(seed) = args.seed {
+        s.camera.seed = seed;
+    }
+    let r = s.render();
+    perception::io::write_pcd(&args.out, &r.cloud)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    if let Some(path) = &args.truth {
+        let truth = serde_json::json!({
+            "frame": "camera optical (x right, y down, z forward), metres",
+            "floor_normal_camera": r.floor_optical.0,
+            "floor_offset_m": r.floor_optical.1,
+            "boxes_robot_frame": r.boxes,
+            "points": r.cloud.len(),
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&truth)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    eprintln!("wrote {} ({} points)", args.out.display(), r.cloud.len());
+    Ok(())
+}
+
+fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
+    use crate::study::{self, output};
+    let config = load_config(args.config.as_deref(), registry)?;
+    let scenarios = study::suite::load(&args.suite, args.seed)?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let started = Instant::now();
+    let rows = study::run(
+        &scenarios,
+        &config,
+        registry,
+        &args.backends,
+        jobs,
+        scenarios.len() > 20,
+    )?;
+    let elapsed = started.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let header = format!(
+        "`exoplan bench --suite {} --backends {} --seed {} --jobs {jobs}`: {} scenarios in {elapsed:.1} s.",
+        args.suite,
+        args.backends.join(","),
+        args.seed,
+        scenarios.len()
+    );
+    let summary = output::summary(&rows, &args.backends, &header);
+    std::fs::write(args.out.join("results.csv"), output::csv(&rows))?;
+    std::fs::write(args.out.join("summary.md"), &summary)?;
+    output::ecdf(
+        &rows,
+        &args.backends,
+        |r| r.peak_m.map(|p| p * 100.0),
+        "peak height (cm)",
+        "Peak height per backend (ECDF)",
+        &args.out.join("peak_height.svg"),
+    )?;
+    output::ecdf(
+        &rows,
+        &args.backends,
+        |r| r.solve_time_s.map(|t| t * 1e3),
+        "solve time (ms)",
+        "Solve time per backend (ECDF)",
+        &args.out.join("solve_time.svg"),
+    )?;
+    let most = output::most_different(&rows, &args.backends, &args.out.join("most_different.svg"))?;
+    print!("{summary}");
+    if let Some(name) = most {
+        println!(
+            "
+Largest peak difference: {name} (most_different.svg)"
+        );
+    }
+    eprintln!(
+        "wrote results.csv, summary.md and plots to {}",
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Bench(a) => bench(a, registry),
+        Command::Demo(a) => demo(a, registry),
+        Command::Plan(a) => plan(a, registry),
+        Command::Scene(a) => scene(a),
+        Command::Node(a) => node(a, registry),
+        Command::Pid(a) => pid(a, registry),
+        Command::Camera(a) => camera(a, registry),
+        Command::Config(args) => {
+            if args.print_default {
+                print!("{}", registry.default_toml());
+            } else if let Some(path) = args.check {
+                load_config(Some(&path), registry)
+                    .with_context(|| format!("config check failed for {}", path.display()))?;
+                println!("{}: ok", path.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Runs the `exoplan` command line (arguments from the process) with the backends of
+/// `registry`; prints the error chain and fails on error.
+pub fn main(registry: &Registry) -> ExitCode {
+    match run(Cli::parse(), registry) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
