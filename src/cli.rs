@@ -14,12 +14,12 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use perception::Scenario;
 use perception::io::load_cloud;
-use planner_api::kinematics::Side;
+use planner_api::kinematics::{self, Side};
 
 /// The gait state of `plan` on a cloud, before `--swing` and `--support-heel-m`.
 const DEFAULT_GAIT: GaitState = GaitState {
-    swing: Side::Right,
-    support_heel_y_m: 0.2,
+    swing: kinematics::DEFAULT_SWING,
+    support_heel_y_m: kinematics::DEFAULT_SUPPORT_HEEL_Y_M,
     goal_y_m: None,
 };
 
@@ -195,8 +195,8 @@ struct PlanArgs {
     #[arg(long)]
     backend: Option<String>,
     /// The swing leg (default: the scenario's, else right).
-    #[arg(long, value_parser = ["left", "right"])]
-    swing: Option<String>,
+    #[arg(long)]
+    swing: Option<Side>,
     /// The support heel's y in m (default: the scenario's, else 0.2).
     #[arg(long, allow_hyphen_values = true)]
     support_heel_m: Option<f64>,
@@ -257,6 +257,16 @@ struct ConfigArgs {
     check: Option<PathBuf>,
 }
 
+/// Writes `text` to stdout; a reader that went away (`exoplan ... | head`) ends the
+/// output quietly instead of failing the command.
+fn say(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(()),
+    }
+}
+
 /// The configuration file (or the defaults), its `[planner]` checked against `registry`.
 fn load_config(path: Option<&Path>, registry: &Registry) -> anyhow::Result<Config> {
     let Some(path) = path else {
@@ -279,12 +289,12 @@ fn demo(args: DemoArgs, registry: &Registry) -> anyhow::Result<()> {
     let planner = registry.build(&config.planner)?;
     let gait = GaitState::from(&scenario.walker);
     let out = pipeline::run(&render.cloud, &gait, config.pipeline(), planner.as_ref())?;
-    println!(
-        "exoplan demo: thesis experiment (a), {} points from the synthetic D455, backend {}\n",
+    say(&format!(
+        "exoplan demo: thesis experiment (a), {} points from the synthetic D455, backend {}\n\n",
         render.cloud.len(),
         planner.name()
-    );
-    print!("{}", report::table(&out, planner.name(), &render.boxes));
+    ))?;
+    say(&report::table(&out, planner.name(), &render.boxes))?;
     write_plots(&out, &config, &args.out)?;
     Ok(())
 }
@@ -327,20 +337,20 @@ fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
         bail!("give --cloud, --depth with --intrinsics, or --scenario");
     };
     let load_s = t.elapsed().as_secs_f64();
-    if let Some(side) = args.swing.as_deref() {
-        gait.swing = if side == "left" { Side::Left } else { Side::Right };
+    if let Some(side) = args.swing {
+        gait.swing = side;
     }
     if let Some(y) = args.support_heel_m {
         gait.support_heel_y_m = y;
     }
     let out = pipeline::run(&cloud, &gait, config.pipeline(), planner.as_ref())?;
     if args.json {
-        println!(
-            "{}",
+        say(&format!(
+            "{}\n",
             serde_json::to_string_pretty(&report::json(&out, planner.name(), load_s))?
-        );
+        ))?;
     } else {
-        print!("{}", report::table(&out, planner.name(), &truth));
+        say(&report::table(&out, planner.name(), &truth))?;
     }
     if let Some(dir) = &args.out {
         write_plots(&out, &config, dir)?;
@@ -416,12 +426,11 @@ fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
         &args.out.join("solve_time.svg"),
     )?;
     let most = output::most_different(&rows, &args.backends, &args.out.join("most_different.svg"))?;
-    print!("{summary}");
+    say(&summary)?;
     if let Some(name) = most {
-        println!(
-            "
-Largest peak difference: {name} (most_different.svg)"
-        );
+        say(&format!(
+            "\nLargest peak difference: {name} (most_different.svg)\n"
+        ))?;
     }
     eprintln!(
         "wrote results.csv, summary.md and plots to {}",
@@ -441,11 +450,11 @@ fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
         Command::Camera(a) => camera(a, registry),
         Command::Config(args) => {
             if args.print_default {
-                print!("{}", registry.default_toml());
+                say(&registry.default_toml())?;
             } else if let Some(path) = args.check {
                 load_config(Some(&path), registry)
                     .with_context(|| format!("config check failed for {}", path.display()))?;
-                println!("{}: ok", path.display());
+                say(&format!("{}: ok\n", path.display()))?;
             }
             Ok(())
         }

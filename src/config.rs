@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use perception::PerceptionSettings;
-use planner_api::kinematics::Side;
+use planner_api::kinematics::{self, Side};
 use planner_api::{ExoParams, JointLimits};
 
 pub use controller::PidConfig;
@@ -103,8 +103,8 @@ pub struct NodeConfig {
 impl Default for NodeConfig {
     fn default() -> Self {
         Self {
-            default_swing: Side::Right,
-            default_support_heel_y_m: 0.2,
+            default_swing: kinematics::DEFAULT_SWING,
+            default_support_heel_y_m: kinematics::DEFAULT_SUPPORT_HEEL_Y_M,
             trajectory_lead_s: 0.3,
             trajectory_repeat_hz: 20.0,
             stale_after_s: 0.5,
@@ -119,8 +119,8 @@ impl NodeConfig {
             (
                 "default_support_heel_y_m",
                 self.default_support_heel_y_m,
-                -1.0,
-                1.0,
+                -kinematics::MAX_SUPPORT_HEEL_Y_M,
+                kinematics::MAX_SUPPORT_HEEL_Y_M,
             ),
             ("trajectory_lead_s", self.trajectory_lead_s, 0.0, 5.0),
             ("trajectory_repeat_hz", self.trajectory_repeat_hz, 1.0, 1000.0),

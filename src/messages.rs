@@ -8,7 +8,7 @@ use lcm_types::exo::{
 };
 use perception::io::DepthIntrinsics;
 use perception::{FootholdAnalysis, PointCloud, Verdict};
-use planner_api::kinematics::{JointTrajectory, Side};
+use planner_api::kinematics::{JointTrajectory, MAX_SUPPORT_HEEL_Y_M, Side};
 
 use crate::pipeline::{GaitState, Step};
 
@@ -93,8 +93,8 @@ pub fn gait_from_msg(m: &GaitStateT) -> anyhow::Result<GaitState> {
         other => bail!("gait_state_t: swing_side = {other} is neither LEFT (0) nor RIGHT (1)"),
     };
     ensure!(
-        m.support_heel_y_m.is_finite() && m.support_heel_y_m.abs() <= 1.0,
-        "gait_state_t: support_heel_y_m = {} is outside [-1, 1] m",
+        m.support_heel_y_m.is_finite() && m.support_heel_y_m.abs() <= MAX_SUPPORT_HEEL_Y_M,
+        "gait_state_t: support_heel_y_m = {} is outside [-{MAX_SUPPORT_HEEL_Y_M}, {MAX_SUPPORT_HEEL_Y_M}] m",
         m.support_heel_y_m
     );
     ensure!(
@@ -146,8 +146,8 @@ pub fn analysis_to_msg(a: &FootholdAnalysis, utime: i64) -> FootholdAnalysisT {
             length_m: o.length_m,
             width_m: o.width_m,
             height_m: o.height_m,
-            on_left: o.tracks.contains(&"left"),
-            on_right: o.tracks.contains(&"right"),
+            on_left: o.tracks.contains(&Side::Left),
+            on_right: o.tracks.contains(&Side::Right),
         })
         .collect();
     let t = &a.timings;
@@ -389,7 +389,7 @@ mod tests {
         assert_eq!(m.obstacles.len(), 2, "thesis (e) has two boxes");
         for (o, mo) in a.obstacles.iter().zip(&m.obstacles) {
             assert_eq!((mo.distance_m, mo.height_m), (o.distance_m, o.height_m));
-            assert_eq!(mo.on_right, o.tracks.contains(&"right"));
+            assert_eq!(mo.on_right, o.tracks.contains(&Side::Right));
         }
         for i in 0..2 {
             assert_eq!(m.verdict[i], verdict_code(a.tracks[i].verdict));

@@ -135,7 +135,7 @@ pub fn plan_step(
     planner: &dyn SwingPlanner,
 ) -> Result<(Step, PipelineTimings), Error> {
     let t0 = Instant::now();
-    let track_of = |side: Side| &analysis.tracks[usize::from(side == Side::Right)];
+    let track_of = |side: Side| analysis.track(side);
     let track = track_of(gait.swing);
     let mut timings = PipelineTimings::default();
     let goal = match (gait.goal_y_m, track.verdict, track.foothold_y_m) {

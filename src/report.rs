@@ -17,7 +17,7 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
         .iter()
         .map(|t| {
             (
-                t.side.to_owned(),
+                t.side.to_string(),
                 json!({
                     "max_height_m": t.max_height_m,
                     "min_dist_m": t.min_dist_m,

@@ -542,3 +542,43 @@ fn a_search_method_in_the_config_is_an_error_naming_it() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && stderr.contains("method"), "{stderr}");
 }
+
+/// A reader that went away (`exoplan ... | head`) ends the output quietly: no panic, no
+/// error, for the table, the JSON and the printed default alike.
+#[test]
+fn a_closed_stdout_is_no_panic() {
+    for args in [
+        &["config", "--print-default"][..],
+        &["plan", "--scenario", "scenarios/thesis-a.toml", "--json"][..],
+        &["plan", "--scenario", "scenarios/thesis-a.toml"][..],
+    ] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let stderr = tempfile::tempfile().unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_exoplan"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(writer)
+            .stderr(stderr.try_clone().unwrap())
+            .spawn()
+            .unwrap();
+        let started = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if started.elapsed() > RUN_TIMEOUT {
+                child.kill().unwrap();
+                panic!("{args:?} did not end within {RUN_TIMEOUT:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut stderr = stderr;
+        std::io::Seek::rewind(&mut stderr).unwrap();
+        let err = std::io::read_to_string(&stderr).unwrap();
+        assert!(
+            status.success() && !err.contains("panicked"),
+            "{args:?}: {status}: {err}"
+        );
+    }
+}

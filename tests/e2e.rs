@@ -168,7 +168,7 @@ fn expected(
 
 /// The true height profile of a scenario's track (`"left"` or `"right"`): its boxes whose
 /// footprint reaches into the track, at 1 mm bins.
-fn true_profile(name: &str, side: &str) -> planner_api::HeightProfile {
+fn true_profile(name: &str, side: Side) -> planner_api::HeightProfile {
     let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();
     let tracks = perception::tracks::TrackGeometry::new(&Config::default().exo);
     let boxes: Vec<(f64, f64, f64)> = s
@@ -227,7 +227,7 @@ fn step_over(name: &str) {
             );
         }
     }
-    let side = kinematics.swing_side.as_str();
+    let side = kinematics.swing_side;
     let column = |s: &JointStatusT, joint: &str| {
         let k = s
             .joint_names

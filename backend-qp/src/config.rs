@@ -108,6 +108,11 @@ impl Default for Config {
 /// A setting out of range.
 pub type ConfigError = planner_api::SettingError;
 
+/// The delay search's range, in the words of its errors: the lift-off delay's one bound,
+/// [`planner_api::MAX_LIFT_OFF_DELAY`] (a test keeps the figure equal to it).
+const DELAY_MIN_RANGE: &str = "in [0, 0.9), the range of [exo] lift_off_delay";
+const DELAY_MAX_RANGE: &str = "above delay_min and at most 0.9, the bound of [exo] lift_off_delay";
+
 impl Config {
     /// Checks every setting; the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -149,11 +154,12 @@ impl Config {
                 "finite and >= 0",
             );
         }
-        if !(0.0..0.95).contains(&self.delay_min) {
-            return err("delay_min", self.delay_min, "in [0, 0.95)");
+        let max = planner_api::MAX_LIFT_OFF_DELAY;
+        if !(0.0..max).contains(&self.delay_min) {
+            return err("delay_min", self.delay_min, DELAY_MIN_RANGE);
         }
-        if !(self.delay_max > self.delay_min && self.delay_max < 0.95) {
-            return err("delay_max", self.delay_max, "above delay_min and below 0.95");
+        if !(self.delay_max > self.delay_min && self.delay_max <= max) {
+            return err("delay_max", self.delay_max, DELAY_MAX_RANGE);
         }
         if self.max_iterations == 0 {
             return err("max_iterations", 0.0, ">= 1");
@@ -165,6 +171,26 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_delay_range_is_the_lift_off_delay_bound() {
+        let max = planner_api::MAX_LIFT_OFF_DELAY;
+        assert!(DELAY_MIN_RANGE.contains(&format!("[0, {max})")));
+        assert!(DELAY_MAX_RANGE.contains(&format!("at most {max}")));
+        let at_bound = Config {
+            delay_max: max,
+            ..Config::default()
+        };
+        at_bound.validate().unwrap();
+        let beyond = Config {
+            delay_max: max + 0.01,
+            ..Config::default()
+        };
+        assert!(beyond.validate().unwrap_err().to_string().contains("delay_max"));
+        // The problem takes exactly the delays [exo] allows.
+        planner_api::check_lift_off_delay(max).unwrap();
+        assert!(planner_api::check_lift_off_delay(max + 1e-9).is_err());
+    }
 
     #[test]
     fn defaults_validate_and_typos_are_named() {

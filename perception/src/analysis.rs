@@ -172,6 +172,13 @@ pub struct FootholdAnalysis {
     pub timings: StageTimings,
 }
 
+impl FootholdAnalysis {
+    /// The track of the `side` foot.
+    pub fn track(&self, side: planner_api::kinematics::Side) -> &Track {
+        &self.tracks[side.index()]
+    }
+}
+
 /// Runs the module on a cloud in the input frame.
 pub fn analyze(
     cloud: &PointCloud,

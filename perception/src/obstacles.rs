@@ -3,6 +3,7 @@
 //! robot frame: distance (nearest y), length (y extent), width (x extent), height.
 
 use nalgebra::Vector3;
+use planner_api::kinematics::Side;
 use rustc_hash::FxHashMap;
 use serde::Serialize;
 
@@ -23,8 +24,8 @@ pub struct Obstacle {
     pub height_m: f64,
     /// Lowest and highest x (m).
     pub x_range_m: (f64, f64),
-    /// Which tracks it touches: "left", "right".
-    pub tracks: Vec<&'static str>,
+    /// Which tracks it touches, left first.
+    pub tracks: Vec<Side>,
     /// Its raw points in the robot frame.
     #[serde(skip)]
     pub points_robot: Vec<Vector3<f64>>,

@@ -24,7 +24,7 @@
 
 use std::path::Path;
 
-use planner_api::kinematics::Side;
+use planner_api::kinematics::{self, Side};
 use serde::{Deserialize, Serialize};
 
 use crate::PerceptionError;
@@ -47,8 +47,8 @@ pub struct Walker {
 impl Default for Walker {
     fn default() -> Self {
         Self {
-            swing: Side::Right,
-            support_heel_y_m: 0.2,
+            swing: kinematics::DEFAULT_SWING,
+            support_heel_y_m: kinematics::DEFAULT_SUPPORT_HEEL_Y_M,
             goal_y_m: None,
         }
     }
@@ -106,7 +106,12 @@ impl Scenario {
             ("camera.roll_deg", c.roll_deg, -45.0, 45.0),
             ("camera.min_range_m", c.min_range_m, 0.0, 10.0),
             ("camera.max_range_m", c.max_range_m, 0.1, 20.0),
-            ("walker.support_heel_y_m", self.walker.support_heel_y_m, -1.0, 1.0),
+            (
+                "walker.support_heel_y_m",
+                self.walker.support_heel_y_m,
+                -kinematics::MAX_SUPPORT_HEEL_Y_M,
+                kinematics::MAX_SUPPORT_HEEL_Y_M,
+            ),
         ];
         for (key, v, lo, hi) in checks {
             if !(v.is_finite() && (lo..=hi).contains(&v)) {

@@ -14,6 +14,7 @@
 //! in the cluster's sorted y values (algorithm 7 as printed does not take the nearest).
 
 use nalgebra::Vector3;
+use planner_api::kinematics::Side;
 use planner_api::{ExoParams, HeightProfile, PlanError};
 use serde::{Deserialize, Serialize};
 
@@ -52,20 +53,21 @@ impl TrackGeometry {
     }
 
     /// The track of a lateral position (algorithm 6), `None` outside both.
-    pub fn side_of(&self, x: f64) -> Option<usize> {
+    pub fn side_of(&self, x: f64) -> Option<Side> {
         let a = x.abs();
-        (a > self.gap_m / 2.0 && a < self.gap_m / 2.0 + self.width_m).then_some(usize::from(x >= 0.0))
+        let side = if x >= 0.0 { Side::Right } else { Side::Left };
+        (a > self.gap_m / 2.0 && a < self.gap_m / 2.0 + self.width_m).then_some(side)
     }
 
-    /// The tracks an x extent overlaps.
-    pub fn touched(&self, x0: f64, x1: f64) -> Vec<&'static str> {
+    /// The tracks an x extent overlaps, left first.
+    pub fn touched(&self, x0: f64, x1: f64) -> Vec<Side> {
         let (inner, outer) = (self.gap_m / 2.0, self.gap_m / 2.0 + self.width_m);
         let mut out = Vec::new();
         if x0 < -inner && x1 > -outer {
-            out.push("left");
+            out.push(Side::Left);
         }
         if x1 > inner && x0 < outer {
-            out.push("right");
+            out.push(Side::Right);
         }
         out
     }
@@ -107,8 +109,8 @@ impl std::fmt::Display for Verdict {
 /// One track's analysis.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Track {
-    /// "left" or "right".
-    pub side: &'static str,
+    /// Whose track.
+    pub side: Side,
     /// Highest obstacle point in the track (m).
     pub max_height_m: Option<f64>,
     /// The thesis's per-track minimum distance for the foot's edge (m).
@@ -183,7 +185,7 @@ pub fn evaluate(
     // every point that could be within a minimum distance of one. Blocking, as the
     // thesis's insideTracks, looks only up to the longest step.
     let reach = geometry.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
-    let tracks = [0usize, 1].map(|side| {
+    let tracks = Side::BOTH.map(|side| {
         let mut points: Vec<(f64, f64)> = Vec::new();
         let mut clusters = Vec::new();
         let mut blocking = f64::NEG_INFINITY;
@@ -213,7 +215,7 @@ pub fn evaluate(
         (points, clusters, blocking)
     });
     let mut out = Vec::with_capacity(2);
-    for (side, (points, mut clusters, blocking)) in tracks.into_iter().enumerate() {
+    for (side, (points, mut clusters, blocking)) in Side::BOTH.into_iter().zip(tracks) {
         let profile = HeightProfile::from_points(points.iter().copied(), planner_api::DEFAULT_BIN_M)?;
         let max_height = clusters
             .iter()
@@ -226,10 +228,9 @@ pub fn evaluate(
         {
             clusters.iter_mut().for_each(|c| c.min_dist_m = m);
         }
-        let name = if side == 0 { "left" } else { "right" };
         let blocked = blocking >= params.max_obstacle_height_m;
         let mut track = Track {
-            side: name,
+            side,
             max_height_m: max_height,
             min_dist_m: track_min,
             cluster_min_dist_m,
@@ -271,7 +272,7 @@ fn score_points(
     settings: &ScoreSettings,
     clusters: &[ClusterInTrack],
     floor: &[Vector3<f64>],
-    side: usize,
+    side: Side,
 ) -> Vec<(f64, f64, f64)> {
     let mean = geometry.max_step_m / 2.0;
     let mut scored: Vec<(f64, f64, f64)> = floor
@@ -413,7 +414,8 @@ mod tests {
                 ..SETTINGS
             };
             let tracks = evaluate(&params, &TrackGeometry::new(&params), &settings, &obstacles, &floor()).unwrap();
-            for (side, t) in tracks.iter().enumerate() {
+            for t in &tracks {
+                let side = t.side;
                 let Some(y) = t.foothold_y_m else { continue };
                 let (a, b) = (y - params.foot_length_m / 2.0, y + params.foot_length_m / 2.0);
                 for o in &obstacles {

@@ -91,7 +91,7 @@ fn perceived_obstacles_are_within_the_thesis_error_bound_of_the_tables() {
         let on_track: Vec<_> = a
             .obstacles
             .iter()
-            .filter(|o| o.tracks.contains(&"right"))
+            .filter(|o| o.tracks.contains(&planner_api::kinematics::Side::Right))
             .collect();
         assert_eq!(
             on_track.len(),

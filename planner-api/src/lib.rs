@@ -37,7 +37,7 @@ pub mod testing;
 
 pub use error::{PlanError, SettingError};
 pub use limits::{JointLimits, LimitViolation, LimitsError};
-pub use params::ExoParams;
+pub use params::{ExoParams, MAX_LIFT_OFF_DELAY, check_lift_off_delay};
 pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};
 pub use problem::{SwingProblem, SwingTiming};
 pub use profile::{DEFAULT_BIN_M, HeightProfile};

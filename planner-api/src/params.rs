@@ -116,7 +116,7 @@ impl ExoParams {
                 return Err(PlanError::param(field, value, "a finite value >= 0"));
             }
         }
-        check_range("lift_off_delay", self.lift_off_delay, 0.0, MAX_LIFT_OFF_DELAY)?;
+        check_lift_off_delay(self.lift_off_delay)?;
         if !(self.max_step_duration_s.is_finite() && self.max_step_duration_s >= self.step_duration_s) {
             return Err(PlanError::param(
                 "max_step_duration_s",
@@ -164,6 +164,12 @@ impl ExoParams {
 
 /// Largest lift-off delay (fraction of the swing): the foot must travel in what is left.
 pub const MAX_LIFT_OFF_DELAY: f64 = 0.9;
+
+/// Checks a lift-off delay against [0, [`MAX_LIFT_OFF_DELAY`]], the one bound every
+/// user of the timing shares.
+pub fn check_lift_off_delay(value: f64) -> Result<()> {
+    check_range("lift_off_delay", value, 0.0, MAX_LIFT_OFF_DELAY)
+}
 
 fn check_range(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> {
     if value.is_finite() && (lo..=hi).contains(&value) {

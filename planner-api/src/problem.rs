@@ -132,13 +132,7 @@ impl SwingProblem {
 
     /// A copy with another lift-off delay (for backends that search over it).
     pub fn with_lift_off_delay(&self, lift_off_delay: f64) -> Result<Self> {
-        if !(0.0..1.0).contains(&lift_off_delay) {
-            return Err(PlanError::problem(
-                "lift_off_delay",
-                lift_off_delay,
-                "must be in [0, 1)",
-            ));
-        }
+        crate::params::check_lift_off_delay(lift_off_delay)?;
         let mut p = self.clone();
         p.timing.lift_off_delay = lift_off_delay;
         Ok(p)

@@ -302,9 +302,22 @@ pub const RANDOM_PROBLEMS: usize = 200;
 
 /// The conformance suite as tests for the backend `$make` builds (an expression giving
 /// a `SwingPlanner`). Invoke once per backend configuration, inside a module.
+///
+/// `conformance_suite!(make)` is the whole suite: the contract (every plan returned passes
+/// [`check_plan`], every failure is honest, provably infeasible problems are `Infeasible`,
+/// the same input gives the same output) and the capability a planner of this project
+/// must have (every thesis experiment planned, at least 75 % of the random problems).
+/// `conformance_suite!(make, contract)` is the contract alone, for baselines whose fixed
+/// shape cannot meet the capability by design (their failures are then a study result).
 #[macro_export]
 macro_rules! conformance_suite {
     ($make:expr) => {
+        $crate::conformance_suite!(@suite $make, true, 0.75);
+    };
+    ($make:expr, contract) => {
+        $crate::conformance_suite!(@suite $make, false, 0.0);
+    };
+    (@suite $make:expr, $thesis_must_plan:expr, $min_solved_share:expr) => {
         use $crate::SwingPlanner as _;
         use $crate::testing as __conf;
 
@@ -313,14 +326,17 @@ macro_rules! conformance_suite {
         }
 
         #[test]
-        fn conformance_thesis_experiments_are_planned() {
+        fn conformance_thesis_experiments() {
             let planner = $make;
             for np in __conf::thesis_problems(&__params()) {
-                let plan = planner
-                    .plan(&np.problem)
-                    .unwrap_or_else(|e| panic!("{}: {} failed: {e}", np.name, planner.name()));
-                if let Err(why) = __conf::check_plan(&np.problem, &plan) {
-                    panic!("{}: {why}", np.name);
+                match planner.plan(&np.problem) {
+                    Ok(plan) => {
+                        if let Err(why) = __conf::check_plan(&np.problem, &plan) {
+                            panic!("{}: {why}", np.name);
+                        }
+                    }
+                    Err(e) if $thesis_must_plan => panic!("{}: {} failed: {e}", np.name, planner.name()),
+                    Err(e) => assert!(__conf::is_honest_failure(&e), "{}: {e:?}", np.name),
                 }
             }
         }
@@ -344,8 +360,9 @@ macro_rules! conformance_suite {
             // The thesis's curve shape clears 80 % of these (the rest put a tall box
             // within a few cm of the enlargement's reach of start or goal); a backend
             // that solves fewer than 75 % is broken.
+            let share: f64 = $min_solved_share;
             assert!(
-                solved * 4 >= problems.len() * 3,
+                solved as f64 >= share * problems.len() as f64,
                 "{} solved only {solved} of {} random problems",
                 planner.name(),
                 problems.len()

@@ -139,13 +139,7 @@ pub fn smoothstep_inverse(u: f64) -> f64 {
 /// The shared forward motion of the swing foot: held at `start_y_m` until
 /// `lift_off_delay · duration_s`, then a smoothstep to `goal_y_m` at `duration_s`.
 pub fn swing_y(start_y_m: f64, goal_y_m: f64, duration_s: f64, lift_off_delay: f64) -> Result<CubicPolyTraj> {
-    if !(0.0..1.0).contains(&lift_off_delay) {
-        return Err(PlanError::problem(
-            "lift_off_delay",
-            lift_off_delay,
-            "must be in [0, 1)",
-        ));
-    }
+    crate::params::check_lift_off_delay(lift_off_delay)?;
     if lift_off_delay > 0.0 {
         CubicPolyTraj::new(
             &[start_y_m, start_y_m, goal_y_m],

@@ -27,6 +27,16 @@ pub use hip::{HipTrajectory, piston_drop_m};
 pub use leg::{LegGeometry, fk, ik_support, ik_swing, ik_swing_level, joint_angles};
 pub use step::{JointTrajectory, StepKinematics, StepPose, solve_step};
 
+/// The swing leg of the default gait: the step planned before any gait state says which.
+pub const DEFAULT_SWING: Side = Side::Right;
+
+/// The support heel of the default gait (m, robot frame y: ahead of the pelvis).
+pub const DEFAULT_SUPPORT_HEEL_Y_M: f64 = 0.2;
+
+/// Farthest a support heel may be from the pelvis, either way (m): a gait state, a
+/// scenario's walker or a config's default gait beyond it is refused.
+pub const MAX_SUPPORT_HEEL_Y_M: f64 = 1.0;
+
 /// Which leg.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -55,6 +65,33 @@ impl Side {
             Side::Left => Side::Right,
             Side::Right => Side::Left,
         }
+    }
+
+    /// Its index in per-side arrays (the messages' `[2]` fields, the analysis's tracks):
+    /// left 0, right 1.
+    pub fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for Side {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Side {
+    type Err = String;
+
+    /// `"left"` or `"right"`, as [`Side::as_str`] spells them.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Side::BOTH
+            .into_iter()
+            .find(|side| side.as_str() == s)
+            .ok_or_else(|| format!("`{s}` is not a side: left or right"))
     }
 }
 

@@ -1,0 +1,129 @@
+//! The root crate's module graph has no circle: no module imports one that imports it
+//! back, directly or through others. Edges are read from the source: every `crate::name`
+//! path (in `use` lists too) outside comments, from the module's file or folder.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// The top-level module of a file under `src/`, `None` for the crate root and the binary.
+fn module_of(rel: &Path) -> Option<String> {
+    let first = rel.components().next()?.as_os_str().to_str()?.to_owned();
+    let name = first.strip_suffix(".rs").unwrap_or(&first).to_owned();
+    (name != "lib" && name != "main").then_some(name)
+}
+
+fn code_without_comments(text: &str) -> String {
+    text.lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The modules `code` names through `crate::`: `crate::a::..` and `crate::{a, b::c}`.
+fn referenced(code: &str, modules: &BTreeSet<String>) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for (at, _) in code.match_indices("crate::") {
+        let rest = &code[at + "crate::".len()..];
+        let names: Vec<String> = if let Some(group) = rest.strip_prefix('{') {
+            let end = group.find('}').unwrap_or(group.len());
+            group[..end]
+                .split(',')
+                .map(|s| s.trim().split("::").next().unwrap_or("").to_owned())
+                .collect()
+        } else {
+            let end = rest
+                .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .unwrap_or(rest.len());
+            vec![rest[..end].to_owned()]
+        };
+        out.extend(names.into_iter().filter(|n| modules.contains(n)));
+    }
+    out
+}
+
+fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+fn graph() -> BTreeMap<String, BTreeSet<String>> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut all = Vec::new();
+    files(&src, &mut all);
+    let modules: BTreeSet<String> = all
+        .iter()
+        .filter_map(|p| module_of(p.strip_prefix(&src).unwrap()))
+        .collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for path in &all {
+        let Some(m) = module_of(path.strip_prefix(&src).unwrap()) else {
+            continue;
+        };
+        let code = code_without_comments(&std::fs::read_to_string(path).unwrap());
+        let mut uses = referenced(&code, &modules);
+        uses.remove(&m);
+        graph.entry(m).or_default().extend(uses);
+    }
+    graph
+}
+
+/// A circle through `from`, if there is one (depth-first search).
+fn circle(graph: &BTreeMap<String, BTreeSet<String>>, from: &str) -> Option<Vec<String>> {
+    fn walk(
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        target: &str,
+        at: &str,
+        path: &mut Vec<String>,
+        seen: &mut BTreeSet<String>,
+    ) -> bool {
+        for next in graph.get(at).into_iter().flatten() {
+            path.push(next.clone());
+            if next == target || (seen.insert(next.clone()) && walk(graph, target, next, path, seen)) {
+                return true;
+            }
+            path.pop();
+        }
+        false
+    }
+    let mut path = vec![from.to_owned()];
+    walk(graph, from, from, &mut path, &mut BTreeSet::new()).then_some(path)
+}
+
+#[test]
+fn no_module_imports_one_that_imports_it_back() {
+    let graph = graph();
+    // The reader sees the graph when it fails; it has every module that has a file.
+    for m in ["cli", "config", "pipeline", "registry", "node", "study"] {
+        assert!(graph.contains_key(m), "no module {m} in {graph:?}");
+    }
+    for m in graph.keys() {
+        if let Some(c) = circle(&graph, m) {
+            panic!("module circle {}; graph: {graph:#?}", c.join(" -> "));
+        }
+    }
+}
+
+/// The reader itself finds a circle and the grouped form of `use`.
+#[test]
+fn the_reader_sees_edges_and_circles() {
+    let modules: BTreeSet<String> = ["a", "b", "c"].map(String::from).into();
+    let code = "use crate::{a::X, b};\n// crate::c in a comment\nfn f() { crate::a::g() }";
+    assert_eq!(
+        referenced(&code_without_comments(code), &modules),
+        ["a", "b"].map(String::from).into()
+    );
+    let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    g.entry("a".into()).or_default().insert("b".into());
+    g.entry("b".into()).or_default().insert("c".into());
+    assert_eq!(circle(&g, "a"), None);
+    g.entry("c".into()).or_default().insert("a".into());
+    assert_eq!(circle(&g, "a").unwrap(), ["a", "b", "c", "a"]);
+}
