@@ -45,6 +45,8 @@ enum Command {
     Plan(PlanArgs),
     /// Render a scenario to a PCD file with its ground truth.
     Scene(SceneArgs),
+    /// Walk a course, step after step, in simulated time.
+    Walk(WalkArgs),
     /// The comparative study of trajectory generators.
     Bench(BenchArgs),
     /// Print the documented default configuration, or check a configuration file.
@@ -204,6 +206,31 @@ struct PlanArgs {
     #[arg(long)]
     json: bool,
     /// Also write sagittal.svg and tracks.svg here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct WalkArgs {
+    /// The course: a scenario TOML (its `[walk]` table optional).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Planner backend (overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+    /// How the next foothold is chosen.
+    #[arg(long, value_enum, default_value_t = crate::walk::footsteps::Policy::Lookahead)]
+    footsteps: crate::walk::footsteps::Policy,
+    /// Footholds per look-ahead sequence (K).
+    #[arg(long, default_value_t = crate::walk::footsteps::DEFAULT_LOOKAHEAD_STEPS)]
+    lookahead_steps: usize,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+    /// Also write walk.svg, footsteps.svg and steps.csv here.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -385,6 +412,9 @@ fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
     use crate::study::{self, output};
     let config = load_config(args.config.as_deref(), registry)?;
     let scenarios = study::suite::load(&args.suite, args.seed)?;
+    if study::suite::is_course_folder(&args.suite) {
+        return bench_walks(&args, &config, registry, &scenarios);
+    }
     let jobs = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
@@ -439,8 +469,77 @@ fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> {
+    use crate::walk::{self, WalkOptions, output};
+    let mut config = load_config(args.config.as_deref(), registry)?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let planner = registry.build(&config.planner)?;
+    let scenario = Scenario::load(&args.scenario)?;
+    if !(1..=6).contains(&args.lookahead_steps) {
+        bail!("--lookahead-steps {} is outside [1, 6]", args.lookahead_steps);
+    }
+    let options = WalkOptions {
+        policy: args.footsteps,
+        lookahead_steps: args.lookahead_steps,
+    };
+    let report = walk::run(&scenario, &config, planner.as_ref(), options)
+        .with_context(|| format!("walking {}", args.scenario.display()))?;
+    if args.json {
+        say(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;
+    } else {
+        for (i, s) in report.steps.iter().enumerate() {
+            eprintln!("{}", output::step_line(i, s));
+        }
+        say(&output::table(&report))?;
+    }
+    if let Some(dir) = &args.out {
+        output::write(&report, &scenario, &config.exo, dir)?;
+        eprintln!("wrote walk.svg, footsteps.svg and steps.csv to {}", dir.display());
+    }
+    Ok(report.outcome.exit_success(report.collisions))
+}
+
+/// `bench` on a folder of courses: walks.
+fn bench_walks(
+    args: &BenchArgs,
+    config: &Config,
+    registry: &Registry,
+    courses: &[(String, Scenario)],
+) -> anyhow::Result<()> {
+    use crate::study::walks;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let started = Instant::now();
+    let rows = walks::run(courses, config, registry, &args.backends, jobs)?;
+    let header = format!(
+        "`exoplan bench --suite {} --backends {} --jobs {jobs}`: {} courses, {} walks in {:.1} s.",
+        args.suite,
+        args.backends.join(","),
+        courses.len(),
+        rows.len(),
+        started.elapsed().as_secs_f64()
+    );
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let summary = walks::summary(&rows, &args.backends, &header);
+    std::fs::write(args.out.join("walks.csv"), walks::csv(&rows))?;
+    std::fs::write(args.out.join("walks.md"), &summary)?;
+    say(&summary)?;
+    eprintln!("wrote walks.csv and walks.md to {}", args.out.display());
+    Ok(())
+}
+
 fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
     match cli.command {
+        Command::Walk(a) => {
+            if walk(a, registry)? {
+                Ok(())
+            } else {
+                Err(Unfinished.into())
+            }
+        }
         Command::Bench(a) => bench(a, registry),
         Command::Demo(a) => demo(a, registry),
         Command::Plan(a) => plan(a, registry),
@@ -460,6 +559,18 @@ fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
         }
     }
 }
+
+/// A walk that did not finish, or collided: its report is printed, the exit is non-zero.
+#[derive(Debug)]
+struct Unfinished;
+
+impl std::fmt::Display for Unfinished {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the walk did not finish without collision")
+    }
+}
+
+impl std::error::Error for Unfinished {}
 
 /// Runs the `exoplan` command line (arguments from the process) with the backends of
 /// `registry`; prints the error chain and fails on error.

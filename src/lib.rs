@@ -14,5 +14,6 @@ pub mod plots;
 pub mod registry;
 pub mod report;
 pub mod study;
+pub mod walk;
 
 pub use registry::{Backend, Registry};

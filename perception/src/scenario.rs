@@ -18,9 +18,13 @@
 //! width_m = 0.17        # along x
 //! height_m = 0.17
 //! yaw_deg = 0.0
+//! [walk]                # the scenario as a course for `exoplan walk` (optional)
+//! finish_y_m = 1.2      # finished when both heels are at or beyond it
+//! max_steps = 20
 //! ```
 //!
-//! Every key but `[[box]]` entries has a default; unknown keys are errors.
+//! Every key but `[[box]]` entries has a default; unknown keys are errors. The robot frame
+//! of a scenario is the world frame of its walk: the walker's pose at the start.
 
 use std::path::Path;
 
@@ -54,6 +58,26 @@ impl Default for Walker {
     }
 }
 
+/// The scenario as a course: where the walk is finished, and how many steps it may take.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WalkSpec {
+    /// Both heels at or beyond this y finish the walk (m); `None`: 0.5 m past the farthest
+    /// box, or 2 m without boxes ([`Scenario::finish_y_m`]).
+    pub finish_y_m: Option<f64>,
+    /// Most steps before the walk is stopped.
+    pub max_steps: usize,
+}
+
+impl Default for WalkSpec {
+    fn default() -> Self {
+        Self {
+            finish_y_m: None,
+            max_steps: 20,
+        }
+    }
+}
+
 /// A scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -67,6 +91,9 @@ pub struct Scenario {
     /// The boxes.
     #[serde(default, rename = "box")]
     pub boxes: Vec<SceneBox>,
+    /// The course.
+    #[serde(default)]
+    pub walk: WalkSpec,
 }
 
 impl Scenario {
@@ -118,6 +145,21 @@ impl Scenario {
                 return Err(format!("`{key}` = {v} is outside [{lo}, {hi}]"));
             }
         }
+        if !(1..=1000).contains(&self.walk.max_steps) {
+            return Err(format!(
+                "`walk.max_steps` = {} is outside [1, 1000]",
+                self.walk.max_steps
+            ));
+        }
+        if let Some(f) = self.walk.finish_y_m {
+            // The heels start at ±support_heel_y_m around the pelvis.
+            let ahead = self.walker.support_heel_y_m.abs();
+            if !(f.is_finite() && f > ahead) {
+                return Err(format!(
+                    "`walk.finish_y_m` = {f} must be finite and ahead of the start (beyond the leading heel at {ahead} m)"
+                ));
+            }
+        }
         for (i, b) in self.boxes.iter().enumerate() {
             for (key, v) in [
                 ("length_m", b.length_m),
@@ -144,5 +186,32 @@ impl Scenario {
     /// Renders the scene.
     pub fn render(&self) -> Render {
         render(&self.camera, &self.boxes)
+    }
+
+    /// Renders the scene from a camera moved `forward_m` along the world's y (the pelvis
+    /// walked there): the boxes as that camera's robot frame sees them.
+    pub fn render_from(&self, forward_m: f64) -> Render {
+        let boxes: Vec<SceneBox> = self
+            .boxes
+            .iter()
+            .map(|b| SceneBox {
+                near_y_m: b.near_y_m - forward_m,
+                ..*b
+            })
+            .collect();
+        render(&self.camera, &boxes)
+    }
+
+    /// Where the course is finished (m): `[walk] finish_y_m`, else 0.5 m past the farthest
+    /// box, else 2 m.
+    pub fn finish_y_m(&self) -> f64 {
+        self.walk.finish_y_m.unwrap_or_else(|| {
+            self.boxes
+                .iter()
+                .map(|b| b.truth())
+                .map(|t| t.distance_m + t.length_m + 0.5)
+                .reduce(f64::max)
+                .unwrap_or(2.0)
+        })
     }
 }

@@ -129,16 +129,25 @@ pub struct Track {
     /// Scored floor points `(x, y, score)`.
     #[serde(skip)]
     pub scored: Vec<(f64, f64, f64)>,
+    /// The obstacle clusters in the track, with their eq. 2.10 distances.
+    #[serde(skip)]
+    pub clusters: Vec<TrackCluster>,
 }
 
-struct ClusterInTrack {
-    index: usize,
-    sorted_y: Vec<f64>,
-    min_dist_m: f64,
+/// An obstacle cluster's points inside one track, along y.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackCluster {
+    /// The cluster's index in the analysis's obstacles.
+    pub index: usize,
+    /// The y of its points in the track, sorted (m).
+    pub sorted_y: Vec<f64>,
+    /// The least distance a foot's edge keeps from it, eq. 2.10 (m).
+    pub min_dist_m: f64,
 }
 
-impl ClusterInTrack {
-    fn nearest(&self, y: f64) -> f64 {
+impl TrackCluster {
+    /// Distance from `y` to the nearest of the points along y (m).
+    pub fn nearest(&self, y: f64) -> f64 {
         let i = self.sorted_y.partition_point(|&v| v < y);
         let after = self.sorted_y.get(i).map_or(f64::INFINITY, |v| v - y);
         let before = i.checked_sub(1).map_or(f64::INFINITY, |j| y - self.sorted_y[j]);
@@ -146,7 +155,7 @@ impl ClusterInTrack {
     }
 
     /// Distance from the interval [a, b] to the cluster's points along y.
-    fn interval_distance(&self, a: f64, b: f64) -> f64 {
+    pub fn interval_distance(&self, a: f64, b: f64) -> f64 {
         let i = self.sorted_y.partition_point(|&v| v < a);
         if self.sorted_y.get(i).is_some_and(|&v| v <= b) {
             return 0.0;
@@ -205,7 +214,7 @@ pub fn evaluate(
             if !ys.is_empty() {
                 ys.sort_by(f64::total_cmp);
                 let h = o.height_m.min(top);
-                clusters.push(ClusterInTrack {
+                clusters.push(TrackCluster {
                     index,
                     sorted_y: ys,
                     min_dist_m: (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0),
@@ -239,6 +248,7 @@ pub fn evaluate(
             verdict: Verdict::Blocked,
             profile,
             scored: Vec::new(),
+            clusters: Vec::new(),
         };
         if !blocked {
             track.scored = score_points(geometry, settings, &clusters, floor, side);
@@ -255,6 +265,7 @@ pub fn evaluate(
                 None => track.verdict = Verdict::NoValidWindow,
             }
         }
+        track.clusters = clusters;
         out.push(track);
     }
     let right = out.pop();
@@ -270,7 +281,7 @@ pub fn evaluate(
 fn score_points(
     geometry: &TrackGeometry,
     settings: &ScoreSettings,
-    clusters: &[ClusterInTrack],
+    clusters: &[TrackCluster],
     floor: &[Vector3<f64>],
     side: Side,
 ) -> Vec<(f64, f64, f64)> {
@@ -305,7 +316,7 @@ fn best_window(
     params: &ExoParams,
     geometry: &TrackGeometry,
     settings: &ScoreSettings,
-    clusters: &[ClusterInTrack],
+    clusters: &[TrackCluster],
     scored: &[(f64, f64, f64)],
 ) -> Option<(f64, f64)> {
     let foot = params.foot_length_m;

@@ -6,6 +6,7 @@
 pub mod metrics;
 pub mod output;
 pub mod suite;
+pub mod walks;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};

@@ -56,6 +56,26 @@ pub fn load(spec: &str, seed: u64) -> anyhow::Result<Vec<(String, Scenario)>> {
         .collect()
 }
 
+/// Whether `spec` is a folder of courses: every scenario in it has a `[walk]` table, and
+/// `bench` walks them instead of planning one step.
+pub fn is_course_folder(spec: &str) -> bool {
+    let dir = Path::new(spec);
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return false;
+    };
+    let tables: Vec<bool> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| {
+            std::fs::read_to_string(&p)
+                .ok()
+                .and_then(|t| t.parse::<toml::Table>().ok())
+                .is_some_and(|t| t.contains_key("walk"))
+        })
+        .collect();
+    !tables.is_empty() && tables.iter().all(|&w| w)
+}
+
 /// `n` seeded random scenarios: 1–3 boxes 2–20 cm tall (one in ten 20–25 cm: a blocked
 /// track), on one track or across both, camera pitch 50–65° and height 0.9–1.1 m, support
 /// heel 0–0.3 m, either swing leg; boxes close ahead make short steps necessary.
@@ -96,6 +116,7 @@ pub fn random(n: usize, seed: u64) -> Vec<(String, Scenario)> {
                 })
                 .collect();
             let scenario = Scenario {
+                walk: Default::default(),
                 camera: CameraSpec {
                     preset: Preset::D455Small,
                     height_m: rng.random_range(0.9..1.1),

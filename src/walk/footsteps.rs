@@ -1,0 +1,237 @@
+//! Footstep policies. `greedy` is the thesis: the best-scoring window of the current frame
+//! (perception's foothold). `lookahead` searches sequences of the next K footholds,
+//! alternating feet, over the perceived tracks of the current frame, and takes the first
+//! foothold of the sequence that gets the pelvis farthest (then the thesis's score): a
+//! short step now can be what lets the next steps pass a long box.
+
+use perception::FootholdAnalysis;
+use perception::tracks::Track;
+use planner_api::kinematics::Side;
+use planner_api::{ExoParams, HeightProfile};
+use serde::{Deserialize, Serialize};
+
+/// How the next foothold is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Policy {
+    /// Sequences of the next footholds, the first of the best one executed.
+    Lookahead,
+    /// The thesis: the current frame's best window.
+    Greedy,
+}
+
+impl Policy {
+    /// Its name in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Policy::Lookahead => "lookahead",
+            Policy::Greedy => "greedy",
+        }
+    }
+}
+
+/// Footholds per sequence searched by `lookahead`.
+pub const DEFAULT_LOOKAHEAD_STEPS: usize = 3;
+
+/// Spacing of the candidate footholds (m).
+const CANDIDATE_STEP_M: f64 = 0.02;
+
+/// Least forward motion of a step's foot centroid (m): no step in place.
+const MIN_ADVANCE_M: f64 = 0.05;
+
+/// Share of the legs' full reach a double-support heel may use.
+const REACH_SHARE: f64 = 0.95;
+
+/// Where the feet are, world frame: heels' y (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stance {
+    /// The foot that swings next.
+    pub swing: Side,
+    /// Its heel.
+    pub swing_heel_y_m: f64,
+    /// The other heel.
+    pub support_heel_y_m: f64,
+}
+
+impl Stance {
+    /// The pelvis, midway between the heels.
+    pub fn pelvis_y_m(&self) -> f64 {
+        (self.swing_heel_y_m + self.support_heel_y_m) / 2.0
+    }
+
+    fn after(&self, goal_centroid_y_m: f64, foot_m: f64) -> Stance {
+        Stance {
+            swing: self.swing.other(),
+            swing_heel_y_m: self.support_heel_y_m,
+            support_heel_y_m: goal_centroid_y_m - foot_m / 2.0,
+        }
+    }
+}
+
+/// One track as the search sees it, in the frame of the pelvis that took the picture.
+struct TrackView<'a> {
+    track: &'a Track,
+    enlarged: HeightProfile,
+    /// Seen floor along y (m).
+    floor: Option<(f64, f64)>,
+}
+
+/// The search over the current frame.
+pub struct Lookahead<'a> {
+    exo: &'a ExoParams,
+    views: [TrackView<'a>; 2],
+    /// The pelvis's world y when the frame was taken (m).
+    origin_y_m: f64,
+    steps: usize,
+}
+
+impl<'a> Lookahead<'a> {
+    /// The search over `analysis`, taken with the pelvis at world `origin_y_m`.
+    pub fn new(analysis: &'a FootholdAnalysis, exo: &'a ExoParams, origin_y_m: f64, steps: usize) -> Self {
+        let geometry = perception::tracks::TrackGeometry::new(exo);
+        let views = Side::BOTH.map(|side| {
+            let track = analysis.track(side);
+            let enlarged = track
+                .profile
+                .enlarge(exo.enlarge_dy_m(), exo.enlarge_dz_m())
+                .unwrap_or_else(|_| track.profile.clone());
+            let ys = analysis
+                .floor_robot
+                .iter()
+                .filter(|p| geometry.side_of(p.x) == Some(side))
+                .map(|p| p.y);
+            let floor = ys.fold(None, |acc: Option<(f64, f64)>, y| {
+                Some(acc.map_or((y, y), |(lo, hi)| (lo.min(y), hi.max(y))))
+            });
+            TrackView {
+                track,
+                enlarged,
+                floor,
+            }
+        });
+        Self {
+            exo,
+            views,
+            origin_y_m,
+            steps: steps.max(1),
+        }
+    }
+
+    /// The valid footholds of `side` (world centroid y), in increasing y: the foot inside
+    /// the seen floor, no obstacle under it, eq. 2.10's distance from every cluster.
+    fn candidates(&self, side: Side) -> Vec<f64> {
+        let view = &self.views[side.index()];
+        let Some((lo, hi)) = view.floor else {
+            return Vec::new();
+        };
+        let half = self.exo.foot_length_m / 2.0;
+        let n = ((hi - lo - 2.0 * half) / CANDIDATE_STEP_M).floor();
+        if n.is_nan() || n < 0.0 {
+            return Vec::new();
+        }
+        (0..=n as usize)
+            .map(|k| lo + half + k as f64 * CANDIDATE_STEP_M)
+            .filter(|&c| {
+                view.track
+                    .clusters
+                    .iter()
+                    .all(|cl| cl.interval_distance(c - half, c + half) >= cl.min_dist_m)
+            })
+            .map(|c| c + self.origin_y_m)
+            .collect()
+    }
+
+    /// Whether the swing of `stance` to the world centroid `goal` is admissible: within the
+    /// longest step of the pelvis, forward, reachable, over an obstacle below the blocking
+    /// height whose enlargement stays under the max step height, off it at both ends.
+    fn admissible(&self, stance: &Stance, goal: f64) -> bool {
+        let exo = self.exo;
+        let pelvis = stance.pelvis_y_m();
+        let start = stance.swing_heel_y_m + exo.foot_length_m / 2.0;
+        if goal - pelvis > exo.max_step_length_m || goal < start + MIN_ADVANCE_M {
+            return false;
+        }
+        let legs = exo.thigh_length_m + exo.shank_length_m;
+        let reach = REACH_SHARE
+            * (legs * legs - exo.hip_height_m * exo.hip_height_m)
+                .max(0.0)
+                .sqrt();
+        let new_heel = goal - exo.foot_length_m / 2.0;
+        if (new_heel - stance.support_heel_y_m) / 2.0 > reach {
+            return false;
+        }
+        let view = &self.views[stance.swing.index()];
+        let (s, g) = (start - self.origin_y_m, goal - self.origin_y_m);
+        if view.enlarged.height_at(s).is_some() || view.enlarged.height_at(g).is_some() {
+            return false;
+        }
+        if view
+            .enlarged
+            .max_height_between(s, g)
+            .is_some_and(|h| h > exo.max_step_height_m)
+        {
+            return false;
+        }
+        view.track
+            .profile
+            .max_height_between(s, g)
+            .is_none_or(|h| h < exo.max_obstacle_height_m)
+    }
+
+    /// The thesis's score of a foothold: the mean score of the floor points under the foot.
+    fn score(&self, side: Side, goal: f64) -> f64 {
+        let half = self.exo.foot_length_m / 2.0;
+        let c = goal - self.origin_y_m;
+        let under: Vec<f64> = self.views[side.index()]
+            .track
+            .scored
+            .iter()
+            .filter(|p| p.1 >= c - half && p.1 < c + half)
+            .map(|p| p.2)
+            .collect();
+        if under.is_empty() {
+            0.0
+        } else {
+            under.iter().sum::<f64>() / under.len() as f64
+        }
+    }
+
+    /// The farthest pelvis any sequence of up to `depth` admissible steps from `stance`
+    /// reaches.
+    fn best_progress(&self, stance: &Stance, depth: usize, candidates: &[Vec<f64>; 2]) -> f64 {
+        let here = stance.pelvis_y_m();
+        if depth == 0 {
+            return here;
+        }
+        let reach = stance.pelvis_y_m() + self.exo.max_step_length_m;
+        candidates[stance.swing.index()]
+            .iter()
+            .take_while(|&&g| g <= reach)
+            .filter(|&&g| self.admissible(stance, g))
+            .map(|&g| self.best_progress(&stance.after(g, self.exo.foot_length_m), depth - 1, candidates))
+            .fold(here, f64::max)
+    }
+
+    /// The first foothold (world centroid y) of the best sequence from `stance`, `None`
+    /// when no admissible step exists.
+    pub fn choose(&self, stance: &Stance) -> Option<f64> {
+        let candidates = Side::BOTH.map(|s| self.candidates(s));
+        let mut best: Option<(f64, f64, f64)> = None;
+        for &g in &candidates[stance.swing.index()] {
+            if !self.admissible(stance, g) {
+                continue;
+            }
+            let progress = self.best_progress(
+                &stance.after(g, self.exo.foot_length_m),
+                self.steps - 1,
+                &candidates,
+            );
+            // Progress to the millimetre, then the score.
+            let key = ((progress * 1000.0).round(), self.score(stance.swing, g));
+            if best.is_none_or(|b| key.0 > b.0 || (key.0 == b.0 && key.1 > b.1)) {
+                best = Some((key.0, key.1, g));
+            }
+        }
+        best.map(|b| b.2)
+    }
+}

@@ -1,0 +1,494 @@
+//! `exoplan walk`: a whole course, step after step, in simulated time. At each double
+//! support the synthetic camera renders the course from the pelvis, perception and the
+//! footstep policy choose the foothold, the pipeline plans and gates the swing, and the
+//! joint trajectory is executed by the same PID [`controller::Controller`] and
+//! [`controller::SimulatedLegs`] as `exoplan pid`, at its rate. Odometry is FK of the
+//! measured angles with the support foot fixed on the floor: the landed heel includes the
+//! tracking error. Every tick the ground-truth referee ([`world`]) judges both measured
+//! legs against the course's true boxes and the floor.
+
+pub mod footsteps;
+pub mod output;
+pub mod world;
+
+use std::time::Instant;
+
+use controller::{Controller, Plant, SimulatedLegs};
+use nalgebra::Vector2;
+use perception::{Scenario, analyze};
+use planner_api::SwingPlanner;
+use planner_api::kinematics::{JOINT_NAMES, LegGeometry, LegPose, Side, fk};
+use planner_api::referee::leg_clearance;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::messages::trajectory_to_msg;
+use crate::pipeline::{GaitState, Step, plan_step};
+use footsteps::{Lookahead, Policy, Stance};
+use world::{Penetration, World};
+
+/// A step's trajectory starts this long after it is planned (s), as the node's lead.
+const LEAD_S: f64 = 0.05;
+/// The legs settle this long after a trajectory ends before the landed heel is read (s).
+const SETTLE_S: f64 = 0.3;
+/// The trajectory is offered to the controller again at this rate (Hz), as the node does.
+const REPEAT_HZ: f64 = 20.0;
+/// The trace keeps a pose this often (s).
+const TRACE_PERIOD_S: f64 = 0.01;
+
+/// How the walk ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    /// Both heels at or beyond the finish.
+    Finished,
+    /// No admissible step (blocked, no window, infeasible), or the step limit.
+    Stopped,
+    /// A measured leg went into a box or the floor.
+    Collided,
+}
+
+impl Outcome {
+    /// Its name in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Finished => "finished",
+            Outcome::Stopped => "stopped",
+            Outcome::Collided => "collided",
+        }
+    }
+}
+
+/// One step of the walk.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// The swing leg.
+    pub side: Side,
+    /// The plan's status, or why there was none (`blocked`, `no-valid-window`,
+    /// `infeasible`, `no-admissible-step`, `perception-failed`).
+    pub status: String,
+    /// The support heel, world y (m).
+    pub support_heel_y_m: f64,
+    /// The landed swing heel from the measured angles, world y (m); `None` without a step.
+    pub heel_y_m: Option<f64>,
+    /// The swing's peak centroid height (m).
+    pub peak_height_m: Option<f64>,
+    /// The measured legs' least distance from the true boxes during the step (m); `None`
+    /// without a box on either track.
+    pub leg_clearance_m: Option<f64>,
+    /// Perception, footstep choice, planning and gates (s, wall time).
+    pub plan_s: f64,
+}
+
+/// A measured instant, world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TracePoint {
+    /// Simulated time since the start (s).
+    pub t_s: f64,
+    /// The left leg.
+    pub left: LegPose,
+    /// The right leg.
+    pub right: LegPose,
+}
+
+/// Everything a walk produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct WalkReport {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Why it stopped or collided; `None` when finished.
+    pub reason: Option<String>,
+    /// The steps, the last one unmade when the walk stopped.
+    pub steps: Vec<StepRecord>,
+    /// Controller ticks with a penetrating leg.
+    pub collisions: usize,
+    /// The least distance of the measured legs from the true boxes over the walk (m).
+    pub min_leg_clearance_m: Option<f64>,
+    /// How far the pelvis moved (m).
+    pub distance_m: f64,
+    /// The finish (m).
+    pub finish_y_m: f64,
+    /// The footstep policy.
+    pub footsteps: Policy,
+    /// The backend.
+    pub backend: String,
+    /// The measured legs over the walk.
+    #[serde(skip)]
+    pub trace: Vec<TracePoint>,
+}
+
+/// Why a walk cannot start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WalkError {
+    /// A foot starts inside a box.
+    #[error(
+        "the course starts the {side} foot (heel y = {heel_y_m:.3} m) inside the box at y = {box_y0_m:.3} m"
+    )]
+    StartInBox {
+        /// Which foot.
+        side: Side,
+        /// Its heel.
+        heel_y_m: f64,
+        /// The box's near face.
+        box_y0_m: f64,
+    },
+    /// The controller refuses the plant or its settings.
+    #[error("joint controller: {0}")]
+    Controller(#[from] controller::Error),
+}
+
+/// The walk's options besides the config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkOptions {
+    /// The footstep policy.
+    pub policy: Policy,
+    /// Footholds per `lookahead` sequence.
+    pub lookahead_steps: usize,
+}
+
+impl Default for WalkOptions {
+    fn default() -> Self {
+        Self {
+            policy: Policy::Lookahead,
+            lookahead_steps: footsteps::DEFAULT_LOOKAHEAD_STEPS,
+        }
+    }
+}
+
+/// The measured legs, world frame: the support foot's heel fixed at `support_heel` on the
+/// floor, the hip where the support leg's measured angles put it.
+fn measured_poses(geom: &LegGeometry, q: &[f64], swing: Side, support_heel_y_m: f64) -> [LegPose; 2] {
+    let angles = |side: Side| match side {
+        Side::Left => [q[0], q[1], q[4]],
+        Side::Right => [q[2], q[3], q[5]],
+    };
+    let support = swing.other();
+    let at_origin = fk(geom, Vector2::zeros(), angles(support));
+    let hip = Vector2::new(support_heel_y_m, 0.0) - at_origin.heel;
+    let mut poses = [at_origin; 2];
+    poses[support.index()] = fk(geom, hip, angles(support));
+    poses[swing.index()] = fk(geom, hip, angles(swing));
+    poses
+}
+
+/// Where the walk is.
+struct State {
+    heels: [f64; 2],
+    swing: Side,
+    legs: Option<SimulatedLegs>,
+    controller: Controller,
+    now_s: f64,
+    collisions: usize,
+    min_clearance: Option<f64>,
+    first_penetration: Option<(usize, Penetration)>,
+    trace: Vec<TracePoint>,
+}
+
+/// Walks `scenario` as a course with `planner`.
+pub fn run(
+    scenario: &Scenario,
+    config: &Config,
+    planner: &dyn SwingPlanner,
+    options: WalkOptions,
+) -> Result<WalkReport, WalkError> {
+    let exo = &config.exo;
+    let geom = LegGeometry::from(exo);
+    let world = World::new(scenario, exo);
+    let finish = scenario.finish_y_m();
+    let first = scenario.walker.swing;
+    let mut heels = [0.0; 2];
+    heels[first.other().index()] = scenario.walker.support_heel_y_m;
+    heels[first.index()] = -scenario.walker.support_heel_y_m;
+    for side in Side::BOTH {
+        if let Some(b) = world.box_under_foot(side, heels[side.index()], exo.foot_length_m) {
+            return Err(WalkError::StartInBox {
+                side,
+                heel_y_m: heels[side.index()],
+                box_y0_m: b.y0_m,
+            });
+        }
+    }
+    let profiles = Side::BOTH.map(|s| world.profile(s));
+    let mut st = State {
+        heels,
+        swing: first,
+        legs: None,
+        controller: Controller::new(&config.pid, &config.joints, &JOINT_NAMES)?,
+        now_s: 0.0,
+        collisions: 0,
+        min_clearance: None,
+        first_penetration: None,
+        trace: Vec::new(),
+    };
+    let mut steps = Vec::new();
+    let mut end: Option<(Outcome, Option<String>)> = None;
+    for index in 0..scenario.walk.max_steps {
+        if st.heels.iter().all(|&h| h >= finish) {
+            end = Some((Outcome::Finished, None));
+            break;
+        }
+        let started = Instant::now();
+        let (swing, support) = (st.swing, st.swing.other());
+        let pelvis = (st.heels[0] + st.heels[1]) / 2.0;
+        let support_heel = st.heels[support.index()];
+        let mut record = StepRecord {
+            side: swing,
+            status: String::new(),
+            support_heel_y_m: support_heel,
+            heel_y_m: None,
+            peak_height_m: None,
+            leg_clearance_m: None,
+            plan_s: 0.0,
+        };
+        let render = scenario.render_from(pelvis);
+        let analysis = match analyze(&render.cloud, exo, &config.perception) {
+            Ok(a) => a,
+            Err(e) => {
+                record.status = "perception-failed".into();
+                record.plan_s = started.elapsed().as_secs_f64();
+                steps.push(record);
+                end = Some((
+                    Outcome::Stopped,
+                    Some(format!("step {}: perception: {e}", index + 1)),
+                ));
+                break;
+            }
+        };
+        let goal = match options.policy {
+            Policy::Greedy => None,
+            Policy::Lookahead => {
+                let stance = Stance {
+                    swing,
+                    swing_heel_y_m: st.heels[swing.index()],
+                    support_heel_y_m: support_heel,
+                };
+                match Lookahead::new(&analysis, exo, pelvis, options.lookahead_steps).choose(&stance) {
+                    Some(g) => Some(g - pelvis),
+                    None => {
+                        record.status = "no-admissible-step".into();
+                        record.plan_s = started.elapsed().as_secs_f64();
+                        steps.push(record);
+                        end = Some((
+                            Outcome::Stopped,
+                            Some(format!(
+                                "step {}: no admissible step for the {swing} foot in view",
+                                index + 1
+                            )),
+                        ));
+                        break;
+                    }
+                }
+            }
+        };
+        let gait = GaitState {
+            swing,
+            support_heel_y_m: support_heel - pelvis,
+            goal_y_m: goal,
+        };
+        let planned = plan_step(&analysis, &gait, config.pipeline(), planner);
+        record.plan_s = started.elapsed().as_secs_f64();
+        let safe = match planned {
+            Ok((Step::Planned(safe), _)) => safe,
+            Ok((Step::Blocked { verdict }, _)) => {
+                record.status = verdict.as_str().into();
+                steps.push(record);
+                end = Some((
+                    Outcome::Stopped,
+                    Some(format!("step {}: the {swing} track is {verdict}", index + 1)),
+                ));
+                break;
+            }
+            Ok((Step::Infeasible { error, .. }, _)) => {
+                record.status = "infeasible".into();
+                steps.push(record);
+                end = Some((Outcome::Stopped, Some(format!("step {}: {error}", index + 1))));
+                break;
+            }
+            Err(e) => {
+                record.status = "infeasible".into();
+                steps.push(record);
+                end = Some((Outcome::Stopped, Some(format!("step {}: {e}", index + 1))));
+                break;
+            }
+        };
+        record.status = safe.plan().status.as_str().into();
+        record.peak_height_m = Some(safe.plan().peak_height_m());
+        let done = execute(
+            &mut st,
+            config,
+            &geom,
+            &world,
+            &profiles,
+            index,
+            &safe.kinematics().joints,
+        );
+        record.heel_y_m = Some(done.landed_heel_y_m);
+        record.leg_clearance_m = done.clearance_m;
+        st.heels[swing.index()] = done.landed_heel_y_m;
+        st.swing = support;
+        steps.push(record);
+        if let Some(why) = done.refused {
+            end = Some((
+                Outcome::Stopped,
+                Some(format!(
+                    "step {}: the joint controller refused the trajectory: {why}",
+                    index + 1
+                )),
+            ));
+            break;
+        }
+        if let Some((step, p)) = st.first_penetration {
+            let into = p
+                .box_y0_m
+                .map_or("the floor".to_owned(), |y| format!("the box at y = {y:.3} m"));
+            end = Some((
+                Outcome::Collided,
+                Some(format!(
+                    "step {}: the {} {} went {:.1} mm into {into}",
+                    step + 1,
+                    p.side,
+                    p.part.as_str(),
+                    p.depth_m * 1e3
+                )),
+            ));
+            break;
+        }
+    }
+    let (outcome, reason) = end.unwrap_or_else(|| {
+        if st.heels.iter().all(|&h| h >= finish) {
+            (Outcome::Finished, None)
+        } else {
+            (
+                Outcome::Stopped,
+                Some(format!(
+                    "max_steps = {} reached before the finish",
+                    scenario.walk.max_steps
+                )),
+            )
+        }
+    });
+    Ok(WalkReport {
+        outcome,
+        reason,
+        steps,
+        collisions: st.collisions,
+        min_leg_clearance_m: st.min_clearance,
+        distance_m: (st.heels[0] + st.heels[1]) / 2.0,
+        finish_y_m: finish,
+        footsteps: options.policy,
+        backend: planner.name().to_owned(),
+        trace: st.trace,
+    })
+}
+
+/// Runs one step's joint trajectory on the legs; returns the landed swing heel (world y)
+/// and the legs' least distance from the true boxes.
+fn execute(
+    st: &mut State,
+    config: &Config,
+    geom: &LegGeometry,
+    world: &World,
+    profiles: &[Option<planner_api::HeightProfile>; 2],
+    index: usize,
+    joints: &planner_api::kinematics::JointTrajectory,
+) -> Executed {
+    let (swing, support) = (st.swing, st.swing.other());
+    let support_heel = st.heels[support.index()];
+    let mut legs = st.legs.take().unwrap_or_else(|| {
+        let mut q0 = [0.0; 6];
+        for (k, name) in joints.names.iter().enumerate() {
+            if let Some(i) = JOINT_NAMES.iter().position(|n| n == name) {
+                q0[i] = joints.q_rad[0][k];
+            }
+        }
+        SimulatedLegs::new(q0, config.pid.max_torque_nm)
+    });
+    let dt = 1.0 / config.pid.rate_hz;
+    let start_s = st.now_s + LEAD_S;
+    let message = trajectory_to_msg(joints, (start_s * 1e6).round() as i64);
+    let duration = joints.t_s.last().copied().unwrap_or(0.0);
+    let ticks = ((LEAD_S + duration + SETTLE_S) / dt).ceil() as usize;
+    let repeat_every = ((1.0 / REPEAT_HZ) / dt).round().max(1.0) as usize;
+    let trace_every = (TRACE_PERIOD_S / dt).round().max(1.0) as usize;
+    let mut refused = None;
+    let mut poses_for_clearance: [Vec<(f64, LegPose)>; 2] = [Vec::new(), Vec::new()];
+    let mut last = [LegPose {
+        hip: Vector2::zeros(),
+        knee: Vector2::zeros(),
+        heel: Vector2::zeros(),
+        toe: Vector2::zeros(),
+    }; 2];
+    for tick in 0..ticks {
+        let now_utime = (st.now_s * 1e6).round() as i64;
+        if tick % repeat_every == 0
+            && let Err(why) = st.controller.offer(&message, now_utime)
+        {
+            refused.get_or_insert(why);
+        }
+        let tau = st.controller.tick(now_utime, legs.state(), dt).to_vec();
+        legs.apply(&tau, dt);
+        st.now_s += dt;
+        let q: Vec<f64> = legs.state().iter().map(|s| s.q_rad).collect();
+        let poses = measured_poses(geom, &q, swing, support_heel);
+        let mut hit = false;
+        // The floor judges the swing leg from lift-off to touch-down; after it the foot is
+        // on the floor (the simulated joints have no ground contact to stop the PID's
+        // settling overshoot there).
+        let airborne = st.now_s <= start_s + duration;
+        for (side, floor) in [(swing, airborne), (support, false)] {
+            if let Some(p) = world::penetration(world, side, &poses[side.index()], floor) {
+                hit = true;
+                if st
+                    .first_penetration
+                    .is_none_or(|(i, f)| i == index && p.depth_m > f.depth_m)
+                {
+                    st.first_penetration = Some((index, p));
+                }
+            }
+        }
+        st.collisions += usize::from(hit);
+        if tick % trace_every == 0 {
+            st.trace.push(TracePoint {
+                t_s: st.now_s,
+                left: poses[0],
+                right: poses[1],
+            });
+            for side in Side::BOTH {
+                poses_for_clearance[side.index()].push((st.now_s, poses[side.index()]));
+            }
+        }
+        last = poses;
+    }
+    st.legs = Some(legs);
+    let clearance = Side::BOTH
+        .into_iter()
+        .filter_map(|side| {
+            let profile = profiles[side.index()].as_ref()?;
+            leg_clearance(
+                poses_for_clearance[side.index()].iter().map(|(t, p)| (*t, p)),
+                profile,
+            )
+            .min_distance_m
+        })
+        .reduce(f64::min);
+    if let Some(c) = clearance {
+        st.min_clearance = Some(st.min_clearance.map_or(c, |m: f64| m.min(c)));
+    }
+    Executed {
+        landed_heel_y_m: last[swing.index()].heel.x,
+        clearance_m: clearance,
+        refused,
+    }
+}
+
+/// What executing a step measured.
+struct Executed {
+    landed_heel_y_m: f64,
+    clearance_m: Option<f64>,
+    /// The controller's reason, had it refused the trajectory (the gates make it accept).
+    refused: Option<String>,
+}
+
+#[cfg(test)]
+mod tests;

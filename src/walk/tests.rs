@@ -1,0 +1,103 @@
+use super::*;
+use planner_api::kinematics::solve_step;
+use planner_api::traj::{PolySwing, swing_y};
+use world::{Part, TrackBox};
+
+/// A state with the legs about to take `kinematics`'s step, the support heel at 0.235 m.
+fn state(config: &Config, swing: Side) -> State {
+    let mut heels = [0.0; 2];
+    heels[swing.other().index()] = 0.235;
+    heels[swing.index()] = -0.235;
+    State {
+        heels,
+        swing,
+        legs: None,
+        controller: Controller::new(&config.pid, &config.joints, &JOINT_NAMES).unwrap(),
+        now_s: 0.0,
+        collisions: 0,
+        min_clearance: None,
+        first_penetration: None,
+        trace: Vec::new(),
+    }
+}
+
+/// The thesis's curve at `height_m` from the swing's start to `goal_y_m`, solved to joints.
+fn joints(config: &Config, height_m: f64) -> planner_api::kinematics::JointTrajectory {
+    let exo = &config.exo;
+    let start = -0.235 + exo.foot_length_m / 2.0;
+    let y = swing_y(start, 0.625, exo.step_duration_s, exo.lift_off_delay).unwrap();
+    let curve = PolySwing::thesis(y, 2.0, height_m).unwrap();
+    solve_step(exo, Side::Right, 0.235, &curve, 101).unwrap().joints
+}
+
+/// A trajectory forced through a box — a 2 cm swing over a 10 cm box, which no gate
+/// would let through — is caught by the referee, naming the leg, the part and the depth;
+/// the same box under a 35 cm swing is not.
+#[test]
+fn the_referee_catches_a_trajectory_forced_through_a_box() {
+    let config = Config::default();
+    let geom = LegGeometry::from(&config.exo);
+    let world = World {
+        tracks: [
+            Vec::new(),
+            vec![TrackBox {
+                y0_m: 0.15,
+                y1_m: 0.32,
+                height_m: 0.10,
+            }],
+        ],
+    };
+    let profiles = Side::BOTH.map(|s| world.profile(s));
+    let mut low = state(&config, Side::Right);
+    let done = execute(
+        &mut low,
+        &config,
+        &geom,
+        &world,
+        &profiles,
+        0,
+        &joints(&config, 0.02),
+    );
+    assert!(done.refused.is_none(), "{:?}", done.refused);
+    let (step, p) = low.first_penetration.expect("no penetration found");
+    assert_eq!((step, p.side, p.box_y0_m), (0, Side::Right, Some(0.15)));
+    assert!(matches!(p.part, Part::Sole | Part::Shank), "{p:?}");
+    assert!(p.depth_m > 0.05, "{p:?}");
+    assert!(low.collisions > 10);
+    // The clearance the walk reports is the same referee's, negative inside the box.
+    assert!(done.clearance_m.unwrap() < -0.05, "{:?}", done.clearance_m);
+    let mut high = state(&config, Side::Right);
+    let done = execute(
+        &mut high,
+        &config,
+        &geom,
+        &world,
+        &profiles,
+        0,
+        &joints(&config, 0.35),
+    );
+    assert!(high.first_penetration.is_none(), "{:?}", high.first_penetration);
+    assert_eq!(high.collisions, 0);
+    assert!(done.clearance_m.unwrap() > 0.02, "{:?}", done.clearance_m);
+    // The landed heel is measured: within the controller's tracking error of the goal's heel.
+    let goal_heel = 0.625 - config.exo.foot_length_m / 2.0;
+    assert!(
+        (done.landed_heel_y_m - goal_heel).abs() < 0.02,
+        "{}",
+        done.landed_heel_y_m
+    );
+}
+
+/// Odometry holds the support heel on the floor where it is, whatever the angles.
+#[test]
+fn the_support_foot_stays_where_it_stands() {
+    let geom = LegGeometry::from(&Config::default().exo);
+    for q in [[0.3, 0.5, 0.1, 0.2, 0.4, 0.0], [-0.2, 0.1, 0.5, 1.0, 0.0, 0.3]] {
+        for swing in Side::BOTH {
+            let poses = measured_poses(&geom, &q, swing, 0.4);
+            let s = poses[swing.other().index()];
+            assert!((s.heel - Vector2::new(0.4, 0.0)).norm() < 1e-12);
+            assert_eq!(poses[swing.index()].hip, s.hip);
+        }
+    }
+}

@@ -1,0 +1,297 @@
+//! `exoplan walk` on the shipped courses: outcomes, footholds, safety, determinism, bad
+//! courses.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use std::path::Path;
+
+use exoplan::config::Config;
+use exoplan::walk::footsteps::Policy;
+use exoplan::walk::world::World;
+use exoplan::walk::{Outcome, WalkError, WalkOptions, WalkReport, run};
+use perception::Scenario;
+use planner_api::kinematics::Side;
+
+/// Perception's error on a box's distance, as the accuracy tests bound it (m): a landed
+/// foot keeps eq. 2.10's distance from the true box up to it.
+const PERCEPTION_ALLOWANCE_M: f64 = 0.015;
+
+fn walk(course: &str, policy: Policy) -> (Scenario, WalkReport) {
+    let s = Scenario::load(Path::new(&format!("scenarios/courses/{course}.toml"))).unwrap();
+    let config = Config::default();
+    let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
+    let options = WalkOptions {
+        policy,
+        ..WalkOptions::default()
+    };
+    let r = run(&s, &config, planner.as_ref(), options).unwrap();
+    (s, r)
+}
+
+/// Every course, both policies: the expected outcome, no collision, and where the walk
+/// stopped, both feet short of the box that stopped it.
+#[test]
+fn courses_end_as_expected() {
+    use Outcome::{Finished, Stopped};
+    for (course, lookahead, greedy) in [
+        ("free-floor", Finished, Stopped),
+        ("one-box-right", Finished, Stopped),
+        ("two-boxes-one-track", Finished, Finished),
+        ("alternating-tracks", Finished, Finished),
+        ("cable-across", Finished, Stopped),
+        ("beam-across", Finished, Stopped),
+        ("long-box-right", Finished, Stopped),
+        ("staggered-low", Finished, Finished),
+        ("thesis-c-walk", Finished, Stopped),
+        ("thesis-d-walk", Finished, Finished),
+        ("blocked-track", Stopped, Stopped),
+        ("tall-wall", Stopped, Stopped),
+        ("long-low-box", Stopped, Stopped),
+    ] {
+        for (policy, expected) in [(Policy::Lookahead, lookahead), (Policy::Greedy, greedy)] {
+            let (s, r) = walk(course, policy);
+            assert_eq!(r.outcome, expected, "{course} {policy:?}: {:?}", r.reason);
+            assert_eq!(r.collisions, 0, "{course} {policy:?}");
+            assert_eq!(r.reason.is_none(), expected == Finished, "{course}");
+            if expected == Stopped {
+                let world = World::new(&s, &Config::default().exo);
+                let foot = Config::default().exo.foot_length_m;
+                let heels = last_heels(&r);
+                for side in Side::BOTH {
+                    let heel = heels[side.index()];
+                    // No foot stands on or past a box it did not step over.
+                    for b in world.boxes(side) {
+                        assert!(
+                            heel + foot <= b.y0_m || heel >= b.y1_m,
+                            "{course}: the {side} foot ends at {heel:.3} m on the box at {:.3} m",
+                            b.y0_m
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The heels after the walk: the last landed heel of each side, or where it started.
+fn last_heels(r: &WalkReport) -> [f64; 2] {
+    let first = &r.steps[0];
+    let mut heels = [0.0; 2];
+    heels[first.side.other().index()] = first.support_heel_y_m;
+    heels[first.side.index()] = -first.support_heel_y_m;
+    for s in &r.steps {
+        if let Some(h) = s.heel_y_m {
+            heels[s.side.index()] = h;
+        }
+    }
+    heels
+}
+
+/// Every landed foot keeps the thesis's height-dependent minimum distance (eq. 2.10) from
+/// every true box on its track, up to perception's error.
+#[test]
+fn landed_feet_keep_the_thesis_distance() {
+    let exo = Config::default().exo;
+    let mut closest = f64::INFINITY;
+    for course in [
+        "one-box-right",
+        "two-boxes-one-track",
+        "alternating-tracks",
+        "long-box-right",
+        "beam-across",
+        "staggered-low",
+        "thesis-c-walk",
+        "long-low-box",
+    ] {
+        let (s, r) = walk(course, Policy::Lookahead);
+        let world = World::new(&s, &exo);
+        for step in &r.steps {
+            let Some(heel) = step.heel_y_m else { continue };
+            for b in world.boxes(step.side) {
+                let gap = if heel + exo.foot_length_m <= b.y0_m {
+                    b.y0_m - (heel + exo.foot_length_m)
+                } else if heel >= b.y1_m {
+                    heel - b.y1_m
+                } else {
+                    0.0
+                };
+                let min = (b.height_m + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0);
+                closest = closest.min(gap - min);
+                assert!(
+                    gap >= min - PERCEPTION_ALLOWANCE_M,
+                    "{course}: the {} foot lands {gap:.3} m from the {:.2} m box at {:.3} m, eq. 2.10 asks {min:.3} m",
+                    step.side,
+                    b.height_m,
+                    b.y0_m
+                );
+            }
+        }
+    }
+    assert!(closest.is_finite());
+}
+
+/// Look-ahead takes the short step greedy cannot see the point of: on the long box it
+/// finishes where greedy stops in front of it, and its first right step stays short of the
+/// box.
+#[test]
+fn lookahead_passes_the_long_box_that_stops_greedy() {
+    let (_, look) = walk("long-box-right", Policy::Lookahead);
+    let (_, greedy) = walk("long-box-right", Policy::Greedy);
+    assert_eq!(
+        (look.outcome, greedy.outcome),
+        (Outcome::Finished, Outcome::Stopped)
+    );
+    assert!(
+        greedy.reason.as_ref().unwrap().contains("no-valid-window"),
+        "{:?}",
+        greedy.reason
+    );
+    // The box is at 0.40–0.65 m on the right track; the right foot crosses it once.
+    let right: Vec<f64> = look
+        .steps
+        .iter()
+        .filter(|s| s.side == Side::Right)
+        .filter_map(|s| s.heel_y_m)
+        .collect();
+    assert!(right[0] + 0.25 <= 0.40 && right[1] >= 0.65, "{right:?}");
+}
+
+#[test]
+fn walks_are_deterministic() {
+    let (_, a) = walk("two-boxes-one-track", Policy::Lookahead);
+    let (_, b) = walk("two-boxes-one-track", Policy::Lookahead);
+    let strip = |r: &WalkReport| -> Vec<(Side, String, Option<f64>, Option<f64>)> {
+        r.steps
+            .iter()
+            .map(|s| (s.side, s.status.clone(), s.heel_y_m, s.peak_height_m))
+            .collect()
+    };
+    assert_eq!(strip(&a), strip(&b));
+    assert_eq!(a.min_leg_clearance_m, b.min_leg_clearance_m);
+}
+
+#[test]
+fn bad_courses_are_refused_naming_the_problem() {
+    let base = std::fs::read_to_string("scenarios/courses/one-box-right.toml").unwrap();
+    // A foot that starts in a box.
+    let inside = base.replace("near_y_m = 0.45", "near_y_m = 0.0");
+    let s = Scenario::from_toml(&inside, "inside.toml").unwrap();
+    let config = Config::default();
+    let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
+    let Err(err) = run(&s, &config, planner.as_ref(), WalkOptions::default()) else {
+        panic!("a course with the right foot in a box was walked")
+    };
+    assert!(
+        matches!(
+            err,
+            WalkError::StartInBox {
+                side: Side::Right,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("right foot"), "{err}");
+    // A finish behind the start, and a key typo in [walk].
+    for (text, says) in [
+        (
+            base.replace("max_steps = 20", "finish_y_m = 0.1"),
+            "walk.finish_y_m",
+        ),
+        (base.replace("max_steps = 20", "max_step = 20"), "max_step"),
+        (base.replace("max_steps = 20", "max_steps = 0"), "walk.max_steps"),
+    ] {
+        let err = Scenario::from_toml(&text, "course.toml").unwrap_err().to_string();
+        assert!(err.contains(says) && err.contains("course.toml"), "{says}: {err}");
+    }
+}
+
+fn exoplan(args: &[&str]) -> std::process::Output {
+    lcm_transport::official::output_within(
+        std::process::Command::new(env!("CARGO_BIN_EXE_exoplan"))
+            .args(args)
+            .stdin(std::process::Stdio::null()),
+        std::time::Duration::from_secs(300),
+    )
+    .unwrap()
+}
+
+/// The command: its JSON document, its exit status, its pictures and table; `bench` on a
+/// folder of courses walks them.
+#[test]
+fn the_walk_command_reports_and_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let run = exoplan(&[
+        "walk",
+        "--scenario",
+        "scenarios/courses/one-box-right.toml",
+        "--json",
+        "--out",
+        out,
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(json["outcome"], "finished");
+    assert!(json["reason"].is_null());
+    let step = &json["steps"][0];
+    for key in [
+        "side",
+        "status",
+        "support_heel_y_m",
+        "heel_y_m",
+        "peak_height_m",
+        "leg_clearance_m",
+        "plan_s",
+    ] {
+        assert!(step.get(key).is_some(), "no {key} in {step}");
+    }
+    for key in ["collisions", "min_leg_clearance_m", "distance_m"] {
+        assert!(json.get(key).is_some(), "no {key}");
+    }
+    for file in ["walk.svg", "footsteps.svg", "steps.csv"] {
+        let text = std::fs::read_to_string(dir.path().join(file)).unwrap();
+        assert!(text.len() > 200, "{file}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("steps.csv")).unwrap();
+    assert_eq!(csv.lines().count(), json["steps"].as_array().unwrap().len() + 1);
+    // A course that cannot be finished exits non-zero, with its table and reason.
+    let run = exoplan(&["walk", "--scenario", "scenarios/courses/tall-wall.toml"]);
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stdout).contains("stopped (step 1: the right track is blocked)"));
+    // A bad policy name, and a bench over a folder of two courses.
+    let run = exoplan(&[
+        "walk",
+        "--scenario",
+        "scenarios/courses/tall-wall.toml",
+        "--footsteps",
+        "random",
+    ]);
+    assert!(!run.status.success() && String::from_utf8_lossy(&run.stderr).contains("random"));
+    let courses = dir.path().join("courses");
+    std::fs::create_dir_all(&courses).unwrap();
+    for c in ["free-floor", "blocked-track"] {
+        std::fs::copy(
+            format!("scenarios/courses/{c}.toml"),
+            courses.join(format!("{c}.toml")),
+        )
+        .unwrap();
+    }
+    let bench_out = dir.path().join("bench");
+    let run = exoplan(&[
+        "bench",
+        "--suite",
+        courses.to_str().unwrap(),
+        "--backends",
+        "qp",
+        "--jobs",
+        "1",
+        "--out",
+        bench_out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let csv = std::fs::read_to_string(bench_out.join("walks.csv")).unwrap();
+    assert!(csv.contains("free-floor,qp,lookahead,finished"), "{csv}");
+    assert!(csv.contains("blocked-track,qp,lookahead,stopped"), "{csv}");
+    assert!(String::from_utf8_lossy(&run.stdout).contains("| qp | lookahead | 1 / 2 (50 %)"));
+}
