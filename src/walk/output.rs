@@ -207,7 +207,10 @@ pub fn walk_svg(
             let l = pose(&p);
             let pts = [l.hip, l.knee, l.heel, l.toe].map(|v| (v.x * CM, v.y * CM));
             chart
-                .draw_series(std::iter::once(PathElement::new(pts.to_vec(), colour.mix(0.6))))
+                .draw_series(std::iter::once(PathElement::new(
+                    pts.to_vec(),
+                    colour.mix(0.6).stroke_width(2),
+                )))
                 .map_err(err)?;
         }
     }
@@ -221,6 +224,21 @@ pub fn walk_svg(
         .label("pelvis")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
     let foot = exo.foot_length_m;
+    // Where the feet started, outlined; where each step landed, filled.
+    if let Some(first) = report.trace.first() {
+        for side in Side::BOTH {
+            let heel = match side {
+                Side::Left => first.left.heel.x,
+                Side::Right => first.right.heel.x,
+            };
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(heel * CM, -3.0), ((heel + foot) * CM, -0.5)],
+                    side_colour(side).stroke_width(1),
+                )))
+                .map_err(err)?;
+        }
+    }
     for s in &report.steps {
         let Some(h) = s.heel_y_m else { continue };
         let colour = side_colour(s.side);
