@@ -188,9 +188,10 @@ impl Scenario {
         render(&self.camera, &self.boxes)
     }
 
-    /// Renders the scene from a camera moved `forward_m` along the world's y (the pelvis
-    /// walked there): the boxes as that camera's robot frame sees them.
-    pub fn render_from(&self, forward_m: f64) -> Render {
+    /// Renders the scene from a camera moved `forward_m` along the world's y and raised by
+    /// `rise_m` (the pelvis walked there, at that height): the boxes as that camera's robot
+    /// frame sees them, from the mount's pitch and roll.
+    pub fn render_from(&self, forward_m: f64, rise_m: f64) -> Render {
         let boxes: Vec<SceneBox> = self
             .boxes
             .iter()
@@ -199,7 +200,11 @@ impl Scenario {
                 ..*b
             })
             .collect();
-        render(&self.camera, &boxes)
+        let camera = CameraSpec {
+            height_m: self.camera.height_m + rise_m,
+            ..self.camera
+        };
+        render(&camera, &boxes)
     }
 
     /// Where the course is finished (m): `[walk] finish_y_m`, else 0.5 m past the farthest

@@ -204,8 +204,20 @@ impl<'a> Lookahead<'a> {
             return here;
         }
         let reach = stance.pelvis_y_m() + self.exo.max_step_length_m;
-        candidates[stance.swing.index()]
-            .iter()
+        let mine = &candidates[stance.swing.index()];
+        if depth == 1 {
+            // The last step: the pelvis ends farther the farther the foot lands, so the
+            // farthest admissible foothold is the best one.
+            return mine
+                .iter()
+                .rev()
+                .filter(|&&g| g <= reach)
+                .find(|&&g| self.admissible(stance, g))
+                .map_or(here, |&g| {
+                    stance.after(g, self.exo.foot_length_m).pelvis_y_m().max(here)
+                });
+        }
+        mine.iter()
             .take_while(|&&g| g <= reach)
             .filter(|&&g| self.admissible(stance, g))
             .map(|&g| self.best_progress(&stance.after(g, self.exo.foot_length_m), depth - 1, candidates))

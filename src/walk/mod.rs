@@ -76,8 +76,11 @@ pub struct StepRecord {
     /// The measured legs' least distance from the true boxes during the step (m); `None`
     /// without a box on either track.
     pub leg_clearance_m: Option<f64>,
-    /// Perception, footstep choice, planning and gates (s, wall time).
+    /// Perception, footstep choice, planning and gates (s, wall time; the synthetic
+    /// camera's rendering is not counted).
     pub plan_s: f64,
+    /// Of which the footstep choice (s, wall time).
+    pub footstep_s: f64,
 }
 
 /// A measured instant, world frame.
@@ -183,6 +186,8 @@ struct State {
     min_clearance: Option<f64>,
     first_penetration: Option<(usize, Penetration)>,
     trace: Vec<TracePoint>,
+    /// The measured hip's height above its double-support height (m).
+    hip_rise_m: f64,
 }
 
 /// Walks `scenario` as a course with `planner`.
@@ -220,6 +225,7 @@ pub fn run(
         min_clearance: None,
         first_penetration: None,
         trace: Vec::new(),
+        hip_rise_m: 0.0,
     };
     let mut steps = Vec::new();
     let mut end: Option<(Outcome, Option<String>)> = None;
@@ -228,7 +234,6 @@ pub fn run(
             end = Some((Outcome::Finished, None));
             break;
         }
-        let started = Instant::now();
         let (swing, support) = (st.swing, st.swing.other());
         let pelvis = (st.heels[0] + st.heels[1]) / 2.0;
         let support_heel = st.heels[support.index()];
@@ -240,8 +245,11 @@ pub fn run(
             peak_height_m: None,
             leg_clearance_m: None,
             plan_s: 0.0,
+            footstep_s: 0.0,
         };
-        let render = scenario.render_from(pelvis);
+        // The camera rides on the pelvis: its height follows the measured hip.
+        let render = scenario.render_from(pelvis, st.hip_rise_m);
+        let started = Instant::now();
         let analysis = match analyze(&render.cloud, exo, &config.perception) {
             Ok(a) => a,
             Err(e) => {
@@ -255,6 +263,7 @@ pub fn run(
                 break;
             }
         };
+        let chose = Instant::now();
         let goal = match options.policy {
             Policy::Greedy => None,
             Policy::Lookahead => {
@@ -281,6 +290,7 @@ pub fn run(
                 }
             }
         };
+        record.footstep_s = chose.elapsed().as_secs_f64();
         let gait = GaitState {
             swing,
             support_heel_y_m: support_heel - pelvis,
@@ -461,6 +471,7 @@ fn execute(
         last = poses;
     }
     st.legs = Some(legs);
+    st.hip_rise_m = last[swing.index()].hip.y - config.exo.hip_height_m;
     let clearance = Side::BOTH
         .into_iter()
         .filter_map(|side| {

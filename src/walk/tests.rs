@@ -18,6 +18,7 @@ fn state(config: &Config, swing: Side) -> State {
         min_clearance: None,
         first_penetration: None,
         trace: Vec::new(),
+        hip_rise_m: 0.0,
     }
 }
 
