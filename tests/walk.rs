@@ -39,6 +39,8 @@ fn courses_end_as_expected() {
         ("two-boxes-one-track", Finished, Finished),
         ("alternating-tracks", Finished, Finished),
         ("cable-across", Finished, Stopped),
+        // The first-ranked foothold's swing is refused; the walk plans the next.
+        ("low-cable-near", Finished, Stopped),
         ("beam-across", Finished, Stopped),
         ("long-box-right", Finished, Stopped),
         ("staggered-low", Finished, Finished),

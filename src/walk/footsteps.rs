@@ -227,23 +227,29 @@ impl<'a> Lookahead<'a> {
     /// The first foothold (world centroid y) of the best sequence from `stance`, `None`
     /// when no admissible step exists.
     pub fn choose(&self, stance: &Stance) -> Option<f64> {
+        self.ranked(stance).first().copied()
+    }
+
+    /// Every admissible first foothold (world centroid y), best first: by the progress of
+    /// the best sequence it starts (to the millimetre), then by the thesis's score. The
+    /// walk plans the first and falls back on the next when the planner or a gate refuses
+    /// it (the search does not model every constraint of the swing).
+    pub fn ranked(&self, stance: &Stance) -> Vec<f64> {
         let candidates = Side::BOTH.map(|s| self.candidates(s));
-        let mut best: Option<(f64, f64, f64)> = None;
-        for &g in &candidates[stance.swing.index()] {
-            if !self.admissible(stance, g) {
-                continue;
-            }
-            let progress = self.best_progress(
-                &stance.after(g, self.exo.foot_length_m),
-                self.steps - 1,
-                &candidates,
-            );
-            // Progress to the millimetre, then the score.
-            let key = ((progress * 1000.0).round(), self.score(stance.swing, g));
-            if best.is_none_or(|b| key.0 > b.0 || (key.0 == b.0 && key.1 > b.1)) {
-                best = Some((key.0, key.1, g));
-            }
-        }
-        best.map(|b| b.2)
+        let mut keyed: Vec<(f64, f64, f64)> = candidates[stance.swing.index()]
+            .iter()
+            .filter(|&&g| self.admissible(stance, g))
+            .map(|&g| {
+                let progress = self.best_progress(
+                    &stance.after(g, self.exo.foot_length_m),
+                    self.steps - 1,
+                    &candidates,
+                );
+                ((progress * 1000.0).round(), self.score(stance.swing, g), g)
+            })
+            .collect();
+        // Stable: among equal keys the nearer foothold stays first.
+        keyed.sort_by(|a, b| b.0.total_cmp(&a.0).then(b.1.total_cmp(&a.1)));
+        keyed.into_iter().map(|k| k.2).collect()
     }
 }

@@ -33,6 +33,8 @@ const LEAD_S: f64 = 0.05;
 const SETTLE_S: f64 = 0.3;
 /// The trajectory is offered to the controller again at this rate (Hz), as the node does.
 const REPEAT_HZ: f64 = 20.0;
+/// Footholds of the look-ahead's ranking tried, best first, before the step is given up.
+const MAX_FOOTHOLD_TRIES: usize = 4;
 /// The trace keeps a pose this often (s).
 const TRACE_PERIOD_S: f64 = 0.01;
 
@@ -264,17 +266,22 @@ pub fn run(
             }
         };
         let chose = Instant::now();
-        let goal = match options.policy {
-            Policy::Greedy => None,
+        let goals: Vec<Option<f64>> = match options.policy {
+            Policy::Greedy => vec![None],
             Policy::Lookahead => {
                 let stance = Stance {
                     swing,
                     swing_heel_y_m: st.heels[swing.index()],
                     support_heel_y_m: support_heel,
                 };
-                match Lookahead::new(&analysis, exo, pelvis, options.lookahead_steps).choose(&stance) {
-                    Some(g) => Some(g - pelvis),
-                    None => {
+                let ranked = Lookahead::new(&analysis, exo, pelvis, options.lookahead_steps).ranked(&stance);
+                match ranked.is_empty() {
+                    false => ranked
+                        .iter()
+                        .take(MAX_FOOTHOLD_TRIES)
+                        .map(|g| Some(g - pelvis))
+                        .collect(),
+                    true => {
                         record.status = "no-admissible-step".into();
                         record.plan_s = started.elapsed().as_secs_f64();
                         steps.push(record);
@@ -291,13 +298,26 @@ pub fn run(
             }
         };
         record.footstep_s = chose.elapsed().as_secs_f64();
-        let gait = GaitState {
-            swing,
-            support_heel_y_m: support_heel - pelvis,
-            goal_y_m: goal,
-        };
-        let planned = plan_step(&analysis, &gait, config.pipeline(), planner);
+        // The policy's footholds, best first, until one is planned and passes the gates.
+        let mut planned = None;
+        for goal in goals {
+            let gait = GaitState {
+                swing,
+                support_heel_y_m: support_heel - pelvis,
+                goal_y_m: goal,
+            };
+            let p = plan_step(&analysis, &gait, config.pipeline(), planner);
+            let done = matches!(p, Ok((Step::Planned(_) | Step::Blocked { .. }, _)));
+            planned = Some(p);
+            if done {
+                break;
+            }
+        }
         record.plan_s = started.elapsed().as_secs_f64();
+        let Some(planned) = planned else {
+            // Unreachable: the policy gives at least one foothold or stops above.
+            break;
+        };
         let safe = match planned {
             Ok((Step::Planned(safe), _)) => safe,
             Ok((Step::Blocked { verdict }, _)) => {
