@@ -477,8 +477,9 @@ fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> {
     }
     let planner = registry.build(&config.planner)?;
     let scenario = Scenario::load(&args.scenario)?;
-    if !(1..=6).contains(&args.lookahead_steps) {
-        bail!("--lookahead-steps {} is outside [1, 6]", args.lookahead_steps);
+    let max = crate::walk::footsteps::MAX_LOOKAHEAD_STEPS;
+    if !(1..=max).contains(&args.lookahead_steps) {
+        bail!("--lookahead-steps {} is outside [1, {max}]", args.lookahead_steps);
     }
     let options = WalkOptions {
         policy: args.footsteps,

@@ -28,8 +28,9 @@ pub struct Settings<'a> {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// The gait state's support heel is not a finite number.
-    #[error("gait state: support heel y = {0} m is not finite")]
+    /// The gait state's support heel is not a finite number within
+    /// [`planner_api::kinematics::MAX_SUPPORT_HEEL_Y_M`] of the pelvis.
+    #[error("gait state: support heel y = {0} m is not a finite number within ±1 m of the pelvis")]
     SupportHeel(f64),
     /// Perception refused the cloud (too few points, no floor, bad settings, ...).
     #[error("perception: {0}")]
@@ -109,7 +110,8 @@ pub fn run(
     settings: Settings<'_>,
     planner: &dyn SwingPlanner,
 ) -> Result<PipelineOutput, Error> {
-    if !gait.support_heel_y_m.is_finite() {
+    let max = planner_api::kinematics::MAX_SUPPORT_HEEL_Y_M;
+    if !(gait.support_heel_y_m.is_finite() && gait.support_heel_y_m.abs() <= max) {
         return Err(Error::SupportHeel(gait.support_heel_y_m));
     }
     let t0 = Instant::now();

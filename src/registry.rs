@@ -2,7 +2,7 @@
 //! command line (`--backend`), becomes a `Box<dyn SwingPlanner>` built from the backend's
 //! own `[planner.<section>]` table, deserialised with its own settings type. The built-in
 //! backends are registered by [`Registry::with_builtins`] through [`Registry::register`],
-//! the same call a lab uses for its own backend (`examples/custom_backend.rs`); a lab's
+//! the same call a lab uses for its own backend (`examples/custom_backend/main.rs`); a lab's
 //! binary then runs the whole CLI with its registry ([`crate::cli::main`]).
 
 use planner_api::SwingPlanner;
@@ -253,6 +253,7 @@ impl Registry {
         for key in planner.sections.keys() {
             if !self.backends.iter().any(|b| &b.section == key) {
                 let mut known: Vec<String> = self.backends.iter().map(|b| b.section.clone()).collect();
+                known.sort();
                 known.dedup();
                 return Err(Error::UnknownSection {
                     key: key.clone(),
@@ -281,7 +282,16 @@ impl Registry {
                 b.name, b.about, b.section
             ));
         }
-        out.push_str(&format!("backend = \"{}\"\n", PlannerConfig::default().backend));
+        // The default backend when registered, else the first: what is printed checks.
+        let default = PlannerConfig::default().backend;
+        let backend = match self.get(&default) {
+            Some(_) => default.as_str(),
+            None => self
+                .backends
+                .first()
+                .map_or(default.as_str(), |b| b.name.as_str()),
+        };
+        out.push_str(&format!("backend = \"{backend}\"\n"));
         let mut printed: Vec<&str> = Vec::new();
         for b in &self.backends {
             if printed.contains(&b.section.as_str()) {

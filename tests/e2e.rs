@@ -170,19 +170,15 @@ fn expected(
 /// footprint reaches into the track, at 1 mm bins.
 fn true_profile(name: &str, side: Side) -> planner_api::HeightProfile {
     let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();
-    let tracks = perception::tracks::TrackGeometry::new(&Config::default().exo);
-    let boxes: Vec<(f64, f64, f64)> = s
-        .boxes
-        .iter()
-        .map(|b| b.truth())
-        .filter(|t| tracks.touched(t.x_range_m.0, t.x_range_m.1).contains(&side))
-        .map(|t| (t.distance_m, t.distance_m + t.length_m, t.height_m))
-        .collect();
-    assert!(
-        !boxes.is_empty() || name == "thesis-c",
-        "{name}: no true box on the {side} track"
-    );
-    planner_api::HeightProfile::from_boxes(&boxes, 0.001).unwrap()
+    // The walk's referee's world: the same boxes per track.
+    let world = exoplan::walk::world::World::new(&s, &Config::default().exo);
+    match world.profile(side).unwrap() {
+        Some(p) => p,
+        None => {
+            assert_eq!(name, "thesis-c", "{name}: no true box on the {side} track");
+            planner_api::HeightProfile::empty(0.001).unwrap()
+        }
+    }
 }
 
 fn step_end(t: &JointTrajectoryT) -> i64 {

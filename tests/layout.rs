@@ -14,9 +14,16 @@ fn module_of(rel: &Path) -> Option<String> {
     (name != "lib" && name != "main").then_some(name)
 }
 
+/// The text without `//` comments (a `//` right after a `:` is a URL in a string).
 fn code_without_comments(text: &str) -> String {
     text.lines()
-        .map(|l| l.split("//").next().unwrap_or(""))
+        .map(|l| {
+            let cut = l
+                .match_indices("//")
+                .map(|(i, _)| i)
+                .find(|&i| i == 0 || l.as_bytes()[i - 1] != b':');
+            cut.map_or(l, |i| &l[..i])
+        })
         .collect::<Vec<_>>()
         .join("\n")
 }
@@ -27,9 +34,20 @@ fn referenced(code: &str, modules: &BTreeSet<String>) -> BTreeSet<String> {
     for (at, _) in code.match_indices("crate::") {
         let rest = &code[at + "crate::".len()..];
         let names: Vec<String> = if let Some(group) = rest.strip_prefix('{') {
-            let end = group.find('}').unwrap_or(group.len());
-            group[..end]
-                .split(',')
+            // The group's top-level items: commas outside nested braces.
+            let (mut depth, mut items, mut item) = (0usize, Vec::new(), String::new());
+            for c in group.chars() {
+                match c {
+                    '{' => depth += 1,
+                    '}' if depth == 0 => break,
+                    '}' => depth -= 1,
+                    ',' if depth == 0 => items.push(std::mem::take(&mut item)),
+                    _ => item.push(c),
+                }
+            }
+            items.push(item);
+            items
+                .iter()
                 .map(|s| s.trim().split("::").next().unwrap_or("").to_owned())
                 .collect()
         } else {
@@ -115,7 +133,7 @@ fn no_module_imports_one_that_imports_it_back() {
 #[test]
 fn the_reader_sees_edges_and_circles() {
     let modules: BTreeSet<String> = ["a", "b", "c"].map(String::from).into();
-    let code = "use crate::{a::X, b};\n// crate::c in a comment\nfn f() { crate::a::g() }";
+    let code = "use crate::{a::{X, Y}, b};\n// crate::c in a comment\nlet u = \"udpm://x\"; crate::a::g()";
     assert_eq!(
         referenced(&code_without_comments(code), &modules),
         ["a", "b"].map(String::from).into()

@@ -58,15 +58,18 @@ fn courses_end_as_expected() {
             if expected == Stopped {
                 let world = World::new(&s, &Config::default().exo);
                 let foot = Config::default().exo.foot_length_m;
-                let heels = last_heels(&r);
+                let heels = last_heels(&s, &r);
+                // Where no sequence passes (look-ahead stops), both feet end short of every
+                // box on their tracks; where greedy stops, no foot stands on a box.
+                let short_of_all = lookahead == Stopped;
                 for side in Side::BOTH {
                     let heel = heels[side.index()];
-                    // No foot stands on or past a box it did not step over.
                     for b in world.boxes(side) {
                         assert!(
-                            heel + foot <= b.y0_m || heel >= b.y1_m,
-                            "{course}: the {side} foot ends at {heel:.3} m on the box at {:.3} m",
-                            b.y0_m
+                            heel + foot <= b.y0_m || (!short_of_all && heel >= b.y1_m),
+                            "{course} {policy:?}: the {side} foot ends at {heel:.3} m, the box is at {:.3}–{:.3} m",
+                            b.y0_m,
+                            b.y1_m
                         );
                     }
                 }
@@ -76,11 +79,8 @@ fn courses_end_as_expected() {
 }
 
 /// The heels after the walk: the last landed heel of each side, or where it started.
-fn last_heels(r: &WalkReport) -> [f64; 2] {
-    let first = &r.steps[0];
-    let mut heels = [0.0; 2];
-    heels[first.side.other().index()] = first.support_heel_y_m;
-    heels[first.side.index()] = -first.support_heel_y_m;
+fn last_heels(s: &Scenario, r: &WalkReport) -> [f64; 2] {
+    let mut heels = exoplan::walk::start_heels(s);
     for s in &r.steps {
         if let Some(h) = s.heel_y_m {
             heels[s.side.index()] = h;

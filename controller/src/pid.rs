@@ -166,8 +166,10 @@ pub struct Controller {
 
 impl Controller {
     /// A controller of the joints `names` (a plant's, each one of [`JOINT_NAMES`]) with
-    /// `cfg`'s gains and the shared `limits` (both validated by the configuration).
+    /// `cfg`'s gains and the shared `limits`; a bad gain, rate or limit is refused by name.
     pub fn new(cfg: &PidConfig, limits: &JointLimits, names: &[&'static str]) -> Result<Self, Error> {
+        cfg.validate()?;
+        limits.validate().map_err(|e| Error::Setting(e.to_string()))?;
         let mut model = Vec::with_capacity(names.len());
         let (mut q_min, mut q_max) = (Vec::new(), Vec::new());
         for (k, name) in names.iter().enumerate() {
@@ -570,5 +572,12 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("twice"), "{e}");
+        // Settings are checked here too, not only by exoplan's config file.
+        let bad = PidConfig {
+            max_torque_nm: f64::NAN,
+            ..PidConfig::default()
+        };
+        let e = Controller::new(&bad, &JointLimits::default(), &JOINT_NAMES).unwrap_err();
+        assert!(e.to_string().contains("max_torque_nm"), "{e}");
     }
 }

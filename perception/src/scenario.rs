@@ -208,15 +208,18 @@ impl Scenario {
     }
 
     /// Where the course is finished (m): `[walk] finish_y_m`, else 0.5 m past the farthest
-    /// box, else 2 m.
+    /// box, else 2 m — and never behind a stride past the leading heel (boxes behind the
+    /// walker make no finish behind it).
     pub fn finish_y_m(&self) -> f64 {
         self.walk.finish_y_m.unwrap_or_else(|| {
-            self.boxes
+            let past_boxes = self
+                .boxes
                 .iter()
                 .map(|b| b.truth())
                 .map(|t| t.distance_m + t.length_m + 0.5)
                 .reduce(f64::max)
-                .unwrap_or(2.0)
+                .unwrap_or(2.0);
+            past_boxes.max(self.walker.support_heel_y_m.abs() + 0.5)
         })
     }
 }

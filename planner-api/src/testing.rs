@@ -315,7 +315,8 @@ macro_rules! conformance_suite {
         $crate::conformance_suite!(@suite $make, true, 0.75);
     };
     ($make:expr, contract) => {
-        $crate::conformance_suite!(@suite $make, false, 0.0);
+        // At least one plan of the 200: a planner that refuses everything is no planner.
+        $crate::conformance_suite!(@suite $make, false, 1e-9);
     };
     (@suite $make:expr, $thesis_must_plan:expr, $min_solved_share:expr) => {
         use $crate::SwingPlanner as _;

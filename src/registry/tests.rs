@@ -67,7 +67,7 @@ fn a_backend_reads_its_own_section_with_its_own_type() {
     for text in ["[planner]\nbackent = \"qp\"\n", "[planner.rrt]\nx = 1\n"] {
         let err = r.check(&planner(text)).unwrap_err().to_string();
         assert!(
-            err.contains("neither `backend`") && err.contains("random, qp"),
+            err.contains("neither `backend`") && err.contains("qp, random"),
             "{err}"
         );
     }

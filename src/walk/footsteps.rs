@@ -33,6 +33,9 @@ impl Policy {
 /// Footholds per sequence searched by `lookahead`.
 pub const DEFAULT_LOOKAHEAD_STEPS: usize = 3;
 
+/// The most footholds per sequence (the search grows as the candidates to this power).
+pub const MAX_LOOKAHEAD_STEPS: usize = 4;
+
 /// Spacing of the candidate footholds (m).
 const CANDIDATE_STEP_M: f64 = 0.02;
 
@@ -68,12 +71,47 @@ impl Stance {
     }
 }
 
-/// One track as the search sees it, in the frame of the pelvis that took the picture.
+/// Largest gap between seen floor points under a foothold (m): a hole in the view (a
+/// shadow, a drop) is no place for a foot.
+const MAX_FLOOR_GAP_M: f64 = 0.08;
+
+/// One track as the search sees it, in the frame of the pelvis that took the picture, over
+/// the whole frame (perception's tracks keep only what the next step can reach).
 struct TrackView<'a> {
     track: &'a Track,
-    enlarged: HeightProfile,
-    /// Seen floor along y (m).
-    floor: Option<(f64, f64)>,
+    /// The obstacle points in the track, every distance.
+    profile: HeightProfile,
+    enlarged: Option<HeightProfile>,
+    /// Per cluster in the track: its sorted y and eq. 2.10's distance.
+    clusters: Vec<(Vec<f64>, f64)>,
+    /// The seen floor points' y in the track, sorted.
+    floor: Vec<f64>,
+}
+
+impl TrackView<'_> {
+    /// Whether the foot on [a, b] stands on seen floor, off every obstacle and at eq.
+    /// 2.10's distance from each.
+    fn valid(&self, a: f64, b: f64) -> bool {
+        let i = self.floor.partition_point(|&y| y < a);
+        let Some(&first) = self.floor.get(i) else {
+            return false;
+        };
+        let mut last = a;
+        let mut gap_ok = first - a <= MAX_FLOOR_GAP_M;
+        for &y in self.floor[i..].iter().take_while(|&&y| y <= b) {
+            gap_ok &= y - last <= MAX_FLOOR_GAP_M;
+            last = y;
+        }
+        gap_ok &= b - last <= MAX_FLOOR_GAP_M;
+        gap_ok
+            && self.clusters.iter().all(|(ys, min)| {
+                let k = ys.partition_point(|&y| y < a);
+                let inside = ys.get(k).is_some_and(|&y| y <= b);
+                let before = k.checked_sub(1).map_or(f64::INFINITY, |j| a - ys[j]);
+                let after = ys.get(k).map_or(f64::INFINITY, |&y| y - b);
+                !inside && before.min(after) >= *min
+            })
+    }
 }
 
 /// The search over the current frame.
@@ -91,21 +129,48 @@ impl<'a> Lookahead<'a> {
         let geometry = perception::tracks::TrackGeometry::new(exo);
         let views = Side::BOTH.map(|side| {
             let track = analysis.track(side);
-            let enlarged = track
-                .profile
-                .enlarge(exo.enlarge_dy_m(), exo.enlarge_dz_m())
-                .unwrap_or_else(|_| track.profile.clone());
-            let ys = analysis
+            let mut points = Vec::new();
+            let mut clusters = Vec::new();
+            for o in &analysis.obstacles {
+                let mut ys = Vec::new();
+                let mut top = f64::NEG_INFINITY;
+                for p in o
+                    .points_robot
+                    .iter()
+                    .filter(|p| geometry.side_of(p.x) == Some(side))
+                {
+                    ys.push(p.y);
+                    points.push((p.y, p.z));
+                    top = top.max(p.z);
+                }
+                if !ys.is_empty() {
+                    ys.sort_by(f64::total_cmp);
+                    let h = o.height_m.min(top);
+                    clusters.push((ys, (h + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0)));
+                }
+            }
+            // A profile that cannot be built (or enlarged) leaves the track without
+            // footholds: nothing is planned on what was not understood.
+            let profile = HeightProfile::from_points(points, planner_api::DEFAULT_BIN_M);
+            let enlarged = profile
+                .as_ref()
+                .ok()
+                .and_then(|p| p.enlarge(exo.enlarge_dy_m(), exo.enlarge_dz_m()).ok());
+            let mut floor: Vec<f64> = analysis
                 .floor_robot
                 .iter()
                 .filter(|p| geometry.side_of(p.x) == Some(side))
-                .map(|p| p.y);
-            let floor = ys.fold(None, |acc: Option<(f64, f64)>, y| {
-                Some(acc.map_or((y, y), |(lo, hi)| (lo.min(y), hi.max(y))))
-            });
+                .map(|p| p.y)
+                .collect();
+            floor.sort_by(f64::total_cmp);
+            if enlarged.is_none() {
+                floor.clear();
+            }
             TrackView {
                 track,
+                profile: profile.unwrap_or_else(|_| track.profile.clone()),
                 enlarged,
+                clusters,
                 floor,
             }
         });
@@ -113,7 +178,7 @@ impl<'a> Lookahead<'a> {
             exo,
             views,
             origin_y_m,
-            steps: steps.max(1),
+            steps: steps.clamp(1, MAX_LOOKAHEAD_STEPS),
         }
     }
 
@@ -121,7 +186,7 @@ impl<'a> Lookahead<'a> {
     /// the seen floor, no obstacle under it, eq. 2.10's distance from every cluster.
     fn candidates(&self, side: Side) -> Vec<f64> {
         let view = &self.views[side.index()];
-        let Some((lo, hi)) = view.floor else {
+        let (Some(&lo), Some(&hi)) = (view.floor.first(), view.floor.last()) else {
             return Vec::new();
         };
         let half = self.exo.foot_length_m / 2.0;
@@ -131,12 +196,7 @@ impl<'a> Lookahead<'a> {
         }
         (0..=n as usize)
             .map(|k| lo + half + k as f64 * CANDIDATE_STEP_M)
-            .filter(|&c| {
-                view.track
-                    .clusters
-                    .iter()
-                    .all(|cl| cl.interval_distance(c - half, c + half) >= cl.min_dist_m)
-            })
+            .filter(|&c| view.valid(c - half, c + half))
             .map(|c| c + self.origin_y_m)
             .collect()
     }
@@ -161,19 +221,20 @@ impl<'a> Lookahead<'a> {
             return false;
         }
         let view = &self.views[stance.swing.index()];
+        let Some(enlarged) = &view.enlarged else {
+            return false;
+        };
         let (s, g) = (start - self.origin_y_m, goal - self.origin_y_m);
-        if view.enlarged.height_at(s).is_some() || view.enlarged.height_at(g).is_some() {
+        if enlarged.height_at(s).is_some() || enlarged.height_at(g).is_some() {
             return false;
         }
-        if view
-            .enlarged
+        if enlarged
             .max_height_between(s, g)
             .is_some_and(|h| h > exo.max_step_height_m)
         {
             return false;
         }
-        view.track
-            .profile
+        view.profile
             .max_height_between(s, g)
             .is_none_or(|h| h < exo.max_obstacle_height_m)
     }

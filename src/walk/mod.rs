@@ -138,6 +138,9 @@ pub enum WalkError {
         /// The box's near face.
         box_y0_m: f64,
     },
+    /// The course's boxes do not make a profile.
+    #[error("the course's boxes: {0}")]
+    Course(#[from] planner_api::PlanError),
     /// The controller refuses the plant or its settings.
     #[error("joint controller: {0}")]
     Controller(#[from] controller::Error),
@@ -192,6 +195,16 @@ struct State {
     hip_rise_m: f64,
 }
 
+/// The heels' world y at the start, `[left, right]`: the support heel at the walker's
+/// `support_heel_y_m`, the swing heel as far behind the pelvis (at 0).
+pub fn start_heels(scenario: &Scenario) -> [f64; 2] {
+    let w = &scenario.walker;
+    let mut heels = [0.0; 2];
+    heels[w.swing.other().index()] = w.support_heel_y_m;
+    heels[w.swing.index()] = -w.support_heel_y_m;
+    heels
+}
+
 /// Walks `scenario` as a course with `planner`.
 pub fn run(
     scenario: &Scenario,
@@ -204,9 +217,7 @@ pub fn run(
     let world = World::new(scenario, exo);
     let finish = scenario.finish_y_m();
     let first = scenario.walker.swing;
-    let mut heels = [0.0; 2];
-    heels[first.other().index()] = scenario.walker.support_heel_y_m;
-    heels[first.index()] = -scenario.walker.support_heel_y_m;
+    let heels = start_heels(scenario);
     for side in Side::BOTH {
         if let Some(b) = world.box_under_foot(side, heels[side.index()], exo.foot_length_m) {
             return Err(WalkError::StartInBox {
@@ -216,7 +227,7 @@ pub fn run(
             });
         }
     }
-    let profiles = Side::BOTH.map(|s| world.profile(s));
+    let profiles = [world.profile(Side::Left)?, world.profile(Side::Right)?];
     let mut st = State {
         heels,
         swing: first,
@@ -315,7 +326,13 @@ pub fn run(
         }
         record.plan_s = started.elapsed().as_secs_f64();
         let Some(planned) = planned else {
-            // Unreachable: the policy gives at least one foothold or stops above.
+            // The policy gives at least one foothold, or the walk stopped above.
+            record.status = "no-admissible-step".into();
+            steps.push(record);
+            end = Some((
+                Outcome::Stopped,
+                Some(format!("step {}: no foothold to plan", index + 1)),
+            ));
             break;
         };
         let safe = match planned {
@@ -358,16 +375,6 @@ pub fn run(
         st.heels[swing.index()] = done.landed_heel_y_m;
         st.swing = support;
         steps.push(record);
-        if let Some(why) = done.refused {
-            end = Some((
-                Outcome::Stopped,
-                Some(format!(
-                    "step {}: the joint controller refused the trajectory: {why}",
-                    index + 1
-                )),
-            ));
-            break;
-        }
         if let Some((step, p)) = st.first_penetration {
             let into = p
                 .box_y0_m
@@ -380,6 +387,16 @@ pub fn run(
                     p.side,
                     p.part.as_str(),
                     p.depth_m * 1e3
+                )),
+            ));
+            break;
+        }
+        if let Some(why) = done.refused {
+            end = Some((
+                Outcome::Stopped,
+                Some(format!(
+                    "step {}: the joint controller refused the trajectory: {why}",
+                    index + 1
                 )),
             ));
             break;

@@ -347,17 +347,9 @@ pub fn footsteps_svg(
             .map_err(err)?;
         Ok(())
     };
-    if let Some(first) = report.steps.first() {
-        draw_foot(first.side.other(), first.support_heel_y_m, "0".into())?;
-        let start_swing = report
-            .trace
-            .first()
-            .map(|p| match first.side {
-                Side::Left => p.left.heel.x,
-                Side::Right => p.right.heel.x,
-            })
-            .unwrap_or(-first.support_heel_y_m);
-        draw_foot(first.side, start_swing, "0".into())?;
+    let start = super::start_heels(scenario);
+    for side in Side::BOTH {
+        draw_foot(side, start[side.index()], "0".into())?;
     }
     for (i, s) in report.steps.iter().enumerate() {
         if let Some(h) = s.heel_y_m {

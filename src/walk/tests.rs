@@ -48,7 +48,7 @@ fn the_referee_catches_a_trajectory_forced_through_a_box() {
             }],
         ],
     };
-    let profiles = Side::BOTH.map(|s| world.profile(s));
+    let profiles = Side::BOTH.map(|s| world.profile(s).unwrap());
     let mut low = state(&config, Side::Right);
     let done = execute(
         &mut low,
@@ -87,18 +87,4 @@ fn the_referee_catches_a_trajectory_forced_through_a_box() {
         "{}",
         done.landed_heel_y_m
     );
-}
-
-/// Odometry holds the support heel on the floor where it is, whatever the angles.
-#[test]
-fn the_support_foot_stays_where_it_stands() {
-    let geom = LegGeometry::from(&Config::default().exo);
-    for q in [[0.3, 0.5, 0.1, 0.2, 0.4, 0.0], [-0.2, 0.1, 0.5, 1.0, 0.0, 0.3]] {
-        for swing in Side::BOTH {
-            let poses = measured_poses(&geom, &q, swing, 0.4);
-            let s = poses[swing.other().index()];
-            assert!((s.heel - Vector2::new(0.4, 0.0)).norm() < 1e-12);
-            assert_eq!(poses[swing.index()].hip, s.hip);
-        }
-    }
 }

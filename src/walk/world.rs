@@ -60,15 +60,16 @@ impl World {
     }
 
     /// The true profile of `side`'s track at 1 mm bins (world frame), `None` without boxes.
-    pub fn profile(&self, side: Side) -> Option<HeightProfile> {
+    pub fn profile(&self, side: Side) -> Result<Option<HeightProfile>, planner_api::PlanError> {
         let boxes: Vec<(f64, f64, f64)> = self
             .boxes(side)
             .iter()
             .map(|b| (b.y0_m, b.y1_m, b.height_m))
             .collect();
-        (!boxes.is_empty())
-            .then(|| HeightProfile::from_boxes(&boxes, 0.001).ok())
-            .flatten()
+        if boxes.is_empty() {
+            return Ok(None);
+        }
+        HeightProfile::from_boxes(&boxes, 0.001).map(Some)
     }
 
     /// The box a foot resting with its heel at `heel_y_m` stands in, if any.
