@@ -163,8 +163,9 @@ impl Registry {
     }
 
     /// exoplan's own backends: `random` (the thesis's algorithm 10), `nelder-mead` and
-    /// `particle-swarm` (argmin on the same cost; all three read `[planner.random]`) and
-    /// `qp` (`[planner.qp]`).
+    /// `particle-swarm` (argmin on the same cost; all three read `[planner.random]`), `qp`
+    /// (`[planner.qp]`) and `qp-thesis` (`[planner.qp-thesis]`: the thesis's family solved
+    /// exactly).
     pub fn with_builtins() -> Self {
         use backend_random::{Config as RandomConfig, Method, RandomPlanner};
         let mut r = Self::new();
@@ -202,6 +203,14 @@ impl Registry {
                 |c: backend_qp::Config| backend_qp::QpPlanner::new(c).map(boxed),
             )
             .documented(backend_qp::DOCUMENTED_DEFAULTS),
+        );
+        let _ = r.register(
+            Backend::new(
+                "qp-thesis",
+                "the thesis's own curve family solved exactly: the lowest peak over (mult, height)",
+                |c: backend_qp::ThesisConfig| backend_qp::ThesisOptimum::new(c).map(boxed),
+            )
+            .documented(backend_qp::THESIS_DOCUMENTED_DEFAULTS),
         );
         r
     }

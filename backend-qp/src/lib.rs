@@ -16,6 +16,7 @@ pub mod bezier;
 pub mod config;
 pub mod curve;
 pub mod qp;
+pub mod thesis;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -27,6 +28,7 @@ use clarabel::solver::SolverStatus;
 use planner_api::{PlanError, PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
 
 pub use config::{Config, ConfigError, Delay, LinearSolver, Objective};
+pub use thesis::{Certified, THESIS_DOCUMENTED_DEFAULTS, ThesisConfig, ThesisOptimum};
 
 /// [`Config`]'s defaults as a TOML section body, every key commented: what
 /// `exoplan config --print-default` prints under `[planner.qp]`.

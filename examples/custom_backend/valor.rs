@@ -8,12 +8,10 @@
 //!
 //! A backend exoplan's own source does not know: `main.rs` registers it.
 
-use std::collections::BTreeMap;
-use std::sync::Arc;
 use std::time::Instant;
 
-use planner_api::traj::PolySwing;
-use planner_api::{PlanError, PlanStats, PlanStatus, SwingCurve, SwingPlan, SwingPlanner, SwingProblem};
+use backend_qp::{Certified, ThesisConfig, ThesisOptimum};
+use planner_api::{PlanError, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
 use serde::{Deserialize, Serialize};
 
 /// `[planner.valor]`.
@@ -47,6 +45,7 @@ samples = 2000
 #[derive(Debug, Clone)]
 pub struct Valor {
     settings: ValorSettings,
+    family: ThesisOptimum,
 }
 
 impl Valor {
@@ -60,13 +59,15 @@ impl Valor {
         if settings.samples < 10 {
             return Err(format!("`samples` = {} must be at least 10", settings.samples));
         }
-        Ok(Self { settings })
+        let family = ThesisOptimum::new(ThesisConfig {
+            clearance_margin_m: settings.clearance_margin_m,
+            samples: settings.samples,
+            ..ThesisConfig::default()
+        })
+        .map_err(|e| e.to_string())?;
+        Ok(Self { settings, family })
     }
 }
-
-/// The peak is raised by this much when the referee, judging between the samples, finds
-/// the curve short of the obstacle or of the margin (m).
-const RAISE_M: f64 = 0.001;
 
 impl SwingPlanner for Valor {
     fn name(&self) -> &str {
@@ -83,44 +84,26 @@ impl SwingPlanner for Valor {
             Some(t) if t > 0.0 => duration_s / t,
             _ => 2.0,
         };
-        // The height is the peak times the unit shape, so each instant over the obstacle
-        // bounds the peak from below: peak >= (f2(y(t)) + margin) / unit(t).
-        let unit = PolySwing::thesis(y.clone(), mult, 1.0)?;
-        let n = self.settings.samples;
-        let margin = self.settings.clearance_margin_m;
-        let mut peak_m = problem.initial_height_m();
-        for i in 1..n {
-            let s = unit.state(duration_s * i as f64 / n as f64);
-            if let Some(f2) = problem.enlarged().height_at(s.y_m) {
-                peak_m = peak_m.max((f2 + margin) / s.z_m);
-            }
-        }
-        let mut iterations = 0;
-        loop {
-            iterations += 1;
-            if peak_m > problem.max_step_height_m() {
-                return Err(PlanError::Infeasible {
-                    reason: format!(
-                        "VALOR's fixed cubic (peak at mid-step, y = {mid_y_m:.3} m) needs a {peak_m:.4} m peak to clear the enlarged obstacle, \
-                         above the max step height {:.4} m",
-                        problem.max_step_height_m()
-                    ),
-                });
-            }
-            let curve: Arc<dyn SwingCurve> = Arc::new(PolySwing::thesis(y.clone(), mult, peak_m)?);
-            let stats = PlanStats {
-                iterations,
-                solve_time_s: started.elapsed().as_secs_f64(),
-                ..PlanStats::default()
-            };
-            let params = BTreeMap::from([("mult".to_owned(), mult), ("height_m".to_owned(), peak_m)]);
-            match SwingPlan::judged("valor", PlanStatus::Feasible, curve, problem, params, stats) {
-                Err(PlanError::RefereeRejected { .. }) => peak_m += RAISE_M,
-                // The referee, judging between the samples, finds less than the margin.
-                Ok(plan) if plan.clearance.min_clearance_m.is_some_and(|c| c < margin) => peak_m += RAISE_M,
-                other => return other,
-            }
-        }
+        // exoplan's pieces of the thesis's family: the lowest clearing peak at this mult
+        // (the height is the peak times a unit shape, so each instant bounds it), and the
+        // referee's certificate.
+        let peak_m = self
+            .family
+            .lowest_peak_m(problem, &y, mult)
+            .max(problem.initial_height_m());
+        let certified = Certified {
+            backend: "valor",
+            status: PlanStatus::Feasible,
+            margin_m: self.settings.clearance_margin_m,
+            iterations: 1,
+            started,
+        };
+        certified.plan(problem, &y, mult, peak_m).map_err(|e| match e {
+            PlanError::Infeasible { reason } => PlanError::Infeasible {
+                reason: format!("VALOR's fixed cubic (peak at mid-step, y = {mid_y_m:.3} m): {reason}"),
+            },
+            other => other,
+        })
     }
 }
 

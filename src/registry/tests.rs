@@ -8,7 +8,10 @@ fn planner(text: &str) -> PlannerConfig {
 #[test]
 fn every_builtin_builds_and_an_unknown_name_lists_the_registered() {
     let r = Registry::with_builtins();
-    assert_eq!(r.names(), ["random", "nelder-mead", "particle-swarm", "qp"]);
+    assert_eq!(
+        r.names(),
+        ["random", "nelder-mead", "particle-swarm", "qp", "qp-thesis"]
+    );
     for name in r.names() {
         assert_eq!(
             r.build_named(name, &PlannerConfig::default()).unwrap().name(),
@@ -25,7 +28,7 @@ fn every_builtin_builds_and_an_unknown_name_lists_the_registered() {
         .unwrap()
         .to_string();
     assert!(
-        err.contains("`rrt-star`") && err.contains("random, nelder-mead, particle-swarm, qp"),
+        err.contains("`rrt-star`") && err.contains("random, nelder-mead, particle-swarm, qp, qp-thesis"),
         "{err}"
     );
     let err = r
@@ -67,7 +70,7 @@ fn a_backend_reads_its_own_section_with_its_own_type() {
     for text in ["[planner]\nbackent = \"qp\"\n", "[planner.rrt]\nx = 1\n"] {
         let err = r.check(&planner(text)).unwrap_err().to_string();
         assert!(
-            err.contains("neither `backend`") && err.contains("qp, random"),
+            err.contains("neither `backend`") && err.contains("qp, qp-thesis, random"),
             "{err}"
         );
     }

@@ -173,7 +173,48 @@ pub fn summary(rows: &[Row], backends: &[String], header: &str) -> String {
             let _ = writeln!(s, "| {a} vs {b} | {n} | {} | {} |", pct(lower), pct(smoother));
         }
     }
+    s.push_str(&optimality_gap(rows, backends));
     s
+}
+
+/// Algorithm 10's optimality gap: how far `random`'s peak lies above `qp-thesis`'s, the
+/// exact optimum of the same curve family, per scenario both planned (when both ran).
+pub fn optimality_gap(rows: &[Row], backends: &[String]) -> String {
+    let has = |b: &str| backends.iter().any(|x| x == b);
+    if !(has("random") && has("qp-thesis")) {
+        return String::new();
+    }
+    let peak = |b: &str, scenario: &str| {
+        rows.iter()
+            .find(|r| r.backend == b && r.scenario == scenario)
+            .and_then(|r| r.peak_m)
+    };
+    let mut gaps: Vec<(f64, &str)> = rows
+        .iter()
+        // Scenes with an obstacle under the swing: a free step is the same for both.
+        .filter(|r| r.backend == "random" && r.clearance_m.is_some())
+        .filter_map(|r| {
+            Some((
+                (r.peak_m? - peak("qp-thesis", &r.scenario)?) * 100.0,
+                r.scenario.as_str(),
+            ))
+        })
+        .collect();
+    if gaps.is_empty() {
+        return "\n## Optimality gap of algorithm 10\n\nNo scenario with an obstacle under the swing planned by both `random` and `qp-thesis`.\n".into();
+    }
+    gaps.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let at = |q: f64| gaps[((gaps.len() - 1) as f64 * q).round() as usize].0;
+    let worst = gaps[gaps.len() - 1];
+    format!(
+        "\n## Optimality gap of algorithm 10\n\n`random`'s peak above the lowest peak of the same curve family (`qp-thesis`), over the {} scenarios with an obstacle under the swing both planned: median {:.2} cm, p95 {:.2} cm, worst {:.2} cm ({}); {} within 1 mm.\n",
+        gaps.len(),
+        at(0.5),
+        at(0.95),
+        worst.0,
+        worst.1,
+        gaps.iter().filter(|g| g.0 <= 0.1).count()
+    )
 }
 
 fn statuses(rows: &[Row], backends: &[String]) -> String {
@@ -365,6 +406,31 @@ mod tests {
                 if peak.is_some() { "optimal" } else { "infeasible" },
             )
         }
+    }
+
+    /// The gap is random's peak minus qp-thesis's, over obstacle scenes both planned.
+    #[test]
+    fn the_optimality_gap_is_measured_where_both_cleared_an_obstacle() {
+        let over = |mut r: Row| {
+            r.clearance_m = Some(0.01);
+            r
+        };
+        let rows = vec![
+            over(row("s1", "random", Some(0.30), None)),
+            over(row("s1", "qp-thesis", Some(0.25), None)),
+            over(row("s2", "random", Some(0.20), None)),
+            over(row("s2", "qp-thesis", Some(0.19), None)),
+            // A free step (no clearance) and a scene only one planned are not counted.
+            row("s3", "random", Some(0.095), None),
+            row("s3", "qp-thesis", Some(0.095), None),
+            over(row("s4", "random", Some(0.30), None)),
+            row("s4", "qp-thesis", None, None),
+        ];
+        let backends = vec!["random".to_owned(), "qp-thesis".to_owned()];
+        let s = optimality_gap(&rows, &backends);
+        assert!(s.contains("over the 2 scenarios"), "{s}");
+        assert!(s.contains("worst 5.00 cm (s1)"), "{s}");
+        assert!(optimality_gap(&rows, &["random".to_owned()]).is_empty());
     }
 
     #[test]
