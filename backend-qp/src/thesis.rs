@@ -236,7 +236,7 @@ impl Certified<'_> {
         mut peak_m: f64,
     ) -> Result<SwingPlan, PlanError> {
         loop {
-            if !(peak_m <= problem.max_step_height_m()) {
+            if peak_m.is_nan() || peak_m > problem.max_step_height_m() {
                 return Err(PlanError::Infeasible {
                     reason: format!(
                         "{}: the thesis's curve with mult = {mult:.3} needs a {peak_m:.4} m peak to clear the \
