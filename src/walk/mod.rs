@@ -205,6 +205,24 @@ pub fn start_heels(scenario: &Scenario) -> [f64; 2] {
     heels
 }
 
+impl State {
+    /// The walk before its first step: the heels where they stand, `swing` about to swing.
+    fn new(config: &Config, swing: Side, heels: [f64; 2]) -> Result<Self, WalkError> {
+        Ok(Self {
+            heels,
+            swing,
+            legs: None,
+            controller: Controller::new(&config.pid, &config.joints, &JOINT_NAMES)?,
+            now_s: 0.0,
+            collisions: 0,
+            min_clearance: None,
+            first_penetration: None,
+            trace: Vec::new(),
+            hip_rise_m: 0.0,
+        })
+    }
+}
+
 /// Walks `scenario` as a course with `planner`.
 pub fn run(
     scenario: &Scenario,
@@ -228,18 +246,7 @@ pub fn run(
         }
     }
     let profiles = [world.profile(Side::Left)?, world.profile(Side::Right)?];
-    let mut st = State {
-        heels,
-        swing: first,
-        legs: None,
-        controller: Controller::new(&config.pid, &config.joints, &JOINT_NAMES)?,
-        now_s: 0.0,
-        collisions: 0,
-        min_clearance: None,
-        first_penetration: None,
-        trace: Vec::new(),
-        hip_rise_m: 0.0,
-    };
+    let mut st = State::new(config, first, heels)?;
     let mut steps = Vec::new();
     let mut end: Option<(Outcome, Option<String>)> = None;
     for index in 0..scenario.walk.max_steps {

@@ -8,18 +8,7 @@ fn state(config: &Config, swing: Side) -> State {
     let mut heels = [0.0; 2];
     heels[swing.other().index()] = 0.235;
     heels[swing.index()] = -0.235;
-    State {
-        heels,
-        swing,
-        legs: None,
-        controller: Controller::new(&config.pid, &config.joints, &JOINT_NAMES).unwrap(),
-        now_s: 0.0,
-        collisions: 0,
-        min_clearance: None,
-        first_penetration: None,
-        trace: Vec::new(),
-        hip_rise_m: 0.0,
-    }
+    State::new(config, swing, heels).unwrap()
 }
 
 /// The thesis's curve at `height_m` from the swing's start to `goal_y_m`, solved to joints.
