@@ -16,14 +16,13 @@ pub mod bezier;
 pub mod config;
 pub mod curve;
 pub mod qp;
+mod search;
 pub mod thesis;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use argmin::core::{CostFunction, Executor, State};
-use argmin::solver::goldensectionsearch::GoldenSectionSearch;
 use clarabel::solver::SolverStatus;
 use planner_api::{PlanError, PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
 
@@ -64,45 +63,13 @@ impl QpPlanner {
 
     /// The delay with the lowest objective, by golden-section search.
     fn best_delay(&self, problem: &SwingProblem) -> Result<(f64, u64), PlanError> {
-        struct DelayCost<'a> {
-            planner: &'a QpPlanner,
-            problem: &'a SwingProblem,
-        }
-        impl CostFunction for DelayCost<'_> {
-            type Param = f64;
-            type Output = f64;
-            fn cost(&self, d: &f64) -> Result<f64, argmin::core::Error> {
-                Ok(match self.planner.solve_at(self.problem, *d) {
-                    Ok(s) if s.status == SolverStatus::Solved => s.objective,
-                    // Infeasible or failed delays are worse than any solved one.
-                    _ => 1e9,
-                })
-            }
-        }
-        let (lo, hi) = (self.config.delay_min, self.config.delay_max);
-        let solver = GoldenSectionSearch::new(lo, hi)
-            .and_then(|s| s.with_tolerance(1e-3))
-            .map_err(|e| failed("golden-section", &e))?;
-        let res = Executor::new(
-            DelayCost {
-                planner: self,
-                problem,
-            },
-            solver,
-        )
-        .configure(|s| {
-            s.param(problem.timing().lift_off_delay.clamp(lo, hi))
-                .max_iters(40)
-        })
-        .timer(false)
-        .run()
-        .map_err(|e| failed("golden-section", &e))?;
-        let state = res.state();
-        let best = state
-            .get_best_param()
-            .copied()
-            .unwrap_or(problem.timing().lift_off_delay);
-        Ok((best, state.get_iter()))
+        let cost = |d: f64| match self.solve_at(problem, d) {
+            Ok(s) if s.status == SolverStatus::Solved => s.objective,
+            // Infeasible or failed delays are worse than any solved one.
+            _ => 1e9,
+        };
+        let range = (self.config.delay_min, self.config.delay_max);
+        search::golden_section(&cost, range, problem.timing().lift_off_delay, 1e-3, 40)
     }
 }
 

@@ -12,8 +12,6 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use argmin::core::{CostFunction, Executor, State};
-use argmin::solver::goldensectionsearch::GoldenSectionSearch;
 use planner_api::traj::{CubicPolyTraj, PolySwing};
 use planner_api::{PlanError, PlanStats, PlanStatus, SwingCurve, SwingPlan, SwingPlanner, SwingProblem};
 use serde::{Deserialize, Serialize};
@@ -138,46 +136,15 @@ impl ThesisOptimum {
             .min_by(|&a, &b| peaks[a].total_cmp(&peaks[b]))
             .unwrap_or(0);
         let (a, b) = (grid[best.saturating_sub(1)], grid[(best + 1).min(grid.len() - 1)]);
-        struct Peak<'a> {
-            planner: &'a ThesisOptimum,
-            problem: &'a SwingProblem,
-            y: &'a CubicPolyTraj,
-        }
-        impl CostFunction for Peak<'_> {
-            type Param = f64;
-            type Output = f64;
-            fn cost(&self, m: &f64) -> Result<f64, argmin::core::Error> {
-                Ok(self.planner.lowest_peak_m(self.problem, self.y, *m).min(1e9))
-            }
-        }
-        let failed = |e: &dyn std::fmt::Display| PlanError::SolverFailed {
-            solver: "golden-section".into(),
-            status: e.to_string(),
-        };
-        let solver = GoldenSectionSearch::new(a, b)
-            .and_then(|s| s.with_tolerance(1e-4))
-            .map_err(|e| failed(&e))?;
-        let res = Executor::new(
-            Peak {
-                planner: self,
-                problem,
-                y,
-            },
-            solver,
-        )
-        .configure(|s| s.param(grid[best]).max_iters(60))
-        .timer(false)
-        .run()
-        .map_err(|e| failed(&e))?;
-        let state = res.state();
-        let refined = state.get_best_param().copied().unwrap_or(grid[best]);
+        let cost = |m: f64| self.lowest_peak_m(problem, y, m).min(1e9);
+        let (refined, iterations) = crate::search::golden_section(&cost, (a, b), grid[best], 1e-4, 60)?;
         let refined_peak = self.lowest_peak_m(problem, y, refined);
         // Golden section assumes one minimum between the neighbours; keep the grid's point
         // when the refinement found worse.
         Ok(if refined_peak <= peaks[best] {
-            (refined, refined_peak, state.get_iter())
+            (refined, refined_peak, iterations)
         } else {
-            (grid[best], peaks[best], state.get_iter())
+            (grid[best], peaks[best], iterations)
         })
     }
 }

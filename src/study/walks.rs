@@ -8,6 +8,7 @@ use anyhow::Context;
 use perception::Scenario;
 use rayon::prelude::*;
 
+use super::output::quantile;
 use crate::config::Config;
 use crate::registry::Registry;
 use crate::walk::footsteps::Policy;
@@ -78,7 +79,7 @@ pub fn run(
                     backend: (*backend).clone(),
                     footsteps: *policy,
                     outcome: r.outcome,
-                    steps: r.steps.iter().filter(|s| s.heel_y_m.is_some()).count(),
+                    steps: r.steps_made(),
                     collisions: r.collisions,
                     min_leg_clearance_m: r.min_leg_clearance_m,
                     distance_m: r.distance_m,
@@ -88,11 +89,6 @@ pub fn run(
             })
             .collect()
     })
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.sort_by(f64::total_cmp);
-    (!v.is_empty()).then(|| v[v.len() / 2])
 }
 
 /// `walks.csv`.
@@ -140,10 +136,10 @@ pub fn summary(rows: &[WalkRow], backends: &[String], header: &str) -> String {
                 p.as_str(),
                 mine.len(),
                 100.0 * finished as f64 / mine.len().max(1) as f64,
-                median(mine.iter().map(|r| r.steps as f64).collect())
+                quantile(&mine.iter().map(|r| r.steps as f64).collect::<Vec<_>>(), 0.5)
                     .map_or("-".into(), |m| format!("{m:.0}")),
                 mine.iter().map(|r| r.collisions).sum::<usize>(),
-                median(mine.iter().map(|r| r.wall_s * 1e3).collect())
+                quantile(&mine.iter().map(|r| r.wall_s * 1e3).collect::<Vec<_>>(), 0.5)
                     .map_or("-".into(), |m| format!("{m:.0}")),
             ));
         }

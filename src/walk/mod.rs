@@ -205,6 +205,13 @@ pub fn start_heels(scenario: &Scenario) -> [f64; 2] {
     heels
 }
 
+impl WalkReport {
+    /// The steps actually made (a stopped walk's last record has no landed heel).
+    pub fn steps_made(&self) -> usize {
+        self.steps.iter().filter(|s| s.heel_y_m.is_some()).count()
+    }
+}
+
 impl State {
     /// The walk before its first step: the heels where they stand, `swing` about to swing.
     fn new(config: &Config, swing: Side, heels: [f64; 2]) -> Result<Self, WalkError> {

@@ -80,7 +80,7 @@ pub fn table(report: &WalkReport) -> String {
         "\n{}{}: {} steps, {:.1} cm walked of {:.1} cm, {} penetrating ticks, least leg clearance {} cm ({} footsteps, backend {})\n",
         report.outcome.as_str(),
         report.reason.as_ref().map_or(String::new(), |r| format!(" ({r})")),
-        report.steps.iter().filter(|s| s.heel_y_m.is_some()).count(),
+        report.steps_made(),
         report.distance_m * CM,
         report.finish_y_m * CM,
         report.collisions,
