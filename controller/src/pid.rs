@@ -24,7 +24,7 @@ use planner_api::kinematics::JOINT_NAMES;
 use crate::Error;
 use crate::plant::{JointState, LINKS, gravity_nm};
 use crate::settings::PidConfig;
-use crate::trajectory::{admissible, check_trajectory};
+use crate::trajectory::{check_trajectory, within_limits};
 
 /// A validated trajectory, mapped onto the plant's joints.
 #[derive(Debug, Clone, PartialEq)]
@@ -229,7 +229,7 @@ impl Controller {
                 },
             )
             .and_then(|()| {
-                admissible(&self.limits, m).map_err(|e| (JointStatusT::FAULT_LIMIT, e.to_string()))
+                within_limits(&self.limits, m).map_err(|e| (JointStatusT::FAULT_LIMIT, e.to_string()))
             });
         if let Err((flag, why)) = checked {
             self.rejected += 1;
@@ -376,6 +376,7 @@ impl Controller {
 mod tests {
     use super::*;
     use crate::plant::{Plant, SimulatedLegs};
+    use crate::trajectory::admissible;
 
     const FOUR: [&str; 4] = ["left_hip", "left_knee", "right_hip", "right_knee"];
 

@@ -75,6 +75,12 @@ pub fn check_trajectory(m: &JointTrajectoryT) -> Result<(), Error> {
 /// every sample within the limits, every chord's rate under the rate limit.
 pub fn admissible(limits: &JointLimits, m: &JointTrajectoryT) -> Result<(), Error> {
     check_trajectory(m)?;
+    within_limits(limits, m)
+}
+
+/// Every sample of a well-formed `m` (one [`check_trajectory`] accepted) within `limits`,
+/// every chord's rate under the rate limit.
+pub fn within_limits(limits: &JointLimits, m: &JointTrajectoryT) -> Result<(), Error> {
     limits
         .check(
             &m.joint_names,
