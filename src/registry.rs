@@ -164,7 +164,8 @@ impl Registry {
 
     /// exoplan's own backends: `random` (the thesis's algorithm 10), `nelder-mead` and
     /// `particle-swarm` (argmin on the same cost; all three read `[planner.random]`), `qp`
-    /// (`[planner.qp]`) and `qp-thesis` (`[planner.qp-thesis]`: the thesis's family solved
+    /// with `qp-bezier` and `qp-cubic` (`[planner.qp]`, the last two with its `shape`
+    /// fixed, for studies that compare the shapes) and `qp-thesis` (`[planner.qp-thesis]`: the thesis's family solved
     /// exactly).
     pub fn with_builtins() -> Self {
         use backend_random::{Config as RandomConfig, Method, RandomPlanner};
@@ -196,14 +197,32 @@ impl Registry {
                     .documented(backend_random::DOCUMENTED_DEFAULTS),
             );
         }
-        let _ = r.register(
+        let qp = |name: &'static str, shape: Option<backend_qp::Shape>| {
+            move |c: backend_qp::Config| {
+                let shape = shape.unwrap_or(c.shape);
+                backend_qp::QpPlanner::new(backend_qp::Config { shape, ..c }).map(|p| boxed(p.named(name)))
+            }
+        };
+        let qps = [
             Backend::new(
                 "qp",
-                "the swing as a Bezier curve, a convex QP solved by Clarabel",
-                |c: backend_qp::Config| backend_qp::QpPlanner::new(c).map(boxed),
-            )
-            .documented(backend_qp::DOCUMENTED_DEFAULTS),
-        );
+                "the swing height as a convex QP solved by Clarabel, of [planner.qp] shape",
+                qp("qp", None),
+            ),
+            Backend::new(
+                "qp-bezier",
+                "qp with shape = \"bezier\": one Bezier curve",
+                qp("qp-bezier", Some(backend_qp::Shape::Bezier)),
+            ),
+            Backend::new(
+                "qp-cubic",
+                "qp with shape = \"cubic\": the thesis's cubicpolytraj through waypoints",
+                qp("qp-cubic", Some(backend_qp::Shape::Cubic)),
+            ),
+        ];
+        for b in qps {
+            let _ = r.register(b.section("qp").documented(backend_qp::DOCUMENTED_DEFAULTS));
+        }
         let _ = r.register(
             Backend::new(
                 "qp-thesis",

@@ -132,7 +132,7 @@ fn plan_json_on_every_thesis_scenario() {
             assert!(swing.get(key).is_some(), "thesis-{name}: missing swing.{key}");
         }
         // The default limits and ankle: within 6 rad/s, the level sole out of the floor,
-        // the legs out of the obstacles; (b) and (f) only after stretching the swing.
+        // the legs out of the obstacles.
         let duration = swing["duration_s"].as_f64().unwrap();
         assert!(
             swing["max_joint_rate_rad_s"].as_f64().unwrap() <= 6.0,
@@ -147,9 +147,6 @@ fn plan_json_on_every_thesis_scenario() {
             "thesis-{name}: {swing}"
         );
         assert_eq!(swing["ankle"], "level");
-        if name == "b" || name == "f" {
-            assert!(duration > 1.0, "thesis-{name} is too fast in 1 s: {swing}");
-        }
         let q = v["joints"]["q_rad"].as_array().unwrap();
         let t = v["joints"]["t_s"].as_array().unwrap();
         assert_eq!(q.len(), t.len());
@@ -167,6 +164,30 @@ fn plan_json_on_every_thesis_scenario() {
         );
         let obstacles = v["obstacles"].as_array().unwrap();
         assert!(!obstacles.is_empty(), "thesis-{name}");
+    }
+}
+
+#[test]
+fn steps_too_fast_for_the_joints_are_stretched() {
+    // The Bezier's (b) and (f) exceed 6 rad/s in a 1 s swing: planned all the same,
+    // stretched in time until within the limit.
+    for name in ["b", "f"] {
+        let v = plan_json(&[
+            "--scenario",
+            &scenario(&format!("thesis-{name}")),
+            "--backend",
+            "qp-bezier",
+        ]);
+        let swing = &v["swing"];
+        assert_eq!(swing["status"], "optimal", "thesis-{name}: {swing}");
+        assert!(
+            swing["duration_s"].as_f64().unwrap() > 1.0,
+            "thesis-{name} is too fast in 1 s: {swing}"
+        );
+        assert!(
+            swing["max_joint_rate_rad_s"].as_f64().unwrap() <= 6.0,
+            "thesis-{name}: {swing}"
+        );
     }
 }
 

@@ -1,19 +1,24 @@
-//! QP plan time per thesis experiment: default degree, both linear solvers.
+//! QP plan time per thesis experiment: both shapes, both linear solvers.
 
-use backend_qp::{Config, LinearSolver, QpPlanner};
+use backend_qp::{Config, LinearSolver, QpPlanner, Shape};
 use criterion::{Criterion, criterion_group, criterion_main};
 use planner_api::testing::thesis_experiments;
 use planner_api::{ExoParams, SwingPlanner};
 
 fn plan(c: &mut Criterion) {
     let params = ExoParams::default();
-    for solver in [LinearSolver::Qdldl, LinearSolver::Faer] {
+    let cases = [Shape::Cubic, Shape::Bezier]
+        .into_iter()
+        .flat_map(|shape| [LinearSolver::Qdldl, LinearSolver::Faer].map(|solver| (shape, solver)));
+    for (shape, solver) in cases {
         let planner = QpPlanner::new(Config {
+            shape,
             linear_solver: solver,
             ..Config::default()
         })
         .expect("valid config");
-        let mut group = c.benchmark_group(format!("backend-qp/{}", solver.clarabel_name()));
+        let group_name = format!("backend-qp/{shape:?}/{}", solver.clarabel_name()).to_lowercase();
+        let mut group = c.benchmark_group(group_name);
         for e in thesis_experiments() {
             let problem = e.problem(&params);
             group.bench_function(format!("thesis-{}", e.name), |b| {

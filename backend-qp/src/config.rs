@@ -13,6 +13,32 @@ pub enum Objective {
     Jerk,
 }
 
+/// The family of the height curve z(τ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// One Bezier curve of degree `degree`.
+    Bezier,
+    /// The thesis's `cubicpolytraj`: cubic pieces between `waypoints` interior waypoints
+    /// (the default: as safe as `bezier` on every suite, lower peaks, a third of the time).
+    #[default]
+    Cubic,
+}
+
+/// The waypoint velocities of the `cubic` shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Velocities {
+    /// Zero at every waypoint (`cubicpolytraj`'s default; with one waypoint, the thesis's
+    /// curve).
+    Zero,
+    /// Decision variables: a C¹ piecewise cubic.
+    Free,
+    /// Decision variables with a continuous acceleration: a C² cubic spline.
+    #[default]
+    Spline,
+}
+
 /// How the lift-off delay is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -49,6 +75,8 @@ impl LinearSolver {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    /// The family of z(τ).
+    pub shape: Shape,
     /// Degree of the Bezier curve z(τ) (control points = degree + 1).
     pub degree: usize,
     /// Also pin z̈ = 0 at lift-off and touch-down.
@@ -59,6 +87,13 @@ pub struct Config {
     pub bound_subintervals: usize,
     /// Halvings of a sub-interval that straddles an edge of the enlarged obstacle.
     pub edge_refinements: u32,
+    /// Interior waypoints of the `cubic` shape.
+    pub waypoints: usize,
+    /// Their fractions of the swing, strictly increasing in (0, 1); empty: evenly spaced.
+    /// One waypoint at `1 / mult` with zero velocities is the thesis's curve.
+    pub waypoint_fractions: Vec<f64>,
+    /// The waypoint velocities of the `cubic` shape.
+    pub velocities: Velocities,
     /// Smoothness term.
     pub objective: Objective,
     /// Weight of the peak height in the objective (per m, in the objective's units).
@@ -86,11 +121,15 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Self {
+            shape: Shape::Cubic,
             degree: 10,
             zero_end_acceleration: false,
             subintervals: 16,
             bound_subintervals: 8,
             edge_refinements: 4,
+            waypoints: 9,
+            waypoint_fractions: Vec::new(),
+            velocities: Velocities::Spline,
             objective: Objective::Acceleration,
             peak_weight: 100.0,
             min_mid_swing_height_m: 0.05,
@@ -113,7 +152,20 @@ pub type ConfigError = planner_api::SettingError;
 const DELAY_MIN_RANGE: &str = "in [0, 0.9), the range of [exo] lift_off_delay";
 const DELAY_MAX_RANGE: &str = "above delay_min and at most 0.9, the bound of [exo] lift_off_delay";
 
+/// Shortest piece of the `cubic` shape, as a fraction of the swing.
+const MIN_PIECE: f64 = 0.01;
+
 impl Config {
+    /// The `cubic` shape's waypoint fractions: as configured, or evenly spaced.
+    pub fn waypoint_fractions(&self) -> Vec<f64> {
+        if self.waypoint_fractions.is_empty() {
+            let n = self.waypoints;
+            (1..=n).map(|k| k as f64 / (n + 1) as f64).collect()
+        } else {
+            self.waypoint_fractions.clone()
+        }
+    }
+
     /// Checks every setting; the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let err = |field, value: f64, expected| {
@@ -130,6 +182,40 @@ impl Config {
                 "degree",
                 self.degree as f64,
                 "in 5..=20 (7..=20 with zero_end_acceleration)",
+            );
+        }
+        if self.shape == Shape::Cubic && self.zero_end_acceleration {
+            return err(
+                "zero_end_acceleration",
+                1.0,
+                "false with shape = \"cubic\" (a cubicpolytraj piece accelerates at its ends)",
+            );
+        }
+        if !(1..=16).contains(&self.waypoints) {
+            return err("waypoints", self.waypoints as f64, "in 1..=16");
+        }
+        let f = &self.waypoint_fractions;
+        if !f.is_empty() && f.len() != self.waypoints {
+            return err(
+                "waypoint_fractions",
+                f.len() as f64,
+                "empty (evenly spaced) or one fraction per waypoint",
+            );
+        }
+        if let Some(&bad) = f.iter().find(|v| !(v.is_finite() && **v > 0.0 && **v < 1.0)) {
+            return err("waypoint_fractions", bad, "every fraction finite and in (0, 1)");
+        }
+        // With lift-off and touch-down, every piece at least MIN_PIECE long.
+        let ends: Vec<f64> = std::iter::once(0.0)
+            .chain(f.iter().copied())
+            .chain([1.0])
+            .collect();
+        if let Some(w) = ends.windows(2).find(|w| w[1] - w[0] < MIN_PIECE) {
+            let bad = if w[1] == 1.0 { w[0] } else { w[1] };
+            return err(
+                "waypoint_fractions",
+                bad,
+                "strictly increasing, at least 0.01 apart and from lift-off and touch-down",
             );
         }
         if !(4..=512).contains(&self.subintervals) {
@@ -195,6 +281,20 @@ mod tests {
     #[test]
     fn defaults_validate_and_typos_are_named() {
         Config::default().validate().unwrap();
+        // The Bezier may pin its end accelerations; the cubic may not.
+        let bezier = Config {
+            shape: Shape::Bezier,
+            zero_end_acceleration: true,
+            ..Config::default()
+        };
+        bezier.validate().unwrap();
+        let c: Config =
+            toml::from_str("shape = \"cubic\"\nwaypoints = 2\nwaypoint_fractions = [0.3, 0.6]").unwrap();
+        c.validate().unwrap();
+        assert_eq!(c.waypoint_fractions(), [0.3, 0.6]);
+        assert_eq!(Config::default().waypoint_fractions().len(), 9);
+        let e = toml::from_str::<Config>("shape = \"quintic\"").unwrap_err();
+        assert!(e.to_string().contains("bezier"), "{e}");
         let e = toml::from_str::<Config>("degre = 9").unwrap_err();
         assert!(e.to_string().contains("degre"), "{e}");
         let e = toml::from_str::<Config>("linear_solver = \"mkl\"").unwrap_err();
@@ -206,8 +306,19 @@ mod tests {
     #[test]
     fn bad_values_are_named() {
         type Edit = fn(&mut Config);
-        let cases: [(&str, Edit); 5] = [
+        let cases: [(&str, Edit); 10] = [
             ("degree", |c| c.degree = 3),
+            ("zero_end_acceleration", |c| c.zero_end_acceleration = true),
+            ("waypoints", |c| c.waypoints = 0),
+            ("waypoint_fractions", |c| c.waypoint_fractions = vec![0.5]),
+            ("waypoint_fractions", |c| {
+                c.waypoints = 2;
+                c.waypoint_fractions = vec![0.6, 0.6];
+            }),
+            ("waypoint_fractions", |c| {
+                c.waypoints = 1;
+                c.waypoint_fractions = vec![0.995];
+            }),
             ("subintervals", |c| c.subintervals = 1),
             ("peak_weight", |c| c.peak_weight = f64::NAN),
             ("delay_max", |c| c.delay_max = 0.0),

@@ -1,17 +1,20 @@
-//! The swing height as a Bezier curve in time, constrained above the enlarged obstacle
-//! and optimised for smoothness as a convex QP solved by Clarabel, as a
-//! `planner_api::SwingPlanner`.
+//! The swing height constrained above the enlarged obstacle and optimised for smoothness
+//! as a convex QP solved by Clarabel, as a `planner_api::SwingPlanner`; and the thesis's
+//! own curve family solved exactly ([`thesis`], `qp-thesis`).
 //!
 //! y(t) is the shared smoothstep with its lift-off delay (fixed, or chosen by argmin's
-//! golden-section search); z(τ) is a Bezier curve whose clearance above f2 is certified
-//! between samples by the convex hull of its restriction to sub-intervals, so the dense
-//! referee finds no violation (see [`qp`]). Clarabel's statuses map onto `PlanStatus` and
+//! golden-section search); z(τ) is, by `shape`, one Bezier curve or the thesis's
+//! `cubicpolytraj` — cubic pieces through waypoints whose heights (and velocities) are the
+//! variables. Either way z is Bezier pieces linear in the variables, whose clearance above
+//! f2 is certified between samples by the convex hull of their restriction to
+//! sub-intervals, so the dense referee finds no violation (see [`qp`]). Clarabel's statuses map onto `PlanStatus` and
 //! `PlanError`: solved → optimal, almost solved → approximate (if the referee agrees),
 //! primal infeasible → infeasible, anything else → solver failed.
 //!
 //! It depends only on `planner-api`; it knows nothing of perception, other backends or
 //! LCM.
 
+mod basis;
 pub mod bezier;
 pub mod config;
 pub mod curve;
@@ -26,20 +29,22 @@ use std::time::Instant;
 use clarabel::solver::SolverStatus;
 use planner_api::{PlanError, PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingProblem};
 
-pub use config::{Config, ConfigError, Delay, LinearSolver, Objective};
+pub use config::{Config, ConfigError, Delay, LinearSolver, Objective, Shape, Velocities};
 pub use thesis::{Certified, THESIS_DOCUMENTED_DEFAULTS, ThesisConfig, ThesisOptimum};
 
 /// [`Config`]'s defaults as a TOML section body, every key commented: what
 /// `exoplan config --print-default` prints under `[planner.qp]`.
 pub const DOCUMENTED_DEFAULTS: &str = include_str!("../default-config.toml");
+use basis::Basis;
 use curve::BezierSwing;
-use qp::{Shape, Solved};
+use qp::Solved;
 
 /// The QP backend.
 #[derive(Debug, Clone)]
 pub struct QpPlanner {
     config: Config,
-    shape: Shape,
+    basis: Basis,
+    name: String,
 }
 
 impl QpPlanner {
@@ -47,9 +52,17 @@ impl QpPlanner {
     pub fn new(config: Config) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(Self {
-            shape: Shape::new(&config),
+            basis: Basis::new(&config),
             config,
+            name: "qp".to_owned(),
         })
+    }
+
+    /// The same planner under another name (its plans carry it): how a registry lists
+    /// one shape as its own backend, e.g. `qp-cubic`.
+    pub fn named(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
     }
 
     /// The settings.
@@ -58,7 +71,7 @@ impl QpPlanner {
     }
 
     fn solve_at(&self, problem: &SwingProblem, delay: f64) -> Result<Solved, PlanError> {
-        qp::solve(&self.shape, &self.config, &problem.with_lift_off_delay(delay)?)
+        qp::solve(&self.basis, &self.config, &problem.with_lift_off_delay(delay)?)
     }
 
     /// The delay with the lowest objective, by golden-section search.
@@ -82,7 +95,7 @@ fn failed(solver: &str, e: &dyn std::fmt::Display) -> PlanError {
 
 impl SwingPlanner for QpPlanner {
     fn name(&self) -> &str {
-        "qp"
+        &self.name
     }
 
     fn plan(&self, problem: &SwingProblem) -> Result<SwingPlan, PlanError> {
@@ -100,20 +113,24 @@ impl SwingPlanner for QpPlanner {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 return Err(PlanError::Infeasible {
                     reason: format!(
-                        "no degree-{} Bezier height with the lift-off delay {delay:.3} stays above the enlarged \
-                         obstacle under the max step height (certified over {} sub-intervals)",
-                        self.config.degree, solved.certified_intervals
+                        "no {} with the lift-off delay {delay:.3} stays above the enlarged obstacle under the \
+                         max step height (certified over {} sub-intervals)",
+                        self.basis.describe(),
+                        solved.certified_intervals
                     ),
                 });
             }
             other => return Err(failed("clarabel", &format!("{other:?}"))),
         };
-        let curve = BezierSwing::new(problem.y_trajectory()?, solved.ctrl);
-        let params = BTreeMap::from([
-            ("degree".to_owned(), self.config.degree as f64),
+        let curve = BezierSwing::piecewise(problem.y_trajectory()?, self.basis.breaks(), solved.pieces);
+        let mut params = BTreeMap::from([
             ("lift_off_delay".to_owned(), delay),
             ("objective".to_owned(), solved.objective),
         ]);
+        match self.config.shape {
+            Shape::Bezier => params.insert("degree".to_owned(), self.config.degree as f64),
+            Shape::Cubic => params.insert("waypoints".to_owned(), self.config.waypoints as f64),
+        };
         let stats = PlanStats {
             iterations: u64::from(solved.iterations),
             rejected_samples: 0,
@@ -127,6 +144,6 @@ impl SwingPlanner for QpPlanner {
                 ("delay_search_iterations".to_owned(), searches as f64),
             ]),
         };
-        SwingPlan::judged("qp", status, Arc::new(curve), problem, params, stats)
+        SwingPlan::judged(&self.name, status, Arc::new(curve), problem, params, stats)
     }
 }

@@ -4,9 +4,20 @@ mod default {
     planner_api::conformance_suite!(backend_qp::QpPlanner::new(Default::default()).unwrap());
 }
 
-mod jerk_faer_optimized_delay {
+mod bezier {
     planner_api::conformance_suite!(
         backend_qp::QpPlanner::new(backend_qp::Config {
+            shape: backend_qp::Shape::Bezier,
+            ..Default::default()
+        })
+        .unwrap()
+    );
+}
+
+mod bezier_jerk_faer_optimized_delay {
+    planner_api::conformance_suite!(
+        backend_qp::QpPlanner::new(backend_qp::Config {
+            shape: backend_qp::Shape::Bezier,
             objective: backend_qp::Objective::Jerk,
             linear_solver: backend_qp::LinearSolver::Faer,
             delay: backend_qp::Delay::Optimize,
@@ -14,5 +25,41 @@ mod jerk_faer_optimized_delay {
             ..Default::default()
         })
         .unwrap()
+    );
+}
+
+mod cubic_jerk_faer_optimized_delay {
+    planner_api::conformance_suite!(
+        backend_qp::QpPlanner::new(backend_qp::Config {
+            objective: backend_qp::Objective::Jerk,
+            linear_solver: backend_qp::LinearSolver::Faer,
+            delay: backend_qp::Delay::Optimize,
+            ..Default::default()
+        })
+        .unwrap()
+    );
+}
+
+mod cubic_seven_free {
+    planner_api::conformance_suite!(
+        backend_qp::QpPlanner::new(backend_qp::Config {
+            waypoints: 7,
+            velocities: backend_qp::Velocities::Free,
+            ..Default::default()
+        })
+        .unwrap()
+    );
+}
+
+// The thesis's curve at mult = 2: a contract only, it cannot clear (a) or (b).
+mod cubic_one_waypoint_zero_velocities {
+    planner_api::conformance_suite!(
+        backend_qp::QpPlanner::new(backend_qp::Config {
+            waypoints: 1,
+            velocities: backend_qp::Velocities::Zero,
+            ..Default::default()
+        })
+        .unwrap(),
+        contract
     );
 }

@@ -89,3 +89,48 @@ fn the_optimum_is_never_above_algorithm_10() {
     }
     assert!(both > 100, "{both}");
 }
+
+#[test]
+fn the_cubic_qp_with_one_waypoint_is_the_thesis_family() {
+    // `[planner.qp] shape = "cubic"`, one waypoint at qp-thesis's optimal 1/mult, zero
+    // velocities: the same curve family, so the QP's lowest certified peak is qp-thesis's
+    // (never below it; above only by the sub-interval certificate's slack, 1.5 mm on (a)).
+    let optimum = ThesisOptimum::new(ThesisConfig::default()).unwrap();
+    let mut compared = 0;
+    for np in thesis_problems(&ExoParams::default()) {
+        if np.problem.is_free() {
+            continue;
+        }
+        let best = optimum.plan(&np.problem).unwrap();
+        let mult = best.params["mult"];
+        let qp = backend_qp::QpPlanner::new(backend_qp::Config {
+            shape: backend_qp::Shape::Cubic,
+            waypoints: 1,
+            waypoint_fractions: vec![1.0 / mult],
+            velocities: backend_qp::Velocities::Zero,
+            subintervals: 64,
+            ..Default::default()
+        })
+        .unwrap();
+        let plan = qp.plan(&np.problem).unwrap();
+        let (ours, theirs) = (plan.peak_height_m(), best.peak_height_m());
+        assert!(
+            ours >= theirs - 1e-5 && ours <= theirs + 3e-3,
+            "{}: cubic QP peak {ours:.4} m, qp-thesis {theirs:.4} m at mult {mult:.3}",
+            np.name
+        );
+        // And the curve is the thesis's at that peak.
+        let thesis = PolySwing::thesis(np.problem.y_trajectory().unwrap(), mult, ours).unwrap();
+        let curve = plan.trajectory.curve();
+        for i in 1..100 {
+            let t = curve.duration_s() * f64::from(i) / 100.0;
+            assert!(
+                (curve.state(t).z_m - thesis.state(t).z_m).abs() < 1e-6,
+                "{} at {t}",
+                np.name
+            );
+        }
+        compared += 1;
+    }
+    assert_eq!(compared, 5);
+}

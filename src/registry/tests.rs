@@ -10,7 +10,15 @@ fn every_builtin_builds_and_an_unknown_name_lists_the_registered() {
     let r = Registry::with_builtins();
     assert_eq!(
         r.names(),
-        ["random", "nelder-mead", "particle-swarm", "qp", "qp-thesis"]
+        [
+            "random",
+            "nelder-mead",
+            "particle-swarm",
+            "qp",
+            "qp-bezier",
+            "qp-cubic",
+            "qp-thesis"
+        ]
     );
     for name in r.names() {
         assert_eq!(
@@ -28,7 +36,8 @@ fn every_builtin_builds_and_an_unknown_name_lists_the_registered() {
         .unwrap()
         .to_string();
     assert!(
-        err.contains("`rrt-star`") && err.contains("random, nelder-mead, particle-swarm, qp, qp-thesis"),
+        err.contains("`rrt-star`")
+            && err.contains("random, nelder-mead, particle-swarm, qp, qp-bezier, qp-cubic, qp-thesis"),
         "{err}"
     );
     let err = r
