@@ -4,9 +4,17 @@ use planner_api::traj::{CubicPolyTraj, PolySwing};
 use super::*;
 use crate::curve::BezierSwing;
 
-/// A unit-time y so that the curve's t is τ.
+/// The swing's duration (s): not 1, so that τ = t / T is tested.
+const T: f64 = 1.3;
+
 fn unit_y() -> CubicPolyTraj {
-    planner_api::traj::swing_y(0.0, 0.5, 1.0, 0.0).unwrap_or_else(|e| panic!("{e}"))
+    planner_api::traj::swing_y(0.0, 0.5, T, 0.0).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// z and its τ-derivatives at τ.
+fn at(curve: &BezierSwing, tau: f64) -> (f64, f64, f64, f64) {
+    let s = curve.state(tau * T);
+    (s.z_m, s.vz_mps * T, s.az_mps2 * T * T, s.jz_mps3 * T * T * T)
 }
 
 fn curve(basis: &Basis, x: &[f64]) -> BezierSwing {
@@ -26,10 +34,10 @@ fn integral(curve: &BezierSwing, order: usize) -> f64 {
     let n = 200_000;
     (0..n)
         .map(|k| {
-            let s = curve.state((k as f64 + 0.5) / n as f64);
+            let (_, _, acc, jerk) = at(curve, (k as f64 + 0.5) / n as f64);
             match order {
-                2 => s.az_mps2,
-                _ => s.jz_mps3,
+                2 => acc,
+                _ => jerk,
             }
             .powi(2)
         })
@@ -100,8 +108,9 @@ fn one_waypoint_with_zero_velocities_is_the_thesis_curve() {
         let ours = curve(&basis, &[height]);
         let thesis = PolySwing::thesis(unit_y(), 1.0 / fraction, height).unwrap();
         // Inside the swing: at its ends cubicpolytraj holds (zero acceleration outside).
+        assert!((ours.duration_s() - T).abs() < 1e-15);
         for k in 1..1000 {
-            let t = k as f64 / 1000.0;
+            let t = T * k as f64 / 1000.0;
             let (a, b) = (ours.state(t), thesis.state(t));
             for (x, y) in [(a.z_m, b.z_m), (a.vz_mps, b.vz_mps), (a.az_mps2, b.az_mps2)] {
                 assert!((x - y).abs() < 1e-9, "τ = {t}: {x} vs {y}");
@@ -116,11 +125,14 @@ fn zero_velocity_waypoints_are_cubicpolytraj() {
     let basis = Basis::new(&config);
     let heights = [0.1, 0.3, 0.2];
     let ours = curve(&basis, &heights);
-    let matlab = CubicPolyTraj::new(&[0.0, 0.1, 0.3, 0.2, 0.0], &[0.0, 0.25, 0.5, 0.75, 1.0]).unwrap();
+    let times = [0.0, 0.25, 0.5, 0.75, 1.0].map(|f| f * T);
+    let matlab = CubicPolyTraj::new(&[0.0, 0.1, 0.3, 0.2, 0.0], &times).unwrap();
     for k in 0..=400 {
-        let t = k as f64 / 400.0;
+        let t = T * k as f64 / 400.0;
         assert!((ours.state(t).z_m - matlab.eval(t).pos).abs() < 1e-12, "{t}");
     }
+    assert_eq!(ours.breaks(), [0.0, 0.25, 0.5, 0.75, 1.0]);
+    assert_eq!(ours.pieces().count(), 4);
 }
 
 #[test]
@@ -130,13 +142,13 @@ fn free_velocities_are_the_slopes_at_the_waypoints_and_the_ends_rest() {
     let x = [0.2, 0.25, 0.4, -0.3];
     let c = curve(&basis, &x);
     for (k, tau) in [(0, 1.0 / 3.0), (1, 2.0 / 3.0)] {
-        let s = c.state(tau);
-        assert!((s.z_m - x[k]).abs() < 1e-12);
-        assert!((s.vz_mps - x[2 + k]).abs() < 1e-9, "{} vs {}", s.vz_mps, x[2 + k]);
+        let (z, v, _, _) = at(&c, tau);
+        assert!((z - x[k]).abs() < 1e-12);
+        assert!((v - x[2 + k]).abs() < 1e-9, "{v} vs {}", x[2 + k]);
     }
     for tau in [0.0, 1.0] {
-        let s = c.state(tau);
-        assert!(s.z_m.abs() < 1e-15 && s.vz_mps.abs() < 1e-12);
+        let (z, v, _, _) = at(&c, tau);
+        assert!(z.abs() < 1e-15 && v.abs() < 1e-12);
     }
 }
 
@@ -152,7 +164,7 @@ fn spline_equalities_measure_the_acceleration_jump() {
     let c = curve(&basis, &x);
     for (row, tau) in basis.equalities().iter().zip([0.3, 0.55, 0.8]) {
         let eps = 1e-9;
-        let jump = c.state(tau - eps).az_mps2 - c.state(tau + eps).az_mps2;
+        let jump = at(&c, tau - eps).2 - at(&c, tau + eps).2;
         let value: f64 = row.iter().zip(&x).map(|(r, v)| r * v).sum();
         // The row is the jump divided by 6.
         assert!(
@@ -183,14 +195,36 @@ fn restricted_rows_and_value_rows_reproduce_the_curve() {
         let sub: Vec<f64> = basis.restricted_rows(a, b).iter().map(|r| dot(r, &x)).collect();
         for i in 0..=10 {
             let s = i as f64 / 10.0;
-            let want = c.state(a + (b - a) * s).z_m;
+            let want = at(&c, a + (b - a) * s).0;
             assert!((bezier::eval(&sub, s) - want).abs() < 1e-12, "[{a}, {b}] at {s}");
         }
     }
     for tau in [0.0, 0.2, 0.5, 0.9, 1.0] {
         assert!(
-            (dot(&basis.value_row(tau), &x) - c.state(tau).z_m).abs() < 1e-12,
+            (dot(&basis.value_row(tau), &x) - at(&c, tau).0).abs() < 1e-12,
             "{tau}"
         );
     }
+}
+
+#[test]
+fn the_bezier_is_one_piece_of_its_free_control_points() {
+    let config = Config {
+        shape: Shape::Bezier,
+        degree: 8,
+        ..Config::default()
+    };
+    let basis = Basis::new(&config);
+    assert_eq!(basis.breaks(), [0.0, 1.0]);
+    assert!(
+        basis.describe().contains("degree-8 Bezier"),
+        "{}",
+        basis.describe()
+    );
+    // Control points 2..=6 free, the ends pinned: z = ż = 0 at both ends.
+    let x = [0.1, 0.2, 0.3, 0.4, 0.5];
+    assert_eq!(
+        basis.control_points(&x),
+        [vec![0.0, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.0, 0.0]]
+    );
 }
