@@ -32,6 +32,12 @@ pub struct PerceptionSettings {
     /// Fewest raw points of a cluster kept; fewer are fragments at an obstacle's foot,
     /// where voxels mixing floor and face points fall inside the floor's threshold.
     pub cluster_min_points: usize,
+    /// Radius outlier removal on the obstacle voxels (PCL's `RadiusOutlierRemoval`): an
+    /// obstacle voxel with fewer other obstacle voxels than this within
+    /// `outlier_reach_cells` is dropped before clustering; 0 turns it off.
+    pub outlier_min_neighbours: usize,
+    /// The outlier test's reach in cells per axis.
+    pub outlier_reach_cells: u32,
     /// σ of the step-length Gaussian (m). Thesis: 0.30.
     pub score_sigma_m: f64,
     /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
@@ -52,6 +58,8 @@ impl Default for PerceptionSettings {
             cluster_min_voxels: 2,
             cluster_min_points: 10,
             cluster_reach_cells: 2,
+            outlier_min_neighbours: 0,
+            outlier_reach_cells: 1,
             score_sigma_m: 0.30,
             score_ramp_m: 0.05,
             window_step_m: 0.01,
@@ -61,14 +69,15 @@ impl Default for PerceptionSettings {
 }
 
 impl PerceptionSettings {
-    /// The clustering limits for [`obstacles::cluster`]: least voxels, least points,
-    /// reach in cells.
-    pub fn cluster_limits(&self) -> (usize, usize, i64) {
-        (
-            self.cluster_min_voxels,
-            self.cluster_min_points,
-            i64::from(self.cluster_reach_cells),
-        )
+    /// The clustering limits for [`obstacles::cluster`].
+    pub fn cluster_limits(&self) -> obstacles::ClusterLimits {
+        obstacles::ClusterLimits {
+            min_voxels: self.cluster_min_voxels,
+            min_points: self.cluster_min_points,
+            reach: i64::from(self.cluster_reach_cells),
+            outlier_min_neighbours: self.outlier_min_neighbours,
+            outlier_reach: i64::from(self.outlier_reach_cells),
+        }
     }
 
     /// The track-scoring settings for [`tracks::evaluate`].
@@ -210,7 +219,7 @@ pub fn analyze(
         &frame,
         &obstacle_voxels,
         settings.obstacle_min_height_m,
-        settings.cluster_limits(),
+        &settings.cluster_limits(),
         &geometry,
     );
     let t4 = Instant::now();

@@ -10,6 +10,7 @@
 //! nothing of planners, LCM or the CLI.
 
 mod analysis;
+mod cell_index;
 mod cloud;
 mod frame;
 mod ground;

@@ -1,12 +1,19 @@
 //! Obstacles: the voxels standing above the floor, grouped into Euclidean clusters
-//! (cells of the voxel grid within `reach` cells of each other per axis), each measured from its raw points in the
-//! robot frame: distance (nearest y), length (y extent), width (x extent), height.
+//! (cells of the voxel grid within `reach` cells of each other per axis), each measured
+//! from its raw points in the robot frame: distance (nearest y), length (y extent), width
+//! (x extent), height.
+//!
+//! Before clustering, sparse outliers are removed with the semantics of PCL's
+//! `RadiusOutlierRemoval` on the obstacle voxels: a voxel with fewer than
+//! `min_neighbours` other obstacle voxels within `reach` cells is dropped. Flying pixels
+//! at depth edges and isolated noise are such voxels; a surface, even a thin cable seen
+//! end-on, is not. Both passes use a [`CellIndex`]: time linear in the obstacle voxels.
 
 use nalgebra::Vector3;
 use planner_api::kinematics::Side;
-use rustc_hash::FxHashMap;
 use serde::Serialize;
 
+use crate::cell_index::CellIndex;
 use crate::tracks::TrackGeometry;
 use crate::{PointCloud, RobotFrame, VoxelGrid};
 
@@ -31,6 +38,41 @@ pub struct Obstacle {
     pub points_robot: Vec<Vector3<f64>>,
 }
 
+/// How obstacle voxels become clusters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClusterLimits {
+    /// Fewest voxels of a cluster kept.
+    pub min_voxels: usize,
+    /// Fewest raw points of a cluster kept.
+    pub min_points: usize,
+    /// Cells per axis within which two voxels join a cluster.
+    pub reach: i64,
+    /// Outlier removal: fewest other obstacle voxels within `outlier_reach` cells (0: off).
+    pub outlier_min_neighbours: usize,
+    /// Outlier removal: its reach in cells per axis.
+    pub outlier_reach: i64,
+}
+
+/// The obstacle voxels (indices into `grid.voxels`) that pass the radius outlier test.
+pub fn remove_outliers(grid: &VoxelGrid, obstacle_voxels: &[usize], limits: &ClusterLimits) -> Vec<usize> {
+    if limits.outlier_min_neighbours == 0 {
+        return obstacle_voxels.to_vec();
+    }
+    let cells: Vec<[i64; 3]> = obstacle_voxels.iter().map(|&v| grid.voxels[v].cell).collect();
+    let index = CellIndex::new(&cells);
+    obstacle_voxels
+        .iter()
+        .zip(&cells)
+        .filter(|&(_, &cell)| {
+            // Itself is counted too.
+            let mut n = 0usize;
+            index.for_each_within(cell, limits.outlier_reach, |_| n += 1);
+            n > limits.outlier_min_neighbours
+        })
+        .map(|(&v, _)| v)
+        .collect()
+}
+
 /// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
 pub fn cluster(
     grid: &VoxelGrid,
@@ -38,44 +80,19 @@ pub fn cluster(
     frame: &RobotFrame,
     obstacle_voxels: &[usize],
     min_height_m: f64,
-    (min_voxels, min_points, reach): (usize, usize, i64),
+    limits: &ClusterLimits,
     tracks: &TrackGeometry,
 ) -> Vec<Obstacle> {
-    let index: FxHashMap<[i64; 3], usize> = obstacle_voxels
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| (grid.voxels[v].cell, k))
-        .collect();
-    let mut label = vec![usize::MAX; obstacle_voxels.len()];
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for start in 0..obstacle_voxels.len() {
-        if label[start] != usize::MAX {
-            continue;
-        }
-        let id = groups.len();
-        let mut members = vec![start];
-        label[start] = id;
-        let mut head = 0;
-        while head < members.len() {
-            let c = grid.voxels[obstacle_voxels[members[head]]].cell;
-            head += 1;
-            for dx in -reach..=reach {
-                for dy in -reach..=reach {
-                    for dz in -reach..=reach {
-                        if let Some(&k) = index.get(&[c[0] + dx, c[1] + dy, c[2] + dz])
-                            && label[k] == usize::MAX
-                        {
-                            label[k] = id;
-                            members.push(k);
-                        }
-                    }
-                }
-            }
-        }
-        groups.push(members);
+    let obstacle_voxels = &remove_outliers(grid, obstacle_voxels, limits)[..];
+    let (min_voxels, min_points) = (limits.min_voxels, limits.min_points);
+    let cells: Vec<[i64; 3]> = obstacle_voxels.iter().map(|&v| grid.voxels[v].cell).collect();
+    let label = crate::cell_index::clusters(&cells, limits.reach);
+    let mut group_voxels = vec![0usize; label.iter().max().map_or(0, |m| m + 1)];
+    for &l in &label {
+        group_voxels[l] += 1;
     }
     // Raw points of each cluster, in the robot frame.
-    let mut raw: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); groups.len()];
+    let mut raw: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); group_voxels.len()];
     let mut voxel_group = vec![u32::MAX; grid.len()];
     for (k, &v) in obstacle_voxels.iter().enumerate() {
         voxel_group[v] = label[k] as u32;
@@ -89,10 +106,10 @@ pub fn cluster(
             }
         }
     }
-    let mut measured: Vec<Obstacle> = groups
+    let mut measured: Vec<Obstacle> = group_voxels
         .iter()
         .zip(raw)
-        .filter(|(members, pts)| members.len() >= min_voxels && pts.len() >= min_points.max(1))
+        .filter(|&(&voxels, ref pts)| voxels >= min_voxels && pts.len() >= min_points.max(1))
         .map(|(_, pts)| measure(pts, tracks))
         .collect();
     merge_contained(&mut measured, tracks);
@@ -110,9 +127,7 @@ fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
     };
     let (y0, y1) = fold(|p| p.y);
     let (x0, x1) = fold(|p| p.x);
-    let mut z: Vec<f64> = pts.iter().map(|p| p.z).collect();
-    z.sort_by(f64::total_cmp);
-    let height = z[((z.len() - 1) as f64 * 0.98).round() as usize];
+    let height = percentile_98(pts.iter().map(|p| p.z).collect());
     Obstacle {
         distance_m: y0,
         length_m: y1 - y0,
@@ -122,6 +137,12 @@ fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
         tracks: tracks.touched(x0, x1),
         points_robot: pts,
     }
+}
+
+/// The 98th percentile of `values` (not empty): robust to depth noise and flying pixels.
+pub(crate) fn percentile_98(mut values: Vec<f64>) -> f64 {
+    let k = ((values.len() - 1) as f64 * 0.98).round() as usize;
+    *values.select_nth_unstable_by(k, f64::total_cmp).1
 }
 
 /// A cluster whose footprint lies inside another's is part of the same obstacle in the

@@ -1,0 +1,298 @@
+//! Neighbours among a set of voxel cells in time linear in the cells: the cells sorted by
+//! `(z, y, x)` form runs of equal `(z, y)` (rows along x); a dense table over the rows'
+//! bounding rectangle finds a row in O(1) (binary search over the rows when that table
+//! would be too large), and a binary search in the row finds the first x in reach. A
+//! neighbourhood of reach r costs (2r+1)² row lookups and a scan of the cells actually
+//! there — no hash probe per neighbouring cell.
+
+/// Largest dense row table (entries); beyond it rows are found by binary search.
+const MAX_TABLE: usize = 1 << 22;
+
+/// The cells of a set, indexed for neighbour queries.
+#[derive(Debug)]
+pub struct CellIndex {
+    /// The cells, sorted by `(z, y, x)`.
+    cells: Vec<[i64; 3]>,
+    /// For each sorted position, the caller's index of the cell.
+    order: Vec<usize>,
+    /// Rows: `(z, y, start, end)` into `cells`.
+    rows: Vec<(i64, i64, usize, usize)>,
+    /// Dense row table over `[z0, z0 + nz) × [y0, y0 + ny)`: row index + 1, 0 for none.
+    table: Vec<u32>,
+    z0: i64,
+    y0: i64,
+    ny: i64,
+    nz: i64,
+}
+
+impl CellIndex {
+    /// Indexes `cells` (distinct; any order).
+    pub fn new(cells: &[[i64; 3]]) -> Self {
+        let mut order: Vec<usize> = (0..cells.len()).collect();
+        let key = |c: &[i64; 3]| (c[2], c[1], c[0]);
+        if !cells.is_sorted_by_key(key) {
+            order.sort_unstable_by_key(|&i| key(&cells[i]));
+        }
+        let sorted: Vec<[i64; 3]> = order.iter().map(|&i| cells[i]).collect();
+        let mut rows: Vec<(i64, i64, usize, usize)> = Vec::new();
+        for (k, c) in sorted.iter().enumerate() {
+            match rows.last_mut() {
+                Some(r) if r.0 == c[2] && r.1 == c[1] => r.3 = k + 1,
+                _ => rows.push((c[2], c[1], k, k + 1)),
+            }
+        }
+        let (mut z0, mut z1, mut y0, mut y1) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
+        for r in &rows {
+            (z0, z1, y0, y1) = (z0.min(r.0), z1.max(r.0), y0.min(r.1), y1.max(r.1));
+        }
+        let (nz, ny) = if rows.is_empty() {
+            (0, 0)
+        } else {
+            (z1 - z0 + 1, y1 - y0 + 1)
+        };
+        let dense = nz
+            .checked_mul(ny)
+            .and_then(|n| usize::try_from(n).ok())
+            .filter(|&n| n <= MAX_TABLE && rows.len() < u32::MAX as usize);
+        let table = match dense {
+            Some(n) => {
+                let mut t = vec![0u32; n];
+                for (i, r) in rows.iter().enumerate() {
+                    t[((r.0 - z0) * ny + (r.1 - y0)) as usize] = i as u32 + 1;
+                }
+                t
+            }
+            None => Vec::new(),
+        };
+        Self {
+            cells: sorted,
+            order,
+            rows,
+            table,
+            z0,
+            y0,
+            ny,
+            nz,
+        }
+    }
+
+    /// The row `(z, y)` as a range into the sorted cells.
+    fn row(&self, z: i64, y: i64) -> Option<(usize, usize)> {
+        if self.table.is_empty() {
+            let i = self.rows.binary_search_by_key(&(z, y), |r| (r.0, r.1)).ok()?;
+            let r = self.rows[i];
+            return Some((r.2, r.3));
+        }
+        let (dz, dy) = (z - self.z0, y - self.y0);
+        if dz < 0 || dz >= self.nz || dy < 0 || dy >= self.ny {
+            return None;
+        }
+        let slot = self.table[(dz * self.ny + dy) as usize];
+        let r = self.rows.get(slot.checked_sub(1)? as usize)?;
+        Some((r.2, r.3))
+    }
+
+    /// Calls `f` with the caller's index of every cell within `reach` cells of `cell` per
+    /// axis (itself included when it is in the set).
+    pub fn for_each_within(&self, cell: [i64; 3], reach: i64, mut f: impl FnMut(usize)) {
+        for z in cell[2] - reach..=cell[2] + reach {
+            for y in cell[1] - reach..=cell[1] + reach {
+                let Some((start, end)) = self.row(z, y) else {
+                    continue;
+                };
+                let row = &self.cells[start..end];
+                let first = row.partition_point(|c| c[0] < cell[0] - reach);
+                for (k, c) in row.iter().enumerate().skip(first) {
+                    if c[0] > cell[0] + reach {
+                        break;
+                    }
+                    f(self.order[start + k]);
+                }
+            }
+        }
+    }
+}
+
+/// The clusters of `cells` (distinct) under "within `reach` cells per axis": a label per
+/// cell, numbered in the order of each cluster's first cell.
+///
+/// Cells are grouped into blocks of `reach` cells per axis — two cells of one block are
+/// within reach, so a block is connected — and only blocks next to each other are
+/// compared, cell by cell until one pair is within reach: about a ninth of the row lookups
+/// of a neighbourhood query per cell.
+pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
+    let size = reach.max(1);
+    let block_of = |c: &[i64; 3]| c.map(|v| v.div_euclid(size));
+    // Block keys once, (z, y, x) first for the index's row order.
+    let mut keyed: Vec<((i64, i64, i64), usize)> = cells
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let b = block_of(c);
+            ((b[2], b[1], b[0]), i)
+        })
+        .collect();
+    keyed.sort_unstable();
+    let order: Vec<usize> = keyed.iter().map(|&(_, i)| i).collect();
+    // Blocks and their members (ranges of `order`).
+    let mut blocks: Vec<[i64; 3]> = Vec::new();
+    let mut members: Vec<(usize, usize)> = Vec::new();
+    for (k, &((z, y, x), _)) in keyed.iter().enumerate() {
+        let b = [x, y, z];
+        match (blocks.last(), members.last_mut()) {
+            (Some(last), Some(m)) if *last == b => m.1 = k + 1,
+            _ => {
+                blocks.push(b);
+                members.push((k, k + 1));
+            }
+        }
+    }
+    let mut parent: Vec<usize> = (0..cells.len()).collect();
+    fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let union = |parent: &mut [usize], a: usize, b: usize| {
+        let (ra, rb) = (find(parent, a), find(parent, b));
+        if ra != rb {
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+    };
+    for &(start, end) in &members {
+        for k in start + 1..end {
+            union(&mut parent, order[start], order[k]);
+        }
+    }
+    let within = |a: &[i64; 3], b: &[i64; 3]| (0..3).all(|x| (a[x] - b[x]).abs() <= reach);
+    let index = CellIndex::new(&blocks);
+    for (i, block) in blocks.iter().enumerate() {
+        let (s0, e0) = members[i];
+        index.for_each_within(*block, 1, |j| {
+            if j <= i {
+                return;
+            }
+            let (s1, e1) = members[j];
+            let touching = order[s0..e0]
+                .iter()
+                .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])));
+            if touching {
+                union(&mut parent, order[s0], order[s1]);
+            }
+        });
+    }
+    let mut label = vec![usize::MAX; cells.len()];
+    let mut root_label = vec![usize::MAX; cells.len()];
+    let mut next = 0;
+    for (i, l) in label.iter_mut().enumerate() {
+        let r = find(&mut parent, i);
+        if root_label[r] == usize::MAX {
+            root_label[r] = next;
+            next += 1;
+        }
+        *l = root_label[r];
+    }
+    label
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn brute(cells: &[[i64; 3]], c: [i64; 3], reach: i64) -> Vec<usize> {
+        (0..cells.len())
+            .filter(|&i| (0..3).all(|a| (cells[i][a] - c[a]).abs() <= reach))
+            .collect()
+    }
+
+    #[test]
+    fn neighbours_are_those_of_a_brute_force_scan() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (span, far) in [(12i64, false), (12, true)] {
+            let mut cells: Vec<[i64; 3]> = (0..400)
+                .map(|_| {
+                    [
+                        rng.random_range(-span..span),
+                        rng.random_range(-span..span),
+                        rng.random_range(-span..span),
+                    ]
+                })
+                .collect();
+            if far {
+                // Far apart rows: the dense table would be too large, rows are searched.
+                cells.push([0, 3_000_000, -3_000_000]);
+                cells.push([1, 3_000_000, -3_000_000]);
+            }
+            cells.sort_unstable();
+            cells.dedup();
+            let index = CellIndex::new(&cells);
+            assert_eq!(index.table.is_empty(), far);
+            assert_eq!(index.cells.len(), cells.len());
+            for reach in [1, 2] {
+                for probe in cells
+                    .iter()
+                    .take(60)
+                    .chain(&[[0, 0, 0], [0, 3_000_000, -3_000_000]])
+                {
+                    let mut got = Vec::new();
+                    index.for_each_within(*probe, reach, |i| got.push(i));
+                    got.sort_unstable();
+                    assert_eq!(got, brute(&cells, *probe, reach), "{probe:?} reach {reach}");
+                }
+            }
+        }
+        let empty = CellIndex::new(&[]);
+        empty.for_each_within([0, 0, 0], 2, |_| panic!("no cells"));
+    }
+
+    /// Clusters by breadth-first search over a brute-force neighbour scan.
+    fn brute_clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
+        let mut label = vec![usize::MAX; cells.len()];
+        let mut next = 0;
+        for start in 0..cells.len() {
+            if label[start] != usize::MAX {
+                continue;
+            }
+            label[start] = next;
+            let mut stack = vec![start];
+            while let Some(i) = stack.pop() {
+                for j in brute(cells, cells[i], reach) {
+                    if label[j] == usize::MAX {
+                        label[j] = next;
+                        stack.push(j);
+                    }
+                }
+            }
+            next += 1;
+        }
+        label
+    }
+
+    #[test]
+    fn clusters_are_those_of_a_breadth_first_search() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for (n, span) in [(300usize, 16i64), (800, 25), (150, 12)] {
+            let mut cells: Vec<[i64; 3]> = (0..n)
+                .map(|_| [0, 1, 2].map(|_| rng.random_range(-span..span)))
+                .collect();
+            cells.sort_unstable();
+            cells.dedup();
+            for reach in [1, 2, 3] {
+                let got = clusters(&cells, reach);
+                let want = brute_clusters(&cells, reach);
+                assert_eq!(got, want, "n {n} span {span} reach {reach}");
+                // Neither one cluster nor one per cell: the test has something to decide.
+                let count = want.iter().max().map_or(0, |m| m + 1);
+                assert!(
+                    count > 1 && count < cells.len(),
+                    "{count} clusters of {}",
+                    cells.len()
+                );
+            }
+        }
+    }
+}
