@@ -10,7 +10,9 @@
 //!
 //! Minimum distance (eq. 2.10, for the foot's edge): `height + safe − foot/2`, from each
 //! obstacle cluster's own height (the thesis's proposed fix of case (e)), or from the
-//! track's max height as the thesis does. The nearest obstacle is found by binary search
+//! track's max height as the thesis does. Every height here — a cluster's, the track's
+//! max, the one that blocks — is that of the cluster's points inside the track (their
+//! 98th percentile), never the whole cluster's. The nearest obstacle is found by binary search
 //! in the cluster's sorted y values (algorithm 7 as printed does not take the nearest).
 
 use nalgebra::Vector3;
@@ -111,7 +113,7 @@ impl std::fmt::Display for Verdict {
 pub struct Track {
     /// Whose track.
     pub side: Side,
-    /// Highest obstacle point in the track (m).
+    /// Height of the highest obstacle cluster inside the track, from its points there (m).
     pub max_height_m: Option<f64>,
     /// The thesis's per-track minimum distance for the foot's edge (m).
     pub min_dist_m: Option<f64>,
@@ -141,6 +143,8 @@ pub struct TrackCluster {
     pub index: usize,
     /// The y of its points in the track, sorted (m).
     pub sorted_y: Vec<f64>,
+    /// Its height inside the track: the 98th percentile of its points there (m).
+    pub height_m: f64,
     /// The least distance a foot's edge keeps from it, eq. 2.10 (m).
     pub min_dist_m: f64,
 }
@@ -194,29 +198,35 @@ pub fn evaluate(
     // every point that could be within a minimum distance of one. Blocking, as the
     // thesis's insideTracks, looks only up to the longest step.
     let reach = geometry.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
+    // Per track, only the points inside it count: a cluster's height, blocking and
+    // minimum distance there come from them, never from the whole cluster (a low fringe
+    // of a tall cluster beside the track is low).
     let tracks = Side::BOTH.map(|side| {
         let mut points: Vec<(f64, f64)> = Vec::new();
         let mut clusters = Vec::new();
         let mut blocking = f64::NEG_INFINITY;
         for (index, o) in obstacles.iter().enumerate() {
-            let mut ys: Vec<f64> = Vec::new();
-            let mut top = f64::NEG_INFINITY;
+            let (mut ys, mut zs, mut near_zs) = (Vec::new(), Vec::new(), Vec::new());
             for p in &o.points_robot {
                 if geometry.side_of(p.x) == Some(side) && p.y < reach {
                     ys.push(p.y);
+                    zs.push(p.z);
                     points.push((p.y, p.z));
-                    top = top.max(p.z);
                     if p.y < geometry.max_step_m {
-                        blocking = blocking.max(o.height_m);
+                        near_zs.push(p.z);
                     }
                 }
             }
+            if !near_zs.is_empty() {
+                blocking = blocking.max(crate::obstacles::percentile_98(near_zs));
+            }
             if !ys.is_empty() {
                 ys.sort_by(f64::total_cmp);
-                let h = o.height_m.min(top);
+                let h = crate::obstacles::percentile_98(zs);
                 clusters.push(TrackCluster {
                     index,
                     sorted_y: ys,
+                    height_m: h,
                     min_dist_m: (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0),
                 });
             }
@@ -226,10 +236,7 @@ pub fn evaluate(
     let mut out = Vec::with_capacity(2);
     for (side, (points, mut clusters, blocking)) in Side::BOTH.into_iter().zip(tracks) {
         let profile = HeightProfile::from_points(points.iter().copied(), planner_api::DEFAULT_BIN_M)?;
-        let max_height = clusters
-            .iter()
-            .map(|c| obstacles[c.index].height_m)
-            .reduce(f64::max);
+        let max_height = clusters.iter().map(|c| c.height_m).reduce(f64::max);
         let track_min = max_height.map(|h| (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0));
         let cluster_min_dist_m = clusters.iter().map(|c| (c.index, c.min_dist_m)).collect();
         if settings.min_distance == MinDistance::PerTrack
@@ -456,6 +463,29 @@ mod tests {
         let t = evaluate(&params, &g, &SETTINGS, &tall, &floor()).unwrap();
         assert_eq!((t[0].verdict, t[1].verdict), (Verdict::Free, Verdict::Blocked));
         assert_eq!(t[1].foothold_y_m, None);
+    }
+
+    #[test]
+    fn only_the_points_inside_a_track_decide_it() {
+        // One cluster: a 30 cm wall beside the right track (x 0.25..0.3) joined to a 5 cm
+        // fringe reaching into it (x 0.07..0.11), measured as a whole at 30 cm.
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        let mut wall = obstacle(0.25, 0.3, 0.3, 0.30);
+        let fringe = obstacle(0.07, 0.3, 0.1, 0.05);
+        wall.points_robot.extend(fringe.points_robot);
+        wall.height_m = 0.30;
+        let t = evaluate(&params, &g, &SETTINGS, &[wall], &floor()).unwrap();
+        let right = &t[1];
+        assert_eq!(
+            right.verdict,
+            Verdict::Obstacle,
+            "the fringe is a low obstacle, not a wall"
+        );
+        assert!((right.max_height_m.unwrap() - 0.05).abs() < 1e-12);
+        let want = 0.05 + params.safe_dist_m - params.foot_length_m / 2.0;
+        assert!((right.cluster_min_dist_m[0].1 - want.max(0.0)).abs() < 1e-12);
+        assert_eq!(t[0].verdict, Verdict::Free);
     }
 
     #[test]
