@@ -11,6 +11,7 @@
 
 use nalgebra::Vector3;
 use planner_api::kinematics::Side;
+use rustc_hash::FxHashSet;
 use serde::Serialize;
 
 use crate::cell_index::CellIndex;
@@ -145,25 +146,46 @@ pub(crate) fn percentile_98(mut values: Vec<f64>) -> f64 {
     *values.select_nth_unstable_by(k, f64::total_cmp).1
 }
 
+/// Cells of the floor (m) on which [`merge_contained`] compares footprints.
+const FOOTPRINT_CELL_M: f64 = 0.025;
+
+/// The floor cells a cluster's points stand on.
+fn footprint(o: &Obstacle) -> FxHashSet<(i64, i64)> {
+    let cell = |v: f64| (v / FOOTPRINT_CELL_M).floor() as i64;
+    o.points_robot.iter().map(|p| (cell(p.x), cell(p.y))).collect()
+}
+
 /// A cluster whose footprint lies inside another's is part of the same obstacle in the
 /// floor's 2.5-D view — typically a side face seen at a grazing angle, whose points fall in
-/// lines of constant depth more than the clustering reach below the top face. It joins
-/// the larger cluster (largest footprint first), which is measured again and keeps the
-/// greater of the two heights.
+/// lines of constant depth more than the clustering reach below the top face. Inside means
+/// within the other's extent and on its occupied floor cells (each of the smaller one's
+/// cells next to one of them): a box standing between two walls lies within the walls'
+/// extent but not on their cells. It joins the larger cluster (largest footprint first),
+/// which is measured again and keeps the greater of the two heights.
 fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
     let area = |o: &Obstacle| o.length_m * o.width_m;
-    let inside = |small: &Obstacle, big: &Obstacle| {
+    let within = |small: &Obstacle, big: &Obstacle| {
         small.x_range_m.0 >= big.x_range_m.0
             && small.x_range_m.1 <= big.x_range_m.1
             && small.distance_m >= big.distance_m
             && small.distance_m + small.length_m <= big.distance_m + big.length_m
     };
+    let on_cells = |small: &Obstacle, big: &FxHashSet<(i64, i64)>| {
+        footprint(small)
+            .iter()
+            .all(|&(x, y)| (-1..=1).any(|dx| (-1..=1).any(|dy| big.contains(&(x + dx, y + dy)))))
+    };
     // Largest first; the survivors keep the clustering's order.
     let mut by_area: Vec<(usize, Obstacle)> = obstacles.drain(..).enumerate().collect();
     by_area.sort_by(|a, b| area(&b.1).total_cmp(&area(&a.1)));
-    let mut kept: Vec<(usize, Obstacle)> = Vec::with_capacity(by_area.len());
+    // (clustering order, obstacle, its footprint)
+    type Kept = (usize, Obstacle, FxHashSet<(i64, i64)>);
+    let mut kept: Vec<Kept> = Vec::with_capacity(by_area.len());
     for (order, o) in by_area {
-        match kept.iter().position(|(_, k)| inside(&o, k)) {
+        match kept
+            .iter()
+            .position(|(_, k, cells)| within(&o, k) && on_cells(&o, cells))
+        {
             Some(i) => {
                 let mut pts = std::mem::take(&mut kept[i].1.points_robot);
                 pts.extend(o.points_robot);
@@ -172,12 +194,16 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
                 let height_m = kept[i].1.height_m.max(o.height_m);
                 kept[i].1 = measure(pts, tracks);
                 kept[i].1.height_m = kept[i].1.height_m.max(height_m);
+                kept[i].2 = footprint(&kept[i].1);
             }
-            None => kept.push((order, o)),
+            None => {
+                let cells = footprint(&o);
+                kept.push((order, o, cells));
+            }
         }
     }
-    kept.sort_by_key(|(order, _)| *order);
-    obstacles.extend(kept.into_iter().map(|(_, o)| o));
+    kept.sort_by_key(|(order, _, _)| *order);
+    obstacles.extend(kept.into_iter().map(|(_, o, _)| o));
 }
 
 #[cfg(test)]

@@ -4,8 +4,12 @@
 //! Robot frame as everywhere (x right, y forward, z up, origin on the floor under the
 //! camera); the cloud comes out in the camera's optical frame (x right, y down, z
 //! forward), in metres, like a RealSense driver's. Noise: depth σ(z) = k·z² (k = 1e-3 for
-//! the D455 preset), 1 mm quantisation, a fraction of pixels dropped, min/max range.
-//! Deterministic for a seed.
+//! the D455 preset), 1 mm quantisation, a fraction of pixels dropped, min/max range, and
+//! flying pixels: a share of the pixels near a depth discontinuity (a pixel within
+//! [`FLYING_PIXEL_BAND_PX`] along its row or column whose true depth differs by more than
+//! [`FLYING_PIXEL_JUMP`] of the nearer) take a depth
+//! drawn uniformly between the two surfaces, as stereo and time-of-flight cameras mix
+//! them at edges. Deterministic for a seed.
 
 use nalgebra::{Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -15,6 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::PointCloud;
 use crate::io::DepthIntrinsics;
+
+pub mod rooms;
 
 /// Camera presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -47,6 +53,23 @@ pub enum Noise {
     /// Exact depths.
     None,
 }
+
+/// Share of the pixels near a depth discontinuity that fly with the D455 preset: none
+/// yet. At 0.5 the flying pixels behind a box's top edge join the box and lengthen it by
+/// 4–13 cm (the accuracy tests' scenes), which no filter here removes; a scenario turns
+/// them on with `[camera] flying_pixel_share`.
+pub const D455_FLYING_PIXEL_SHARE: f64 = 0.0;
+
+/// The share the rooms ([`rooms`]) and their test use.
+pub const ROOM_FLYING_PIXEL_SHARE: f64 = 0.5;
+
+/// Pixels this close (along a row or column) to a depth discontinuity may fly: the
+/// stereo matcher's window straddles the edge.
+pub const FLYING_PIXEL_BAND_PX: usize = 3;
+
+/// A depth jump between pixels larger than this fraction of the nearer depth is a
+/// discontinuity.
+pub const FLYING_PIXEL_JUMP: f64 = 0.05;
 
 /// A box standing on the floor, in the robot frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -167,6 +190,10 @@ pub struct CameraSpec {
     pub min_range_m: f64,
     /// Farthest valid depth (m).
     pub max_range_m: f64,
+    /// Share of the pixels near a depth discontinuity that take a depth between the two
+    /// surfaces; `None`: the noise preset's ([`D455_FLYING_PIXEL_SHARE`] with `d455`, 0
+    /// with `none`).
+    pub flying_pixel_share: Option<f64>,
 }
 
 impl Default for CameraSpec {
@@ -180,11 +207,20 @@ impl Default for CameraSpec {
             seed: 1,
             min_range_m: 0.4,
             max_range_m: 6.0,
+            flying_pixel_share: None,
         }
     }
 }
 
 impl CameraSpec {
+    /// The share of flying pixels at depth discontinuities in effect.
+    pub fn flying_pixels(&self) -> f64 {
+        self.flying_pixel_share.unwrap_or(match self.noise {
+            Noise::D455 => D455_FLYING_PIXEL_SHARE,
+            Noise::None => 0.0,
+        })
+    }
+
     /// Rotation taking optical-frame vectors to the robot frame.
     pub fn robot_from_optical(&self) -> Rotation3<f64> {
         let p = self.pitch_deg.to_radians();
@@ -214,6 +250,8 @@ pub struct Render {
     pub boxes: Vec<BoxTruth>,
     /// Valid points that hit each box.
     pub box_points: Vec<usize>,
+    /// Valid points that are flying pixels.
+    pub flying_points: usize,
 }
 
 /// Renders `boxes` on a floor as seen by `camera`.
@@ -223,8 +261,9 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
     let origin = Vector3::new(0.0, 0.0, camera.height_m);
     let mut rng = ChaCha8Rng::seed_from_u64(camera.seed);
     let noisy = camera.noise == Noise::D455;
-    let mut points = Vec::with_capacity(k.width * k.height);
-    let mut box_points = vec![0usize; boxes.len()];
+    let flying = camera.flying_pixels();
+    // The exact depth image first: what each pixel sees, and at which depth.
+    let mut truth: Vec<Option<(f64, Option<usize>)>> = Vec::with_capacity(k.width * k.height);
     for v in 0..k.height {
         for u in 0..k.width {
             let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
@@ -238,7 +277,38 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
                     best = Some((s, Some(i)));
                 }
             }
-            let Some((mut depth, which)) = best else { continue };
+            truth.push(best);
+        }
+    }
+    let depth_at = |u: usize, v: usize| truth[v * k.width + u].map(|(d, _)| d);
+    let mut points = Vec::with_capacity(k.width * k.height);
+    let mut box_points = vec![0usize; boxes.len()];
+    let mut flying_points = 0;
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let mut flew = false;
+            let Some((mut depth, mut which)) = truth[v * k.width + u] else {
+                continue;
+            };
+            if flying > 0.0 {
+                // The pixel across the largest discontinuity within the band, if any.
+                let band = FLYING_PIXEL_BAND_PX as isize;
+                let (w, h) = (k.width as isize, k.height as isize);
+                let other = (1..=band)
+                    .flat_map(|o| [(o, 0), (-o, 0), (0, o), (0, -o)])
+                    .map(|(du, dv)| (u as isize + du, v as isize + dv))
+                    .filter(|&(x, y)| x >= 0 && x < w && y >= 0 && y < h)
+                    .filter_map(|(x, y)| depth_at(x as usize, y as usize))
+                    .filter(|&d| (d - depth).abs() > FLYING_PIXEL_JUMP * d.min(depth))
+                    .max_by(|a, b| (a - depth).abs().total_cmp(&(b - depth).abs()));
+                if let Some(other) = other
+                    && rng.random::<f64>() < flying
+                {
+                    depth += rng.random::<f64>() * (other - depth);
+                    which = None;
+                    flew = true;
+                }
+            }
             if noisy {
                 if rng.random::<f64>() < 0.05 {
                     continue;
@@ -255,6 +325,8 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
             if let Some(i) = which {
                 box_points[i] += 1;
             }
+            flying_points += usize::from(flew);
+            let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
             let p = ray_opt * depth;
             points.push([p.x as f32, p.y as f32, p.z as f32]);
         }
@@ -264,5 +336,6 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
         floor_optical: camera.floor_optical(),
         boxes: boxes.iter().map(SceneBox::truth).collect(),
         box_points,
+        flying_points,
     }
 }
