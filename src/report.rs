@@ -78,6 +78,12 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
     };
     let t = a.timings;
     json!({
+        "input": {
+            "points": a.input_points,
+            "invalid": a.invalid_points,
+            "out_of_range": a.out_of_range_points,
+            "voxels": a.voxels,
+        },
         "ground": {
             "normal_camera": [n.x, n.y, n.z],
             "offset_m": a.ground.offset_m,

@@ -156,9 +156,7 @@ fn embed_pipeline_matches_on_the_typed_outcome() {
     );
     // Three points: perception's typed error, matched by the program.
     let few = dir.path().join("few.pcd");
-    let tiny = perception::PointCloud {
-        points: vec![[0.0, 0.5, 1.0], [0.1, 0.5, 1.0], [0.2, 0.5, 1.0]],
-    };
+    let tiny = perception::PointCloud::new(vec![[0.0, 0.5, 1.0], [0.1, 0.5, 1.0], [0.2, 0.5, 1.0]]);
     perception::io::write_pcd(&few, &tiny).unwrap();
     let out = run("embed_pipeline", &[few.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));

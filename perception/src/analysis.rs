@@ -20,6 +20,12 @@ pub struct PerceptionSettings {
     pub frame: FrameConvention,
     /// Voxel leaf (m). Thesis: 0.025.
     pub leaf_m: f64,
+    /// Nearest valid point: points closer to the camera (Euclidean range) are invalid,
+    /// counted and dropped before anything else (m).
+    pub min_range_m: f64,
+    /// Farthest valid point (m); a depth image's 65535 (65.5 m at 1 mm units) and other
+    /// far garbage fall beyond it.
+    pub max_range_m: f64,
     /// RANSAC.
     pub ground: GroundSettings,
     /// Points this far above the floor are obstacle points (m).
@@ -53,6 +59,8 @@ impl Default for PerceptionSettings {
         Self {
             frame: FrameConvention::Optical,
             leaf_m: 0.025,
+            min_range_m: 0.1,
+            max_range_m: 20.0,
             ground: GroundSettings::default(),
             obstacle_min_height_m: 0.02,
             cluster_min_voxels: 2,
@@ -117,6 +125,21 @@ impl PerceptionSettings {
                 });
             }
         }
+        if !(self.min_range_m.is_finite() && self.min_range_m >= 0.0) {
+            return Err(PerceptionError::Setting {
+                field: "min_range_m",
+                reason: format!("{} is not a finite value >= 0", self.min_range_m),
+            });
+        }
+        if !(self.max_range_m.is_finite() && self.max_range_m > self.min_range_m) {
+            return Err(PerceptionError::Setting {
+                field: "max_range_m",
+                reason: format!(
+                    "{} is not finite and above min_range_m ({})",
+                    self.max_range_m, self.min_range_m
+                ),
+            });
+        }
         if !(self.ground.probability > 0.0 && self.ground.probability < 1.0) {
             return Err(PerceptionError::Setting {
                 field: "ground.probability",
@@ -165,6 +188,10 @@ pub struct StageTimings {
 pub struct FootholdAnalysis {
     /// Points in the input.
     pub input_points: usize,
+    /// Points or pixels the input dropped as invalid (NaN, zero, a depth of 0 or 65535).
+    pub invalid_points: usize,
+    /// Input points outside `[min_range_m, max_range_m]`, dropped.
+    pub out_of_range_points: usize,
     /// The voxel grid.
     pub voxels: usize,
     /// The ground plane (input frame).
@@ -204,6 +231,29 @@ pub fn analyze(
         });
     }
     let t0 = Instant::now();
+    let (lo, hi) = (settings.min_range_m.powi(2), settings.max_range_m.powi(2));
+    let in_range = |p: &[f32; 3]| {
+        let r2 = p.iter().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>();
+        (lo..=hi).contains(&r2)
+    };
+    let out_of_range = cloud.points.iter().filter(|p| !in_range(p)).count();
+    let ranged;
+    let cloud = if out_of_range == 0 {
+        cloud
+    } else {
+        ranged = PointCloud {
+            points: cloud.points.iter().copied().filter(in_range).collect(),
+            invalid: cloud.invalid,
+        };
+        &ranged
+    };
+    if cloud.len() < 3 {
+        return Err(PerceptionError::TooFewPoints {
+            stage: "input within [min_range_m, max_range_m]",
+            found: cloud.len(),
+            needed: 3,
+        });
+    }
     let grid = VoxelGrid::new(cloud, settings.leaf_m);
     let centroids = grid.centroids();
     let t1 = Instant::now();
@@ -227,7 +277,9 @@ pub fn analyze(
     let t5 = Instant::now();
     let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
     Ok(FootholdAnalysis {
-        input_points: cloud.len(),
+        input_points: cloud.len() + out_of_range,
+        invalid_points: cloud.invalid,
+        out_of_range_points: out_of_range,
         voxels: grid.len(),
         ground,
         frame,

@@ -8,18 +8,30 @@ use serde::{Deserialize, Serialize};
 pub struct PointCloud {
     /// The points.
     pub points: Vec<[f32; 3]>,
+    /// Points or pixels of the input dropped as invalid: NaN, (0, 0, 0), a depth of 0 or
+    /// 65535 (RealSense's two marks of no depth).
+    pub invalid: usize,
 }
 
 impl PointCloud {
+    /// The cloud of `points`, none dropped.
+    pub fn new(points: Vec<[f32; 3]>) -> Self {
+        Self { points, invalid: 0 }
+    }
+
     /// Keeps the finite, non-zero points of `raw` (NaN marks an invalid pixel in an
-    /// organized cloud; (0, 0, 0) a pixel without depth).
+    /// organized cloud; (0, 0, 0) a pixel without depth), counting the others.
     pub fn from_raw(raw: impl IntoIterator<Item = [f32; 3]>) -> Self {
-        Self {
-            points: raw
-                .into_iter()
-                .filter(|p| p.iter().all(|v| v.is_finite()) && p.iter().any(|&v| v != 0.0))
-                .collect(),
-        }
+        let mut invalid = 0;
+        let points = raw
+            .into_iter()
+            .filter(|p| {
+                let valid = p.iter().all(|v| v.is_finite()) && p.iter().any(|&v| v != 0.0);
+                invalid += usize::from(!valid);
+                valid
+            })
+            .collect();
+        Self { points, invalid }
     }
 
     /// Number of points.

@@ -332,7 +332,7 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
         }
     }
     Render {
-        cloud: PointCloud { points },
+        cloud: PointCloud::new(points),
         floor_optical: camera.floor_optical(),
         boxes: boxes.iter().map(SceneBox::truth).collect(),
         box_points,

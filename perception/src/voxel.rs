@@ -286,15 +286,13 @@ mod tests {
 
     #[test]
     fn centroids_per_cell_and_pcl_order() {
-        let cloud = PointCloud {
-            points: vec![
-                [0.01, 0.01, 0.01],
-                [0.02, 0.0, 0.0],
-                [0.03, 0.0, 0.0],
-                [-0.01, 0.0, 0.0],
-                [0.0, 0.0, 0.03],
-            ],
-        };
+        let cloud = PointCloud::new(vec![
+            [0.01, 0.01, 0.01],
+            [0.02, 0.0, 0.0],
+            [0.03, 0.0, 0.0],
+            [-0.01, 0.0, 0.0],
+            [0.0, 0.0, 0.03],
+        ]);
         let g = VoxelGrid::new(&cloud, 0.025);
         assert_eq!(g.len(), 4);
         let cells: Vec<[i64; 3]> = g.voxels.iter().map(|v| v.cell).collect();
@@ -307,14 +305,12 @@ mod tests {
     #[test]
     fn a_huge_extent_does_not_overflow() {
         // 8e7 cells per axis: the 32-bit index overflows, the hash path takes over.
-        let cloud = PointCloud {
-            points: vec![
-                [-1e6, -1e6, -1e6],
-                [1e6, 1e6, 1e6],
-                [1e6, 1e6, 1e6],
-                [0.01, 0.0, 0.0],
-            ],
-        };
+        let cloud = PointCloud::new(vec![
+            [-1e6, -1e6, -1e6],
+            [1e6, 1e6, 1e6],
+            [1e6, 1e6, 1e6],
+            [0.01, 0.0, 0.0],
+        ]);
         let g = VoxelGrid::new(&cloud, 0.025);
         assert_eq!(g.len(), 3);
         assert_eq!(g.voxels[2].count, 2);
@@ -324,9 +320,11 @@ mod tests {
     #[test]
     fn a_cloud_far_from_the_origin() {
         // 60 km out (2.4e6 cells): beyond the fast floor's range, a small extent.
-        let cloud = PointCloud {
-            points: vec![[60_000.0, 1.0, 2.0], [60_000.01, 1.0, 2.0], [60_000.05, 1.0, 2.0]],
-        };
+        let cloud = PointCloud::new(vec![
+            [60_000.0, 1.0, 2.0],
+            [60_000.01, 1.0, 2.0],
+            [60_000.05, 1.0, 2.0],
+        ]);
         let g = VoxelGrid::new(&cloud, 0.025);
         assert_eq!(g.voxels.iter().map(|v| v.count).collect::<Vec<_>>(), vec![2, 1]);
         assert_eq!(g.voxels[0].cell, [2_400_000, 40, 80]);
@@ -352,7 +350,7 @@ mod tests {
                 })
                 .collect();
             points.extend(scatter.iter().map(|s| [s.0, s.1, s.2]));
-            let cloud = PointCloud { points };
+            let cloud = PointCloud::new(points);
             proptest::prop_assert_eq!(VoxelGrid::new(&cloud, leaf_m), VoxelGrid::with_hash(&cloud, leaf_m));
         }
     }

@@ -40,3 +40,66 @@ fn mismatched_intrinsics_and_bad_files_are_errors() {
     assert!(e.contains("PNG"), "{e}");
     assert!(k.deproject(&[0u16; 10]).is_err());
 }
+
+#[test]
+fn zero_and_saturated_depths_are_counted_not_deprojected() {
+    let k = DepthIntrinsics::from_fov(8, 4, 87.0, 58.0);
+    let mut depth = vec![1000u16; 32];
+    depth[3] = 0;
+    depth[7] = u16::MAX;
+    depth[8] = u16::MAX;
+    let cloud = k.deproject(&depth).unwrap();
+    assert_eq!((cloud.len(), cloud.invalid), (29, 3));
+    assert!(cloud.points.iter().all(|p| (p[2] - 1.0).abs() < 1e-6));
+}
+
+#[test]
+fn points_beyond_the_valid_range_are_dropped_and_counted() {
+    use perception::synth::{CameraSpec, render};
+    use perception::{PerceptionSettings, analyze};
+    // A D455 frame of bare floor, and 12 % as many pixels at 65.535 m (a driver that passed
+    // 65535 through): a perfect plane facing the camera, with more voxels than the floor.
+    let camera = CameraSpec::default();
+    let mut cloud = render(&camera, &[]).cloud;
+    let k = camera.preset.intrinsics();
+    let far = cloud.len() * 12 / 100;
+    for i in 0..far {
+        let (u, v) = ((i * 7) % k.width, (i * 13) % k.height);
+        let z = 65.535;
+        cloud.points.push([
+            ((u as f64 - k.cx) * z / k.fx) as f32,
+            ((v as f64 - k.cy) * z / k.fy) as f32,
+            z as f32,
+        ]);
+    }
+    let params = planner_api::ExoParams::default();
+    let a = analyze(&cloud, &params, &PerceptionSettings::default()).unwrap();
+    assert_eq!(a.out_of_range_points, far);
+    assert_eq!(a.input_points, cloud.len());
+    assert!(
+        (a.frame.camera_height_m - camera.height_m).abs() < 0.01,
+        "{}",
+        a.frame.camera_height_m
+    );
+    // Without the range the garbage is a plane the camera looks straight at.
+    let open = PerceptionSettings {
+        max_range_m: 100.0,
+        ..PerceptionSettings::default()
+    };
+    match analyze(&cloud, &params, &open) {
+        Ok(a) => {
+            assert!((a.frame.camera_height_m - camera.height_m).abs() > 0.01 || a.out_of_range_points == 0)
+        }
+        Err(e) => assert!(e.to_string().contains("plane"), "{e}"),
+    }
+    let bad = PerceptionSettings {
+        max_range_m: 0.05,
+        ..PerceptionSettings::default()
+    };
+    assert!(
+        analyze(&cloud, &params, &bad)
+            .unwrap_err()
+            .to_string()
+            .contains("max_range_m")
+    );
+}

@@ -1,12 +1,13 @@
 //! Depth images: 16-bit depth (PNG or a raw buffer) with pinhole intrinsics, deprojected
 //! to a cloud in the optical frame: `x = (u − cx)·z/fx`, `y = (v − cy)·z/fy`,
-//! `z = depth·scale`. Zero depth (no measurement) is dropped.
+//! `z = depth·scale`. Zero depth and 65535 (RealSense's two marks of no measurement) are
+//! dropped and counted in [`PointCloud::invalid`].
 
 use std::path::Path;
 
 use serde::Deserialize;
 
-use super::{LoadError, finish, read};
+use super::{LoadError, read};
 use crate::PointCloud;
 
 /// Pinhole intrinsics of a depth image.
@@ -113,8 +114,10 @@ impl DepthIntrinsics {
             ));
         }
         let mut raw = Vec::with_capacity(depth.len());
+        let mut invalid = 0;
         for (i, &d) in depth.iter().enumerate() {
-            if d == 0 {
+            if d == 0 || d == u16::MAX {
+                invalid += 1;
                 continue;
             }
             let (u, v) = ((i % self.width) as f64, (i / self.width) as f64);
@@ -125,7 +128,9 @@ impl DepthIntrinsics {
                 z as f32,
             ]);
         }
-        Ok(PointCloud::from_raw(raw))
+        let mut cloud = PointCloud::from_raw(raw);
+        cloud.invalid += invalid;
+        Ok(cloud)
     }
 }
 
@@ -193,5 +198,11 @@ pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<Point
     let cloud = intrinsics
         .deproject(&depth)
         .map_err(|r| LoadError::format(path, r))?;
-    finish(path, cloud.points)
+    if cloud.is_empty() {
+        return Err(LoadError::NoFinitePoints {
+            path: path.to_owned(),
+            total: depth.len(),
+        });
+    }
+    Ok(cloud)
 }

@@ -26,7 +26,11 @@ pub fn room(seed: u64) -> Room {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut boxes = Vec::new();
     for k in 0..rng.random_range(1..=2usize) {
-        let side = if (k as u64 + seed).is_multiple_of(2) { 1.0 } else { -1.0 };
+        let side = if (k as u64 + seed).is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        };
         boxes.push(SceneBox {
             center_x_m: side * rng.random_range(0.09..0.11),
             near_y_m: 0.3 + 0.45 * k as f64 + rng.random_range(0.0..0.15),
