@@ -146,6 +146,13 @@ impl PerceptionSettings {
                 reason: format!("{} is not in (0, 1)", self.ground.probability),
             });
         }
+        let [lo, hi] = self.ground.camera_height_range_m;
+        if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
+            return Err(PerceptionError::Setting {
+                field: "ground.camera_height_range_m",
+                reason: format!("[{lo}, {hi}] is not a finite range with 0 <= min < max"),
+            });
+        }
         if !(0.0..=1.0).contains(&self.ground.min_inlier_fraction) {
             return Err(PerceptionError::Setting {
                 field: "ground.min_inlier_fraction",

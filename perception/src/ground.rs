@@ -18,6 +18,9 @@ use crate::PerceptionError;
 /// clouds), capped.
 const REFITS: u32 = 20;
 
+/// The second refit phase's threshold, as a fraction of the inlier threshold.
+const TIGHT_REFIT: f64 = 0.6;
+
 /// RANSAC settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -32,8 +35,13 @@ pub struct GroundSettings {
     pub adaptive: bool,
     /// Least fraction of the points that must be inliers. The thesis asks for half
     /// (algorithm 4's `minSetSize`), which rejects the real D435 basement frame whose
-    /// floor holds 44 % of the voxels; the default is 0.3.
+    /// floor holds 44 % of the voxels; a forward-looking camera or a corridor sees 10–30 %
+    /// floor, so the default is 0.05: the mount (the camera height range, and the expected
+    /// normal when given) is what tells the floor from a wall.
     pub min_inlier_fraction: f64,
+    /// The camera's height above the floor must lie in this range (m): candidates whose
+    /// plane passes nearer or farther from the camera are not the floor.
+    pub camera_height_range_m: [f64; 2],
     /// Expected normal (any sign) in the input frame, if a prior is used.
     pub expected_normal: Option<[f64; 3]>,
     /// Largest angle between a candidate's normal and the expected one (deg).
@@ -56,7 +64,8 @@ impl Default for GroundSettings {
             max_iterations: 3000,
             probability: 0.99,
             adaptive: true,
-            min_inlier_fraction: 0.3,
+            min_inlier_fraction: 0.05,
+            camera_height_range_m: [0.2, 3.0],
             expected_normal: None,
             max_normal_angle_deg: 25.0,
             refits: REFITS,
@@ -158,6 +167,11 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
         None => None,
     };
     let min_cos = s.max_normal_angle_deg.to_radians().cos();
+    let [min_h, max_h] = s.camera_height_range_m;
+    // The mount: the camera at a height in range, the normal near the expected one.
+    let mount_allows = |n: &Vector3<f64>, d: f64| {
+        (min_h..=max_h).contains(&d.abs()) && prior.is_none_or(|e| e.dot(n).abs() >= min_cos)
+    };
     let columns = Columns::new(points);
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let mut best: Option<(Vector3<f64>, f64, usize)> = None;
@@ -179,7 +193,7 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
             continue;
         };
         iterations += 1;
-        if prior.is_some_and(|e| e.dot(&normal).abs() < min_cos) {
+        if !mount_allows(&normal, d) {
             continue;
         }
         let best_count = best.map_or(0, |b| b.2);
@@ -195,20 +209,45 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     }
     let Some((normal, d, before)) = best else {
         return Err(PerceptionError::NoPlane {
-            reason: "no plane candidate passed the normal prior".into(),
+            reason: format!(
+                "no plane candidate is consistent with the mount (camera {min_h}–{max_h} m above it{})",
+                if prior.is_some() {
+                    format!(", normal within {}° of the expected one", s.max_normal_angle_deg)
+                } else {
+                    String::new()
+                }
+            ),
         });
     };
+    // Refit and select until the inliers stop changing: at the threshold, then at half of
+    // it, which lets go of the points 1–2 cm above the floor (the foot of a wall, a box's
+    // lowest voxels) that would tilt the plane towards them where little floor is seen;
+    // the inliers are then those of the final plane at the threshold.
     let (mut normal, mut d) = (normal, d);
-    let (mut inliers, mut fit) = select_and_fit(points, &normal, d, s.threshold_m);
-    for _ in 0..s.refits.max(1) {
-        let Some(plane) = fit else { break };
-        (normal, d) = plane;
-        let (next, next_fit) = select_and_fit(points, &normal, d, s.threshold_m);
-        let same = next == inliers;
-        (inliers, fit) = (next, next_fit);
-        if same {
+    let mut inliers = Vec::new();
+    for threshold in [s.threshold_m, s.threshold_m * TIGHT_REFIT] {
+        let (mut current, mut fit) = select_and_fit(points, &normal, d, threshold);
+        for _ in 0..s.refits.max(1) {
+            // A refit that leaves the mount's range has drifted off the floor: keep the last.
+            let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) else {
+                break;
+            };
+            (normal, d) = plane;
+            let (next, next_fit) = select_and_fit(points, &normal, d, threshold);
+            let same = next == current;
+            (current, fit) = (next, next_fit);
+            if same {
+                break;
+            }
+        }
+        inliers = current;
+        if s.refits <= 1 {
+            // PCL's method: one refit at the threshold.
             break;
         }
+    }
+    if s.refits > 1 {
+        inliers = select_and_fit(points, &normal, d, s.threshold_m).0;
     }
     if (inliers.len() as f64) < s.min_inlier_fraction * n as f64 {
         return Err(PerceptionError::NoPlane {
@@ -327,8 +366,9 @@ mod tests {
             Err(PerceptionError::TooFewPoints { .. })
         ));
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let blob: Vec<[f64; 3]> = (0..500)
-            .map(|_| [rng.random(), rng.random(), rng.random()])
+        // Uniform in a 2 m cube: a 4 cm slab holds ~2 % of it, below the 5 % floor share.
+        let blob: Vec<[f64; 3]> = (0..2000)
+            .map(|_| [0, 1, 2].map(|_| 2.0 * rng.random::<f64>()))
             .collect();
         assert!(matches!(
             fit_ground(&blob, &GroundSettings::default()),
