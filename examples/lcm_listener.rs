@@ -60,6 +60,7 @@ fn analysis_line(m: &FootholdAnalysisT) -> String {
         FootholdAnalysisT::OBSTACLE => "obstacle",
         FootholdAnalysisT::BLOCKED => "blocked",
         FootholdAnalysisT::NO_VALID_WINDOW => "no-valid-window",
+        FootholdAnalysisT::DROP => "drop",
         _ => "unknown verdict",
     };
     let track = |i: usize| {

@@ -131,6 +131,7 @@ fn verdict_code(v: Verdict) -> i8 {
         Verdict::Obstacle => FootholdAnalysisT::OBSTACLE,
         Verdict::Blocked => FootholdAnalysisT::BLOCKED,
         Verdict::NoValidWindow => FootholdAnalysisT::NO_VALID_WINDOW,
+        Verdict::Drop => FootholdAnalysisT::DROP,
     }
 }
 

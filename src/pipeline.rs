@@ -141,7 +141,7 @@ pub fn plan_step(
     let track = track_of(gait.swing);
     let mut timings = PipelineTimings::default();
     let goal = match (gait.goal_y_m, track.verdict, track.foothold_y_m) {
-        (_, Verdict::Blocked, _) => None,
+        (_, Verdict::Blocked | Verdict::Drop, _) => None,
         (Some(g), _, _) => Some(g),
         (None, _, Some(y)) => Some(y),
         (None, _, None) => None,

@@ -49,6 +49,7 @@ fn courses_end_as_expected() {
         ("blocked-track", Stopped, Stopped),
         ("tall-wall", Stopped, Stopped),
         ("long-low-box", Stopped, Stopped),
+        ("step-down", Stopped, Stopped),
     ] {
         for (policy, expected) in [(Policy::Lookahead, lookahead), (Policy::Greedy, greedy)] {
             let (s, r) = walk(course, policy);
@@ -87,6 +88,26 @@ fn last_heels(s: &Scenario, r: &WalkReport) -> [f64; 2] {
         }
     }
     heels
+}
+
+#[test]
+fn a_step_down_stops_the_walk_at_its_edge() {
+    let foot = Config::default().exo.foot_length_m;
+    for policy in [Policy::Lookahead, Policy::Greedy] {
+        let (s, r) = walk("step-down", policy);
+        assert_eq!(r.outcome, Outcome::Stopped, "{policy:?}");
+        let edge = s.holes[0].near_y_m;
+        for heel in last_heels(&s, &r) {
+            assert!(
+                heel + foot <= edge,
+                "{policy:?}: a foot ends at {heel:.3} m, the edge is at {edge} m"
+            );
+        }
+        if policy == Policy::Lookahead {
+            let reason = r.reason.unwrap_or_default();
+            assert!(reason.contains("drop"), "{reason}");
+        }
+    }
 }
 
 /// Every landed foot keeps the thesis's height-dependent minimum distance (eq. 2.10) from

@@ -38,11 +38,22 @@ fn stages(c: &mut Criterion) {
         b.iter(|| {
             let frame =
                 RobotFrame::from_plane(std::hint::black_box(&plane), settings.frame).expect("a frame");
-            frame.split(&centroids, &plane, settings.obstacle_min_height_m)
+            frame.split(
+                &centroids,
+                &plane,
+                settings.obstacle_min_height_m,
+                settings.max_drop_m,
+            )
         })
     });
     let frame = RobotFrame::from_plane(&plane, settings.frame).expect("a frame");
-    let (floor, obstacle_voxels) = frame.split(&centroids, &plane, settings.obstacle_min_height_m);
+    let split = frame.split(
+        &centroids,
+        &plane,
+        settings.obstacle_min_height_m,
+        settings.max_drop_m,
+    );
+    let (floor, obstacle_voxels, drops) = (split.floor, split.obstacle_voxels, split.drops);
     let geometry = TrackGeometry::new(&params);
     let cluster = || {
         obstacles::cluster(
@@ -65,6 +76,7 @@ fn stages(c: &mut Criterion) {
                 &settings.score(),
                 std::hint::black_box(&found),
                 &floor,
+                &drops,
             )
         })
     });

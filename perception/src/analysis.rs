@@ -30,6 +30,9 @@ pub struct PerceptionSettings {
     pub ground: GroundSettings,
     /// Points this far above the floor are obstacle points (m).
     pub obstacle_min_height_m: f64,
+    /// Voxels this far below the floor are a drop (a hole, a kerb, a stair going down): no
+    /// foothold may include or lie beyond one in a track (m).
+    pub max_drop_m: f64,
     /// Smallest cluster kept (voxels); smaller ones are noise.
     pub cluster_min_voxels: usize,
     /// Cells per axis within which two obstacle voxels join a cluster (2: 5 cm at the
@@ -63,6 +66,7 @@ impl Default for PerceptionSettings {
             max_range_m: 20.0,
             ground: GroundSettings::default(),
             obstacle_min_height_m: 0.02,
+            max_drop_m: 0.05,
             cluster_min_voxels: 2,
             cluster_min_points: 10,
             cluster_reach_cells: 2,
@@ -116,6 +120,7 @@ impl PerceptionSettings {
         }
         for (field, v) in [
             ("obstacle_min_height_m", self.obstacle_min_height_m),
+            ("max_drop_m", self.max_drop_m),
             ("score_ramp_m", self.score_ramp_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -211,6 +216,8 @@ pub struct FootholdAnalysis {
     pub tracks: [Track; 2],
     /// Robot-frame floor points (voxel centroids).
     pub floor_robot: Vec<Vector3<f64>>,
+    /// Robot-frame voxel centroids more than `max_drop_m` below the floor.
+    pub drops_robot: Vec<Vector3<f64>>,
     /// Stage timings.
     pub timings: StageTimings,
 }
@@ -267,7 +274,13 @@ pub fn analyze(
     let ground = fit_ground(&centroids, &settings.ground)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
-    let (floor_robot, obstacle_voxels) = frame.split(&centroids, &ground, settings.obstacle_min_height_m);
+    let split = frame.split(
+        &centroids,
+        &ground,
+        settings.obstacle_min_height_m,
+        settings.max_drop_m,
+    );
+    let (floor_robot, obstacle_voxels, drops_robot) = (split.floor, split.obstacle_voxels, split.drops);
     let t3 = Instant::now();
     let geometry = TrackGeometry::new(params);
     let obstacles = obstacles::cluster(
@@ -280,7 +293,14 @@ pub fn analyze(
         &geometry,
     );
     let t4 = Instant::now();
-    let tracks = tracks::evaluate(params, &geometry, &settings.score(), &obstacles, &floor_robot)?;
+    let tracks = tracks::evaluate(
+        params,
+        &geometry,
+        &settings.score(),
+        &obstacles,
+        &floor_robot,
+        &drops_robot,
+    )?;
     let t5 = Instant::now();
     let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
     Ok(FootholdAnalysis {
@@ -293,6 +313,7 @@ pub fn analyze(
         obstacles,
         tracks,
         floor_robot,
+        drops_robot,
         timings: StageTimings {
             voxel_s: s(t0, t1),
             ground_s: s(t1, t2),

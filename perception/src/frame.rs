@@ -52,30 +52,47 @@ impl RobotFrame {
     }
 
     /// Splits the voxel centroids (input frame) by the plane: the floor (`plane`'s
-    /// inliers) in the robot frame, and the indices of the other voxels standing more
-    /// than `min_height_m` above the floor (the obstacle voxels).
+    /// inliers) in the robot frame, the indices of the other voxels standing more than
+    /// `min_height_m` above the floor (the obstacle voxels), and the robot-frame
+    /// centroids more than `max_drop_m` below it (a hole, a step down).
     pub fn split(
         &self,
         centroids: &[[f64; 3]],
         plane: &GroundPlane,
         min_height_m: f64,
-    ) -> (Vec<Vector3<f64>>, Vec<usize>) {
+        max_drop_m: f64,
+    ) -> Split {
         let mut inlier = vec![false; centroids.len()];
         for &i in &plane.inliers {
             inlier[i] = true;
         }
-        let mut floor = Vec::with_capacity(plane.inliers.len());
-        let mut obstacle_voxels = Vec::new();
+        let mut out = Split {
+            floor: Vec::with_capacity(plane.inliers.len()),
+            ..Split::default()
+        };
         for (i, c) in centroids.iter().enumerate() {
             let r = self.to_robot(c);
             if inlier[i] {
-                floor.push(r);
+                out.floor.push(r);
             } else if r.z > min_height_m {
-                obstacle_voxels.push(i);
+                out.obstacle_voxels.push(i);
+            } else if r.z < -max_drop_m {
+                out.drops.push(r);
             }
         }
-        (floor, obstacle_voxels)
+        out
     }
+}
+
+/// The voxels by where they stand: [`RobotFrame::split`].
+#[derive(Debug, Clone, Default)]
+pub struct Split {
+    /// Floor centroids, robot frame.
+    pub floor: Vec<Vector3<f64>>,
+    /// Indices of the voxels above the floor.
+    pub obstacle_voxels: Vec<usize>,
+    /// Centroids below the floor, robot frame.
+    pub drops: Vec<Vector3<f64>>,
 }
 
 #[cfg(test)]

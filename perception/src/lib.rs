@@ -23,7 +23,7 @@ mod voxel;
 
 pub use analysis::{FootholdAnalysis, PerceptionSettings, StageTimings, analyze};
 pub use cloud::{FrameConvention, PointCloud};
-pub use frame::RobotFrame;
+pub use frame::{RobotFrame, Split};
 pub use ground::{GroundPlane, GroundSettings, fit_ground};
 pub use obstacles::Obstacle;
 pub use scenario::{Scenario, Walker};

@@ -1,4 +1,5 @@
-//! Scenario files: a camera mounting, a walker's gait state and boxes on the floor.
+//! Scenario files: a camera mounting, a walker's gait state, boxes on the floor and holes
+//! in it.
 //!
 //! ```toml
 //! [camera]
@@ -18,12 +19,18 @@
 //! width_m = 0.17        # along x
 //! height_m = 0.17
 //! yaw_deg = 0.0
+//! [[hole]]              # a hole or a step down cut into the floor (optional)
+//! center_x_m = 0.10
+//! near_y_m = 0.50       # its near edge
+//! length_m = 0.30       # along y (a long one is a kerb or a stair going down)
+//! width_m = 0.30        # along x
+//! depth_m = 0.15        # its bottom below the floor
 //! [walk]                # the scenario as a course for `exoplan walk` (optional)
 //! finish_y_m = 1.2      # finished when both heels are at or beyond it
 //! max_steps = 20
 //! ```
 //!
-//! Every key but `[[box]]` entries has a default; unknown keys are errors. The robot frame
+//! Every key but those of `[[box]]` and `[[hole]]` entries has a default; unknown keys are errors. The robot frame
 //! of a scenario is the world frame of its walk: the walker's pose at the start.
 
 use std::path::Path;
@@ -33,7 +40,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::PerceptionError;
 use crate::io::LoadError;
-use crate::synth::{CameraSpec, Render, SceneBox, render};
+use crate::synth::{CameraSpec, Render, SceneBox, SceneHole, render_scene};
 
 /// The walker's gait state at the start of the step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -91,6 +98,9 @@ pub struct Scenario {
     /// The boxes.
     #[serde(default, rename = "box")]
     pub boxes: Vec<SceneBox>,
+    /// Holes and steps down cut into the floor.
+    #[serde(default, rename = "hole")]
+    pub holes: Vec<SceneHole>,
     /// The course.
     #[serde(default)]
     pub walk: WalkSpec,
@@ -160,6 +170,22 @@ impl Scenario {
                 ));
             }
         }
+        for (i, h) in self.holes.iter().enumerate() {
+            for (key, v) in [
+                ("length_m", h.length_m),
+                ("width_m", h.width_m),
+                ("depth_m", h.depth_m),
+            ] {
+                if !(v.is_finite() && v > 0.0 && v < 20.0) {
+                    return Err(format!("hole {}: `{key}` = {v} must be in (0, 20) m", i + 1));
+                }
+            }
+            for (key, v) in [("center_x_m", h.center_x_m), ("near_y_m", h.near_y_m)] {
+                if !v.is_finite() {
+                    return Err(format!("hole {}: `{key}` = {v} is not finite", i + 1));
+                }
+            }
+        }
         for (i, b) in self.boxes.iter().enumerate() {
             for (key, v) in [
                 ("length_m", b.length_m),
@@ -185,7 +211,7 @@ impl Scenario {
 
     /// Renders the scene.
     pub fn render(&self) -> Render {
-        render(&self.camera, &self.boxes)
+        render_scene(&self.camera, &self.boxes, &self.holes)
     }
 
     /// Renders the scene from a camera moved `forward_m` along the world's y and raised by
@@ -200,11 +226,19 @@ impl Scenario {
                 ..*b
             })
             .collect();
+        let holes: Vec<SceneHole> = self
+            .holes
+            .iter()
+            .map(|h| SceneHole {
+                near_y_m: h.near_y_m - forward_m,
+                ..*h
+            })
+            .collect();
         let camera = CameraSpec {
             height_m: self.camera.height_m + rise_m,
             ..self.camera
         };
-        render(&camera, &boxes)
+        render_scene(&camera, &boxes, &holes)
     }
 
     /// Where the course is finished (m): `[walk] finish_y_m`, else 0.5 m past the farthest

@@ -155,6 +155,55 @@ impl SceneBox {
     }
 }
 
+/// A hole or a step down cut into the floor, in the robot frame: the floor inside the
+/// rectangle is `depth_m` lower, with vertical walls (a long one is a kerb or a stair
+/// going down).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneHole {
+    /// Centre x (m).
+    pub center_x_m: f64,
+    /// y of its near edge (m).
+    pub near_y_m: f64,
+    /// Size along y (m).
+    pub length_m: f64,
+    /// Size along x (m).
+    pub width_m: f64,
+    /// How far below the floor its bottom is (m).
+    pub depth_m: f64,
+}
+
+impl SceneHole {
+    /// Whether the floor point `(x, y)` is inside the hole's opening.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        (x - self.center_x_m).abs() < self.width_m / 2.0
+            && y > self.near_y_m
+            && y < self.near_y_m + self.length_m
+    }
+
+    /// Where a ray that enters the opening at `entry` (its parameter at the floor) meets
+    /// the hole: its bottom, or the wall it reaches first.
+    fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, entry: f64) -> f64 {
+        let (x0, x1) = (
+            self.center_x_m - self.width_m / 2.0,
+            self.center_x_m + self.width_m / 2.0,
+        );
+        let (y0, y1) = (self.near_y_m, self.near_y_m + self.length_m);
+        let exit = |o: f64, d: f64, lo: f64, hi: f64| {
+            if d > 0.0 {
+                (hi - o) / d
+            } else if d < 0.0 {
+                (lo - o) / d
+            } else {
+                f64::INFINITY
+            }
+        };
+        let wall = exit(origin.x, dir.x, x0, x1).min(exit(origin.y, dir.y, y0, y1));
+        let bottom = (-self.depth_m - origin.z) / dir.z;
+        wall.min(bottom).max(entry)
+    }
+}
+
 /// Ground truth of one box.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BoxTruth {
@@ -256,6 +305,11 @@ pub struct Render {
 
 /// Renders `boxes` on a floor as seen by `camera`.
 pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
+    render_scene(camera, boxes, &[])
+}
+
+/// Renders `boxes` on a floor with `holes` cut into it as seen by `camera`.
+pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]) -> Render {
     let k = camera.preset.intrinsics();
     let rot = camera.robot_from_optical();
     let origin = Vector3::new(0.0, 0.0, camera.height_m);
@@ -269,7 +323,15 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
             let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
             let dir = rot * ray_opt;
             // Depth s along the optical axis: point = origin + s·dir.
-            let mut best: Option<(f64, Option<usize>)> = (dir.z < 0.0).then(|| (-origin.z / dir.z, None));
+            let floor = (dir.z < 0.0).then(|| {
+                let t = -origin.z / dir.z;
+                let p = origin + dir * t;
+                holes
+                    .iter()
+                    .find(|h| h.contains(p.x, p.y))
+                    .map_or(t, |h| h.hit(&origin, &dir, t))
+            });
+            let mut best: Option<(f64, Option<usize>)> = floor.map(|t| (t, None));
             for (i, b) in boxes.iter().enumerate() {
                 if let Some(s) = b.hit(&origin, &dir)
                     && best.is_none_or(|(t, _)| s < t)

@@ -87,17 +87,20 @@ pub enum Verdict {
     Blocked,
     /// No window is valid.
     NoValidWindow,
+    /// A drop (a hole, a kerb, a stair going down) nearer than any valid foothold.
+    Drop,
 }
 
 impl Verdict {
     /// Its name in reports, JSON and messages (as it serialises): `free`, `obstacle`,
-    /// `blocked`, `no-valid-window`.
+    /// `blocked`, `no-valid-window`, `drop`.
     pub fn as_str(self) -> &'static str {
         match self {
             Verdict::Free => "free",
             Verdict::Obstacle => "obstacle",
             Verdict::Blocked => "blocked",
             Verdict::NoValidWindow => "no-valid-window",
+            Verdict::Drop => "drop",
         }
     }
 }
@@ -134,6 +137,9 @@ pub struct Track {
     /// The obstacle clusters in the track, with their eq. 2.10 distances.
     #[serde(skip)]
     pub clusters: Vec<TrackCluster>,
+    /// Where the nearest drop in the track begins: the last floor seen before its first
+    /// point below the floor (m); no foothold window reaches it.
+    pub drop_y_m: Option<f64>,
 }
 
 /// An obstacle cluster's points inside one track, along y.
@@ -186,13 +192,34 @@ pub struct ScoreSettings {
     pub min_distance: MinDistance,
 }
 
-/// Evaluates both tracks. `floor` are the robot-frame floor points (voxel centroids).
+/// Where a drop begins in the `side` track: the last floor point before the nearest
+/// drop point ahead of the feet, or that drop point when no floor is seen before it.
+fn drop_edge(
+    geometry: &TrackGeometry,
+    floor: &[Vector3<f64>],
+    drops: &[Vector3<f64>],
+    side: Side,
+) -> Option<f64> {
+    let in_track = |p: &&Vector3<f64>| geometry.side_of(p.x) == Some(side) && p.y >= 0.0;
+    let nearest = drops.iter().filter(in_track).map(|p| p.y).reduce(f64::min)?;
+    let floor_before = floor
+        .iter()
+        .filter(in_track)
+        .map(|p| p.y)
+        .filter(|&y| y < nearest)
+        .reduce(f64::max);
+    Some(floor_before.unwrap_or(nearest))
+}
+
+/// Evaluates both tracks. `floor` are the robot-frame floor points (voxel centroids),
+/// `drops` those more than the drop limit below the floor.
 pub fn evaluate(
     params: &ExoParams,
     geometry: &TrackGeometry,
     settings: &ScoreSettings,
     obstacles: &[Obstacle],
     floor: &[Vector3<f64>],
+    drops: &[Vector3<f64>],
 ) -> Result<[Track; 2], PlanError> {
     // Obstacles beyond the longest step still constrain the windows near its end: keep
     // every point that could be within a minimum distance of one. Blocking, as the
@@ -256,10 +283,13 @@ pub fn evaluate(
             profile,
             scored: Vec::new(),
             clusters: Vec::new(),
+            drop_y_m: drop_edge(geometry, floor, drops, side),
         };
         if !blocked {
             track.scored = score_points(geometry, settings, &clusters, floor, side);
-            match best_window(params, geometry, settings, &clusters, &track.scored) {
+            // The foot's toe keeps the safe distance from a drop's edge.
+            let limit = track.drop_y_m.map(|y| y - params.safe_dist_m);
+            match best_window(params, geometry, settings, &clusters, &track.scored, limit) {
                 Some((y, s)) => {
                     track.foothold_y_m = Some(y);
                     track.score = s;
@@ -269,6 +299,7 @@ pub fn evaluate(
                         Verdict::Obstacle
                     };
                 }
+                None if track.drop_y_m.is_some() => track.verdict = Verdict::Drop,
                 None => track.verdict = Verdict::NoValidWindow,
             }
         }
@@ -318,13 +349,15 @@ fn score_points(
     scored
 }
 
-/// Algorithm 9: the best valid window `(centroid y, mean score)`.
+/// Algorithm 9: the best valid window `(centroid y, mean score)`, ending before `limit_y`
+/// when given.
 fn best_window(
     params: &ExoParams,
     geometry: &TrackGeometry,
     settings: &ScoreSettings,
     clusters: &[TrackCluster],
     scored: &[(f64, f64, f64)],
+    limit_y: Option<f64>,
 ) -> Option<(f64, f64)> {
     let foot = params.foot_length_m;
     let steps = ((geometry.max_step_m - foot) / settings.window_step_m + 1e-9).floor() as usize;
@@ -340,7 +373,7 @@ fn best_window(
             hi += 1;
         }
         let window = &scored[lo..hi];
-        if window.is_empty() || window.iter().any(|p| p.2 == 0.0) {
+        if window.is_empty() || window.iter().any(|p| p.2 == 0.0) || limit_y.is_some_and(|l| w + foot > l) {
             continue;
         }
         if clusters
@@ -368,6 +401,7 @@ mod tests {
             Verdict::Obstacle,
             Verdict::Blocked,
             Verdict::NoValidWindow,
+            Verdict::Drop,
         ] {
             assert_eq!(serde_json::to_value(v).unwrap(), v.as_str());
             assert_eq!(v.to_string(), v.as_str());
@@ -431,7 +465,7 @@ mod tests {
                 min_distance: if per_track { MinDistance::PerTrack } else { MinDistance::PerCluster },
                 ..SETTINGS
             };
-            let tracks = evaluate(&params, &TrackGeometry::new(&params), &settings, &obstacles, &floor()).unwrap();
+            let tracks = evaluate(&params, &TrackGeometry::new(&params), &settings, &obstacles, &floor(), &[]).unwrap();
             for t in &tracks {
                 let side = t.side;
                 let Some(y) = t.foothold_y_m else { continue };
@@ -451,7 +485,7 @@ mod tests {
     fn free_track_centres_on_the_gaussian_and_tall_obstacles_block() {
         let params = ExoParams::default();
         let g = TrackGeometry::new(&params);
-        let t = evaluate(&params, &g, &SETTINGS, &[], &floor()).unwrap();
+        let t = evaluate(&params, &g, &SETTINGS, &[], &floor(), &[]).unwrap();
         assert_eq!(t[0].verdict, Verdict::Free);
         // The window whose mean Gaussian is highest is centred on max_step/2.
         assert!(
@@ -460,7 +494,7 @@ mod tests {
             t[0].foothold_y_m
         );
         let tall = [obstacle(0.07, 0.3, 0.1, 0.25)];
-        let t = evaluate(&params, &g, &SETTINGS, &tall, &floor()).unwrap();
+        let t = evaluate(&params, &g, &SETTINGS, &tall, &floor(), &[]).unwrap();
         assert_eq!((t[0].verdict, t[1].verdict), (Verdict::Free, Verdict::Blocked));
         assert_eq!(t[1].foothold_y_m, None);
     }
@@ -475,7 +509,7 @@ mod tests {
         let fringe = obstacle(0.07, 0.3, 0.1, 0.05);
         wall.points_robot.extend(fringe.points_robot);
         wall.height_m = 0.30;
-        let t = evaluate(&params, &g, &SETTINGS, &[wall], &floor()).unwrap();
+        let t = evaluate(&params, &g, &SETTINGS, &[wall], &floor(), &[]).unwrap();
         let right = &t[1];
         assert_eq!(
             right.verdict,
@@ -494,7 +528,7 @@ mod tests {
         let params = ExoParams::default();
         let g = TrackGeometry::new(&params);
         let obs = [obstacle(0.07, 0.12, 0.10, 0.10), obstacle(0.07, 0.79, 0.17, 0.17)];
-        let per_cluster = evaluate(&params, &g, &SETTINGS, &obs, &floor()).unwrap();
+        let per_cluster = evaluate(&params, &g, &SETTINGS, &obs, &floor(), &[]).unwrap();
         let per_track = evaluate(
             &params,
             &g,
@@ -504,6 +538,7 @@ mod tests {
             },
             &obs,
             &floor(),
+            &[],
         )
         .unwrap();
         assert!(per_cluster[1].foothold_y_m.is_some());

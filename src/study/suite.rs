@@ -130,6 +130,7 @@ pub fn random(n: usize, seed: u64) -> Vec<(String, Scenario)> {
                     goal_y_m: None,
                 },
                 boxes,
+                holes: Vec::new(),
             };
             (format!("random-{seed}-{i:04}"), scenario)
         })

@@ -1,0 +1,93 @@
+//! Drops: holes and steps down of 5–30 cm cut into the floor of the swing track are never
+//! stepped into or past; a 2 cm dip is not a drop; a hole beside the track is no track's.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use perception::synth::{CameraSpec, SceneHole, render_scene};
+use perception::{FootholdAnalysis, PerceptionSettings, Verdict, analyze};
+use planner_api::ExoParams;
+
+fn analyse(holes: &[SceneHole], seed: u64) -> FootholdAnalysis {
+    let camera = CameraSpec {
+        seed,
+        ..CameraSpec::default()
+    };
+    let r = render_scene(&camera, &[], holes);
+    analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap()
+}
+
+fn hole(near_y_m: f64, length_m: f64, depth_m: f64) -> SceneHole {
+    // Across the right track (x 0.05–0.15 m at the default feet).
+    SceneHole {
+        center_x_m: 0.1,
+        near_y_m,
+        length_m,
+        width_m: 0.24,
+        depth_m,
+    }
+}
+
+#[test]
+fn holes_and_steps_down_are_never_stepped_into() {
+    let params = ExoParams::default();
+    let mut drops = 0;
+    let mut stepped_short = 0;
+    let mut seed = 0;
+    for depth in [0.05, 0.1, 0.2, 0.3] {
+        for near in [0.2, 0.35, 0.5, 0.65] {
+            // A hole 20 cm long, and a step down (the floor lower from there on).
+            for length in [0.2, 3.0] {
+                seed += 1;
+                let a = analyse(&[hole(near, length, depth)], seed);
+                let right = &a.tracks[1];
+                let edge = right
+                    .drop_y_m
+                    .unwrap_or_else(|| panic!("{depth} m deep at {near} m: no drop seen"));
+                assert!(
+                    edge <= near + 0.03,
+                    "{depth} m at {near} m: the drop found at {edge:.3} m"
+                );
+                match right.foothold_y_m {
+                    Some(y) => {
+                        let toe = y + params.foot_length_m / 2.0;
+                        assert!(toe <= near, "{depth} m at {near} m: the foot reaches {toe:.3} m");
+                        stepped_short += 1;
+                    }
+                    None => {
+                        assert_eq!(right.verdict, Verdict::Drop, "{depth} m at {near} m");
+                        drops += 1;
+                    }
+                }
+                // The other track is untouched.
+                assert_eq!(a.tracks[0].verdict, Verdict::Free);
+                assert_eq!(a.tracks[0].drop_y_m, None);
+            }
+        }
+    }
+    // Both outcomes occur: near drops leave no foothold, far ones a shorter step.
+    assert!(
+        drops > 0 && stepped_short > 0,
+        "{drops} drops, {stepped_short} short steps"
+    );
+}
+
+#[test]
+fn a_two_centimetre_dip_and_a_hole_beside_the_track_are_no_drop() {
+    let flat = analyse(&[], 1);
+    let dip = analyse(&[hole(0.35, 0.3, 0.02)], 1);
+    let beside = analyse(
+        &[SceneHole {
+            center_x_m: 0.45,
+            ..hole(0.3, 0.4, 0.3)
+        }],
+        1,
+    );
+    for a in [&flat, &dip, &beside] {
+        let right = &a.tracks[1];
+        assert_eq!((right.verdict, right.drop_y_m), (Verdict::Free, None));
+        assert!(right.foothold_y_m.is_some());
+    }
+    // The hole beside the track is seen, as a drop of no track.
+    assert!(!beside.drops_robot.is_empty());
+    assert_eq!(beside.tracks[0].drop_y_m, None);
+}
