@@ -19,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64() * 1e3,
         cloud.len()
     );
-    let (mut voxel, mut total) = (Vec::new(), Vec::new());
+    let (mut voxel, mut total, mut obstacles) = (Vec::new(), Vec::new(), Vec::new());
     let mut last = None;
     for _ in 0..runs {
         let t = Instant::now();
@@ -28,15 +28,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         std::hint::black_box(g);
         let a = analyze(&cloud, &ExoParams::default(), &PerceptionSettings::default())?;
         total.push(a.timings.total_s * 1e3);
+        obstacles.push(a.timings.obstacles_s * 1e3);
         last = Some(a);
     }
     voxel.sort_by(f64::total_cmp);
     total.sort_by(f64::total_cmp);
+    obstacles.sort_by(f64::total_cmp);
     if let Some(a) = last {
         let t = a.timings;
         println!(
-            "median voxel grid alone {:.2} ms; whole module {:.2} ms (last run: voxel {:.2}, ground {:.2}, frame {:.2}, obstacles {:.2}, tracks {:.2} ms)",
+            "median voxel grid alone {:.2} ms; obstacle stage {:.2} ms; whole module {:.2} ms (last run: voxel {:.2}, ground {:.2}, frame {:.2}, obstacles {:.2}, tracks {:.2} ms)",
             voxel[runs / 2],
+            obstacles[runs / 2],
             total[runs / 2],
             t.voxel_s * 1e3,
             t.ground_s * 1e3,

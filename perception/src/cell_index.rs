@@ -123,7 +123,8 @@ impl CellIndex {
 pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
     let size = reach.max(1);
     let block_of = |c: &[i64; 3]| c.map(|v| v.div_euclid(size));
-    // Block keys once, (z, y, x) first for the index's row order.
+    // Block keys once, (z, y, x) first for the index's row order; packed into 64 bits
+    // and radix-sorted when the blocks span less than 2²¹ per axis (52 km of 2.5 cm cells).
     let mut keyed: Vec<((i64, i64, i64), usize)> = cells
         .iter()
         .enumerate()
@@ -132,7 +133,21 @@ pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
             ((b[2], b[1], b[0]), i)
         })
         .collect();
-    keyed.sort_unstable();
+    let lo = keyed.iter().fold([i64::MAX; 3], |m, ((z, y, x), _)| {
+        [m[0].min(*z), m[1].min(*y), m[2].min(*x)]
+    });
+    let hi = keyed.iter().fold([i64::MIN; 3], |m, ((z, y, x), _)| {
+        [m[0].max(*z), m[1].max(*y), m[2].max(*x)]
+    });
+    const BITS: u32 = 21;
+    if (0..3).all(|a| hi[a].checked_sub(lo[a]).is_some_and(|span| span < 1 << BITS)) {
+        let pack = |&((z, y, x), _): &((i64, i64, i64), usize)| {
+            (((z - lo[0]) as u64) << (2 * BITS)) | (((y - lo[1]) as u64) << BITS) | (x - lo[2]) as u64
+        };
+        radsort::sort_by_key(&mut keyed, pack);
+    } else {
+        keyed.sort_unstable();
+    }
     let order: Vec<usize> = keyed.iter().map(|&(_, i)| i).collect();
     // Blocks and their members (ranges of `order`).
     let mut blocks: Vec<[i64; 3]> = Vec::new();
@@ -175,6 +190,10 @@ pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
                 return;
             }
             let (s1, e1) = members[j];
+            // Already one cluster (through other blocks): nothing to compare.
+            if find(&mut parent, order[s0]) == find(&mut parent, order[s1]) {
+                return;
+            }
             let touching = order[s0..e0]
                 .iter()
                 .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])));
@@ -279,6 +298,11 @@ mod tests {
             let mut cells: Vec<[i64; 3]> = (0..n)
                 .map(|_| [0, 1, 2].map(|_| rng.random_range(-span..span)))
                 .collect();
+            if n == 150 {
+                // Blocks farther apart than the packed sort key holds: the tuple sort.
+                cells.push([0, 5_000_000, 0]);
+                cells.push([1, 5_000_001, 0]);
+            }
             cells.sort_unstable();
             cells.dedup();
             for reach in [1, 2, 3] {

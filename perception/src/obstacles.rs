@@ -149,10 +149,42 @@ pub(crate) fn percentile_98(mut values: Vec<f64>) -> f64 {
 /// Cells of the floor (m) on which [`merge_contained`] compares footprints.
 const FOOTPRINT_CELL_M: f64 = 0.025;
 
-/// The floor cells a cluster's points stand on.
-fn footprint(o: &Obstacle) -> FxHashSet<(i64, i64)> {
+/// The floor cell of a robot-frame point.
+fn floor_cell(p: &Vector3<f64>) -> (i64, i64) {
     let cell = |v: f64| (v / FOOTPRINT_CELL_M).floor() as i64;
-    o.points_robot.iter().map(|p| (cell(p.x), cell(p.y))).collect()
+    (cell(p.x), cell(p.y))
+}
+
+/// Whether every floor cell `small` stands on is next to (or is) one `big` stands on. Only
+/// `big`'s points near `small`'s extent are looked at: no set of `big`'s cells is built,
+/// so a wall of 40 k points costs one pass of comparisons.
+fn on_cells(small: &Obstacle, big: &Obstacle) -> bool {
+    let cells: FxHashSet<(i64, i64)> = small.points_robot.iter().map(floor_cell).collect();
+    let mut covered: FxHashSet<(i64, i64)> = FxHashSet::default();
+    let reach = FOOTPRINT_CELL_M * 2.0;
+    let (x0, x1) = (small.x_range_m.0 - reach, small.x_range_m.1 + reach);
+    let (y0, y1) = (
+        small.distance_m - reach,
+        small.distance_m + small.length_m + reach,
+    );
+    for p in &big.points_robot {
+        if p.x < x0 || p.x > x1 || p.y < y0 || p.y > y1 {
+            continue;
+        }
+        let (cx, cy) = floor_cell(p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                let c = (cx + dx, cy + dy);
+                if cells.contains(&c) {
+                    covered.insert(c);
+                }
+            }
+        }
+        if covered.len() == cells.len() {
+            return true;
+        }
+    }
+    covered.len() == cells.len()
 }
 
 /// A cluster whose footprint lies inside another's is part of the same obstacle in the
@@ -170,22 +202,12 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
             && small.distance_m >= big.distance_m
             && small.distance_m + small.length_m <= big.distance_m + big.length_m
     };
-    let on_cells = |small: &Obstacle, big: &FxHashSet<(i64, i64)>| {
-        footprint(small)
-            .iter()
-            .all(|&(x, y)| (-1..=1).any(|dx| (-1..=1).any(|dy| big.contains(&(x + dx, y + dy)))))
-    };
     // Largest first; the survivors keep the clustering's order.
     let mut by_area: Vec<(usize, Obstacle)> = obstacles.drain(..).enumerate().collect();
     by_area.sort_by(|a, b| area(&b.1).total_cmp(&area(&a.1)));
-    // (clustering order, obstacle, its footprint)
-    type Kept = (usize, Obstacle, FxHashSet<(i64, i64)>);
-    let mut kept: Vec<Kept> = Vec::with_capacity(by_area.len());
+    let mut kept: Vec<(usize, Obstacle)> = Vec::with_capacity(by_area.len());
     for (order, o) in by_area {
-        match kept
-            .iter()
-            .position(|(_, k, cells)| within(&o, k) && on_cells(&o, cells))
-        {
+        match kept.iter().position(|(_, k)| within(&o, k) && on_cells(&o, k)) {
             Some(i) => {
                 let mut pts = std::mem::take(&mut kept[i].1.points_robot);
                 pts.extend(o.points_robot);
@@ -194,16 +216,12 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
                 let height_m = kept[i].1.height_m.max(o.height_m);
                 kept[i].1 = measure(pts, tracks);
                 kept[i].1.height_m = kept[i].1.height_m.max(height_m);
-                kept[i].2 = footprint(&kept[i].1);
             }
-            None => {
-                let cells = footprint(&o);
-                kept.push((order, o, cells));
-            }
+            None => kept.push((order, o)),
         }
     }
-    kept.sort_by_key(|(order, _, _)| *order);
-    obstacles.extend(kept.into_iter().map(|(_, o, _)| o));
+    kept.sort_by_key(|(order, _)| *order);
+    obstacles.extend(kept.into_iter().map(|(_, o)| o));
 }
 
 #[cfg(test)]
