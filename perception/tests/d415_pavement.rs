@@ -9,7 +9,9 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::Vector3;
+mod common;
+use common::fit_plane;
 use perception::io::{DepthIntrinsics, read_depth_png};
 use perception::{PerceptionSettings, analyze};
 use planner_api::ExoParams;
@@ -28,28 +30,6 @@ fn labels() -> Vec<u8> {
     assert_eq!(info.bit_depth, png::BitDepth::Eight);
     let channels = info.color_type.samples();
     buf[..info.buffer_size()].chunks(channels).map(|c| c[0]).collect()
-}
-
-/// Least-squares plane `(unit normal towards the camera, offset)` of `points`.
-fn lsq_plane(points: &[Vector3<f64>]) -> (Vector3<f64>, f64) {
-    let mean = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
-    let cov = points
-        .iter()
-        .map(|p| (p - mean) * (p - mean).transpose())
-        .sum::<Matrix3<f64>>();
-    let eig = SymmetricEigen::new(cov);
-    let (j, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap();
-    let mut n: Vector3<f64> = eig.eigenvectors.column(j).into_owned();
-    let mut d = -n.dot(&mean);
-    if d < 0.0 {
-        (n, d) = (-n, -d);
-    }
-    (n, d)
 }
 
 #[test]
@@ -124,4 +104,10 @@ fn the_pavement_is_the_floor_and_the_invalid_depths_are_counted() {
         share < 0.3,
         "the frame's floor share, {share:.3}: below the former 30 % bar"
     );
+}
+
+/// [`fit_plane`] over `Vector3` points.
+fn lsq_plane(points: &[Vector3<f64>]) -> (Vector3<f64>, f64) {
+    let raw: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
+    fit_plane(&raw)
 }

@@ -9,8 +9,8 @@ mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use common::{Errors, Sensor, Truth};
-use nalgebra::{Matrix3, Vector3};
+use common::{Errors, Sensor, Truth, fit_plane};
+use nalgebra::Vector3;
 use pcd_rs::{DynReader, Field};
 use perception::io::load_pcd;
 use perception::{FootholdAnalysis, FrameConvention, GroundPlane, PerceptionSettings, RobotFrame, analyze};
@@ -129,30 +129,6 @@ fn labelled(path: &Path) -> BTreeMap<u32, Vec<[f64; 3]>> {
         }
     }
     groups
-}
-
-/// Least-squares plane `(unit normal towards the origin, offset)` through points.
-fn fit_plane(points: &[[f64; 3]]) -> (Vector3<f64>, f64) {
-    let n = points.len() as f64;
-    let mean = points.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / n;
-    let cov = points.iter().fold(Matrix3::zeros(), |acc, p| {
-        let d = Vector3::from(*p) - mean;
-        acc + d * d.transpose()
-    });
-    let eig = cov.symmetric_eigen();
-    let (k, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap();
-    let mut normal: Vector3<f64> = eig.eigenvectors.column(k).into();
-    let mut offset = -normal.dot(&mean);
-    if offset < 0.0 {
-        normal = -normal;
-        offset = -offset;
-    }
-    (normal, offset)
 }
 
 #[test]

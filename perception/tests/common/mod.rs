@@ -3,6 +3,7 @@
 
 #![allow(dead_code, clippy::unwrap_used)] // each test binary uses a part
 
+use nalgebra::{Matrix3, Vector3};
 use perception::Obstacle;
 
 /// A box's true measures in the robot frame, and the camera it was seen from.
@@ -171,4 +172,28 @@ impl Errors {
             max(&self.height)
         );
     }
+}
+
+/// Least-squares plane `(unit normal towards the origin, offset)` through points.
+pub fn fit_plane(points: &[[f64; 3]]) -> (Vector3<f64>, f64) {
+    let n = points.len() as f64;
+    let mean = points.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / n;
+    let cov = points.iter().fold(Matrix3::zeros(), |acc, p| {
+        let d = Vector3::from(*p) - mean;
+        acc + d * d.transpose()
+    });
+    let eig = cov.symmetric_eigen();
+    let (k, _) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap();
+    let mut normal: Vector3<f64> = eig.eigenvectors.column(k).into();
+    let mut offset = -normal.dot(&mean);
+    if offset < 0.0 {
+        normal = -normal;
+        offset = -offset;
+    }
+    (normal, offset)
 }
