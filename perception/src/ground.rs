@@ -219,8 +219,8 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
             ),
         });
     };
-    // Refit and select until the inliers stop changing: at the threshold, then at half of
-    // it, which lets go of the points 1–2 cm above the floor (the foot of a wall, a box's
+    // Refit and select until the inliers stop changing: at the threshold, then at
+    // [`TIGHT_REFIT`] of it, which lets go of the points 1–2 cm above the floor (the foot of a wall, a box's
     // lowest voxels) that would tilt the plane towards them where little floor is seen;
     // the inliers are then those of the final plane at the threshold.
     let (mut normal, mut d) = (normal, d);

@@ -140,8 +140,12 @@ fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
     }
 }
 
-/// The 98th percentile of `values` (not empty): robust to depth noise and flying pixels.
-pub(crate) fn percentile_98(mut values: Vec<f64>) -> f64 {
+/// The 98th percentile of `values` (0 when empty): robust to depth noise and flying
+/// pixels.
+pub fn percentile_98(mut values: Vec<f64>) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
     let k = ((values.len() - 1) as f64 * 0.98).round() as usize;
     *values.select_nth_unstable_by(k, f64::total_cmp).1
 }

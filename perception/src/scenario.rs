@@ -170,6 +170,13 @@ impl Scenario {
                 ));
             }
         }
+        if let Some(share) = self.camera.flying_pixel_share
+            && !(0.0..=1.0).contains(&share)
+        {
+            return Err(format!(
+                "camera: `flying_pixel_share` = {share} must be in [0, 1]"
+            ));
+        }
         for (i, h) in self.holes.iter().enumerate() {
             for (key, v) in [
                 ("length_m", h.length_m),

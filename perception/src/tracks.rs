@@ -11,8 +11,8 @@
 //! Minimum distance (eq. 2.10, for the foot's edge): `height + safe − foot/2`, from each
 //! obstacle cluster's own height (the thesis's proposed fix of case (e)), or from the
 //! track's max height as the thesis does. Every height here — a cluster's, the track's
-//! max, the one that blocks — is that of the cluster's points inside the track (their
-//! 98th percentile), never the whole cluster's. The nearest obstacle is found by binary search
+//! max, the one that blocks — is the cluster's inside the track: the lower of its own
+//! height and its highest point there, never the whole cluster's alone. The nearest obstacle is found by binary search
 //! in the cluster's sorted y values (algorithm 7 as printed does not take the nearest).
 
 use nalgebra::Vector3;
@@ -87,7 +87,8 @@ pub enum Verdict {
     Blocked,
     /// No window is valid.
     NoValidWindow,
-    /// A drop (a hole, a kerb, a stair going down) nearer than any valid foothold.
+    /// A drop (a hole, a kerb, a stair going down) within the step's reach, and no valid
+    /// foothold before it.
     Drop,
 }
 
@@ -149,7 +150,8 @@ pub struct TrackCluster {
     pub index: usize,
     /// The y of its points in the track, sorted (m).
     pub sorted_y: Vec<f64>,
-    /// Its height inside the track: the 98th percentile of its points there (m).
+    /// Its height inside the track: the lower of the cluster's height and its highest
+    /// point there (m).
     pub height_m: f64,
     /// The least distance a foot's edge keeps from it, eq. 2.10 (m).
     pub min_dist_m: f64,
@@ -192,8 +194,10 @@ pub struct ScoreSettings {
     pub min_distance: MinDistance,
 }
 
-/// Where a drop begins in the `side` track: the last floor point before the nearest
-/// drop point ahead of the feet, or that drop point when no floor is seen before it.
+/// Where a drop begins in the `side` track: the last floor point before the nearest drop
+/// point ahead of the feet, among the floor points in the drop's strip of the track (its x
+/// within a cell of the drop points near the nearest), or that drop point when no floor is
+/// seen before it there. Floor beside a narrow hole does not move its edge.
 fn drop_edge(
     geometry: &TrackGeometry,
     floor: &[Vector3<f64>],
@@ -202,11 +206,18 @@ fn drop_edge(
 ) -> Option<f64> {
     let in_track = |p: &&Vector3<f64>| geometry.side_of(p.x) == Some(side) && p.y >= 0.0;
     let nearest = drops.iter().filter(in_track).map(|p| p.y).reduce(f64::min)?;
+    let (x0, x1) = drops
+        .iter()
+        .filter(in_track)
+        .filter(|p| p.y < nearest + 0.1)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.x), hi.max(p.x))
+        });
     let floor_before = floor
         .iter()
         .filter(in_track)
+        .filter(|p| p.x >= x0 && p.x <= x1 && p.y < nearest)
         .map(|p| p.y)
-        .filter(|&y| y < nearest)
         .reduce(f64::max);
     Some(floor_before.unwrap_or(nearest))
 }
@@ -225,31 +236,31 @@ pub fn evaluate(
     // every point that could be within a minimum distance of one. Blocking, as the
     // thesis's insideTracks, looks only up to the longest step.
     let reach = geometry.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
-    // Per track, only the points inside it count: a cluster's height, blocking and
-    // minimum distance there come from them, never from the whole cluster (a low fringe
-    // of a tall cluster beside the track is low).
+    // Per track, only the points inside it count: a cluster's height there is the lower
+    // of its own (robust) height and its highest point inside the track, so a low fringe
+    // of a tall cluster beside the track is low, while a post merged into a low box's
+    // cluster keeps its height where it stands.
     let tracks = Side::BOTH.map(|side| {
         let mut points: Vec<(f64, f64)> = Vec::new();
         let mut clusters = Vec::new();
         let mut blocking = f64::NEG_INFINITY;
         for (index, o) in obstacles.iter().enumerate() {
-            let (mut ys, mut zs, mut near_zs) = (Vec::new(), Vec::new(), Vec::new());
+            let mut ys = Vec::new();
+            let (mut top, mut near_top) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
             for p in &o.points_robot {
                 if geometry.side_of(p.x) == Some(side) && p.y < reach {
                     ys.push(p.y);
-                    zs.push(p.z);
                     points.push((p.y, p.z));
+                    top = top.max(p.z);
                     if p.y < geometry.max_step_m {
-                        near_zs.push(p.z);
+                        near_top = near_top.max(p.z);
                     }
                 }
             }
-            if !near_zs.is_empty() {
-                blocking = blocking.max(crate::obstacles::percentile_98(near_zs));
-            }
+            blocking = blocking.max(o.height_m.min(near_top));
             if !ys.is_empty() {
                 ys.sort_by(f64::total_cmp);
-                let h = crate::obstacles::percentile_98(zs);
+                let h = o.height_m.min(top);
                 clusters.push(TrackCluster {
                     index,
                     sorted_y: ys,
@@ -299,7 +310,8 @@ pub fn evaluate(
                         Verdict::Obstacle
                     };
                 }
-                None if track.drop_y_m.is_some() => track.verdict = Verdict::Drop,
+                // A drop within the windows' reach is what left none.
+                None if limit.is_some_and(|l| l < geometry.max_step_m) => track.verdict = Verdict::Drop,
                 None => track.verdict = Verdict::NoValidWindow,
             }
         }
@@ -520,6 +532,20 @@ mod tests {
         let want = 0.05 + params.safe_dist_m - params.foot_length_m / 2.0;
         assert!((right.cluster_min_dist_m[0].1 - want.max(0.0)).abs() < 1e-12);
         assert_eq!(t[0].verdict, Verdict::Free);
+    }
+
+    #[test]
+    fn a_post_merged_into_a_low_box_keeps_its_height_in_the_track() {
+        // A 5 cm box with a 25 cm post on it: one cluster (as merge_contained makes it) of
+        // height 0.25, the post 1 % of its points. The track is blocked.
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        let mut low = obstacle(0.07, 0.4, 0.3, 0.05);
+        let post = obstacle(0.08, 0.5, 0.01, 0.25);
+        low.points_robot.extend(post.points_robot.iter().take(2));
+        low.height_m = 0.25;
+        let t = evaluate(&params, &g, &SETTINGS, &[low], &floor(), &[]).unwrap();
+        assert_eq!(t[1].verdict, Verdict::Blocked);
     }
 
     #[test]

@@ -81,15 +81,22 @@ fn points_beyond_the_valid_range_are_dropped_and_counted() {
         "{}",
         a.frame.camera_height_m
     );
-    // Without the range the garbage is a plane the camera looks straight at.
+    // Without the range (and without the mount's height range, which alone would also
+    // refuse a plane 65 m away) the garbage is the largest plane.
     let open = PerceptionSettings {
         max_range_m: 100.0,
+        ground: perception::GroundSettings {
+            camera_height_range_m: [0.2, 100.0],
+            ..Default::default()
+        },
         ..PerceptionSettings::default()
     };
     match analyze(&cloud, &params, &open) {
-        Ok(a) => {
-            assert!((a.frame.camera_height_m - camera.height_m).abs() > 0.01 || a.out_of_range_points == 0)
-        }
+        Ok(a) => assert!(
+            (a.frame.camera_height_m - camera.height_m).abs() > 0.01,
+            "the floor found through the garbage: {}",
+            a.frame.camera_height_m
+        ),
         Err(e) => assert!(e.to_string().contains("plane"), "{e}"),
     }
     let bad = PerceptionSettings {

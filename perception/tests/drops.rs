@@ -72,6 +72,31 @@ fn holes_and_steps_down_are_never_stepped_into() {
 }
 
 #[test]
+fn a_narrow_hole_inside_the_track_is_not_stepped_into() {
+    // 6 cm wide in the middle of the right track, 20 cm deep: the floor beside it, as far
+    // as its bottom's first visible point, does not move its edge.
+    let params = ExoParams::default();
+    for near in [0.4, 0.55] {
+        let a = analyse(
+            &[SceneHole {
+                width_m: 0.06,
+                ..hole(near, 0.25, 0.2)
+            }],
+            3,
+        );
+        let right = &a.tracks[1];
+        let edge = right.drop_y_m.unwrap();
+        assert!(edge <= near + 0.03, "at {near} m: the drop found at {edge:.3} m");
+        if let Some(y) = right.foothold_y_m {
+            assert!(
+                y + params.foot_length_m / 2.0 <= near,
+                "at {near} m: foothold {y:.3}"
+            );
+        }
+    }
+}
+
+#[test]
 fn a_two_centimetre_dip_and_a_hole_beside_the_track_are_no_drop() {
     let flat = analyse(&[], 1);
     let dip = analyse(&[hole(0.35, 0.3, 0.02)], 1);

@@ -86,6 +86,8 @@ struct TrackView<'a> {
     clusters: Vec<(Vec<f64>, f64)>,
     /// The seen floor points' y in the track, sorted.
     floor: Vec<f64>,
+    /// The farthest a toe may reach: a drop's edge less the safe distance (m).
+    toe_limit_y_m: Option<f64>,
 }
 
 impl TrackView<'_> {
@@ -104,6 +106,7 @@ impl TrackView<'_> {
         }
         gap_ok &= b - last <= MAX_FLOOR_GAP_M;
         gap_ok
+            && self.toe_limit_y_m.is_none_or(|limit| b <= limit)
             && self.clusters.iter().all(|(ys, min)| {
                 let k = ys.partition_point(|&y| y < a);
                 let inside = ys.get(k).is_some_and(|&y| y <= b);
@@ -145,6 +148,7 @@ impl<'a> Lookahead<'a> {
                 }
                 if !ys.is_empty() {
                     ys.sort_by(f64::total_cmp);
+                    // The cluster's height inside the track, as perception's tracks judge it.
                     let h = o.height_m.min(top);
                     clusters.push((ys, (h + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0)));
                 }
@@ -172,6 +176,7 @@ impl<'a> Lookahead<'a> {
                 enlarged,
                 clusters,
                 floor,
+                toe_limit_y_m: track.drop_y_m.map(|d| d - exo.safe_dist_m),
             }
         });
         Self {

@@ -310,10 +310,15 @@ pub fn run(
                         record.status = "no-admissible-step".into();
                         record.plan_s = started.elapsed().as_secs_f64();
                         steps.push(record);
+                        // Name a drop ahead in the swing track: what stopped the walk.
+                        let drop = analysis
+                            .track(swing)
+                            .drop_y_m
+                            .map_or(String::new(), |y| format!(" (a drop {y:.2} m ahead)"));
                         end = Some((
                             Outcome::Stopped,
                             Some(format!(
-                                "step {}: no admissible step for the {swing} foot in view",
+                                "step {}: no admissible step for the {swing} foot in view{drop}",
                                 index + 1
                             )),
                         ));

@@ -121,6 +121,22 @@ pub fn walk_svg(
     let world = World::new(scenario, exo);
     let (y0, y1) = y_span(report, scenario, exo.foot_length_m);
     let width = ((y1 - y0) * 8.0).clamp(900.0, 2400.0) as u32;
+    // Holes and steps down that reach into a track, drawn below the floor line.
+    let (inner, outer) = (exo.feet_gap_m / 2.0, exo.feet_gap_m / 2.0 + exo.foot_width_m);
+    let holes: Vec<_> = scenario
+        .holes
+        .iter()
+        .filter(|h| {
+            let (x0, x1) = (h.center_x_m - h.width_m / 2.0, h.center_x_m + h.width_m / 2.0);
+            (x0 < -inner && x1 > -outer) || (x1 > inner && x0 < outer)
+        })
+        .collect();
+    let z_min = holes
+        .iter()
+        .map(|h| -h.depth_m * CM)
+        .fold(0.0, f64::min)
+        .max(-60.0)
+        - 5.0;
     let root = SVGBackend::new(path, (width, 620)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let caption = format!(
@@ -139,7 +155,7 @@ pub fn walk_svg(
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(55)
-        .build_cartesian_2d(y0..y1, -5.0..135.0)
+        .build_cartesian_2d(y0..y1, z_min..135.0)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -154,6 +170,20 @@ pub fn walk_svg(
             BLACK,
         )))
         .map_err(err)?;
+    if !holes.is_empty() {
+        let grey = RGBColor(120, 120, 120);
+        chart
+            .draw_series(holes.iter().map(|h| {
+                let (a, b) = (h.near_y_m * CM, (h.near_y_m + h.length_m) * CM);
+                Rectangle::new(
+                    [(a.max(y0), -h.depth_m * CM), (b.min(y1), 0.0)],
+                    grey.mix(0.35).filled(),
+                )
+            }))
+            .map_err(err)?
+            .label("true hole or step down in a track")
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], grey.mix(0.35).filled()));
+    }
     for side in Side::BOTH {
         let colour = side_colour(side);
         let label = format!("true box on the {side} track");
