@@ -97,10 +97,13 @@ fn a_step_down_stops_the_walk_at_its_edge() {
         let (s, r) = walk("step-down", policy);
         assert_eq!(r.outcome, Outcome::Stopped, "{policy:?}");
         let edge = s.holes[0].near_y_m;
+        // The safe distance short of the edge, up to perception's 2 cm.
+        let limit = edge - Config::default().exo.safe_dist_m + 0.02;
         for heel in last_heels(&s, &r) {
             assert!(
-                heel + foot <= edge,
-                "{policy:?}: a foot ends at {heel:.3} m, the edge is at {edge} m"
+                heel + foot <= limit,
+                "{policy:?}: a toe ends at {:.3} m, the edge is at {edge} m",
+                heel + foot
             );
         }
         if policy == Policy::Lookahead {
