@@ -76,13 +76,24 @@ impl SwingCurve for BezierSwing {
             .breaks
             .partition_point(|&b| b <= tau)
             .saturating_sub(1)
-            .min(self.pieces.len() - 1);
-        let (start, end) = (self.breaks[k], self.breaks[k + 1]);
-        let piece = &self.pieces[k];
+            .min(self.pieces.len().saturating_sub(1));
+        let y = self.y.eval(t);
+        // No pieces (or breaks short of them): the height is 0, the forward motion stands.
+        let (Some(piece), Some(&start), Some(&end)) =
+            (self.pieces.get(k), self.breaks.get(k), self.breaks.get(k + 1))
+        else {
+            return SwingState {
+                t_s,
+                y_m: y.pos,
+                vy_mps: y.vel,
+                ay_mps2: y.acc,
+                jy_mps3: y.jerk,
+                ..SwingState::default()
+            };
+        };
         let s = ((tau - start) / (end - start)).clamp(0.0, 1.0);
         // d/dt = 1 / (T · L) · d/ds.
         let rate = 1.0 / (self.duration_s * (end - start));
-        let y = self.y.eval(t);
         SwingState {
             t_s,
             y_m: y.pos,

@@ -228,3 +228,11 @@ fn the_bezier_is_one_piece_of_its_free_control_points() {
         [vec![0.0, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.0, 0.0]]
     );
 }
+
+#[test]
+fn a_curve_without_pieces_has_no_height_and_does_not_panic() {
+    let c = BezierSwing::piecewise(unit_y(), vec![0.0, 1.0], Vec::new());
+    let s = c.state(0.5 * T);
+    assert_eq!((s.z_m, s.vz_mps), (0.0, 0.0));
+    assert!(s.y_m > 0.0 && s.y_m < 0.5);
+}
