@@ -226,6 +226,17 @@ fn bad_courses_are_refused_naming_the_problem() {
         ),
         (base.replace("max_steps = 20", "max_step = 20"), "max_step"),
         (base.replace("max_steps = 20", "max_steps = 0"), "walk.max_steps"),
+        // A camera's flying-pixel share above 1, a hole without depth.
+        (
+            base.replace("seed = 1", "seed = 1\nflying_pixel_share = 1.5"),
+            "flying_pixel_share",
+        ),
+        (
+            format!(
+                "{base}\n[[hole]]\ncenter_x_m = 0.1\nnear_y_m = 0.5\nlength_m = 0.3\nwidth_m = 0.3\ndepth_m = 0.0\n"
+            ),
+            "depth_m",
+        ),
     ] {
         let err = Scenario::from_toml(&text, "course.toml").unwrap_err().to_string();
         assert!(err.contains(says) && err.contains("course.toml"), "{says}: {err}");
