@@ -139,7 +139,8 @@ pub struct Track {
     #[serde(skip)]
     pub clusters: Vec<TrackCluster>,
     /// Where the nearest drop in the track begins: the last floor seen before its first
-    /// point below the floor (m); no foothold window reaches it.
+    /// point below the floor, or before a stretch of missing floor (m); no foothold window
+    /// reaches it.
     pub drop_y_m: Option<f64>,
 }
 
@@ -222,6 +223,38 @@ fn drop_edge(
     Some(floor_before.unwrap_or(nearest))
 }
 
+/// Longest stretch of a track without floor that is not a drop (m): 5 % dropouts and the
+/// voxels' spacing leave none as long near the feet.
+pub const MAX_FLOOR_GAP_M: f64 = 0.1;
+
+/// Where the floor goes missing in the `side` track within `to_y` (a hole too deep or dark
+/// to return depth): the last floor point before a stretch of more than
+/// [`MAX_FLOOR_GAP_M`] without floor, unless obstacle points (`obstacle_y`, sorted) lie
+/// under or just before it — the obstacle's footprint or its shadow.
+fn missing_floor(
+    geometry: &TrackGeometry,
+    floor: &[Vector3<f64>],
+    obstacle_y: &[f64],
+    side: Side,
+    to_y: f64,
+) -> Option<f64> {
+    let mut ys: Vec<f64> = floor
+        .iter()
+        .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= to_y)
+        .map(|p| p.y)
+        .collect();
+    ys.sort_by(f64::total_cmp);
+    ys.windows(2)
+        .find(|w| {
+            let occluded = {
+                let i = obstacle_y.partition_point(|&y| y < w[0] - 0.05);
+                obstacle_y.get(i).is_some_and(|&y| y <= w[1])
+            };
+            w[1] - w[0] > MAX_FLOOR_GAP_M && !occluded
+        })
+        .map(|w| w[0])
+}
+
 /// Evaluates both tracks. `floor` are the robot-frame floor points (voxel centroids),
 /// `drops` those more than the drop limit below the floor.
 pub fn evaluate(
@@ -294,8 +327,21 @@ pub fn evaluate(
             profile,
             scored: Vec::new(),
             clusters: Vec::new(),
-            drop_y_m: drop_edge(geometry, floor, drops, side),
+            drop_y_m: None,
         };
+        let obstacle_y = {
+            let mut ys: Vec<f64> = points.iter().map(|p| p.0).collect();
+            ys.sort_by(f64::total_cmp);
+            ys
+        };
+        let reach_y = geometry.max_step_m + params.foot_length_m;
+        track.drop_y_m = [
+            drop_edge(geometry, floor, drops, side),
+            missing_floor(geometry, floor, &obstacle_y, side, reach_y),
+        ]
+        .into_iter()
+        .flatten()
+        .reduce(f64::min);
         if !blocked {
             track.scored = score_points(geometry, settings, &clusters, floor, side);
             // The foot's toe keeps the safe distance from a drop's edge.

@@ -116,3 +116,28 @@ fn a_two_centimetre_dip_and_a_hole_beside_the_track_are_no_drop() {
     assert!(!beside.drops_robot.is_empty());
     assert_eq!(beside.tracks[0].drop_y_m, None);
 }
+
+#[test]
+fn floor_missing_where_it_should_be_seen_is_a_drop() {
+    // A hole that returns no depth (too deep, too dark): the floor points of a 20 cm
+    // stretch of the right track, 0.5 m ahead, removed from the frame.
+    use perception::RobotFrame;
+    let params = ExoParams::default();
+    let camera = CameraSpec::default();
+    let mut cloud = render_scene(&camera, &[], &[]).cloud;
+    let flat = analyze(&cloud, &params, &PerceptionSettings::default()).unwrap();
+    let frame: &RobotFrame = &flat.frame;
+    cloud.points.retain(|p| {
+        let r = frame.to_robot(&p.map(f64::from));
+        !(r.x > 0.0 && r.x < 0.2 && r.y > 0.5 && r.y < 0.7)
+    });
+    let a = analyze(&cloud, &params, &PerceptionSettings::default()).unwrap();
+    let right = &a.tracks[1];
+    let edge = right.drop_y_m.expect("the missing floor is a drop");
+    assert!((0.45..=0.5).contains(&edge), "its edge at {edge:.3} m");
+    if let Some(y) = right.foothold_y_m {
+        assert!(y + params.foot_length_m / 2.0 <= 0.5, "foothold {y:.3}");
+    }
+    assert_eq!(a.tracks[0].drop_y_m, None);
+    assert_eq!(flat.tracks[1].drop_y_m, None);
+}
