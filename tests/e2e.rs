@@ -330,8 +330,9 @@ fn inner_thesis_e() {
     step_over("thesis-e");
 }
 
-/// Thesis (b) and (f) exceed the 6 rad/s rate limit in a 1 s swing: the node publishes
-/// them stretched in time, and the controller accepts and follows them.
+/// Thesis (b) and (f) come close to (f: exceed) the 6 rad/s rate limit in a 1 s swing: the
+/// node publishes them within it (f stretched in time), and the controller accepts and
+/// follows them.
 #[test]
 fn thesis_b_camera_node_pid() {
     outer("inner_thesis_b");
