@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::tracks::{self, MinDistance, ScoreSettings, Track, TrackGeometry};
 use crate::{
     FrameConvention, GroundPlane, GroundSettings, Obstacle, PerceptionError, PointCloud, RobotFrame,
-    VoxelGrid, fit_ground, obstacles,
+    VoxelGrid, fit_standing_floor, obstacles,
 };
 
 /// Settings of the perception module.
@@ -271,7 +271,7 @@ pub fn analyze(
     let grid = VoxelGrid::new(cloud, settings.leaf_m);
     let centroids = grid.centroids();
     let t1 = Instant::now();
-    let ground = fit_ground(&centroids, &settings.ground)?;
+    let ground = fit_standing_floor(&centroids, &settings.ground, settings.max_drop_m)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
     let split = frame.split(

@@ -268,6 +268,60 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     })
 }
 
+/// Least share of the points a second, higher level must hold to be the floor stood on.
+const LEVEL_MIN_FRACTION: f64 = 0.15;
+
+/// How much nearer (horizontally, from the camera) a higher level's floor must begin to be
+/// the floor stood on (m).
+const LEVEL_NEARER_M: f64 = 0.1;
+
+/// Smallest horizontal distance from the camera of the plane's inliers (m).
+fn nearest_inlier(points: &[[f64; 3]], plane: &GroundPlane, inliers: &[usize]) -> f64 {
+    let n = plane.normal.into_inner();
+    inliers
+        .iter()
+        .map(|&i| {
+            let p = Vector3::from(points[i]);
+            (p - n * n.dot(&p)).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The floor the walker stands on: [`fit_ground`]'s plane, unless a second level parallel
+/// to it and more than `max_drop_m` higher holds a floor's share of the points and begins
+/// nearer the camera — a step down ahead whose lower floor fills more of the view than the
+/// floor under the feet. That level is then the floor (the lower one a drop).
+pub fn fit_standing_floor(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    max_drop_m: f64,
+) -> Result<GroundPlane, PerceptionError> {
+    let plane = fit_ground(points, s)?;
+    let above: Vec<usize> = (0..points.len())
+        .filter(|&i| {
+            let h = plane.distance(&points[i]);
+            h > max_drop_m && h < plane.offset_m - s.camera_height_range_m[0]
+        })
+        .collect();
+    if (above.len() as f64) < LEVEL_MIN_FRACTION * points.len() as f64 {
+        return Ok(plane);
+    }
+    let subset: Vec<[f64; 3]> = above.iter().map(|&i| points[i]).collect();
+    let level_settings = GroundSettings {
+        expected_normal: Some(plane.normal.into_inner().into()),
+        max_normal_angle_deg: 5.0,
+        min_inlier_fraction: LEVEL_MIN_FRACTION * points.len() as f64 / subset.len() as f64,
+        ..s.clone()
+    };
+    let Ok(mut level) = fit_ground(&subset, &level_settings) else {
+        return Ok(plane);
+    };
+    level.inliers = level.inliers.iter().map(|&i| above[i]).collect();
+    let nearer = nearest_inlier(points, &level, &level.inliers) + LEVEL_NEARER_M
+        < nearest_inlier(points, &plane, &plane.inliers);
+    Ok(if nearer { level } else { plane })
+}
+
 /// The inliers of the plane `n · p + d = 0` and, in the same pass, the least-squares plane
 /// through them (normal = smallest eigenvector of their covariance), if they span one.
 fn select_and_fit(

@@ -24,7 +24,7 @@ mod voxel;
 pub use analysis::{FootholdAnalysis, PerceptionSettings, StageTimings, analyze};
 pub use cloud::{FrameConvention, PointCloud};
 pub use frame::{RobotFrame, Split};
-pub use ground::{GroundPlane, GroundSettings, fit_ground};
+pub use ground::{GroundPlane, GroundSettings, fit_ground, fit_standing_floor};
 pub use obstacles::Obstacle;
 pub use scenario::{Scenario, Walker};
 pub use tracks::{MinDistance, Track, Verdict};

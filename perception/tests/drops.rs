@@ -141,3 +141,39 @@ fn floor_missing_where_it_should_be_seen_is_a_drop() {
     assert_eq!(a.tracks[0].drop_y_m, None);
     assert_eq!(flat.tracks[1].drop_y_m, None);
 }
+
+#[test]
+fn the_floor_stood_on_is_found_when_a_step_down_fills_more_of_the_view() {
+    // A 15 cm step down 2 m wide, 0.62 m ahead: the lower floor holds more voxels than the
+    // floor under the feet, and RANSAC's largest plane is the lower one.
+    let step = SceneHole {
+        center_x_m: 0.0,
+        near_y_m: 0.62,
+        length_m: 3.0,
+        width_m: 2.0,
+        depth_m: 0.15,
+    };
+    let camera = CameraSpec::default();
+    let r = render_scene(&camera, &[], &[step]);
+    let points: Vec<[f64; 3]> = perception::VoxelGrid::new(&r.cloud, 0.025).centroids();
+    let largest = perception::fit_ground(&points, &Default::default()).unwrap();
+    assert!(
+        (largest.offset_m - 1.15).abs() < 0.01,
+        "the largest plane at {:.3} m",
+        largest.offset_m
+    );
+    let a = analyse(&[step], 1);
+    assert!(
+        (a.frame.camera_height_m - 1.0).abs() < 0.01,
+        "{:.3} m",
+        a.frame.camera_height_m
+    );
+    for t in &a.tracks {
+        let edge = t.drop_y_m.unwrap();
+        assert!(
+            (edge - 0.62).abs() < 0.03,
+            "{}: the step down at {edge:.3} m",
+            t.side
+        );
+    }
+}
