@@ -268,7 +268,8 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     })
 }
 
-/// Least share of the points a second, higher level must hold to be the floor stood on.
+/// Least share of the frame's points a second, higher level must hold to be the floor stood
+/// on.
 const LEVEL_MIN_FRACTION: f64 = 0.15;
 
 /// How much nearer (horizontally, from the camera) a higher level's floor must begin to be
@@ -297,29 +298,43 @@ pub fn fit_standing_floor(
     max_drop_m: f64,
 ) -> Result<GroundPlane, PerceptionError> {
     let plane = fit_ground(points, s)?;
+    // Only points nearer the camera than the plane's floor begins can start a nearer
+    // level: the search costs nothing where none are (the usual frame).
+    let n = plane.normal.into_inner();
+    let horizontal = |p: &[f64; 3]| {
+        let p = Vector3::from(*p);
+        (p - n * n.dot(&p)).norm()
+    };
+    let floor_begins = nearest_inlier(points, &plane, &plane.inliers);
     let above: Vec<usize> = (0..points.len())
         .filter(|&i| {
             let h = plane.distance(&points[i]);
-            h > max_drop_m && h < plane.offset_m - s.camera_height_range_m[0]
+            h > max_drop_m
+                && h < plane.offset_m - s.camera_height_range_m[0]
+                && horizontal(&points[i]) + LEVEL_NEARER_M < floor_begins
         })
         .collect();
-    if (above.len() as f64) < LEVEL_MIN_FRACTION * points.len() as f64 {
+    if (above.len() as f64) < s.min_inlier_fraction * points.len() as f64 {
         return Ok(plane);
     }
     let subset: Vec<[f64; 3]> = above.iter().map(|&i| points[i]).collect();
     let level_settings = GroundSettings {
         expected_normal: Some(plane.normal.into_inner().into()),
         max_normal_angle_deg: 5.0,
-        min_inlier_fraction: LEVEL_MIN_FRACTION * points.len() as f64 / subset.len() as f64,
+        // Most of what stands nearer than the floor is the level, if there is one.
+        min_inlier_fraction: 0.5,
         ..s.clone()
     };
     let Ok(mut level) = fit_ground(&subset, &level_settings) else {
         return Ok(plane);
     };
-    level.inliers = level.inliers.iter().map(|&i| above[i]).collect();
-    let nearer = nearest_inlier(points, &level, &level.inliers) + LEVEL_NEARER_M
-        < nearest_inlier(points, &plane, &plane.inliers);
-    Ok(if nearer { level } else { plane })
+    // The level's floor over the whole frame, not only its near part.
+    let (inliers, _) = select_and_fit(points, &level.normal.into_inner(), level.offset_m, s.threshold_m);
+    if (inliers.len() as f64) < LEVEL_MIN_FRACTION * points.len() as f64 {
+        return Ok(plane);
+    }
+    level.inliers = inliers;
+    Ok(level)
 }
 
 /// The inliers of the plane `n · p + d = 0` and, in the same pass, the least-squares plane
