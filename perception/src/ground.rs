@@ -268,9 +268,8 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     })
 }
 
-/// Least share of the frame's points a second, higher level must hold to be the floor stood
-/// on.
-const LEVEL_MIN_FRACTION: f64 = 0.15;
+/// Fewest points nearer than the floor begins that are searched for a nearer level.
+const LEVEL_MIN_NEAR_POINTS: usize = 100;
 
 /// How much nearer (horizontally, from the camera) a higher level's floor must begin to be
 /// the floor stood on (m).
@@ -289,8 +288,8 @@ fn nearest_inlier(points: &[[f64; 3]], plane: &GroundPlane, inliers: &[usize]) -
 }
 
 /// The floor the walker stands on: [`fit_ground`]'s plane, unless a second level parallel
-/// to it and more than `max_drop_m` higher holds a floor's share of the points and begins
-/// nearer the camera — a step down ahead whose lower floor fills more of the view than the
+/// to it (within 5°) and more than `max_drop_m` higher holds a floor's share of the points
+/// (`min_inlier_fraction`) and begins nearer the camera — a step down ahead whose lower floor fills more of the view than the
 /// floor under the feet. That level is then the floor (the lower one a drop).
 pub fn fit_standing_floor(
     points: &[[f64; 3]],
@@ -314,7 +313,7 @@ pub fn fit_standing_floor(
                 && horizontal(&points[i]) + LEVEL_NEARER_M < floor_begins
         })
         .collect();
-    if (above.len() as f64) < s.min_inlier_fraction * points.len() as f64 {
+    if above.len() < LEVEL_MIN_NEAR_POINTS {
         return Ok(plane);
     }
     let subset: Vec<[f64; 3]> = above.iter().map(|&i| points[i]).collect();
@@ -328,11 +327,31 @@ pub fn fit_standing_floor(
     let Ok(mut level) = fit_ground(&subset, &level_settings) else {
         return Ok(plane);
     };
-    // The level's floor over the whole frame, not only its near part.
-    let (inliers, _) = select_and_fit(points, &level.normal.into_inner(), level.offset_m, s.threshold_m);
-    if (inliers.len() as f64) < LEVEL_MIN_FRACTION * points.len() as f64 {
+    // The level's floor over the whole frame, not only its near part: refit on it.
+    let (mut normal, mut offset) = (level.normal.into_inner(), level.offset_m);
+    let (mut inliers, mut fit) = select_and_fit(points, &normal, offset, s.threshold_m);
+    for _ in 0..s.refits.max(1) {
+        let Some((n, d)) = fit.filter(|(n, _)| n.dot(&plane.normal).abs() > 5f64.to_radians().cos()) else {
+            break;
+        };
+        (normal, offset) = (n, d);
+        let (next, next_fit) = select_and_fit(points, &normal, offset, s.threshold_m);
+        let same = next == inliers;
+        (inliers, fit) = (next, next_fit);
+        if same {
+            break;
+        }
+    }
+    if (inliers.len() as f64) < s.min_inlier_fraction * points.len() as f64 {
         return Ok(plane);
     }
+    let (normal, offset) = if offset < 0.0 {
+        (-normal, -offset)
+    } else {
+        (normal, offset)
+    };
+    level.normal = Unit::new_unchecked(normal);
+    level.offset_m = offset;
     level.inliers = inliers;
     Ok(level)
 }
