@@ -327,6 +327,40 @@ pub fn footsteps_svg(
             )))
             .map_err(err)?;
     }
+    // Holes and steps down: outlined, their depth beside them.
+    for h in &scenario.holes {
+        let (x0, x1) = (
+            (h.center_x_m - h.width_m / 2.0) * CM,
+            (h.center_x_m + h.width_m / 2.0) * CM,
+        );
+        let (a, b) = (
+            (h.near_y_m * CM).max(y0),
+            ((h.near_y_m + h.length_m) * CM).min(y1),
+        );
+        if a >= b {
+            continue;
+        }
+        let grey = RGBColor(60, 60, 60);
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x0, a), (x1, b)],
+                grey.mix(0.25).filled(),
+            )))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x0, a), (x1, b)],
+                grey.stroke_width(2),
+            )))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!("−{:.0} cm", h.depth_m * CM),
+                (x1.min(x0 + 40.0) - 12.0, a + 2.0),
+                ("sans-serif", 13),
+            )))
+            .map_err(err)?;
+    }
     for b in &scenario.boxes {
         let t = b.truth();
         let tall = t.height_m >= exo.max_obstacle_height_m;
