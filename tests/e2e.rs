@@ -51,6 +51,14 @@ fn scenario_path(name: &str) -> String {
 /// step's lift-off pose and settle before it.
 const TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n";
 
+/// A point cloud over LCM does not carry its camera's pixel pitch: the node is told the
+/// rendering camera's (the D455 preset's), as a lab sets its own, so that it runs the
+/// density test as the in-process pipeline does on the rendered cloud.
+fn with_pixel_pitch(config: &str) -> String {
+    let pitch = perception::synth::Preset::D455.intrinsics().pixel_pitch_rad();
+    format!("{config}[perception]\npixel_pitch_rad = {pitch}\n")
+}
+
 /// The step tests' controller waits 2 s for a repeat before it holds: a watchdog fault
 /// during their step then means the node stopped repeating, not that two busy cores
 /// delayed a datagram. (The watchdog test keeps the default 0.2 s.)
@@ -60,13 +68,20 @@ const STEP_TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n[pid]\nwatchdog
 /// generous, so only a controller that stops publishing fails it.
 const MIN_STATUS_RATE_SHARE: f64 = 0.25;
 
-fn config_file(text: &'static str) -> PathBuf {
+fn config_file(text: &str) -> PathBuf {
+    let text = with_pixel_pitch(text);
     let p = std::env::temp_dir().join(format!(
         "exo-e2e-config-{}-{}.toml",
         std::process::id(),
         text.len()
     ));
-    std::fs::write(&p, text).unwrap();
+    // Tests run in parallel and share the file: each writes its own and renames it into
+    // place, so a peer never reads a half-written configuration.
+    static WRITES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = p.with_extension(format!("{n}.tmp"));
+    std::fs::write(&tmp, text).unwrap();
+    std::fs::rename(&tmp, &p).unwrap();
     p
 }
 

@@ -137,7 +137,10 @@ fn custom_backend_benches_valor_beside_the_builtins() {
 }
 
 fn write_scene(dir: &Path) -> PathBuf {
-    let s = perception::Scenario::load(Path::new("scenarios/thesis-a.toml")).unwrap();
+    let mut s = perception::Scenario::load(Path::new("scenarios/thesis-a.toml")).unwrap();
+    // A PCD file does not carry the camera's pixel pitch, so the example runs no density
+    // test: the scene is rendered without flying pixels.
+    s.camera.flying_pixel_share = Some(0.0);
     let path = dir.join("thesis-a.pcd");
     perception::io::write_pcd(&path, &s.render().cloud).unwrap();
     path

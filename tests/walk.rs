@@ -38,9 +38,9 @@ fn courses_end_as_expected() {
         ("one-box-right", Finished, Stopped),
         ("two-boxes-one-track", Finished, Finished),
         ("alternating-tracks", Finished, Finished),
-        ("cable-across", Finished, Stopped),
+        ("cable-across", Finished, Finished),
         // The first-ranked foothold's swing is refused; the walk plans the next.
-        ("low-cable-near", Finished, Stopped),
+        ("low-cable-near", Finished, Finished),
         ("beam-across", Finished, Stopped),
         ("long-box-right", Finished, Stopped),
         ("staggered-low", Finished, Finished),

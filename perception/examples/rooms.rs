@@ -1,9 +1,10 @@
 //! Rooms with walls and flying pixels: seeded scenes of boxes in the tracks and walls
 //! beside them, rendered with the D455 preset (flying pixels on), analysed with the given
-//! outlier settings; prints box measurement errors, phantom obstacles in the tracks and
+//! density test share; prints box measurement errors, phantom obstacles in the tracks and
 //! tracks blocked by a wall.
 //!
-//! `cargo run --release -p perception --example rooms -- [SCENES] [MIN_NEIGHBOURS] [REACH]`
+//! `cargo run --release -p perception --example rooms -- [SCENES] [MIN_VOXEL_DENSITY]
+//! [FLYING_PIXEL_SHARE]`
 
 use perception::synth::render;
 use perception::{PerceptionSettings, analyze};
@@ -12,12 +13,13 @@ use planner_api::ExoParams;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: u64 = args.next().map_or(Ok(20), |s| s.parse())?;
-    let min_neighbours: usize = args.next().map_or(Ok(2), |s| s.parse())?;
-    let reach: u32 = args.next().map_or(Ok(1), |s| s.parse())?;
+    let min_density: f64 = args
+        .next()
+        .map_or(Ok(perception::DEFAULT_MIN_VOXEL_DENSITY), |s| s.parse())?;
+    let flying_share: Option<f64> = args.next().map(|s| s.parse()).transpose()?;
 
     let settings = PerceptionSettings {
-        outlier_min_neighbours: min_neighbours,
-        outlier_reach_cells: reach,
+        min_voxel_density: min_density,
         ..PerceptionSettings::default()
     };
     let params = ExoParams::default();
@@ -25,7 +27,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut errs_d, mut errs_h, mut phantoms, mut wall_blocks, mut missed) = (vec![], vec![], 0, 0, 0);
     let (mut times, mut flying) = (vec![], vec![]);
     for seed in 0..n {
-        let scene = perception::synth::rooms::room(seed);
+        let mut scene = perception::synth::rooms::room(seed);
+        scene.camera.flying_pixel_share = flying_share.or(scene.camera.flying_pixel_share);
         let r = render(&scene.camera, &scene.boxes);
         let a = analyze(&r.cloud, &params, &settings)?;
         times.push(a.timings.obstacles_s * 1e3);
@@ -93,7 +96,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     times.sort_by(f64::total_cmp);
     println!(
-        "{n} rooms, outlier {min_neighbours}@{reach}: length error mean {:.2} cm, distance error mean {:.2} cm, height error mean {:.2} cm, missed {missed}, phantoms in tracks {phantoms}, tracks blocked by walls {wall_blocks}, obstacle stage median {:.2} ms, flying pixels {:.2} % of the points",
+        "{n} rooms, density test {min_density}: length error mean {:.2} cm, distance error mean {:.2} cm, height error mean {:.2} cm, missed {missed}, phantoms in tracks {phantoms}, tracks blocked by walls {wall_blocks}, obstacle stage median {:.2} ms, flying pixels {:.2} % of the points",
         100.0 * mean(&errs_l),
         100.0 * mean(&errs_d),
         100.0 * mean(&errs_h),

@@ -12,6 +12,13 @@ use crate::{
     VoxelGrid, fit_standing_floor, obstacles,
 };
 
+/// The density test's default share: a quarter of a facing surface's density. On the
+/// thesis scenes with flying pixels at half the edge pixels, 97 % of the obstacle voxels
+/// off the boxes fall below it, and 47 % of the boxes' own (partly covered edge voxels,
+/// tops seen obliquely) while their measures hold; 1/8 leaves 13–16 cm of trail behind low
+/// boxes seen from a 1 m camera at 30–45°, 1 loses a 3 cm cable seen from 0.5 m at 10°.
+pub const DEFAULT_MIN_VOXEL_DENSITY: f64 = 0.25;
+
 /// Settings of the perception module.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -41,12 +48,15 @@ pub struct PerceptionSettings {
     /// Fewest raw points of a cluster kept; fewer are fragments at an obstacle's foot,
     /// where voxels mixing floor and face points fall inside the floor's threshold.
     pub cluster_min_points: usize,
-    /// Radius outlier removal on the obstacle voxels (PCL's `RadiusOutlierRemoval`): an
-    /// obstacle voxel with fewer other obstacle voxels than this within
-    /// `outlier_reach_cells` is dropped before clustering; 0 turns it off.
-    pub outlier_min_neighbours: usize,
-    /// The outlier test's reach in cells per axis.
-    pub outlier_reach_cells: u32,
+    /// The density test on obstacle voxels: a voxel holding fewer points than this share
+    /// of what a surface facing the camera at its range gives, `(leaf / (range ·
+    /// pixel pitch))²`, is dropped before clustering (flying pixels at depth edges, sparse
+    /// noise); 0 turns it off.
+    pub min_voxel_density: f64,
+    /// The camera's pixel pitch (rad) for the density test; 0: the cloud's own (a depth
+    /// image's or the synthetic camera's), and no density test for a cloud that does not
+    /// know it (a PCD file, an LCM point cloud) unless this is set.
+    pub pixel_pitch_rad: f64,
     /// σ of the step-length Gaussian (m). Thesis: 0.30.
     pub score_sigma_m: f64,
     /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
@@ -70,8 +80,8 @@ impl Default for PerceptionSettings {
             cluster_min_voxels: 2,
             cluster_min_points: 10,
             cluster_reach_cells: 2,
-            outlier_min_neighbours: 0,
-            outlier_reach_cells: 1,
+            min_voxel_density: DEFAULT_MIN_VOXEL_DENSITY,
+            pixel_pitch_rad: 0.0,
             score_sigma_m: 0.30,
             score_ramp_m: 0.05,
             window_step_m: 0.01,
@@ -81,14 +91,23 @@ impl Default for PerceptionSettings {
 }
 
 impl PerceptionSettings {
-    /// The clustering limits for [`obstacles::cluster`].
-    pub fn cluster_limits(&self) -> obstacles::ClusterLimits {
+    /// The clustering limits for [`obstacles::cluster`] on `cloud`.
+    pub fn cluster_limits(&self, cloud: &PointCloud) -> obstacles::ClusterLimits {
+        let pitch = if self.pixel_pitch_rad > 0.0 {
+            Some(self.pixel_pitch_rad)
+        } else {
+            cloud.pixel_pitch_rad
+        };
         obstacles::ClusterLimits {
             min_voxels: self.cluster_min_voxels,
             min_points: self.cluster_min_points,
             reach: i64::from(self.cluster_reach_cells),
-            outlier_min_neighbours: self.outlier_min_neighbours,
-            outlier_reach: i64::from(self.outlier_reach_cells),
+            density: pitch
+                .filter(|_| self.min_voxel_density > 0.0)
+                .map(|pixel_pitch_rad| obstacles::Density {
+                    min_share: self.min_voxel_density,
+                    pixel_pitch_rad,
+                }),
         }
     }
 
@@ -120,6 +139,8 @@ impl PerceptionSettings {
         }
         for (field, v) in [
             ("obstacle_min_height_m", self.obstacle_min_height_m),
+            ("min_voxel_density", self.min_voxel_density),
+            ("pixel_pitch_rad", self.pixel_pitch_rad),
             ("max_drop_m", self.max_drop_m),
             ("score_ramp_m", self.score_ramp_m),
         ] {
@@ -258,6 +279,7 @@ pub fn analyze(
         ranged = PointCloud {
             points: cloud.points.iter().copied().filter(in_range).collect(),
             invalid: cloud.invalid,
+            pixel_pitch_rad: cloud.pixel_pitch_rad,
         };
         &ranged
     };
@@ -289,7 +311,7 @@ pub fn analyze(
         &frame,
         &obstacle_voxels,
         settings.obstacle_min_height_m,
-        &settings.cluster_limits(),
+        &settings.cluster_limits(cloud),
         &geometry,
     );
     let t4 = Instant::now();

@@ -11,12 +11,28 @@ pub struct PointCloud {
     /// Points or pixels of the input dropped as invalid: NaN, (0, 0, 0), a depth of 0 or
     /// 65535 (RealSense's two marks of no depth).
     pub invalid: usize,
+    /// The angle between neighbouring pixels' rays (rad), `1/√(fx·fy)`, when the source
+    /// knows it (a depth image, the synthetic camera): what a surface's point density at a
+    /// range is judged against ([`crate::obstacles`]).
+    pub pixel_pitch_rad: Option<f64>,
 }
 
 impl PointCloud {
     /// The cloud of `points`, none dropped.
     pub fn new(points: Vec<[f32; 3]>) -> Self {
-        Self { points, invalid: 0 }
+        Self {
+            points,
+            invalid: 0,
+            pixel_pitch_rad: None,
+        }
+    }
+
+    /// The same cloud, its pixels `pitch_rad` apart.
+    pub fn with_pixel_pitch(self, pitch_rad: f64) -> Self {
+        Self {
+            pixel_pitch_rad: Some(pitch_rad),
+            ..self
+        }
     }
 
     /// Keeps the finite, non-zero points of `raw` (NaN marks an invalid pixel in an
@@ -31,7 +47,11 @@ impl PointCloud {
                 valid
             })
             .collect();
-        Self { points, invalid }
+        Self {
+            points,
+            invalid,
+            pixel_pitch_rad: None,
+        }
     }
 
     /// Number of points.

@@ -21,7 +21,7 @@ pub mod synth;
 pub mod tracks;
 mod voxel;
 
-pub use analysis::{FootholdAnalysis, PerceptionSettings, StageTimings, analyze};
+pub use analysis::{DEFAULT_MIN_VOXEL_DENSITY, FootholdAnalysis, PerceptionSettings, StageTimings, analyze};
 pub use cloud::{FrameConvention, PointCloud};
 pub use frame::{RobotFrame, Split};
 pub use ground::{GroundPlane, GroundSettings, fit_ground, fit_standing_floor};

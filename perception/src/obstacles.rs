@@ -3,18 +3,17 @@
 //! from its raw points in the robot frame: distance (nearest y), length (y extent), width
 //! (x extent), height.
 //!
-//! Before clustering, sparse outliers are removed with the semantics of PCL's
-//! `RadiusOutlierRemoval` on the obstacle voxels: a voxel with fewer than
-//! `min_neighbours` other obstacle voxels within `reach` cells is dropped. Flying pixels
-//! at depth edges and isolated noise are such voxels; a surface, even a thin cable seen
-//! end-on, is not. Both passes use a [`CellIndex`]: time linear in the obstacle voxels.
+//! Before clustering, a density test drops sparse voxels: one holding fewer points than a
+//! share of what a surface facing the camera gives at its range. Flying pixels at a depth
+//! edge spread a few pixels' depths along the rays between two surfaces, a few points per
+//! voxel; a surface seen at any but a grazing angle fills its voxels. Clustering uses a
+//! [`crate::cell_index::CellIndex`]: time linear in the obstacle voxels.
 
 use nalgebra::Vector3;
 use planner_api::kinematics::Side;
 use rustc_hash::FxHashSet;
 use serde::Serialize;
 
-use crate::cell_index::CellIndex;
 use crate::tracks::TrackGeometry;
 use crate::{PointCloud, RobotFrame, VoxelGrid};
 
@@ -48,30 +47,39 @@ pub struct ClusterLimits {
     pub min_points: usize,
     /// Cells per axis within which two voxels join a cluster.
     pub reach: i64,
-    /// Outlier removal: fewest other obstacle voxels within `outlier_reach` cells (0: off).
-    pub outlier_min_neighbours: usize,
-    /// Outlier removal: its reach in cells per axis.
-    pub outlier_reach: i64,
+    /// The density test, when the camera's pixel pitch is known and the test is on.
+    pub density: Option<Density>,
 }
 
-/// The obstacle voxels (indices into `grid.voxels`) that pass the radius outlier test.
-pub fn remove_outliers(grid: &VoxelGrid, obstacle_voxels: &[usize], limits: &ClusterLimits) -> Vec<usize> {
-    if limits.outlier_min_neighbours == 0 {
-        return obstacle_voxels.to_vec();
+/// The density test: a voxel's points against a facing surface's at its range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Density {
+    /// Fewest points, as a share of the facing surface's `(leaf / (range · pitch))²`.
+    pub min_share: f64,
+    /// The angle between neighbouring pixels' rays (rad).
+    pub pixel_pitch_rad: f64,
+}
+
+impl Density {
+    /// True when `voxel` holds enough points for a surface at its range (the camera at the
+    /// input frame's origin).
+    pub fn holds(&self, voxel: &crate::Voxel, leaf_m: f64) -> bool {
+        let range2: f64 = voxel.centroid.iter().map(|v| v * v).sum();
+        let facing = leaf_m * leaf_m / (range2 * self.pixel_pitch_rad * self.pixel_pitch_rad);
+        f64::from(voxel.count) >= self.min_share * facing
     }
-    let cells: Vec<[i64; 3]> = obstacle_voxels.iter().map(|&v| grid.voxels[v].cell).collect();
-    let index = CellIndex::new(&cells);
-    obstacle_voxels
-        .iter()
-        .zip(&cells)
-        .filter(|&(_, &cell)| {
-            // Itself is counted too.
-            let mut n = 0usize;
-            index.for_each_within(cell, limits.outlier_reach, |_| n += 1);
-            n > limits.outlier_min_neighbours
-        })
-        .map(|(&v, _)| v)
-        .collect()
+}
+
+/// The obstacle voxels (indices into `grid.voxels`) that pass the density test.
+pub fn remove_sparse(grid: &VoxelGrid, obstacle_voxels: &[usize], limits: &ClusterLimits) -> Vec<usize> {
+    match limits.density {
+        None => obstacle_voxels.to_vec(),
+        Some(d) => obstacle_voxels
+            .iter()
+            .copied()
+            .filter(|&v| d.holds(&grid.voxels[v], grid.leaf_m))
+            .collect(),
+    }
 }
 
 /// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
@@ -84,7 +92,7 @@ pub fn cluster(
     limits: &ClusterLimits,
     tracks: &TrackGeometry,
 ) -> Vec<Obstacle> {
-    let obstacle_voxels = &remove_outliers(grid, obstacle_voxels, limits)[..];
+    let obstacle_voxels = &remove_sparse(grid, obstacle_voxels, limits)[..];
     let (min_voxels, min_points) = (limits.min_voxels, limits.min_points);
     let cells: Vec<[i64; 3]> = obstacle_voxels.iter().map(|&v| grid.voxels[v].cell).collect();
     let label = crate::cell_index::clusters(&cells, limits.reach);

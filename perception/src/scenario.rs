@@ -9,7 +9,7 @@
 //! roll_deg = 0.0
 //! noise = "d455"        # or "none"
 //! seed = 1
-//! flying_pixel_share = 0.5  # optional: pixels near depth edges that fly (preset: 0)
+//! flying_pixel_share = 0.5  # optional: pixels near depth edges that fly (d455 preset: 0.5)
 //! [walker]
 //! swing = "right"
 //! support_heel_y_m = 0.235

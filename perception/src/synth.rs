@@ -54,14 +54,8 @@ pub enum Noise {
     None,
 }
 
-/// Share of the pixels near a depth discontinuity that fly with the D455 preset: none
-/// yet. At 0.5 the flying pixels behind a box's top edge join the box and lengthen it by
-/// 4–13 cm (the accuracy tests' scenes), which no filter here removes; a scenario turns
-/// them on with `[camera] flying_pixel_share`.
-pub const D455_FLYING_PIXEL_SHARE: f64 = 0.0;
-
-/// The share the rooms ([`rooms`]) and their test use.
-pub const ROOM_FLYING_PIXEL_SHARE: f64 = 0.5;
+/// Share of the pixels near a depth discontinuity that fly with the D455 preset.
+pub const D455_FLYING_PIXEL_SHARE: f64 = 0.5;
 
 /// Pixels this close (along a row or column) to a depth discontinuity may fly: the
 /// stereo matcher's window straddles the edge.
@@ -394,7 +388,7 @@ pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]
         }
     }
     Render {
-        cloud: PointCloud::new(points),
+        cloud: PointCloud::new(points).with_pixel_pitch(k.pixel_pitch_rad()),
         floor_optical: camera.floor_optical(),
         boxes: boxes.iter().map(SceneBox::truth).collect(),
         box_points,

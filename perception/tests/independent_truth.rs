@@ -102,6 +102,7 @@ fn shared_synthetic_frames_match_their_meta() {
             focal_px: m.fx.min(m.fy),
             noise_k_per_m: 1e-3,
             quantum_m: m.depth_unit,
+            flying_trail_m: 0.0,
         };
         let pairs = common::assign(&truths, &a.obstacles, pcd);
         for ((t, &j), &n) in truths.iter().zip(&pairs).zip(&m.points_per_box) {
@@ -216,6 +217,7 @@ fn mosd_labels_agree_with_the_plane_and_the_obstacles() {
         focal_px: 525.0,
         noise_k_per_m: 2.85e-3,
         quantum_m: 1e-3,
+        flying_trail_m: 0.0,
     };
     let pairs = common::assign(&truths, &a.obstacles, "test0");
     let mut errors = Errors::default();

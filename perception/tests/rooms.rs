@@ -1,5 +1,6 @@
 //! Rooms with walls and flying pixels (`perception::synth::rooms`, 20 seeded scenes): the
-//! boxes in the tracks are measured within 0.5 cm on average, nothing that is not a box
+//! boxes in the tracks are measured within 0.5 cm on average (distance, height; the length
+//! within 1.5 cm: no trail of flying pixels behind them), nothing that is not a box
 //! becomes an obstacle in a track, and no wall beside the tracks blocks them.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
@@ -13,7 +14,7 @@ use planner_api::ExoParams;
 fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
     let params = ExoParams::default();
     let settings = PerceptionSettings::default();
-    let (mut distance_err, mut height_err, mut measured) = (0.0, 0.0, 0usize);
+    let (mut distance_err, mut height_err, mut length_err, mut measured) = (0.0, 0.0, 0.0, 0usize);
     let mut flying = 0usize;
     for seed in 0..20 {
         let scene = room(seed);
@@ -45,11 +46,10 @@ fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
                 .unwrap_or_else(|| panic!("room {seed}: box {i} not found"));
             distance_err += (o.distance_m - t.distance_m).abs();
             height_err += (o.height_m - t.height_m).abs();
+            length_err += (o.length_m - t.length_m).abs();
             measured += 1;
         }
         // Every obstacle with points inside a track overlaps a box: no phantom obstacle.
-        // (Flying pixels behind a box's top edge do join the box and lengthen it: by
-        // ~6 cm on these rooms.)
         let geometry = perception::tracks::TrackGeometry::new(&params);
         for o in &a.obstacles {
             let in_track: Vec<_> = o
@@ -86,6 +86,12 @@ fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
         height_err / n < 0.005,
         "mean height error {:.4} m",
         height_err / n
+    );
+    // The trails behind the boxes' top edges are gone (7.7 cm without the density test).
+    assert!(
+        length_err / n < 0.015,
+        "mean length error {:.4} m",
+        length_err / n
     );
     // The model made flying pixels: the test has something to ignore.
     assert!(flying > 20 * 500, "{flying} flying pixels in 20 rooms");

@@ -28,7 +28,8 @@ fn truth(b: &BoxTruth) -> Truth {
     }
 }
 
-/// The D455 model `synth` renders with: σ = 1e-3·z², 1 mm quantum.
+/// The D455 model `synth` renders with: σ = 1e-3·z², 1 mm quantum; with flying pixels,
+/// a voxel leaf more on the sizes.
 fn sensor(camera: &CameraSpec) -> Sensor {
     let k = camera.preset.intrinsics();
     Sensor {
@@ -36,8 +37,17 @@ fn sensor(camera: &CameraSpec) -> Sensor {
         focal_px: k.fx.min(k.fy),
         noise_k_per_m: 1e-3,
         quantum_m: 1e-3,
+        flying_trail_m: if camera.flying_pixels() > 0.0 {
+            PerceptionSettings::default().leaf_m
+        } else {
+            0.0
+        },
     }
 }
+
+/// Each test runs without flying pixels (the noise model's bound alone) and with the
+/// preset's (the density test keeps at most a leaf of trail on a size).
+const FLYING_PIXEL_SHARES: [Option<f64>; 2] = [Some(0.0), None];
 
 /// Matches one to one, checks every measure within the sensor's bound.
 fn grade(what: &str, camera: &CameraSpec, render: &Render, found: &[Obstacle], errors: &mut Errors) {
@@ -52,12 +62,16 @@ fn grade(what: &str, camera: &CameraSpec, render: &Render, found: &[Obstacle], e
 fn thesis_scenarios_are_measured_accurately() {
     let params = ExoParams::default();
     let mut errors = Errors::default();
-    for name in ["a", "b", "c", "d", "e", "f"] {
-        let s = Scenario::load(&scenarios_dir().join(format!("thesis-{name}.toml"))).unwrap();
+    for (name, flying) in ["a", "b", "c", "d", "e", "f"]
+        .into_iter()
+        .flat_map(|n| FLYING_PIXEL_SHARES.map(|f| (n, f)))
+    {
+        let mut s = Scenario::load(&scenarios_dir().join(format!("thesis-{name}.toml"))).unwrap();
+        s.camera.flying_pixel_share = flying;
         let r = s.render();
         let a = analyze(&r.cloud, &params, &PerceptionSettings::default()).unwrap();
         grade(
-            &format!("thesis-{name}"),
+            &format!("thesis-{name}, flying pixels {flying:?}"),
             &s.camera,
             &r,
             &a.obstacles,
@@ -78,6 +92,8 @@ fn random_scenes_are_measured_accurately() {
             height_m: rng.random_range(0.9..1.1),
             pitch_deg: rng.random_range(45.0..65.0),
             seed: scene,
+            // Every other scene with flying pixels.
+            flying_pixel_share: FLYING_PIXEL_SHARES[scene as usize % 2],
             ..CameraSpec::default()
         };
         // Boxes fully in view: ahead of the nearest visible floor, apart from each other.
@@ -129,31 +145,42 @@ fn pair(gap_m: f64) -> [SceneBox; 2] {
 fn boxes_farther_apart_than_the_reach_are_two_obstacles() {
     // The clustering joins voxels within 2 cells (5 cm) per axis; 9 cm leaves a voxel
     // column of floor between them wherever the voxel boundaries fall.
-    let camera = CameraSpec::default();
-    let r = render(&camera, &pair(0.09));
-    let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
-    let mut errors = Errors::default();
-    grade("9 cm apart", &camera, &r, &a.obstacles, &mut errors);
-    errors.report("two boxes 9 cm apart");
+    for flying_pixel_share in FLYING_PIXEL_SHARES {
+        let camera = CameraSpec {
+            flying_pixel_share,
+            ..CameraSpec::default()
+        };
+        let r = render(&camera, &pair(0.09));
+        let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+        let mut errors = Errors::default();
+        grade("9 cm apart", &camera, &r, &a.obstacles, &mut errors);
+        errors.report(&format!("two boxes 9 cm apart, flying pixels {flying_pixel_share:?}"));
+    }
 }
 
 #[test]
 fn boxes_closer_than_the_reach_are_one_obstacle_covering_both() {
     // 2 cm apart: one cluster, spanning both footprints, as tall as the taller box (the
     // step must clear both; a foot does not fit in the gap).
-    let camera = CameraSpec::default();
-    let r = render(&camera, &pair(0.02));
-    let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
-    assert_eq!(a.obstacles.len(), 1, "{:?}", a.obstacles);
-    let o = &a.obstacles[0];
-    let (near, far) = (&r.boxes[0], &r.boxes[1]);
-    let merged = Truth {
-        distance_m: near.distance_m,
-        length_m: far.distance_m + far.length_m - near.distance_m,
-        width_m: near.width_m,
-        height_m: far.height_m,
-        x_range_m: near.x_range_m,
-    };
-    let points = r.box_points.iter().sum();
-    Errors::default().check("2 cm apart", &merged, o, sensor(&camera).bound(&merged, points));
+    for flying_pixel_share in FLYING_PIXEL_SHARES {
+        let camera = CameraSpec {
+            flying_pixel_share,
+            ..CameraSpec::default()
+        };
+        let r = render(&camera, &pair(0.02));
+        let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+        assert_eq!(a.obstacles.len(), 1, "{:?}", a.obstacles);
+        let o = &a.obstacles[0];
+        let (near, far) = (&r.boxes[0], &r.boxes[1]);
+        let merged = Truth {
+            distance_m: near.distance_m,
+            length_m: far.distance_m + far.length_m - near.distance_m,
+            width_m: near.width_m,
+            height_m: far.height_m,
+            x_range_m: near.x_range_m,
+        };
+        let points = r.box_points.iter().sum();
+        let what = format!("2 cm apart, flying pixels {flying_pixel_share:?}");
+        Errors::default().check(&what, &merged, o, sensor(&camera).bound(&merged, points));
+    }
 }

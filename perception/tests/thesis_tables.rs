@@ -73,7 +73,11 @@ const THESIS_WORST_ERROR_M: f64 = 0.0112;
 
 fn analysed(name: &str) -> (Scenario, perception::FootholdAnalysis) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../scenarios/thesis-{name}.toml"));
-    let s = Scenario::load(&path).unwrap();
+    let mut s = Scenario::load(&path).unwrap();
+    // The thesis's error bound is its camera's: the scenes are rendered without the
+    // preset's flying pixels, which may add up to a voxel leaf to a length
+    // (`synthetic_accuracy` checks both).
+    s.camera.flying_pixel_share = Some(0.0);
     let a = analyze(
         &s.render().cloud,
         &ExoParams::default(),

@@ -271,6 +271,13 @@ pub fn run_until(
         ch.depth_image_channel,
         ch.gait_state_channel
     );
+    if config.perception.pixel_pitch_rad == 0.0 && config.perception.min_voxel_density > 0.0 {
+        eprintln!(
+            "exoplan node: a point cloud does not carry its camera's pixel pitch, so the density \
+             test against flying pixels runs on depth images only; set [perception] \
+             pixel_pitch_rad (1/sqrt(fx*fy)) to run it on clouds"
+        );
+    }
     let start = Instant::now();
     let repeat = Duration::from_secs_f64(1.0 / config.node.trajectory_repeat_hz);
     let heartbeat = Duration::from_secs_f64(1.0 / config.node.status_rate_hz);

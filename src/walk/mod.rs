@@ -485,6 +485,7 @@ fn execute(
         heel: Vector2::zeros(),
         toe: Vector2::zeros(),
     }; 2];
+    let mut touchdown = last[swing.index()];
     for tick in 0..ticks {
         let now_utime = (st.now_s * 1e6).round() as i64;
         if tick % repeat_every == 0
@@ -498,13 +499,24 @@ fn execute(
         let q: Vec<f64> = legs.state().iter().map(|s| s.q_rad).collect();
         let poses = measured_poses(geom, &q, swing, support_heel);
         let mut hit = false;
-        // The floor judges the swing leg from lift-off to touch-down; after it the foot is
-        // on the floor (the simulated joints have no ground contact to stop the PID's
-        // settling overshoot there).
+        // The floor judges the swing leg from lift-off to touch-down. After it the foot
+        // stands where it touched down: the simulated joints have no ground contact to
+        // stop the PID's settling overshoot, which would swing a landed leg centimetres
+        // back and below the floor, so the leg is judged in its touch-down pose.
         let airborne = st.now_s <= start_s + duration;
-        for (side, floor) in [(swing, airborne), (support, false)] {
-            if let Some(p) = world::penetration(world, side, &poses[side.index()], floor) {
+        let judged = if airborne {
+            touchdown = poses[swing.index()];
+            poses[swing.index()]
+        } else {
+            touchdown
+        };
+        for (side, pose, floor) in [
+            (swing, &judged, airborne),
+            (support, &poses[support.index()], false),
+        ] {
+            if let Some(p) = world::penetration(world, side, pose, floor) {
                 hit = true;
+
                 if st
                     .first_penetration
                     .is_none_or(|(i, f)| i == index && p.depth_m > f.depth_m)
@@ -520,9 +532,8 @@ fn execute(
                 left: poses[0],
                 right: poses[1],
             });
-            for side in Side::BOTH {
-                poses_for_clearance[side.index()].push((st.now_s, poses[side.index()]));
-            }
+            poses_for_clearance[swing.index()].push((st.now_s, judged));
+            poses_for_clearance[support.index()].push((st.now_s, poses[support.index()]));
         }
         last = poses;
     }

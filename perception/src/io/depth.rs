@@ -102,6 +102,11 @@ impl DepthIntrinsics {
         Ok(())
     }
 
+    /// The angle between neighbouring pixels' rays at the image centre (rad): `1/√(fx·fy)`.
+    pub fn pixel_pitch_rad(&self) -> f64 {
+        1.0 / (self.fx * self.fy).sqrt()
+    }
+
     /// Deprojects a row-major depth buffer of `width × height` values.
     pub fn deproject(&self, depth: &[u16]) -> Result<PointCloud, String> {
         self.validate()?;
@@ -128,7 +133,7 @@ impl DepthIntrinsics {
                 z as f32,
             ]);
         }
-        let mut cloud = PointCloud::from_raw(raw);
+        let mut cloud = PointCloud::from_raw(raw).with_pixel_pitch(self.pixel_pitch_rad());
         cloud.invalid += invalid;
         Ok(cloud)
     }

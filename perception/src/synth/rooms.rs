@@ -66,7 +66,7 @@ pub fn room(seed: u64) -> Room {
         height_m: rng.random_range(0.9..1.1),
         pitch_deg: rng.random_range(45.0..60.0),
         seed,
-        flying_pixel_share: Some(super::ROOM_FLYING_PIXEL_SHARE),
+        flying_pixel_share: None,
         ..CameraSpec::default()
     };
     Room {

@@ -27,6 +27,10 @@ pub struct Sensor {
     pub noise_k_per_m: f64,
     /// Depth quantum (m).
     pub quantum_m: f64,
+    /// What flying pixels may add to an extent that ends at a depth edge (length, width):
+    /// the trail points inside the edge voxels that the density test keeps, at most one
+    /// voxel leaf (m); 0 without flying pixels.
+    pub flying_trail_m: f64,
 }
 
 /// What a measure may be off by, from the sensor model alone.
@@ -38,6 +42,8 @@ pub struct Bound {
     /// (the last ray that hits the face may fall that far short of its edge), plus a depth
     /// quantum.
     pub extent_m: f64,
+    /// Length and width (m): the extent bound plus the flying pixels' trail.
+    pub size_m: f64,
     /// Height (m): the 98th percentile of the top face's points, 2.05σ above the face,
     /// plus a quantum.
     pub height_m: f64,
@@ -55,8 +61,10 @@ impl Sensor {
         let depression = drop.atan2(horizontal);
         let sigma = self.noise_k_per_m * range * range;
         let extreme = (2.0 * (points.max(2) as f64).ln()).sqrt();
+        let extent_m = extreme * sigma + range / (self.focal_px * depression.sin()) + self.quantum_m;
         Bound {
-            extent_m: extreme * sigma + range / (self.focal_px * depression.sin()) + self.quantum_m,
+            extent_m,
+            size_m: extent_m + self.flying_trail_m,
             height_m: 2.05 * sigma + self.quantum_m,
         }
     }
@@ -133,8 +141,8 @@ impl Errors {
     pub fn check(&mut self, what: &str, t: &Truth, o: &Obstacle, b: Bound) {
         let e = [
             ("distance", (o.distance_m - t.distance_m).abs(), b.extent_m),
-            ("length", (o.length_m - t.length_m).abs(), b.extent_m),
-            ("width", (o.width_m - t.width_m).abs(), b.extent_m),
+            ("length", (o.length_m - t.length_m).abs(), b.size_m),
+            ("width", (o.width_m - t.width_m).abs(), b.size_m),
             ("height", (o.height_m - t.height_m).abs(), b.height_m),
         ];
         for (name, err, bound) in e {
