@@ -62,7 +62,7 @@ fn stages(c: &mut Criterion) {
             &frame,
             std::hint::black_box(&obstacle_voxels),
             settings.obstacle_min_height_m,
-            &settings.cluster_limits(&cloud),
+            &settings.cluster_limits(&cloud, &params),
             &geometry,
         )
     };

@@ -1,6 +1,7 @@
 //! Median time of each perception stage over repeated runs on one cloud.
 //!
-//! `cargo run --release -p perception --example stage_timing -- FILE.pcd [RUNS]`
+//! `cargo run --release -p perception --example stage_timing -- FILE.pcd|room:SEED [RUNS]`
+//! (`room:SEED`: the seeded room of `perception::synth::rooms`, rendered).
 
 use std::time::Instant;
 
@@ -13,7 +14,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = args.next().ok_or("usage: stage_timing FILE.pcd [RUNS]")?;
     let runs: usize = args.next().map_or(Ok(30), |s| s.parse())?;
     let t = Instant::now();
-    let cloud = load_cloud(path.as_ref())?;
+    let cloud = match path.strip_prefix("room:") {
+        Some(seed) => {
+            let scene = perception::synth::rooms::room(seed.parse()?);
+            perception::synth::render(&scene.camera, &scene.boxes).cloud
+        }
+        None => load_cloud(path.as_ref())?,
+    };
     println!(
         "load: {:.2} ms, {} points",
         t.elapsed().as_secs_f64() * 1e3,

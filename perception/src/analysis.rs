@@ -57,6 +57,13 @@ pub struct PerceptionSettings {
     /// image's or the synthetic camera's), and no density test for a cloud that does not
     /// know it (a PCD file, an LCM point cloud) unless this is set.
     pub pixel_pitch_rad: f64,
+    /// Obstacles are clustered only this far beside the tracks' outer edges (m): where a
+    /// cluster can reach into a track. `inf`: everywhere.
+    pub region_margin_m: f64,
+    /// Obstacles are clustered only this far ahead (m, robot y): beyond the tracks' reach
+    /// (the longest step plus the largest obstacle and the safe distance, 1.05 m by
+    /// default) and the footstep look-ahead's (three steps). `inf`: everywhere.
+    pub region_horizon_m: f64,
     /// σ of the step-length Gaussian (m). Thesis: 0.30.
     pub score_sigma_m: f64,
     /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
@@ -82,6 +89,8 @@ impl Default for PerceptionSettings {
             cluster_reach_cells: 2,
             min_voxel_density: DEFAULT_MIN_VOXEL_DENSITY,
             pixel_pitch_rad: 0.0,
+            region_margin_m: 0.3,
+            region_horizon_m: 3.0,
             score_sigma_m: 0.30,
             score_ramp_m: 0.05,
             window_step_m: 0.01,
@@ -91,8 +100,9 @@ impl Default for PerceptionSettings {
 }
 
 impl PerceptionSettings {
-    /// The clustering limits for [`obstacles::cluster`] on `cloud`.
-    pub fn cluster_limits(&self, cloud: &PointCloud) -> obstacles::ClusterLimits {
+    /// The clustering limits for [`obstacles::cluster`] on `cloud` with the tracks of
+    /// `params`.
+    pub fn cluster_limits(&self, cloud: &PointCloud, params: &ExoParams) -> obstacles::ClusterLimits {
         let pitch = if self.pixel_pitch_rad > 0.0 {
             Some(self.pixel_pitch_rad)
         } else {
@@ -108,6 +118,10 @@ impl PerceptionSettings {
                     min_share: self.min_voxel_density,
                     pixel_pitch_rad,
                 }),
+            region: obstacles::Region {
+                half_width_m: params.feet_gap_m / 2.0 + params.foot_width_m + self.region_margin_m,
+                horizon_m: self.region_horizon_m,
+            },
         }
     }
 
@@ -148,6 +162,17 @@ impl PerceptionSettings {
                 return Err(PerceptionError::Setting {
                     field,
                     reason: format!("{v} is not a finite value >= 0"),
+                });
+            }
+        }
+        for (field, v) in [
+            ("region_margin_m", self.region_margin_m),
+            ("region_horizon_m", self.region_horizon_m),
+        ] {
+            if !(v >= 0.0) {
+                return Err(PerceptionError::Setting {
+                    field,
+                    reason: format!("{v} is not a value >= 0 (inf: no limit)"),
                 });
             }
         }
@@ -311,7 +336,7 @@ pub fn analyze(
         &frame,
         &obstacle_voxels,
         settings.obstacle_min_height_m,
-        &settings.cluster_limits(cloud),
+        &settings.cluster_limits(cloud, params),
         &geometry,
     );
     let t4 = Instant::now();

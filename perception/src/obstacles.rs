@@ -49,6 +49,26 @@ pub struct ClusterLimits {
     pub reach: i64,
     /// The density test, when the camera's pixel pitch is known and the test is on.
     pub density: Option<Density>,
+    /// Only obstacle voxels in this region are clustered.
+    pub region: Region,
+}
+
+/// The region of the robot frame where obstacles can touch the next steps: the tracks
+/// widened by a margin on each side, out to a horizon ahead. Obstacle voxels outside it
+/// are not clustered (the thesis's §3.3: obstacles beside the tracks cost no time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Region {
+    /// Largest |x| (m).
+    pub half_width_m: f64,
+    /// Largest y (m).
+    pub horizon_m: f64,
+}
+
+impl Region {
+    /// True when the robot-frame point `p` is inside.
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        p.x.abs() <= self.half_width_m && p.y <= self.horizon_m
+    }
 }
 
 /// The density test: a voxel's points against a facing surface's at its range.
@@ -70,16 +90,23 @@ impl Density {
     }
 }
 
-/// The obstacle voxels (indices into `grid.voxels`) that pass the density test.
-pub fn remove_sparse(grid: &VoxelGrid, obstacle_voxels: &[usize], limits: &ClusterLimits) -> Vec<usize> {
-    match limits.density {
-        None => obstacle_voxels.to_vec(),
-        Some(d) => obstacle_voxels
-            .iter()
-            .copied()
-            .filter(|&v| d.holds(&grid.voxels[v], grid.leaf_m))
-            .collect(),
-    }
+/// The obstacle voxels (indices into `grid.voxels`) inside the region (by centroid) that
+/// pass the density test.
+pub fn select(
+    grid: &VoxelGrid,
+    frame: &RobotFrame,
+    obstacle_voxels: &[usize],
+    limits: &ClusterLimits,
+) -> Vec<usize> {
+    obstacle_voxels
+        .iter()
+        .copied()
+        .filter(|&v| {
+            let voxel = &grid.voxels[v];
+            limits.region.contains(&frame.to_robot(&voxel.centroid))
+                && limits.density.is_none_or(|d| d.holds(voxel, grid.leaf_m))
+        })
+        .collect()
 }
 
 /// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
@@ -92,7 +119,7 @@ pub fn cluster(
     limits: &ClusterLimits,
     tracks: &TrackGeometry,
 ) -> Vec<Obstacle> {
-    let obstacle_voxels = &remove_sparse(grid, obstacle_voxels, limits)[..];
+    let obstacle_voxels = &select(grid, frame, obstacle_voxels, limits)[..];
     let (min_voxels, min_points) = (limits.min_voxels, limits.min_points);
     let cells: Vec<[i64; 3]> = obstacle_voxels.iter().map(|&v| grid.voxels[v].cell).collect();
     let label = crate::cell_index::clusters(&cells, limits.reach);

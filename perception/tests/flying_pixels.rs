@@ -42,7 +42,9 @@ fn trails_behind_low_boxes_at_grazing_angles_are_removed_and_the_boxes_kept() {
             let near: Vec<_> = a
                 .obstacles
                 .iter()
-                .filter(|o| o.distance_m < t.distance_m + 0.3 && o.distance_m + o.length_m > t.distance_m - 0.3)
+                .filter(|o| {
+                    o.distance_m < t.distance_m + 0.3 && o.distance_m + o.length_m > t.distance_m - 0.3
+                })
                 .collect();
             assert_eq!(near.len(), 1, "{what}: {:?}", a.obstacles);
             let k = camera.preset.intrinsics();

@@ -45,6 +45,16 @@ fn sensor(camera: &CameraSpec) -> Sensor {
     }
 }
 
+/// Obstacles clustered in the whole view: some boxes stand beside the tracks, beyond the
+/// default region (`tests/region.rs` checks the region).
+fn everywhere() -> PerceptionSettings {
+    PerceptionSettings {
+        region_margin_m: f64::INFINITY,
+        region_horizon_m: f64::INFINITY,
+        ..PerceptionSettings::default()
+    }
+}
+
 /// Each test runs without flying pixels (the noise model's bound alone) and with the
 /// preset's (the density test keeps at most a leaf of trail on a size).
 const FLYING_PIXEL_SHARES: [Option<f64>; 2] = [Some(0.0), None];
@@ -69,7 +79,7 @@ fn thesis_scenarios_are_measured_accurately() {
         let mut s = Scenario::load(&scenarios_dir().join(format!("thesis-{name}.toml"))).unwrap();
         s.camera.flying_pixel_share = flying;
         let r = s.render();
-        let a = analyze(&r.cloud, &params, &PerceptionSettings::default()).unwrap();
+        let a = analyze(&r.cloud, &params, &everywhere()).unwrap();
         grade(
             &format!("thesis-{name}, flying pixels {flying:?}"),
             &s.camera,
@@ -117,7 +127,7 @@ fn random_scenes_are_measured_accurately() {
             }
         }
         let r = render(&camera, &boxes);
-        let a = analyze(&r.cloud, &params, &PerceptionSettings::default()).unwrap();
+        let a = analyze(&r.cloud, &params, &everywhere()).unwrap();
         grade(&format!("scene {scene}"), &camera, &r, &a.obstacles, &mut errors);
     }
     errors.report("50 random scenes");
@@ -151,10 +161,12 @@ fn boxes_farther_apart_than_the_reach_are_two_obstacles() {
             ..CameraSpec::default()
         };
         let r = render(&camera, &pair(0.09));
-        let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+        let a = analyze(&r.cloud, &ExoParams::default(), &everywhere()).unwrap();
         let mut errors = Errors::default();
         grade("9 cm apart", &camera, &r, &a.obstacles, &mut errors);
-        errors.report(&format!("two boxes 9 cm apart, flying pixels {flying_pixel_share:?}"));
+        errors.report(&format!(
+            "two boxes 9 cm apart, flying pixels {flying_pixel_share:?}"
+        ));
     }
 }
 
@@ -168,7 +180,7 @@ fn boxes_closer_than_the_reach_are_one_obstacle_covering_both() {
             ..CameraSpec::default()
         };
         let r = render(&camera, &pair(0.02));
-        let a = analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+        let a = analyze(&r.cloud, &ExoParams::default(), &everywhere()).unwrap();
         assert_eq!(a.obstacles.len(), 1, "{:?}", a.obstacles);
         let o = &a.obstacles[0];
         let (near, far) = (&r.boxes[0], &r.boxes[1]);
