@@ -227,6 +227,9 @@ struct WalkArgs {
     /// Footholds per look-ahead sequence (K).
     #[arg(long, default_value_t = crate::walk::footsteps::DEFAULT_LOOKAHEAD_STEPS)]
     lookahead_steps: usize,
+    /// Plan from the current frame alone (`[memory] enabled = false`).
+    #[arg(long)]
+    no_memory: bool,
     /// Print one JSON document.
     #[arg(long)]
     json: bool,
@@ -474,6 +477,9 @@ fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> {
     let mut config = load_config(args.config.as_deref(), registry)?;
     if let Some(b) = args.backend {
         config.planner.backend = b;
+    }
+    if args.no_memory {
+        config.memory.enabled = false;
     }
     let planner = registry.build(&config.planner)?;
     let scenario = Scenario::load(&args.scenario)?;

@@ -154,6 +154,8 @@ pub struct Config {
     pub pid: PidConfig,
     /// The planner node.
     pub node: NodeConfig,
+    /// The terrain memory of `walk`.
+    pub memory: perception::memory::MemorySettings,
 }
 
 impl Config {
@@ -202,6 +204,7 @@ impl Config {
         self.perception.validate().context("in section [perception]")?;
         self.pid.validate()?;
         self.node.validate()?;
+        self.memory.validate().context("in section [memory]")?;
         if !self.lcm.url.is_empty() {
             lcm_transport::Url::parse(&self.lcm.url).context("in section [lcm]")?;
         }

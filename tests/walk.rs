@@ -16,9 +16,13 @@ use planner_api::kinematics::Side;
 /// foot keeps eq. 2.10's distance from the true box up to it.
 const PERCEPTION_ALLOWANCE_M: f64 = 0.015;
 
+/// The single-frame walk: the terrain memory is tested where it matters, with the camera
+/// pitched 40° (`tests/memory_walk.rs`); at these courses' 60° every course ends the same
+/// with it.
 fn walk(course: &str, policy: Policy) -> (Scenario, WalkReport) {
     let s = Scenario::load(Path::new(&format!("scenarios/courses/{course}.toml"))).unwrap();
-    let config = Config::default();
+    let mut config = Config::default();
+    config.memory.enabled = false;
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     let options = WalkOptions {
         policy,

@@ -169,7 +169,7 @@ impl PerceptionSettings {
             ("region_margin_m", self.region_margin_m),
             ("region_horizon_m", self.region_horizon_m),
         ] {
-            if !(v >= 0.0) {
+            if v.is_nan() || v < 0.0 {
                 return Err(PerceptionError::Setting {
                     field,
                     reason: format!("{v} is not a value >= 0 (inf: no limit)"),

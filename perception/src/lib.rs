@@ -15,6 +15,7 @@ mod cloud;
 mod frame;
 mod ground;
 pub mod io;
+pub mod memory;
 pub mod obstacles;
 pub mod scenario;
 pub mod synth;

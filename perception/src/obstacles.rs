@@ -153,7 +153,7 @@ pub fn cluster(
 }
 
 /// Measures one cluster from its raw points (not empty) in the robot frame.
-fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
+pub(crate) fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
     let fold = |f: fn(&Vector3<f64>) -> f64| {
         pts.iter()
             .map(f)

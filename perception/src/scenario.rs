@@ -10,6 +10,7 @@
 //! noise = "d455"        # or "none"
 //! seed = 1
 //! flying_pixel_share = 0.5  # optional: pixels near depth edges that fly (d455 preset: 0.5)
+//! rate_hz = 30.0            # optional: frames per second while `walk` remembers terrain
 //! [walker]
 //! swing = "right"
 //! support_heel_y_m = 0.235
@@ -29,6 +30,8 @@
 //! [walk]                # the scenario as a course for `exoplan walk` (optional)
 //! finish_y_m = 1.2      # finished when both heels are at or beyond it
 //! max_steps = 20
+//! odometry_sigma_m = 0.01  # the terrain memory's odometry error per step along y (σ)
+//! odometry_seed = 1
 //! ```
 //!
 //! Every key but those of `[[box]]` and `[[hole]]` entries has a default; unknown keys are errors. The robot frame
@@ -75,6 +78,11 @@ pub struct WalkSpec {
     pub finish_y_m: Option<f64>,
     /// Most steps before the walk is stopped.
     pub max_steps: usize,
+    /// Odometry error added per step along y (σ, m): where the terrain memory believes
+    /// the pelvis is drifts from where it is by a seeded random walk.
+    pub odometry_sigma_m: f64,
+    /// Seed of that random walk.
+    pub odometry_seed: u64,
 }
 
 impl Default for WalkSpec {
@@ -82,6 +90,8 @@ impl Default for WalkSpec {
         Self {
             finish_y_m: None,
             max_steps: 20,
+            odometry_sigma_m: 0.01,
+            odometry_seed: 1,
         }
     }
 }
@@ -162,6 +172,10 @@ impl Scenario {
                 self.walk.max_steps
             ));
         }
+        let sigma = self.walk.odometry_sigma_m;
+        if !(sigma.is_finite() && (0.0..=0.5).contains(&sigma)) {
+            return Err(format!("`walk.odometry_sigma_m` = {sigma} is outside [0, 0.5]"));
+        }
         if let Some(f) = self.walk.finish_y_m {
             // The heels start at ±support_heel_y_m around the pelvis.
             let ahead = self.walker.support_heel_y_m.abs();
@@ -177,6 +191,10 @@ impl Scenario {
             return Err(format!(
                 "camera: `flying_pixel_share` = {share} must be in [0, 1]"
             ));
+        }
+        let rate = self.camera.rate_hz;
+        if !(rate.is_finite() && (0.1..=1000.0).contains(&rate)) {
+            return Err(format!("camera: `rate_hz` = {rate} must be in [0.1, 1000]"));
         }
         for (i, h) in self.holes.iter().enumerate() {
             for (key, v) in [

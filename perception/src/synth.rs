@@ -237,6 +237,8 @@ pub struct CameraSpec {
     /// surfaces; `None`: the noise preset's ([`D455_FLYING_PIXEL_SHARE`] with `d455`, 0
     /// with `none`).
     pub flying_pixel_share: Option<f64>,
+    /// Frames per second (Hz): how often `walk` renders it while the terrain memory is on.
+    pub rate_hz: f64,
 }
 
 impl Default for CameraSpec {
@@ -251,6 +253,7 @@ impl Default for CameraSpec {
             min_range_m: 0.4,
             max_range_m: 6.0,
             flying_pixel_share: None,
+            rate_hz: 30.0,
         }
     }
 }
@@ -347,16 +350,28 @@ pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]
                 continue;
             };
             if flying > 0.0 {
-                // The pixel across the largest discontinuity within the band, if any.
+                // The pixel across the largest discontinuity within the band, if any (the
+                // last of equal ones, in the order: nearer offsets first, right, left,
+                // down, up).
                 let band = FLYING_PIXEL_BAND_PX as isize;
                 let (w, h) = (k.width as isize, k.height as isize);
-                let other = (1..=band)
-                    .flat_map(|o| [(o, 0), (-o, 0), (0, o), (0, -o)])
-                    .map(|(du, dv)| (u as isize + du, v as isize + dv))
-                    .filter(|&(x, y)| x >= 0 && x < w && y >= 0 && y < h)
-                    .filter_map(|(x, y)| depth_at(x as usize, y as usize))
-                    .filter(|&d| (d - depth).abs() > FLYING_PIXEL_JUMP * d.min(depth))
-                    .max_by(|a, b| (a - depth).abs().total_cmp(&(b - depth).abs()));
+                let mut other: Option<f64> = None;
+                let mut largest = f64::NEG_INFINITY;
+                for o in 1..=band {
+                    for (du, dv) in [(o, 0), (-o, 0), (0, o), (0, -o)] {
+                        let (x, y) = (u as isize + du, v as isize + dv);
+                        if x < 0 || x >= w || y < 0 || y >= h {
+                            continue;
+                        }
+                        let Some(d) = depth_at(x as usize, y as usize) else {
+                            continue;
+                        };
+                        let jump = (d - depth).abs();
+                        if jump > FLYING_PIXEL_JUMP * d.min(depth) && jump >= largest {
+                            (largest, other) = (jump, Some(d));
+                        }
+                    }
+                }
                 if let Some(other) = other
                     && rng.random::<f64>() < flying
                 {

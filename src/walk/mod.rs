@@ -15,10 +15,14 @@ use std::time::Instant;
 
 use controller::{Controller, Plant, SimulatedLegs};
 use nalgebra::Vector2;
+use perception::memory::{Odometry, TerrainMap};
 use perception::{Scenario, analyze};
 use planner_api::SwingPlanner;
 use planner_api::kinematics::{JOINT_NAMES, LegGeometry, LegPose, Side, fk};
 use planner_api::referee::leg_clearance;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
 use serde::Serialize;
 
 use crate::config::Config;
@@ -117,6 +121,12 @@ pub struct WalkReport {
     pub footsteps: Policy,
     /// The backend.
     pub backend: String,
+    /// Whether the terrain memory planned the steps.
+    pub memory: bool,
+    /// How far a remembered obstacle stood from the true one when it was used, at most
+    /// (m, along y; 0 without memory): the largest odometry drift over two consecutive
+    /// steps — an obstacle leaves the view at most about two steps before it is passed.
+    pub max_odometry_error_m: f64,
     /// The measured legs over the walk.
     #[serde(skip)]
     pub trace: Vec<TracePoint>,
@@ -144,6 +154,9 @@ pub enum WalkError {
     /// The controller refuses the plant or its settings.
     #[error("joint controller: {0}")]
     Controller(#[from] controller::Error),
+    /// The terrain memory's settings.
+    #[error("terrain memory: {0}")]
+    Memory(#[from] perception::PerceptionError),
 }
 
 /// The walk's options besides the config.
@@ -193,6 +206,16 @@ struct State {
     trace: Vec<TracePoint>,
     /// The measured hip's height above its double-support height (m).
     hip_rise_m: f64,
+    /// The terrain memory, when on.
+    map: Option<TerrainMap>,
+    /// When the camera renders its next frame during a step (s).
+    next_frame_s: f64,
+    /// The terrain memory's odometry error (m, along y): its pelvis minus the true one.
+    drift_m: f64,
+    /// The drift at each double support so far.
+    drifts: Vec<f64>,
+    /// Draws the drift's steps.
+    drift: Option<(ChaCha8Rng, Normal<f64>)>,
 }
 
 /// The heels' world y at the start, `[left, right]`: the support heel at the walker's
@@ -226,6 +249,15 @@ impl State {
             first_penetration: None,
             trace: Vec::new(),
             hip_rise_m: 0.0,
+            map: if config.memory.enabled {
+                Some(TerrainMap::new(&config.memory)?)
+            } else {
+                None
+            },
+            next_frame_s: 0.0,
+            drift_m: 0.0,
+            drifts: vec![0.0],
+            drift: None,
         })
     }
 }
@@ -254,6 +286,12 @@ pub fn run(
     }
     let profiles = [world.profile(Side::Left)?, world.profile(Side::Right)?];
     let mut st = State::new(config, first, heels)?;
+    let sigma = scenario.walk.odometry_sigma_m;
+    if st.map.is_some() && sigma > 0.0 {
+        st.drift = Normal::new(0.0, sigma)
+            .ok()
+            .map(|n| (ChaCha8Rng::seed_from_u64(scenario.walk.odometry_seed), n));
+    }
     let mut steps = Vec::new();
     let mut end: Option<(Outcome, Option<String>)> = None;
     for index in 0..scenario.walk.max_steps {
@@ -277,7 +315,23 @@ pub fn run(
         // The camera rides on the pelvis: its height follows the measured hip.
         let render = scenario.render_from(pelvis, st.hip_rise_m);
         let started = Instant::now();
-        let analysis = match analyze(&render.cloud, exo, &config.perception) {
+        let analysis = match analyze(&render.cloud, exo, &config.perception).and_then(|frame| {
+            // With memory, the step is planned from the map: this frame plus every
+            // remembered cell it does not see.
+            match &mut st.map {
+                Some(map) => {
+                    map.fuse(
+                        &frame,
+                        Odometry {
+                            pelvis_y_m: pelvis + st.drift_m,
+                            t_s: st.now_s,
+                        },
+                    );
+                    map.analysis(&frame, exo, &config.perception)
+                }
+                None => Ok(frame),
+            }
+        }) {
             Ok(a) => a,
             Err(e) => {
                 record.status = "perception-failed".into();
@@ -383,6 +437,7 @@ pub fn run(
         let done = execute(
             &mut st,
             config,
+            scenario,
             &geom,
             &world,
             &profiles,
@@ -393,6 +448,10 @@ pub fn run(
         record.leg_clearance_m = done.clearance_m;
         st.heels[swing.index()] = done.landed_heel_y_m;
         st.swing = support;
+        if let Some((rng, step)) = &mut st.drift {
+            st.drift_m += step.sample(rng);
+            st.drifts.push(st.drift_m);
+        }
         steps.push(record);
         if let Some((step, p)) = st.first_penetration {
             let into = p
@@ -444,15 +503,28 @@ pub fn run(
         finish_y_m: finish,
         footsteps: options.policy,
         backend: planner.name().to_owned(),
+        memory: st.map.is_some(),
+        max_odometry_error_m: st
+            .drifts
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &d)| {
+                st.drifts[k.saturating_sub(2)..k]
+                    .iter()
+                    .map(move |&e| (d - e).abs())
+            })
+            .fold(0.0, f64::max),
         trace: st.trace,
     })
 }
 
 /// Runs one step's joint trajectory on the legs; returns the landed swing heel (world y)
 /// and the legs' least distance from the true boxes.
+#[allow(clippy::too_many_arguments)] // one step's whole context, called once
 fn execute(
     st: &mut State,
     config: &Config,
+    scenario: &Scenario,
     geom: &LegGeometry,
     world: &World,
     profiles: &[Option<planner_api::HeightProfile>; 2],
@@ -526,6 +598,12 @@ fn execute(
             }
         }
         st.collisions += usize::from(hit);
+        if st.map.is_some() && st.now_s >= st.next_frame_s {
+            st.next_frame_s = st.now_s + 1.0 / scenario.camera.rate_hz;
+            // The camera on the measured pelvis: the support leg's hip.
+            let hip = poses[support.index()].hip;
+            fuse_frame(st, config, scenario, hip.x, hip.y - config.exo.hip_height_m);
+        }
         if tick % trace_every == 0 {
             st.trace.push(TracePoint {
                 t_s: st.now_s,
@@ -557,6 +635,24 @@ fn execute(
         landed_heel_y_m: last[swing.index()].heel.x,
         clearance_m: clearance,
         refused,
+    }
+}
+
+/// Renders the camera with the pelvis at world `pelvis_y_m`, `rise_m` above its standing
+/// height, and fuses the frame into the terrain memory where its odometry (the true pose
+/// plus the drift) puts it. A frame perception refuses (no
+/// floor in view) is not fused.
+fn fuse_frame(st: &mut State, config: &Config, scenario: &Scenario, pelvis_y_m: f64, rise_m: f64) {
+    let Some(map) = &mut st.map else { return };
+    let render = scenario.render_from(pelvis_y_m, rise_m);
+    if let Ok(frame) = analyze(&render.cloud, &config.exo, &config.perception) {
+        map.fuse(
+            &frame,
+            Odometry {
+                pelvis_y_m: pelvis_y_m + st.drift_m,
+                t_s: st.now_s,
+            },
+        );
     }
 }
 

@@ -77,7 +77,7 @@ pub fn table(report: &WalkReport) -> String {
         ));
     }
     out.push_str(&format!(
-        "\n{}{}: {} steps, {:.1} cm walked of {:.1} cm, {} penetrating ticks, least leg clearance {} cm ({} footsteps, backend {})\n",
+        "\n{}{}: {} steps, {:.1} cm walked of {:.1} cm, {} penetrating ticks, least leg clearance {} cm ({} footsteps, backend {}, {})\n",
         report.outcome.as_str(),
         report.reason.as_ref().map_or(String::new(), |r| format!(" ({r})")),
         report.steps_made(),
@@ -86,7 +86,15 @@ pub fn table(report: &WalkReport) -> String {
         report.collisions,
         cm(report.min_leg_clearance_m),
         report.footsteps.as_str(),
-        report.backend
+        report.backend,
+        if report.memory {
+            format!(
+                "terrain memory, odometry error up to {:.1} cm",
+                report.max_odometry_error_m * CM
+            )
+        } else {
+            "no memory".to_owned()
+        }
     ));
     out
 }

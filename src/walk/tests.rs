@@ -25,7 +25,10 @@ fn joints(config: &Config, height_m: f64) -> planner_api::kinematics::JointTraje
 /// the same box under a 35 cm swing is not.
 #[test]
 fn the_referee_catches_a_trajectory_forced_through_a_box() {
-    let config = Config::default();
+    // The referee alone: no camera frames during the step.
+    let mut config = Config::default();
+    config.memory.enabled = false;
+    let scenario = Scenario::from_toml("", "an empty floor").unwrap();
     let geom = LegGeometry::from(&config.exo);
     let world = World {
         tracks: [
@@ -42,6 +45,7 @@ fn the_referee_catches_a_trajectory_forced_through_a_box() {
     let done = execute(
         &mut low,
         &config,
+        &scenario,
         &geom,
         &world,
         &profiles,
@@ -60,6 +64,7 @@ fn the_referee_catches_a_trajectory_forced_through_a_box() {
     let done = execute(
         &mut high,
         &config,
+        &scenario,
         &geom,
         &world,
         &profiles,
