@@ -233,7 +233,8 @@ struct WalkArgs {
     /// Print one JSON document.
     #[arg(long)]
     json: bool,
-    /// Also write walk.svg, footsteps.svg and steps.csv here.
+    /// Also write walk.svg, footsteps.svg, steps.csv (and memory.svg with the terrain
+    /// memory) here.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -503,7 +504,15 @@ fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> {
     }
     if let Some(dir) = &args.out {
         output::write(&report, &scenario, &config.exo, dir)?;
-        eprintln!("wrote walk.svg, footsteps.svg and steps.csv to {}", dir.display());
+        let memory = if report.map_snapshots.is_empty() {
+            ""
+        } else {
+            ", memory.svg"
+        };
+        eprintln!(
+            "wrote walk.svg, footsteps.svg{memory} and steps.csv to {}",
+            dir.display()
+        );
     }
     Ok(report.outcome.exit_success(report.collisions))
 }

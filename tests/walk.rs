@@ -287,13 +287,26 @@ fn the_walk_command_reports_and_draws() {
     ] {
         assert!(step.get(key).is_some(), "no {key} in {step}");
     }
-    for key in ["collisions", "min_leg_clearance_m", "distance_m"] {
+    for key in [
+        "collisions",
+        "min_leg_clearance_m",
+        "distance_m",
+        "max_odometry_error_m",
+    ] {
         assert!(json.get(key).is_some(), "no {key}");
     }
-    for file in ["walk.svg", "footsteps.svg", "steps.csv"] {
+    // The default walk remembers terrain, and draws the map at each double support.
+    assert_eq!(json["memory"], true);
+    for file in ["walk.svg", "footsteps.svg", "steps.csv", "memory.svg"] {
         let text = std::fs::read_to_string(dir.path().join(file)).unwrap();
         assert!(text.len() > 200, "{file}");
     }
+    let panels = std::fs::read_to_string(dir.path().join("memory.svg")).unwrap();
+    assert_eq!(
+        panels.matches("before step").count(),
+        json["steps"].as_array().unwrap().len(),
+        "one panel per planned step"
+    );
     let csv = std::fs::read_to_string(dir.path().join("steps.csv")).unwrap();
     assert_eq!(csv.lines().count(), json["steps"].as_array().unwrap().len() + 1);
     // A course that cannot be finished exits non-zero, with its table and reason.

@@ -6,8 +6,14 @@
 //! measured angles with the support foot fixed on the floor: the landed heel includes the
 //! tracking error. Every tick the ground-truth referee ([`world`]) judges both measured
 //! legs against the course's true boxes and the floor.
+//!
+//! With the terrain memory (`[memory] enabled`) the camera also renders at its
+//! `rate_hz` through every step, from the measured pelvis, and every frame is fused into a
+//! [`perception::memory::TerrainMap`] placed by that odometry (plus the course's
+//! `odometry_sigma_m` of drift per step); the step is planned from the map.
 
 pub mod footsteps;
+pub mod map_svg;
 pub mod output;
 pub mod world;
 
@@ -130,6 +136,24 @@ pub struct WalkReport {
     /// The measured legs over the walk.
     #[serde(skip)]
     pub trace: Vec<TracePoint>,
+    /// The terrain memory at each double support (empty without memory).
+    #[serde(skip)]
+    pub map_snapshots: Vec<MapSnapshot>,
+}
+
+/// The terrain memory as it was when a step was planned.
+#[derive(Debug, Clone)]
+pub struct MapSnapshot {
+    /// The step about to be planned (0-based).
+    pub step: usize,
+    /// The true pelvis's world y (m).
+    pub pelvis_y_m: f64,
+    /// Where the frame's view began (the nearest floor it saw), world y (m).
+    pub view_starts_y_m: Option<f64>,
+    /// The map's cell (m).
+    pub cell_m: f64,
+    /// Every cell held: world x, world y (true frame), terrain, age (s; 0: the frame's).
+    pub cells: Vec<(f64, f64, perception::memory::Terrain, f64)>,
 }
 
 /// Why a walk cannot start.
@@ -293,6 +317,7 @@ pub fn run(
             .map(|n| (ChaCha8Rng::seed_from_u64(scenario.walk.odometry_seed), n));
     }
     let mut steps = Vec::new();
+    let mut snapshots = Vec::new();
     let mut end: Option<(Outcome, Option<String>)> = None;
     for index in 0..scenario.walk.max_steps {
         if st.heels.iter().all(|&h| h >= finish) {
@@ -327,6 +352,19 @@ pub fn run(
                             t_s: st.now_s,
                         },
                     );
+                    // Drawn in the true frame: where the map believes things are, minus
+                    // its drift.
+                    snapshots.push(MapSnapshot {
+                        step: index,
+                        pelvis_y_m: pelvis,
+                        view_starts_y_m: frame.floor_robot.iter().map(|p| p.y + pelvis).reduce(f64::min),
+                        cell_m: map.settings().cell_m,
+                        cells: map
+                            .cells()
+                            .into_iter()
+                            .map(|(x, y, t, age)| (x, y - st.drift_m, t, age))
+                            .collect(),
+                    });
                     map.analysis(&frame, exo, &config.perception)
                 }
                 None => Ok(frame),
@@ -515,6 +553,7 @@ pub fn run(
             })
             .fold(0.0, f64::max),
         trace: st.trace,
+        map_snapshots: snapshots,
     })
 }
 

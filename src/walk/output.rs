@@ -439,11 +439,15 @@ pub fn footsteps_svg(
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// Writes `walk.svg`, `footsteps.svg` and `steps.csv` into `dir`.
+/// Writes `walk.svg`, `footsteps.svg` and `steps.csv` into `dir`, and `memory.svg` when the
+/// terrain memory planned the steps.
 pub fn write(report: &WalkReport, scenario: &Scenario, exo: &ExoParams, dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     walk_svg(report, scenario, exo, &dir.join("walk.svg"))?;
     footsteps_svg(report, scenario, exo, &dir.join("footsteps.svg"))?;
+    if !report.map_snapshots.is_empty() {
+        super::map_svg::memory_svg(&report.map_snapshots, scenario, &dir.join("memory.svg"))?;
+    }
     std::fs::write(dir.join("steps.csv"), csv(report))
         .with_context(|| format!("writing {}", dir.display()))?;
     Ok(())
