@@ -18,6 +18,7 @@ pub mod io;
 pub mod memory;
 pub mod obstacles;
 pub mod scenario;
+pub mod self_filter;
 pub mod synth;
 pub mod tracks;
 mod voxel;

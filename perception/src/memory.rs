@@ -40,6 +40,18 @@ pub struct MemorySettings {
     pub behind_m: f64,
     /// Its extent ahead of the pelvis (m).
     pub ahead_m: f64,
+    /// `walk` renders the walker's legs (thigh, shank and foot of each, capsules of the
+    /// radii below in their measured pose) and removes them from every frame by the
+    /// self-filter ([`crate::self_filter`]).
+    pub legs: bool,
+    /// The thigh's radius (m).
+    pub thigh_radius_m: f64,
+    /// The shank's radius (m).
+    pub shank_radius_m: f64,
+    /// The foot's radius (m).
+    pub foot_radius_m: f64,
+    /// Points this close to a leg's solid are the leg's (m).
+    pub self_filter_margin_m: f64,
 }
 
 impl Default for MemorySettings {
@@ -51,6 +63,11 @@ impl Default for MemorySettings {
             half_width_m: 0.5,
             behind_m: 1.0,
             ahead_m: 3.5,
+            legs: true,
+            thigh_radius_m: 0.07,
+            shank_radius_m: 0.05,
+            foot_radius_m: 0.035,
+            self_filter_margin_m: 0.03,
         }
     }
 }
@@ -64,6 +81,10 @@ impl MemorySettings {
             ("half_width_m", self.half_width_m),
             ("behind_m", self.behind_m),
             ("ahead_m", self.ahead_m),
+            ("thigh_radius_m", self.thigh_radius_m),
+            ("shank_radius_m", self.shank_radius_m),
+            ("foot_radius_m", self.foot_radius_m),
+            ("self_filter_margin_m", self.self_filter_margin_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PerceptionError::Setting {
@@ -347,6 +368,19 @@ impl TerrainMap {
         params: &ExoParams,
         settings: &PerceptionSettings,
     ) -> Result<FootholdAnalysis, PerceptionError> {
+        self.analysis_hidden(current, &[], params, settings)
+    }
+
+    /// As [`Self::analysis`], the floor at `hidden` (robot frame `(x, y)`: what the
+    /// walker's own legs hide from the frame, [`crate::self_filter::Removed::shadow`]) out
+    /// of view too: remembered cells there count.
+    pub fn analysis_hidden(
+        &self,
+        current: &FootholdAnalysis,
+        hidden: &[[f64; 2]],
+        params: &ExoParams,
+        settings: &PerceptionSettings,
+    ) -> Result<FootholdAnalysis, PerceptionError> {
         let c = self.settings.cell_m;
         let origin = self.pelvis_y_m;
         let geometry = TrackGeometry::new(params);
@@ -362,8 +396,10 @@ impl TerrainMap {
             .iter()
             .map(|p| p.y)
             .fold(f64::INFINITY, f64::min);
+        let hidden: std::collections::HashSet<(i32, i32)> =
+            hidden.iter().map(|p| self.cell_of(p[0], p[1] + origin)).collect();
         for (x, y, terrain, span) in self.remembered_cells() {
-            if y - origin >= view_starts_y {
+            if y - origin >= view_starts_y && !hidden.contains(&self.cell_of(x, y)) {
                 continue;
             }
             let robot = Vector3::new(x, y - origin, 0.0);

@@ -44,7 +44,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::PerceptionError;
 use crate::io::LoadError;
-use crate::synth::{CameraSpec, Render, SceneBox, SceneHole, render_scene};
+use crate::synth::{CameraSpec, Capsule, Render, SceneBox, SceneHole, render_scene, render_with};
 
 /// The walker's gait state at the start of the step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -244,6 +244,12 @@ impl Scenario {
     /// `rise_m` (the pelvis walked there, at that height): the boxes as that camera's robot
     /// frame sees them, from the mount's pitch and roll.
     pub fn render_from(&self, forward_m: f64, rise_m: f64) -> Render {
+        self.render_from_with(forward_m, rise_m, &[])
+    }
+
+    /// As [`Scenario::render_from`], with `solids` given in the world frame (the
+    /// walker's legs) in the view too.
+    pub fn render_from_with(&self, forward_m: f64, rise_m: f64, solids: &[Capsule]) -> Render {
         let boxes: Vec<SceneBox> = self
             .boxes
             .iter()
@@ -264,7 +270,16 @@ impl Scenario {
             height_m: self.camera.height_m + rise_m,
             ..self.camera
         };
-        render_scene(&camera, &boxes, &holes)
+        let shift = nalgebra::Vector3::new(0.0, forward_m, 0.0);
+        let solids: Vec<Capsule> = solids
+            .iter()
+            .map(|c| Capsule {
+                a: c.a - shift,
+                b: c.b - shift,
+                ..*c
+            })
+            .collect();
+        render_with(&camera, &boxes, &holes, &solids)
     }
 
     /// Where the course is finished (m): `[walk] finish_y_m`, else 0.5 m past the farthest

@@ -123,7 +123,7 @@ impl SceneBox {
     }
 
     /// Ray–box intersection (slabs in the box's frame): the entry distance.
-    fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+    pub fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
         let (s, c) = self.yaw_deg.to_radians().sin_cos();
         let rel = origin - self.center();
         // Into the box frame (rotate by −yaw about z).
@@ -213,6 +213,62 @@ pub struct BoxTruth {
     pub x_range_m: (f64, f64),
 }
 
+/// A capsule (the solid of a leg segment): the points within `radius_m` of the segment
+/// `a`–`b`, robot frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capsule {
+    /// One end of the axis (m).
+    pub a: Vector3<f64>,
+    /// The other end (m).
+    pub b: Vector3<f64>,
+    /// Radius (m).
+    pub radius_m: f64,
+}
+
+impl Capsule {
+    /// Distance from `p` to the surface (negative inside, m).
+    pub fn distance(&self, p: &Vector3<f64>) -> f64 {
+        let ab = self.b - self.a;
+        let t = ((p - self.a).dot(&ab) / ab.norm_squared().max(1e-18)).clamp(0.0, 1.0);
+        (p - (self.a + ab * t)).norm() - self.radius_m
+    }
+
+    /// The ray parameter `s` of the first hit of `origin + s·dir`, if any (s > 0): the
+    /// nearest of the side's and the two end spheres' hits.
+    pub fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+        let len = dir.norm();
+        let rd = dir / len;
+        let r2 = self.radius_m * self.radius_m;
+        let (ba, oa) = (self.b - self.a, origin - self.a);
+        let (baba, bard, baoa) = (ba.norm_squared(), ba.dot(&rd), ba.dot(&oa));
+        let (rdoa, oaoa) = (rd.dot(&oa), oa.norm_squared());
+        let mut best = f64::INFINITY;
+        let a = baba - bard * bard;
+        let b = baba * rdoa - baoa * bard;
+        let c = baba * oaoa - baoa * baoa - r2 * baba;
+        let h = b * b - a * c;
+        if a > 1e-12 && h >= 0.0 {
+            let t = (-b - h.sqrt()) / a;
+            let y = baoa + t * bard;
+            if t > 0.0 && y > 0.0 && y < baba {
+                best = t;
+            }
+        }
+        for centre in [self.a, self.b] {
+            let oc = origin - centre;
+            let (bb, cc) = (rd.dot(&oc), oc.norm_squared() - r2);
+            let hh = bb * bb - cc;
+            if hh >= 0.0 {
+                let t = -bb - hh.sqrt();
+                if t > 0.0 {
+                    best = best.min(t);
+                }
+            }
+        }
+        best.is_finite().then_some(best / len)
+    }
+}
+
 /// The camera's mounting and noise.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -298,6 +354,8 @@ pub struct Render {
     pub box_points: Vec<usize>,
     /// Valid points that are flying pixels.
     pub flying_points: usize,
+    /// Valid points on the solids (the legs).
+    pub solid_points: usize,
 }
 
 /// Renders `boxes` on a floor as seen by `camera`.
@@ -307,6 +365,16 @@ pub fn render(camera: &CameraSpec, boxes: &[SceneBox]) -> Render {
 
 /// Renders `boxes` on a floor with `holes` cut into it as seen by `camera`.
 pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]) -> Render {
+    render_with(camera, boxes, holes, &[])
+}
+
+/// As [`render_scene`], with `solids` (the walker's legs) in the view too.
+pub fn render_with(
+    camera: &CameraSpec,
+    boxes: &[SceneBox],
+    holes: &[SceneHole],
+    solids: &[Capsule],
+) -> Render {
     let k = camera.preset.intrinsics();
     let rot = camera.robot_from_optical();
     let origin = Vector3::new(0.0, 0.0, camera.height_m);
@@ -336,6 +404,13 @@ pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]
                     best = Some((s, Some(i)));
                 }
             }
+            for c in solids {
+                if let Some(s) = c.hit(&origin, &dir)
+                    && best.is_none_or(|(t, _)| s < t)
+                {
+                    best = Some((s, Some(boxes.len())));
+                }
+            }
             truth.push(best);
         }
     }
@@ -343,6 +418,7 @@ pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]
     let mut points = Vec::with_capacity(k.width * k.height);
     let mut box_points = vec![0usize; boxes.len()];
     let mut flying_points = 0;
+    let mut solid_points = 0;
     for v in 0..k.height {
         for u in 0..k.width {
             let mut flew = false;
@@ -393,8 +469,10 @@ pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]
             if !(camera.min_range_m..=camera.max_range_m).contains(&depth) {
                 continue;
             }
-            if let Some(i) = which {
-                box_points[i] += 1;
+            match which {
+                Some(i) if i < boxes.len() => box_points[i] += 1,
+                Some(_) => solid_points += 1,
+                None => {}
             }
             flying_points += usize::from(flew);
             let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
@@ -408,5 +486,6 @@ pub fn render_scene(camera: &CameraSpec, boxes: &[SceneBox], holes: &[SceneHole]
         boxes: boxes.iter().map(SceneBox::truth).collect(),
         box_points,
         flying_points,
+        solid_points,
     }
 }

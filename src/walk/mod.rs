@@ -240,6 +240,8 @@ struct State {
     drifts: Vec<f64>,
     /// Draws the drift's steps.
     drift: Option<(ChaCha8Rng, Normal<f64>)>,
+    /// The measured legs when the last step ended (world frame).
+    last_poses: Option<[LegPose; 2]>,
 }
 
 /// The heels' world y at the start, `[left, right]`: the support heel at the walker's
@@ -282,6 +284,7 @@ impl State {
             drift_m: 0.0,
             drifts: vec![0.0],
             drift: None,
+            last_poses: None,
         })
     }
 }
@@ -338,9 +341,9 @@ pub fn run(
             footstep_s: 0.0,
         };
         // The camera rides on the pelvis: its height follows the measured hip.
-        let render = scenario.render_from(pelvis, st.hip_rise_m);
         let started = Instant::now();
-        let analysis = match analyze(&render.cloud, exo, &config.perception).and_then(|frame| {
+        let seen = see(config, scenario, pelvis, st.hip_rise_m, st.last_poses.as_ref());
+        let analysis = match seen.and_then(|Seen { frame, shadow }| {
             // With memory, the step is planned from the map: this frame plus every
             // remembered cell it does not see.
             match &mut st.map {
@@ -365,7 +368,7 @@ pub fn run(
                             .map(|(x, y, t, age)| (x, y - st.drift_m, t, age))
                             .collect(),
                     });
-                    map.analysis(&frame, exo, &config.perception)
+                    map.analysis_hidden(&frame, &shadow, exo, &config.perception)
                 }
                 None => Ok(frame),
             }
@@ -641,7 +644,14 @@ fn execute(
             st.next_frame_s = st.now_s + 1.0 / scenario.camera.rate_hz;
             // The camera on the measured pelvis: the support leg's hip.
             let hip = poses[support.index()].hip;
-            fuse_frame(st, config, scenario, hip.x, hip.y - config.exo.hip_height_m);
+            fuse_frame(
+                st,
+                config,
+                scenario,
+                hip.x,
+                hip.y - config.exo.hip_height_m,
+                &poses,
+            );
         }
         if tick % trace_every == 0 {
             st.trace.push(TracePoint {
@@ -655,6 +665,7 @@ fn execute(
         last = poses;
     }
     st.legs = Some(legs);
+    st.last_poses = Some(last);
     st.hip_rise_m = last[swing.index()].hip.y - config.exo.hip_height_m;
     let clearance = Side::BOTH
         .into_iter()
@@ -677,14 +688,110 @@ fn execute(
     }
 }
 
-/// Renders the camera with the pelvis at world `pelvis_y_m`, `rise_m` above its standing
-/// height, and fuses the frame into the terrain memory where its odometry (the true pose
-/// plus the drift) puts it. A frame perception refuses (no
-/// floor in view) is not fused.
-fn fuse_frame(st: &mut State, config: &Config, scenario: &Scenario, pelvis_y_m: f64, rise_m: f64) {
-    let Some(map) = &mut st.map else { return };
-    let render = scenario.render_from(pelvis_y_m, rise_m);
-    if let Ok(frame) = analyze(&render.cloud, &config.exo, &config.perception) {
+/// The walker's legs as solids, world frame: thigh, shank and foot of each leg on its
+/// track's centre line.
+fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> Vec<perception::synth::Capsule> {
+    let m = &config.memory;
+    let lateral = config.exo.feet_gap_m / 2.0 + config.exo.foot_width_m / 2.0;
+    Side::BOTH
+        .into_iter()
+        .flat_map(|side| {
+            let x = match side {
+                Side::Left => -lateral,
+                Side::Right => lateral,
+            };
+            let p = poses[side.index()];
+            let at = |v: Vector2<f64>| nalgebra::Vector3::new(x, v.x, v.y);
+            [
+                (p.hip, p.knee, m.thigh_radius_m),
+                (p.knee, p.heel, m.shank_radius_m),
+                (p.heel, p.toe, m.foot_radius_m),
+            ]
+            .map(|(a, b, radius_m)| {
+                // The foot stands on its sole: its axis a radius above it.
+                let up = if radius_m == m.foot_radius_m {
+                    nalgebra::Vector3::new(0.0, 0.0, radius_m)
+                } else {
+                    nalgebra::Vector3::zeros()
+                };
+                perception::synth::Capsule {
+                    a: at(a) + up,
+                    b: at(b) + up,
+                    radius_m,
+                }
+            })
+        })
+        .collect()
+}
+
+/// The camera's frame with the pelvis at world `pelvis_y_m`, `rise_m` above its standing
+/// height, analysed: with `[memory] legs`, the measured legs (`poses`, when known) are in
+/// the view and the self-filter removes them first.
+fn see(
+    config: &Config,
+    scenario: &Scenario,
+    pelvis_y_m: f64,
+    rise_m: f64,
+    poses: Option<&[LegPose; 2]>,
+) -> Result<Seen, perception::PerceptionError> {
+    let solids = match poses {
+        Some(p) if config.memory.enabled && config.memory.legs => leg_solids(config, p),
+        _ => Vec::new(),
+    };
+    let render = scenario.render_from_with(pelvis_y_m, rise_m, &solids);
+    if solids.is_empty() {
+        return Ok(Seen {
+            frame: analyze(&render.cloud, &config.exo, &config.perception)?,
+            shadow: Vec::new(),
+        });
+    }
+    let mount = perception::self_filter::Mount {
+        robot_from_optical: scenario.camera.robot_from_optical(),
+        height_m: scenario.camera.height_m + rise_m,
+    };
+    let shift = nalgebra::Vector3::new(0.0, pelvis_y_m, 0.0);
+    let robot: Vec<_> = solids
+        .iter()
+        .map(|c| perception::synth::Capsule {
+            a: c.a - shift,
+            b: c.b - shift,
+            ..*c
+        })
+        .collect();
+    let (cloud, removed) = perception::self_filter::remove_solids(
+        &render.cloud,
+        &mount,
+        &robot,
+        config.memory.self_filter_margin_m,
+    );
+    Ok(Seen {
+        frame: analyze(&cloud, &config.exo, &config.perception)?,
+        shadow: removed.shadow,
+    })
+}
+
+/// A frame analysed, and the floor the walker's legs hid in it (robot frame).
+struct Seen {
+    frame: perception::FootholdAnalysis,
+    shadow: Vec<[f64; 2]>,
+}
+
+/// Sees the camera's frame (as [`see`]) and fuses it into the terrain memory where its
+/// odometry (the true pose plus the drift) puts it. A frame perception refuses (no floor
+/// in view) is not fused.
+fn fuse_frame(
+    st: &mut State,
+    config: &Config,
+    scenario: &Scenario,
+    pelvis_y_m: f64,
+    rise_m: f64,
+    poses: &[LegPose; 2],
+) {
+    if st.map.is_none() {
+        return;
+    }
+    let seen = see(config, scenario, pelvis_y_m, rise_m, Some(poses));
+    if let (Some(map), Ok(Seen { frame, .. })) = (&mut st.map, seen) {
         map.fuse(
             &frame,
             Odometry {

@@ -1,0 +1,97 @@
+//! The self-filter: a pelvis camera sees the walker's own legs in the lower part of its
+//! image, above all during a swing. With the legs' pose known (forward kinematics of the
+//! measured joint angles) and the camera's mount, every point within a margin of a leg's
+//! solid, or behind one along its ray (the mixed pixels at the leg's silhouette lie
+//! between the leg and what is behind it), is removed before perception, so a leg is never
+//! an obstacle and never clears or hides one in the terrain memory.
+
+use nalgebra::{Rotation3, Vector3};
+
+use crate::PointCloud;
+use crate::synth::Capsule;
+
+/// The camera's mount: its pose in the robot frame (x right, y forward, z up, origin on the
+/// floor under the camera).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mount {
+    /// Rotation taking optical-frame vectors to the robot frame.
+    pub robot_from_optical: Rotation3<f64>,
+    /// The camera's height above the floor (m).
+    pub height_m: f64,
+}
+
+/// What the self-filter removed.
+#[derive(Debug, Clone, Default)]
+pub struct Removed {
+    /// Points removed.
+    pub points: usize,
+    /// Where the rays through them reach the floor, robot frame `(x, y)` (m): floor the
+    /// legs hide, which the frame cannot see.
+    pub shadow: Vec<[f64; 2]>,
+}
+
+/// `cloud` (optical frame) without the points within `margin_m` of any of `solids` (robot
+/// frame), and what was removed.
+pub fn remove_solids(
+    cloud: &PointCloud,
+    mount: &Mount,
+    solids: &[Capsule],
+    margin_m: f64,
+) -> (PointCloud, Removed) {
+    let mut removed = Removed::default();
+    if solids.is_empty() {
+        return (cloud.clone(), removed);
+    }
+    let origin = Vector3::new(0.0, 0.0, mount.height_m);
+    let inflated: Vec<Capsule> = solids
+        .iter()
+        .map(|c| Capsule {
+            radius_m: c.radius_m + margin_m,
+            ..*c
+        })
+        .collect();
+    // The inflated solids' directions from the camera, as a cone each (unit axis to the
+    // centre, cosine of the half angle), to test a ray against only where it can pass.
+    let cones: Vec<(Vector3<f64>, f64)> = inflated
+        .iter()
+        .map(|c| {
+            let (a, b) = (c.a - origin, c.b - origin);
+            let mid = (a + b) / 2.0;
+            let reach = (b - a).norm() / 2.0 + c.radius_m;
+            let d = mid.norm();
+            let half = if reach >= d {
+                std::f64::consts::PI
+            } else {
+                (reach / d).asin()
+            };
+            (mid / d, half.cos())
+        })
+        .collect();
+    let mut points = Vec::with_capacity(cloud.len());
+    for p in &cloud.points {
+        let ray = mount.robot_from_optical * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        let robot = ray + origin;
+        let unit = ray / ray.norm();
+        let behind_or_on = inflated
+            .iter()
+            .zip(&cones)
+            .any(|(c, (axis, cos))| unit.dot(axis) >= *cos && c.hit(&origin, &ray).is_some_and(|s| s <= 1.0));
+        if behind_or_on || inflated.iter().any(|c| c.distance(&robot) <= 0.0) {
+            removed.points += 1;
+            if ray.z < 0.0 {
+                let t = -origin.z / ray.z;
+                removed.shadow.push([ray.x * t, ray.y * t]);
+            }
+        } else {
+            points.push(*p);
+        }
+    }
+    (
+        PointCloud {
+            points,
+            invalid: cloud.invalid,
+            pixel_pitch_rad: cloud.pixel_pitch_rad,
+        },
+        removed,
+    )
+}
