@@ -44,32 +44,26 @@ fn memory(c: &mut Criterion) {
     let last = frame(0.5);
     let mut t = 10.0 / 30.0;
     let mut g = c.benchmark_group("memory/848x480");
-    g.bench_function("fuse", |b| {
-        b.iter(|| {
-            t += 1.0 / 30.0;
-            map.fuse(
-                std::hint::black_box(&last),
-                Odometry {
-                    pelvis_y_m: 0.5,
-                    t_s: t,
-                },
-            );
-        })
-    });
+    g.bench_function("fuse", |b| b.iter(|| fuse_next(&mut map, &last, &mut t)));
     g.bench_function("fuse_and_view", |b| {
         b.iter(|| {
-            t += 1.0 / 30.0;
-            map.fuse(
-                std::hint::black_box(&last),
-                Odometry {
-                    pelvis_y_m: 0.5,
-                    t_s: t,
-                },
-            );
+            fuse_next(&mut map, &last, &mut t);
             map.analysis(&last, &params, &settings).expect("a view")
         })
     });
     g.finish();
+}
+
+/// Fuses `frame` as the next frame at 30 Hz, the pelvis standing at 0.5 m.
+fn fuse_next(map: &mut TerrainMap, frame: &perception::FootholdAnalysis, t: &mut f64) {
+    *t += 1.0 / 30.0;
+    map.fuse(
+        std::hint::black_box(frame),
+        Odometry {
+            pelvis_y_m: 0.5,
+            t_s: *t,
+        },
+    );
 }
 
 criterion_group!(benches, memory);
