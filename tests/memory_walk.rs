@@ -102,3 +102,38 @@ fn at_40_degrees_memory_walks_as_the_60_degree_mount_and_without_it_the_walks_fa
         COURSES.len()
     );
 }
+
+/// A moving object (`scenarios/memory/moving-box.toml`): a 30 cm box on the right track,
+/// taken away one second into the walk while the camera still sees where it stood. Once
+/// the floor is seen there the memory clears it, and the walk passes where it stood; the
+/// same course with the box staying is blocked.
+#[test]
+fn a_box_taken_away_is_cleared_and_the_walk_passes_where_it_stood() {
+    let moving = Scenario::load(Path::new("scenarios/memory/moving-box.toml")).unwrap();
+    let r = walk(&moving, true);
+    assert_eq!(r.outcome, Outcome::Finished, "{:?}", r.reason);
+    assert_eq!(r.collisions, 0);
+    // A heel landed where the box stood.
+    let (y0, y1) = (
+        moving.boxes[0].near_y_m,
+        moving.boxes[0].near_y_m + moving.boxes[0].length_m,
+    );
+    let foot = Config::default().exo.foot_length_m;
+    assert!(
+        r.steps
+            .iter()
+            .filter_map(|s| s.heel_y_m)
+            .any(|h| h < y1 && h + foot > y0),
+        "no foot where the box stood: {:?}",
+        r.steps.iter().map(|s| s.heel_y_m).collect::<Vec<_>>()
+    );
+    let mut staying = moving.clone();
+    staying.removals.clear();
+    let r = walk(&staying, true);
+    assert_eq!(r.outcome, Outcome::Stopped, "{:?}", r.reason);
+    assert!(
+        r.reason.as_deref().is_some_and(|w| w.contains("blocked")),
+        "{:?}",
+        r.reason
+    );
+}

@@ -241,6 +241,16 @@ fn bad_courses_are_refused_naming_the_problem() {
             ),
             "depth_m",
         ),
+        // A removal naming no box, a camera rate of zero, a negative odometry error.
+        (
+            format!("{base}\n[[removal]]\nbox = 7\nafter_s = 1.0\n"),
+            "names no box",
+        ),
+        (base.replace("seed = 1", "seed = 1\nrate_hz = 0.0"), "rate_hz"),
+        (
+            base.replace("max_steps = 20", "max_steps = 20\nodometry_sigma_m = -0.01"),
+            "odometry_sigma_m",
+        ),
     ] {
         let err = Scenario::from_toml(&text, "course.toml").unwrap_err().to_string();
         assert!(err.contains(says) && err.contains("course.toml"), "{says}: {err}");

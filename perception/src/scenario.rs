@@ -32,6 +32,9 @@
 //! max_steps = 20
 //! odometry_sigma_m = 0.01  # the terrain memory's odometry error per step along y (σ)
 //! odometry_seed = 1
+//! [[removal]]           # a moving object: box 0 is taken away 2 s into the walk
+//! box = 0
+//! after_s = 2.0
 //! ```
 //!
 //! Every key but those of `[[box]]` and `[[hole]]` entries has a default; unknown keys are errors. The robot frame
@@ -115,6 +118,21 @@ pub struct Scenario {
     /// The course.
     #[serde(default)]
     pub walk: WalkSpec,
+    /// Boxes taken away during a walk.
+    #[serde(default, rename = "removal")]
+    pub removals: Vec<Removal>,
+}
+
+/// A box taken away during a walk (a moving object): from `after_s` of the walk's time on,
+/// it is neither seen nor met.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Removal {
+    /// The box, by its place among the `[[box]]` tables (0 first).
+    #[serde(rename = "box")]
+    pub box_index: usize,
+    /// When it goes (s).
+    pub after_s: f64,
 }
 
 impl Scenario {
@@ -171,6 +189,21 @@ impl Scenario {
                 "`walk.max_steps` = {} is outside [1, 1000]",
                 self.walk.max_steps
             ));
+        }
+        for (i, r) in self.removals.iter().enumerate() {
+            if r.box_index >= self.boxes.len() {
+                return Err(format!(
+                    "removal {i}: `box` = {} names no box (the scenario has {})",
+                    r.box_index,
+                    self.boxes.len()
+                ));
+            }
+            if !(r.after_s.is_finite() && r.after_s >= 0.0) {
+                return Err(format!(
+                    "removal {i}: `after_s` = {} is not a time >= 0",
+                    r.after_s
+                ));
+            }
         }
         let sigma = self.walk.odometry_sigma_m;
         if !(sigma.is_finite() && (0.0..=0.5).contains(&sigma)) {
@@ -244,16 +277,27 @@ impl Scenario {
     /// `rise_m` (the pelvis walked there, at that height): the boxes as that camera's robot
     /// frame sees them, from the mount's pitch and roll.
     pub fn render_from(&self, forward_m: f64, rise_m: f64) -> Render {
-        self.render_from_with(forward_m, rise_m, &[])
+        self.render_from_with(forward_m, rise_m, 0.0, &[])
     }
 
-    /// As [`Scenario::render_from`], with `solids` given in the world frame (the
-    /// walker's legs) in the view too.
-    pub fn render_from_with(&self, forward_m: f64, rise_m: f64, solids: &[Capsule]) -> Render {
+    /// Until when box `i` stands (s): its removal's time, else forever.
+    pub fn box_until_s(&self, i: usize) -> f64 {
+        self.removals
+            .iter()
+            .filter(|r| r.box_index == i)
+            .map(|r| r.after_s)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// As [`Scenario::render_from`], at the walk's time `t_s` (boxes removed by then are
+    /// gone), with `solids` given in the world frame (the walker's legs) in the view too.
+    pub fn render_from_with(&self, forward_m: f64, rise_m: f64, t_s: f64, solids: &[Capsule]) -> Render {
         let boxes: Vec<SceneBox> = self
             .boxes
             .iter()
-            .map(|b| SceneBox {
+            .enumerate()
+            .filter(|&(i, _)| t_s < self.box_until_s(i))
+            .map(|(_, b)| SceneBox {
                 near_y_m: b.near_y_m - forward_m,
                 ..*b
             })

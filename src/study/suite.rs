@@ -117,6 +117,7 @@ pub fn random(n: usize, seed: u64) -> Vec<(String, Scenario)> {
                 .collect();
             let scenario = Scenario {
                 walk: Default::default(),
+                removals: Vec::new(),
                 camera: CameraSpec {
                     preset: Preset::D455Small,
                     height_m: rng.random_range(0.9..1.1),

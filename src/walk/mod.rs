@@ -342,7 +342,12 @@ pub fn run(
         };
         // The camera rides on the pelvis: its height follows the measured hip.
         let started = Instant::now();
-        let seen = see(config, scenario, pelvis, st.hip_rise_m, st.last_poses.as_ref());
+        let seen = see(
+            config,
+            scenario,
+            (pelvis, st.hip_rise_m, st.now_s),
+            st.last_poses.as_ref(),
+        );
         let analysis = match seen.and_then(|Seen { frame, shadow }| {
             // With memory, the step is planned from the map: this frame plus every
             // remembered cell it does not see.
@@ -628,7 +633,7 @@ fn execute(
             (swing, &judged, airborne),
             (support, &poses[support.index()], false),
         ] {
-            if let Some(p) = world::penetration(world, side, pose, floor) {
+            if let Some(p) = world::penetration(world, side, pose, floor, st.now_s) {
                 hit = true;
 
                 if st
@@ -725,20 +730,19 @@ fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> Vec<perception::synth::C
 }
 
 /// The camera's frame with the pelvis at world `pelvis_y_m`, `rise_m` above its standing
-/// height, analysed: with `[memory] legs`, the measured legs (`poses`, when known) are in
+/// height, at the walk's time `now_s`, analysed: with `[memory] legs`, the measured legs (`poses`, when known) are in
 /// the view and the self-filter removes them first.
 fn see(
     config: &Config,
     scenario: &Scenario,
-    pelvis_y_m: f64,
-    rise_m: f64,
+    (pelvis_y_m, rise_m, now_s): (f64, f64, f64),
     poses: Option<&[LegPose; 2]>,
 ) -> Result<Seen, perception::PerceptionError> {
     let solids = match poses {
         Some(p) if config.memory.enabled && config.memory.legs => leg_solids(config, p),
         _ => Vec::new(),
     };
-    let render = scenario.render_from_with(pelvis_y_m, rise_m, &solids);
+    let render = scenario.render_from_with(pelvis_y_m, rise_m, now_s, &solids);
     if solids.is_empty() {
         return Ok(Seen {
             frame: analyze(&render.cloud, &config.exo, &config.perception)?,
@@ -790,7 +794,7 @@ fn fuse_frame(
     if st.map.is_none() {
         return;
     }
-    let seen = see(config, scenario, pelvis_y_m, rise_m, Some(poses));
+    let seen = see(config, scenario, (pelvis_y_m, rise_m, st.now_s), Some(poses));
     if let (Some(map), Ok(Seen { frame, .. })) = (&mut st.map, seen) {
         map.fuse(
             &frame,

@@ -34,6 +34,7 @@ fn the_referee_catches_a_trajectory_forced_through_a_box() {
         tracks: [
             Vec::new(),
             vec![TrackBox {
+                until_s: f64::INFINITY,
                 y0_m: 0.15,
                 y1_m: 0.32,
                 height_m: 0.10,

@@ -25,6 +25,8 @@ pub struct TrackBox {
     pub y1_m: f64,
     /// Height (m).
     pub height_m: f64,
+    /// It stands until then (s of the walk; infinite unless the scenario removes it).
+    pub until_s: f64,
 }
 
 /// The course's boxes per track, `[left, right]`.
@@ -42,12 +44,14 @@ impl World {
             scenario
                 .boxes
                 .iter()
-                .map(|b| b.truth())
-                .filter(|t| geometry.touched(t.x_range_m.0, t.x_range_m.1).contains(&side))
-                .map(|t| TrackBox {
+                .enumerate()
+                .map(|(i, b)| (b.truth(), scenario.box_until_s(i)))
+                .filter(|(t, _)| geometry.touched(t.x_range_m.0, t.x_range_m.1).contains(&side))
+                .map(|(t, until_s)| TrackBox {
                     y0_m: t.distance_m,
                     y1_m: t.distance_m + t.length_m,
                     height_m: t.height_m,
+                    until_s,
                 })
                 .collect()
         });
@@ -59,11 +63,13 @@ impl World {
         &self.tracks[side.index()]
     }
 
-    /// The true profile of `side`'s track at 1 mm bins (world frame), `None` without boxes.
+    /// The true profile of `side`'s track at 1 mm bins (world frame), `None` without boxes:
+    /// the boxes that stay (a removed one is judged by [`penetration`] while it stands).
     pub fn profile(&self, side: Side) -> Result<Option<HeightProfile>, planner_api::PlanError> {
         let boxes: Vec<(f64, f64, f64)> = self
             .boxes(side)
             .iter()
+            .filter(|b| b.until_s.is_infinite())
             .map(|b| (b.y0_m, b.y1_m, b.height_m))
             .collect();
         if boxes.is_empty() {
@@ -126,7 +132,13 @@ fn segments(pose: &LegPose) -> [(Part, nalgebra::Vector2<f64>, nalgebra::Vector2
 
 /// The deepest penetration of `pose` (world frame) into the boxes of its track, and into
 /// the floor when `floor` (the support sole is on the floor by construction: not judged).
-pub fn penetration(world: &World, side: Side, pose: &LegPose, floor: bool) -> Option<Penetration> {
+pub fn penetration(
+    world: &World,
+    side: Side,
+    pose: &LegPose,
+    floor: bool,
+    now_s: f64,
+) -> Option<Penetration> {
     let mut worst: Option<Penetration> = None;
     let mut consider = |p: Penetration| {
         if worst.is_none_or(|w| p.depth_m > w.depth_m) {
@@ -136,7 +148,7 @@ pub fn penetration(world: &World, side: Side, pose: &LegPose, floor: bool) -> Op
     for (part, a, b) in segments(pose) {
         for k in 0..=POINTS_PER_SEGMENT {
             let q = a + (b - a) * (k as f64 / POINTS_PER_SEGMENT as f64);
-            for bx in world.boxes(side) {
+            for bx in world.boxes(side).iter().filter(|b| now_s < b.until_s) {
                 if q.x > bx.y0_m && q.x < bx.y1_m && q.y < bx.height_m {
                     let depth = (q.x - bx.y0_m).min(bx.y1_m - q.x).min(bx.height_m - q.y);
                     consider(Penetration {
@@ -170,6 +182,7 @@ mod tests {
             tracks: [
                 Vec::new(),
                 vec![TrackBox {
+                    until_s: f64::INFINITY,
                     y0_m: 0.2,
                     y1_m: 0.4,
                     height_m: 0.1,
@@ -191,26 +204,26 @@ mod tests {
     fn a_sole_through_a_box_is_found_with_its_depth() {
         let w = world();
         // The sole passes 4 cm under the box's top, in the right track only.
-        let p = penetration(&w, Side::Right, &pose((0.25, 0.06), (0.5, 0.06)), true).unwrap();
+        let p = penetration(&w, Side::Right, &pose((0.25, 0.06), (0.5, 0.06)), true, 0.0).unwrap();
         // The shank ends at the heel, as deep as the sole there.
         assert!(matches!(p.part, Part::Sole | Part::Shank), "{p:?}");
         assert_eq!(p.box_y0_m, Some(0.2));
         assert!((p.depth_m - 0.04).abs() < 1e-9, "{p:?}");
-        assert!(penetration(&w, Side::Left, &pose((0.25, 0.06), (0.5, 0.06)), true).is_none());
+        assert!(penetration(&w, Side::Left, &pose((0.25, 0.06), (0.5, 0.06)), true, 0.0).is_none());
         // Above the box: nothing.
-        assert!(penetration(&w, Side::Right, &pose((0.25, 0.11), (0.5, 0.11)), true).is_none());
+        assert!(penetration(&w, Side::Right, &pose((0.25, 0.11), (0.5, 0.11)), true, 0.0).is_none());
     }
 
     #[test]
     fn the_floor_counts_beyond_its_tolerance_and_only_for_the_swing_leg() {
         let w = world();
         let below = pose((0.0, -0.02), (0.1, -0.02));
-        let p = penetration(&w, Side::Left, &below, true).unwrap();
+        let p = penetration(&w, Side::Left, &below, true, 0.0).unwrap();
         assert!(matches!(p.part, Part::Sole | Part::Shank), "{p:?}");
         assert_eq!(p.box_y0_m, None);
         assert!((p.depth_m - 0.02).abs() < 1e-9);
-        assert!(penetration(&w, Side::Left, &below, false).is_none());
+        assert!(penetration(&w, Side::Left, &below, false, 0.0).is_none());
         let grazing = pose((0.0, -0.009), (0.1, -0.009));
-        assert!(penetration(&w, Side::Left, &grazing, true).is_none());
+        assert!(penetration(&w, Side::Left, &grazing, true, 0.0).is_none());
     }
 }
