@@ -37,6 +37,7 @@ fn memory(c: &mut Criterion) {
             &frame(y),
             Odometry {
                 pelvis_y_m: y,
+                yaw_rad: 0.0,
                 t_s: f64::from(k) / 30.0,
             },
         );
@@ -61,6 +62,7 @@ fn fuse_next(map: &mut TerrainMap, frame: &perception::FootholdAnalysis, t: &mut
         std::hint::black_box(frame),
         Odometry {
             pelvis_y_m: 0.5,
+            yaw_rad: 0.0,
             t_s: *t,
         },
     );

@@ -175,8 +175,10 @@ pub struct TerrainMap {
     /// Scratch of one frame's observations, in the ring's layout.
     seen: Vec<Seen>,
     touched: Vec<usize>,
-    /// The pelvis's world y and the time of the last fused frame.
+    /// The pelvis's world y, the heading (rad, about z from the world's y) and the time of
+    /// the last fused frame.
     pelvis_y_m: f64,
+    yaw_rad: f64,
     last_s: f64,
 }
 
@@ -185,6 +187,8 @@ pub struct TerrainMap {
 pub struct Odometry {
     /// The pelvis's world y (m): the robot frame's origin.
     pub pelvis_y_m: f64,
+    /// The robot frame's heading in the world (rad, counter-clockwise seen from above).
+    pub yaw_rad: f64,
     /// Time of the frame (s).
     pub t_s: f64,
 }
@@ -203,6 +207,7 @@ impl TerrainMap {
             seen: vec![Seen::default(); nx * ny],
             touched: Vec::new(),
             pelvis_y_m: 0.0,
+            yaw_rad: 0.0,
             last_s: f64::NEG_INFINITY,
         })
     }
@@ -255,18 +260,33 @@ impl TerrainMap {
         Some(k)
     }
 
+    /// A robot-frame floor position `(x, y)` in the world, by the last odometry.
+    fn to_world(&self, x: f64, y: f64) -> (f64, f64) {
+        let (sin, cos) = self.yaw_rad.sin_cos();
+        (cos * x - sin * y, sin * x + cos * y + self.pelvis_y_m)
+    }
+
+    /// A world floor position in the robot frame, by the last odometry.
+    fn to_robot(&self, x: f64, y: f64) -> (f64, f64) {
+        let (sin, cos) = self.yaw_rad.sin_cos();
+        let dy = y - self.pelvis_y_m;
+        (cos * x + sin * dy, -sin * x + cos * dy)
+    }
+
     /// Fuses one frame's analysis, taken at `at`.
     pub fn fuse(&mut self, analysis: &FootholdAnalysis, at: Odometry) {
         self.pelvis_y_m = at.pelvis_y_m;
+        self.yaw_rad = at.yaw_rad;
         self.last_s = at.t_s;
-        let dy = at.pelvis_y_m;
         for p in &analysis.floor_robot {
-            if let Some(k) = self.observe(p.x, p.y + dy) {
+            let (x, y) = self.to_world(p.x, p.y);
+            if let Some(k) = self.observe(x, y) {
                 self.seen[k].floor = true;
             }
         }
         for p in &analysis.drops_robot {
-            if let Some(k) = self.observe(p.x, p.y + dy) {
+            let (x, y) = self.to_world(p.x, p.y);
+            if let Some(k) = self.observe(x, y) {
                 let z = p.z as f32;
                 let s = &mut self.seen[k];
                 s.bottom = Some(s.bottom.map_or(z, |b| b.min(z)));
@@ -275,9 +295,9 @@ impl TerrainMap {
         for o in &analysis.obstacles {
             let cap = o.height_m as f32;
             for p in &o.points_robot {
-                let y = p.y + dy;
-                if let Some(k) = self.observe(p.x, y) {
-                    let (x, y, z) = (p.x as f32, y as f32, (p.z as f32).min(cap));
+                let (x, y) = self.to_world(p.x, p.y);
+                if let Some(k) = self.observe(x, y) {
+                    let (x, y, z) = (x as f32, y as f32, (p.z as f32).min(cap));
                     let s = &mut self.seen[k];
                     s.top = Some(s.top.map_or(z, |t| t.max(z)));
                     s.span = [
@@ -382,7 +402,6 @@ impl TerrainMap {
         settings: &PerceptionSettings,
     ) -> Result<FootholdAnalysis, PerceptionError> {
         let c = self.settings.cell_m;
-        let origin = self.pelvis_y_m;
         let geometry = TrackGeometry::new(params);
         let mut out = current.clone();
         let mut cells: Vec<[i64; 3]> = Vec::new();
@@ -396,16 +415,21 @@ impl TerrainMap {
             .iter()
             .map(|p| p.y)
             .fold(f64::INFINITY, f64::min);
-        let hidden: std::collections::HashSet<(i32, i32)> =
-            hidden.iter().map(|p| self.cell_of(p[0], p[1] + origin)).collect();
+        let hidden: std::collections::HashSet<(i32, i32)> = hidden
+            .iter()
+            .map(|p| {
+                let (x, y) = self.to_world(p[0], p[1]);
+                self.cell_of(x, y)
+            })
+            .collect();
         for (x, y, terrain, span) in self.remembered_cells() {
-            if y - origin >= view_starts_y && !hidden.contains(&self.cell_of(x, y)) {
+            let (rx, ry) = self.to_robot(x, y);
+            if ry >= view_starts_y && !hidden.contains(&self.cell_of(x, y)) {
                 continue;
             }
-            let robot = Vector3::new(x, y - origin, 0.0);
             match terrain {
-                Terrain::Floor => out.floor_robot.push(robot),
-                Terrain::Drop(d) => out.drops_robot.push(Vector3::new(x, y - origin, f64::from(d))),
+                Terrain::Floor => out.floor_robot.push(Vector3::new(rx, ry, 0.0)),
+                Terrain::Drop(d) => out.drops_robot.push(Vector3::new(rx, ry, f64::from(d))),
                 Terrain::Obstacle(h) => {
                     cells.push([(x / c).floor() as i64, (y / c).floor() as i64, 0]);
                     seen.push((f64::from(h), span));
@@ -417,11 +441,11 @@ impl TerrainMap {
         let mut points: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); groups];
         for (&(h, [x0, x1, y0, y1]), &l) in seen.iter().zip(&labels) {
             // The corners and edge middles of where the obstacle was seen in the cell.
-            let (x0, x1) = (f64::from(x0), f64::from(x1));
-            let (y0, y1) = (f64::from(y0) - origin, f64::from(y1) - origin);
+            let (x0, x1, y0, y1) = (f64::from(x0), f64::from(x1), f64::from(y0), f64::from(y1));
             for y in [y0, (y0 + y1) / 2.0, y1] {
                 for x in [x0, x1] {
-                    points[l].push(Vector3::new(x, y, h));
+                    let (rx, ry) = self.to_robot(x, y);
+                    points[l].push(Vector3::new(rx, ry, h));
                 }
             }
         }

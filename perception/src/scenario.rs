@@ -31,6 +31,7 @@
 //! finish_y_m = 1.2      # finished when both heels are at or beyond it
 //! max_steps = 20
 //! odometry_sigma_m = 0.01  # the terrain memory's odometry error per step along y (σ)
+//! odometry_yaw_sigma_deg = 0.5  # and in heading (σ)
 //! odometry_seed = 1
 //! [[removal]]           # a moving object: box 0 is taken away 2 s into the walk
 //! box = 0
@@ -84,7 +85,9 @@ pub struct WalkSpec {
     /// Odometry error added per step along y (σ, m): where the terrain memory believes
     /// the pelvis is drifts from where it is by a seeded random walk.
     pub odometry_sigma_m: f64,
-    /// Seed of that random walk.
+    /// Heading error added per step (σ, deg): the memory's heading drifts the same way.
+    pub odometry_yaw_sigma_deg: f64,
+    /// Seed of those random walks.
     pub odometry_seed: u64,
 }
 
@@ -94,6 +97,7 @@ impl Default for WalkSpec {
             finish_y_m: None,
             max_steps: 20,
             odometry_sigma_m: 0.01,
+            odometry_yaw_sigma_deg: 0.5,
             odometry_seed: 1,
         }
     }
@@ -208,6 +212,12 @@ impl Scenario {
         let sigma = self.walk.odometry_sigma_m;
         if !(sigma.is_finite() && (0.0..=0.5).contains(&sigma)) {
             return Err(format!("`walk.odometry_sigma_m` = {sigma} is outside [0, 0.5]"));
+        }
+        let yaw = self.walk.odometry_yaw_sigma_deg;
+        if !(yaw.is_finite() && (0.0..=30.0).contains(&yaw)) {
+            return Err(format!(
+                "`walk.odometry_yaw_sigma_deg` = {yaw} is outside [0, 30]"
+            ));
         }
         if let Some(f) = self.walk.finish_y_m {
             // The heels start at ±support_heel_y_m around the pelvis.

@@ -133,6 +133,9 @@ pub struct WalkReport {
     /// (m, along y; 0 without memory): the largest odometry drift over two consecutive
     /// steps — an obstacle leaves the view at most about two steps before it is passed.
     pub max_odometry_error_m: f64,
+    /// The same for the heading (deg): a remembered obstacle d metres away stands
+    /// d·sin(error) aside.
+    pub max_heading_error_deg: f64,
     /// The measured legs over the walk.
     #[serde(skip)]
     pub trace: Vec<TracePoint>,
@@ -236,10 +239,12 @@ struct State {
     next_frame_s: f64,
     /// The terrain memory's odometry error (m, along y): its pelvis minus the true one.
     drift_m: f64,
-    /// The drift at each double support so far.
-    drifts: Vec<f64>,
-    /// Draws the drift's steps.
-    drift: Option<(ChaCha8Rng, Normal<f64>)>,
+    /// The terrain memory's heading error (rad).
+    drift_yaw_rad: f64,
+    /// The drift `(y, heading)` at each double support so far.
+    drifts: Vec<(f64, f64)>,
+    /// Draws the drift's steps: along y (m) and in heading (rad).
+    drift: Option<(ChaCha8Rng, Normal<f64>, Normal<f64>)>,
     /// The measured legs when the last step ended (world frame).
     last_poses: Option<[LegPose; 2]>,
 }
@@ -282,7 +287,8 @@ impl State {
             },
             next_frame_s: 0.0,
             drift_m: 0.0,
-            drifts: vec![0.0],
+            drift_yaw_rad: 0.0,
+            drifts: vec![(0.0, 0.0)],
             drift: None,
             last_poses: None,
         })
@@ -313,11 +319,15 @@ pub fn run(
     }
     let profiles = [world.profile(Side::Left)?, world.profile(Side::Right)?];
     let mut st = State::new(config, first, heels)?;
-    let sigma = scenario.walk.odometry_sigma_m;
-    if st.map.is_some() && sigma > 0.0 {
-        st.drift = Normal::new(0.0, sigma)
-            .ok()
-            .map(|n| (ChaCha8Rng::seed_from_u64(scenario.walk.odometry_seed), n));
+    let (sigma, yaw_sigma) = (
+        scenario.walk.odometry_sigma_m,
+        scenario.walk.odometry_yaw_sigma_deg.to_radians(),
+    );
+    if st.map.is_some() && (sigma > 0.0 || yaw_sigma > 0.0) {
+        st.drift = match (Normal::new(0.0, sigma), Normal::new(0.0, yaw_sigma)) {
+            (Ok(a), Ok(t)) => Some((ChaCha8Rng::seed_from_u64(scenario.walk.odometry_seed), a, t)),
+            _ => None,
+        };
     }
     let mut steps = Vec::new();
     let mut snapshots = Vec::new();
@@ -357,6 +367,7 @@ pub fn run(
                         &frame,
                         Odometry {
                             pelvis_y_m: pelvis + st.drift_m,
+                            yaw_rad: st.drift_yaw_rad,
                             t_s: st.now_s,
                         },
                     );
@@ -367,11 +378,18 @@ pub fn run(
                         pelvis_y_m: pelvis,
                         view_starts_y_m: frame.floor_robot.iter().map(|p| p.y + pelvis).reduce(f64::min),
                         cell_m: map.settings().cell_m,
-                        cells: map
-                            .cells()
-                            .into_iter()
-                            .map(|(x, y, t, age)| (x, y - st.drift_m, t, age))
-                            .collect(),
+                        cells: {
+                            // From where the map believes the pelvis is to where it is.
+                            let (sin, cos) = st.drift_yaw_rad.sin_cos();
+                            let believed = pelvis + st.drift_m;
+                            map.cells()
+                                .into_iter()
+                                .map(|(x, y, t, age)| {
+                                    let dy = y - believed;
+                                    (cos * x + sin * dy, -sin * x + cos * dy + pelvis, t, age)
+                                })
+                                .collect()
+                        },
                     });
                     map.analysis_hidden(&frame, &shadow, exo, &config.perception)
                 }
@@ -494,9 +512,10 @@ pub fn run(
         record.leg_clearance_m = done.clearance_m;
         st.heels[swing.index()] = done.landed_heel_y_m;
         st.swing = support;
-        if let Some((rng, step)) = &mut st.drift {
-            st.drift_m += step.sample(rng);
-            st.drifts.push(st.drift_m);
+        if let Some((rng, along, turn)) = &mut st.drift {
+            st.drift_m += along.sample(rng);
+            st.drift_yaw_rad += turn.sample(rng);
+            st.drifts.push((st.drift_m, st.drift_yaw_rad));
         }
         steps.push(record);
         if let Some((step, p)) = st.first_penetration {
@@ -550,16 +569,8 @@ pub fn run(
         footsteps: options.policy,
         backend: planner.name().to_owned(),
         memory: st.map.is_some(),
-        max_odometry_error_m: st
-            .drifts
-            .iter()
-            .enumerate()
-            .flat_map(|(k, &d)| {
-                st.drifts[k.saturating_sub(2)..k]
-                    .iter()
-                    .map(move |&e| (d - e).abs())
-            })
-            .fold(0.0, f64::max),
+        max_odometry_error_m: two_step_drift(&st.drifts, |d| d.0),
+        max_heading_error_deg: two_step_drift(&st.drifts, |d| d.1).to_degrees(),
         trace: st.trace,
         map_snapshots: snapshots,
     })
@@ -693,6 +704,19 @@ fn execute(
     }
 }
 
+/// The largest change of `which` part of the drift over two consecutive steps.
+fn two_step_drift(drifts: &[(f64, f64)], which: fn(&(f64, f64)) -> f64) -> f64 {
+    drifts
+        .iter()
+        .enumerate()
+        .flat_map(|(k, d)| {
+            drifts[k.saturating_sub(2)..k]
+                .iter()
+                .map(move |e| (which(d) - which(e)).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The walker's legs as solids, world frame: thigh, shank and foot of each leg on its
 /// track's centre line.
 fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> Vec<perception::synth::Capsule> {
@@ -800,6 +824,7 @@ fn fuse_frame(
             &frame,
             Odometry {
                 pelvis_y_m: pelvis_y_m + st.drift_m,
+                yaw_rad: st.drift_yaw_rad,
                 t_s: st.now_s,
             },
         );

@@ -89,8 +89,9 @@ pub fn table(report: &WalkReport) -> String {
         report.backend,
         if report.memory {
             format!(
-                "terrain memory, odometry error up to {:.1} cm",
-                report.max_odometry_error_m * CM
+                "terrain memory, odometry error up to {:.1} cm and {:.1}°",
+                report.max_odometry_error_m * CM,
+                report.max_heading_error_deg
             )
         } else {
             "no memory".to_owned()

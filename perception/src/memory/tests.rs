@@ -45,6 +45,7 @@ fn fused(map: &mut TerrainMap, y: f64, t: f64, boxes: &[SceneBox]) -> FootholdAn
         &a,
         Odometry {
             pelvis_y_m: y,
+            yaw_rad: 0.0,
             t_s: t,
         },
     );
