@@ -1,5 +1,5 @@
 //! The real clouds of `../shared/data/real`: the fitted floor agrees with the plane each
-//! folder's README gives (within 1° and 1 cm), and the module runs to a verdict.
+//! folder's README gives (within 0.5° and 1 cm), and the module runs to a verdict.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -64,8 +64,9 @@ fn real_floors_match_their_readmes() {
             a.tracks[1].verdict,
             a.timings.total_s * 1e3
         );
-        // The README's normals carry two or three decimals: 1° and 1 cm hold with margin.
-        assert!(angle < 1.0, "{file}: normal off by {angle}°");
+        // The bound, 0.5° and 1 cm (measured: 0.03–0.17°, 0–3.6 mm); the README's
+        // normals carry three decimals, a rounding of at most ~0.05°.
+        assert!(angle < 0.5, "{file}: normal off by {angle}°");
         assert!(doff < 0.01, "{file}: offset off by {doff} m");
     }
 }
