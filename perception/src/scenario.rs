@@ -324,15 +324,7 @@ impl Scenario {
             height_m: self.camera.height_m + rise_m,
             ..self.camera
         };
-        let shift = nalgebra::Vector3::new(0.0, forward_m, 0.0);
-        let solids: Vec<Capsule> = solids
-            .iter()
-            .map(|c| Capsule {
-                a: c.a - shift,
-                b: c.b - shift,
-                ..*c
-            })
-            .collect();
+        let solids: Vec<Capsule> = solids.iter().map(|c| c.moved_back(forward_m)).collect();
         render_with(&camera, &boxes, &holes, &solids)
     }
 

@@ -226,6 +226,16 @@ pub struct Capsule {
 }
 
 impl Capsule {
+    /// The same solid seen from `forward_m` further along y (moved back by it).
+    pub fn moved_back(&self, forward_m: f64) -> Self {
+        let shift = Vector3::new(0.0, forward_m, 0.0);
+        Self {
+            a: self.a - shift,
+            b: self.b - shift,
+            ..*self
+        }
+    }
+
     /// Distance from `p` to the surface (negative inside, m).
     pub fn distance(&self, p: &Vector3<f64>) -> f64 {
         let ab = self.b - self.a;

@@ -777,15 +777,7 @@ fn see(
         robot_from_optical: scenario.camera.robot_from_optical(),
         height_m: scenario.camera.height_m + rise_m,
     };
-    let shift = nalgebra::Vector3::new(0.0, pelvis_y_m, 0.0);
-    let robot: Vec<_> = solids
-        .iter()
-        .map(|c| perception::synth::Capsule {
-            a: c.a - shift,
-            b: c.b - shift,
-            ..*c
-        })
-        .collect();
+    let robot: Vec<_> = solids.iter().map(|c| c.moved_back(pelvis_y_m)).collect();
     let (cloud, removed) = perception::self_filter::remove_solids(
         &render.cloud,
         &mount,
