@@ -54,7 +54,9 @@ enum Command {
     /// The planner process: clouds and gait state in, footholds, plans and joint trajectories out (LCM).
     Node(ProcessArgs),
     /// The joint PID controller process on simulated joints (LCM).
-    Pid(ProcessArgs),
+    Pid(PidArgs),
+    /// The simulated world of a closed-loop walk: joint status in, camera frames and the referee's status out (LCM).
+    Sim(SimArgs),
     /// Publish a scenario render, a cloud file or a depth image as a depth camera would (LCM).
     Camera(CameraArgs),
 }
@@ -73,6 +75,40 @@ struct ProcessArgs {
     /// Planner backend (node only; overrides the config).
     #[arg(long)]
     backend: Option<String>,
+}
+
+#[derive(Args)]
+struct PidArgs {
+    /// Start the simulated legs standing as this course's walker stands (its heels at
+    /// ±`support_heel_y_m`, the hip at `[exo] hip_height_m`) instead of straight.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    #[command(flatten)]
+    process: ProcessArgs,
+}
+
+#[derive(Args)]
+struct SimArgs {
+    /// The course: a scenario TOML (its `[walk]` table optional).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Publish point clouds instead of depth images.
+    #[arg(long)]
+    clouds: bool,
+    /// Render the walker's legs in the camera's view.
+    #[arg(long)]
+    legs: bool,
+    /// Stop the walk when no step starts for this long (s).
+    #[arg(long, default_value_t = 10.0)]
+    stall_s: f64,
+    /// Print the outcome as one JSON document (as `walk --json`).
+    #[arg(long)]
+    json: bool,
+    /// Also write walk.svg, footsteps.svg and steps.csv here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    process: ProcessArgs,
 }
 
 #[derive(Args)]
@@ -118,15 +154,48 @@ fn node(args: ProcessArgs, registry: &Registry) -> anyhow::Result<()> {
         config.planner.backend = b;
     }
     let planner = registry.build(&config.planner)?;
-    let lcm = open_lcm(&config, args.url.as_deref())?;
+    let url = args.url.clone().unwrap_or_else(|| config.lcm_url());
+    let lcm = lcm_transport::Lcm::with_recv_buffer(&url, Some(crate::node::RECV_BUF_BYTES))
+        .with_context(|| format!("opening LCM at {url}"))?;
     crate::node::run(&config, &lcm, planner.as_ref(), duration(args.duration_s)?)
 }
 
-fn pid(args: ProcessArgs, registry: &Registry) -> anyhow::Result<()> {
-    let config = load_config(args.config.as_deref(), registry)?;
-    let lcm = open_lcm(&config, args.url.as_deref())?;
-    let mut legs = controller::SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
-    crate::pid::run(&config, &lcm, &mut legs, duration(args.duration_s)?)
+fn pid(args: PidArgs, registry: &Registry) -> anyhow::Result<()> {
+    let config = load_config(args.process.config.as_deref(), registry)?;
+    let lcm = open_lcm(&config, args.process.url.as_deref())?;
+    let q0 = match &args.scenario {
+        Some(path) => crate::pid::standing_angles(&Scenario::load(path)?, &config.exo)
+            .with_context(|| format!("standing as {}", path.display()))?,
+        None => [0.0; 6],
+    };
+    let mut legs = controller::SimulatedLegs::new(q0, config.pid.max_torque_nm);
+    crate::pid::run(&config, &lcm, &mut legs, duration(args.process.duration_s)?)
+}
+
+fn sim(args: SimArgs, registry: &Registry) -> anyhow::Result<bool> {
+    let config = load_config(args.process.config.as_deref(), registry)?;
+    let scenario = Scenario::load(&args.scenario)?;
+    let lcm = open_lcm(&config, args.process.url.as_deref())?;
+    let options = crate::sim::SimOptions {
+        clouds: args.clouds,
+        stall_s: args.stall_s,
+        legs: args.legs,
+    };
+    let report = crate::sim::run(&scenario, &config, &lcm, options, duration(args.process.duration_s)?)
+        .with_context(|| format!("simulating {}", args.scenario.display()))?;
+    if args.json {
+        say(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;
+    } else {
+        for (i, s) in report.steps.iter().enumerate() {
+            eprintln!("{}", crate::walk::output::step_line(i, s));
+        }
+        say(&crate::walk::output::table(&report))?;
+    }
+    if let Some(dir) = &args.out {
+        crate::walk::output::write(&report, &scenario, &config.exo, dir)?;
+        eprintln!("wrote walk.svg, footsteps.svg and steps.csv to {}", dir.display());
+    }
+    Ok(report.outcome.exit_success(report.collisions))
 }
 
 fn camera(args: CameraArgs, registry: &Registry) -> anyhow::Result<()> {
@@ -551,6 +620,13 @@ fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
     match cli.command {
         Command::Walk(a) => {
             if walk(a, registry)? {
+                Ok(())
+            } else {
+                Err(Unfinished.into())
+            }
+        }
+        Command::Sim(a) => {
+            if sim(a, registry)? {
                 Ok(())
             } else {
                 Err(Unfinished.into())

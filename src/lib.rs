@@ -1,6 +1,6 @@
 //! exoplan, the composition root: the configuration file, the backend registry, the
 //! pipeline from a depth cloud to joint trajectories, the LCM processes (planner node,
-//! joint PID controller, camera) and the study harness. It is the only crate that knows
+//! joint PID controller, camera, simulated world) and the study harness. It is the only crate that knows
 //! every backend.
 
 pub mod camera;
@@ -13,6 +13,7 @@ pub mod pipeline;
 pub mod plots;
 pub mod registry;
 pub mod report;
+pub mod sim;
 pub mod study;
 pub mod walk;
 

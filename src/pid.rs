@@ -14,6 +14,24 @@ use lcm_types::exo::JointTrajectoryT;
 
 use crate::config::Config;
 use controller::{Controller, Plant};
+use perception::Scenario;
+use planner_api::ExoParams;
+use planner_api::kinematics::{LegGeometry, Side, ik_support, joint_angles};
+
+/// The joint angles (in [`planner_api::kinematics::JOINT_NAMES`] order) of `scenario`'s
+/// walker standing: its support heel `support_heel_y_m` ahead of the hip, the other as far
+/// behind, both feet flat, the hip at `hip_height_m`.
+pub fn standing_angles(scenario: &Scenario, exo: &ExoParams) -> anyhow::Result<[f64; 6]> {
+    let geom = LegGeometry::from(exo);
+    let hip = nalgebra::Vector2::new(0.0, exo.hip_height_m);
+    let heels = crate::walk::start_heels(scenario);
+    let leg = |side: Side| -> anyhow::Result<[f64; 3]> {
+        let heel = nalgebra::Vector2::new(heels[side.index()], 0.0);
+        Ok(joint_angles(&ik_support(&geom, hip, heel, 0.0)?))
+    };
+    let (l, r) = (leg(Side::Left)?, leg(Side::Right)?);
+    Ok([l[0], l[1], r[0], r[1], l[2], r[2]])
+}
 
 /// Runs the controller on `plant` until `duration` passes (forever when `None`).
 pub fn run(

@@ -152,6 +152,7 @@ pub struct Lcm {
     core: Arc<Core>,
     provider: Provider,
     threads: Mutex<Vec<JoinHandle<()>>>,
+    recv_buffer: Option<(usize, usize)>,
 }
 
 impl Lcm {
@@ -167,13 +168,27 @@ impl Lcm {
     /// Opens `url` (see [`crate::url`]). A udpm handle starts receiving at once; a log
     /// opened for reading is checked whole now and played by [`Lcm::start`].
     pub fn new(url: &str) -> Result<Self, TransportError> {
+        Self::with_recv_buffer(url, None)
+    }
+
+    /// Opens `url` as [`Lcm::new`] does; a udpm URL without `recv_buf_size` asks the kernel
+    /// for `default_bytes` of receive buffer (when given) instead of leaving its default.
+    /// [`Lcm::recv_buffer`] tells what was granted.
+    pub fn with_recv_buffer(url: &str, default_bytes: Option<usize>) -> Result<Self, TransportError> {
         let core = Arc::new(Core::default());
         let mut threads = Vec::new();
+        let mut recv_buffer = None;
         let provider = match Url::parse(url)? {
-            Url::Udpm(u) => {
+            Url::Udpm(mut u) => {
+                if u.recv_buf_size.is_none() {
+                    u.recv_buf_size = default_bytes;
+                }
                 let publisher = Publisher::new(&u).map_err(io(format!("opening a udpm sender for {url}")))?;
                 let receiver =
                     Receiver::new(&u).map_err(io(format!("joining {}:{} for {url}", u.group, u.port)))?;
+                if let (Some(asked), Ok(granted)) = (u.recv_buf_size, receiver.recv_buffer_size()) {
+                    recv_buffer = Some((asked, granted));
+                }
                 let c = Arc::clone(&core);
                 threads.push(
                     std::thread::Builder::new()
@@ -216,7 +231,15 @@ impl Lcm {
             core,
             provider,
             threads: Mutex::new(threads),
+            recv_buffer,
         })
+    }
+
+    /// The udpm receive buffer asked for and the one the kernel granted (bytes; Linux
+    /// reports twice what it books for data), when one was asked for. Granted below asked
+    /// means the kernel's `net.core.rmem_max` capped it.
+    pub fn recv_buffer(&self) -> Option<(usize, usize)> {
+        self.recv_buffer
     }
 
     /// The URL this handle was opened with.

@@ -220,7 +220,29 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
                 frames_stale: 4,
                 steps_planned: 5,
                 messages_malformed: 2,
+                messages_incomplete: 6,
+                steps_landed: 7,
                 last_error: "point cloud: no finite points".into(),
+            }
+            .encode()
+            .unwrap(),
+        ),
+        (
+            "sim_status_t",
+            SimStatusT {
+                utime: 19,
+                outcome: SimStatusT::COLLIDED,
+                steps: 3,
+                pelvis_y_m: 1.25,
+                pelvis_z_m: 0.74,
+                heel_y_m: [1.1, 1.4],
+                heel_z_m: [0.0, 0.02],
+                support_side: 1,
+                collision_ticks: 12,
+                min_leg_clearance_m: f64::NAN,
+                frames_published: 1 << 33,
+                messages_malformed: 8,
+                reason: "step 3: the right shank went 4.0 mm into the box".into(),
             }
             .encode()
             .unwrap(),

@@ -144,6 +144,8 @@ fn every_exo_decoder_survives_its_own_encoding_damaged() {
             frames_stale: 1,
             steps_planned: 2,
             messages_malformed: 0,
+            messages_incomplete: 3,
+            steps_landed: 4,
             last_error: "none".into(),
         }),
         exercise(&PointCloudT {

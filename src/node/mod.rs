@@ -10,22 +10,44 @@
 //! a live planner; after its end the controller holds its last sample. A heartbeat
 //! (`planner_status_t`) goes out at `status_rate_hz`.
 //!
-//! A gait state in single support (`double_support` false) defers the next step. Without
-//! any gait state the configuration's defaults are used and the status says so. Frames
-//! older than `stale_after_s` and undecodable or invalid messages are counted and skipped.
+//! Who sequences the steps is `[gait] source`. With `internal` (the default) the node does
+//! ([`sequencer`]): it reads the stance from the joint status, plans a step, waits until the
+//! trajectory has ended and the measured legs are at its last sample, takes the landed heel
+//! by FK (the support foot fixed on the floor), alternates the feet and plans the next step
+//! after `double_support_s`, with the footstep policy and, with `[memory] enabled`, from
+//! the terrain memory: every frame is fused into the map at the pelvis that odometry gives,
+//! after the self-filter has removed the walker's own legs (`[memory] legs`) in their
+//! measured pose. With `lcm` a gait state machine drives it: a gait state in single support
+//! (`double_support` false) defers the next step, and a step is planned only from a gait
+//! state newer than the last step's end (without any, once from the `[node]` defaults; the
+//! status says so). Frames older than `stale_after_s` and undecodable or invalid messages
+//! are counted and skipped.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use lcm_transport::{Doorbell, Lcm, Received, SubscribeOptions, Subscription, escape, now_utime};
-use lcm_types::exo::{DepthImageT, GaitStateT, JointTrajectoryT, PlannerStatusT, PointCloudT};
-use perception::{PointCloud, analyze};
+use lcm_types::exo::{
+    DepthImageT, GaitStateT, JointStatusT, JointTrajectoryT, PlannerStatusT, PointCloudT, SwingPlanT,
+};
+use perception::memory::{Odometry, TerrainMap};
+use perception::self_filter::{Mount, remove_solids};
+use perception::{FootholdAnalysis, PointCloud, analyze};
 use planner_api::SwingPlanner;
+use planner_api::kinematics::LegGeometry;
 
-use crate::config::Config;
+use crate::config::{Config, GaitSource};
 use crate::messages;
 use crate::pipeline::{GaitState, Step, plan_step};
+use crate::walk::{WalkOptions, choose_step, leg_solids};
+use sequencer::Sequencer;
+
+pub mod sequencer;
+
+/// The receive buffer the node asks for when the URL names none (bytes): an 848×480
+/// `exo.point_cloud_t` is 4.4 MB, and a frame's datagrams must fit while the node is busy.
+pub const RECV_BUF_BYTES: usize = 8 << 20;
 
 /// Counters of the heartbeat.
 #[derive(Debug, Clone, Default)]
@@ -36,13 +58,26 @@ struct Counters {
     steps: i64,
     malformed: i64,
     last_error: String,
+    /// Incomplete fragmented messages already reported.
+    incomplete_seen: u64,
 }
 
 struct Node<'a> {
     config: &'a Config,
     lcm: &'a Lcm,
     planner: &'a dyn SwingPlanner,
-    gait: Option<(GaitState, bool)>,
+    gait: Option<(GaitState, bool, i64)>,
+    /// `lcm`: a step was planned from the `[node]` defaults (only one is).
+    defaults_used: bool,
+    /// `internal`: the node's own gait.
+    sequencer: Option<Sequencer>,
+    /// The newest measured angles and their time.
+    joints: Option<([f64; 6], i64)>,
+    /// The terrain memory (`internal` with `[memory] enabled`).
+    map: Option<TerrainMap>,
+    /// The camera's pose from the newest frame's floor, for the self-filter.
+    mount: Option<Mount>,
+    start_utime: i64,
     current: Option<JointTrajectoryT>,
     step_end_utime: i64,
     counters: Counters,
@@ -74,8 +109,8 @@ impl Node<'_> {
             .decode::<GaitStateT>()
             .map_err(anyhow::Error::from)
             .and_then(|g| {
-                let double = g.double_support;
-                messages::gait_from_msg(&g).map(|s| (s, double))
+                let (double, utime) = (g.double_support, g.utime);
+                messages::gait_from_msg(&g).map(|s| (s, double, utime))
             }) {
             Ok(g) => self.gait = Some(g),
             Err(e) => self.fail(&format!("gait state on {}", m.channel), &e),
@@ -125,9 +160,58 @@ impl Node<'_> {
         }
     }
 
+    /// Takes the newest joint status: the measured angles, and the internal gait's news.
+    fn take_joints(&mut self, sub: &Subscription) {
+        let Some(m) = sub.latest() else { return };
+        let got = m
+            .decode::<JointStatusT>()
+            .map_err(|e| e.to_string())
+            .and_then(|s| sequencer::angles(&s).map(|q| (q, s.utime)));
+        match got {
+            Ok((q, utime)) => {
+                if let Some(seq) = &mut self.sequencer {
+                    seq.observe(&q, utime);
+                }
+                self.joints = Some((q, utime));
+            }
+            Err(e) => self.fail(&format!("joint status on {}", m.channel), &e),
+        }
+    }
+
+    /// The measured legs in the node's world frame, from a joint status newer than
+    /// `stale_after_s` (internal gait only).
+    fn poses(&self, now: i64) -> Option<[planner_api::kinematics::LegPose; 2]> {
+        let (q, utime) = self.joints?;
+        if (now - utime) as f64 * 1e-6 > self.config.node.stale_after_s {
+            return None;
+        }
+        self.sequencer.as_ref()?.poses(&q)
+    }
+
+    /// Perception on `cloud`, the walker's own legs removed first when their pose is
+    /// known; also the floor they hide (robot frame).
+    fn perceive(&mut self, cloud: &PointCloud, now: i64) -> Result<(FootholdAnalysis, Vec<[f64; 2]>), perception::PerceptionError> {
+        let c = self.config;
+        let poses = self.poses(now).filter(|_| c.memory.legs);
+        let Some(poses) = poses else {
+            return Ok((analyze(cloud, &c.exo, &c.perception)?, Vec::new()));
+        };
+        // The camera's pose: the previous frame's floor (it barely moves between frames),
+        // or this frame's on the first one.
+        let mount = match self.mount {
+            Some(m) => m,
+            None => mount_of(&analyze(cloud, &c.exo, &c.perception)?),
+        };
+        let hip_y = poses[self.sequencer.as_ref().map_or(0, |s| s.swing().other().index())].hip.x;
+        let robot: Vec<_> = leg_solids(c, &poses).iter().map(|l| l.moved_back(hip_y)).collect();
+        let (filtered, removed) = remove_solids(cloud, &mount, &robot, c.memory.self_filter_margin_m);
+        Ok((analyze(&filtered, &c.exo, &c.perception)?, removed.shadow))
+    }
+
     fn process(&mut self, utime: i64, cloud: &PointCloud) {
         let c = self.config;
-        let analysis = match analyze(cloud, &c.exo, &c.perception) {
+        let now = now_utime();
+        let (frame, shadow) = match self.perceive(cloud, now) {
             Ok(a) => a,
             Err(e) => {
                 self.degraded = true;
@@ -135,25 +219,95 @@ impl Node<'_> {
                 return;
             }
         };
+        self.mount = Some(mount_of(&frame));
         self.counters.planned += 1;
-        self.publish(
-            &c.lcm.footholds_channel,
-            &messages::analysis_to_msg(&analysis, utime),
-        );
-        let now = now_utime();
-        let ready = self.gait.is_none_or(|(_, double)| double);
-        if now < self.step_end_utime || !ready {
+        self.publish(&c.lcm.footholds_channel, &messages::analysis_to_msg(&frame, utime));
+        let poses = self.poses(now);
+        if let (Some(map), Some(seq), Some(poses)) = (&mut self.map, &self.sequencer, poses) {
+            map.fuse(
+                &frame,
+                Odometry {
+                    pelvis_y_m: poses[seq.swing().other().index()].hip.x,
+                    yaw_rad: 0.0,
+                    t_s: (utime - self.start_utime) as f64 * 1e-6,
+                },
+            );
+        }
+        if now < self.step_end_utime {
             return;
         }
-        let gait = self.gait.map_or(
-            GaitState {
-                swing: c.node.default_swing,
-                support_heel_y_m: c.node.default_support_heel_y_m,
-                goal_y_m: None,
+        match c.gait.source {
+            GaitSource::Internal => self.step_internal(&frame, &shadow, utime, now),
+            GaitSource::Lcm => self.step_lcm(&frame, utime, now),
+        }
+    }
+
+    /// The internal gait's next step, once the stance is known and double support is over.
+    fn step_internal(&mut self, frame: &FootholdAnalysis, shadow: &[[f64; 2]], utime: i64, now: i64) {
+        let c = self.config;
+        let Some(stance) = self.sequencer.as_ref().and_then(|s| s.ready(now)) else {
+            return;
+        };
+        let analysis = match &self.map {
+            Some(map) => match map.analysis_hidden(frame, shadow, &c.exo, &c.perception) {
+                Ok(a) => a,
+                Err(e) => {
+                    self.degraded = true;
+                    self.counters.last_error = format!("terrain memory: {e}");
+                    return;
+                }
             },
-            |(g, _)| g,
-        );
-        let step = match plan_step(&analysis, &gait, c.pipeline(), self.planner) {
+            None => frame.clone(),
+        };
+        let options = WalkOptions {
+            policy: c.gait.footsteps,
+            lookahead_steps: c.gait.lookahead_steps,
+        };
+        match choose_step(&analysis, &stance, c, self.planner, options).step {
+            Ok(safe) => {
+                self.degraded = false;
+                let start = self.send(&Step::Planned(safe.clone()), utime, now);
+                if let Some(seq) = &mut self.sequencer {
+                    seq.started(&safe.kinematics().joints, start);
+                }
+            }
+            Err(no) => {
+                self.degraded = true;
+                let blocked = matches!(no.status.as_str(), "blocked" | "no-valid-window");
+                self.publish(
+                    &c.lcm.swing_plan_channel,
+                    &SwingPlanT {
+                        utime,
+                        backend: self.planner.name().to_owned(),
+                        status: if blocked { SwingPlanT::BLOCKED } else { SwingPlanT::INFEASIBLE },
+                        reason: no.reason.clone(),
+                        clearance_m: f64::NAN,
+                        ..SwingPlanT::default()
+                    },
+                );
+                self.counters.last_error = format!("step not planned ({}): {}", no.status, no.reason);
+            }
+        }
+    }
+
+    /// A gait state machine's step: from a gait state in double support newer than the
+    /// last step's end, or once from the `[node]` defaults.
+    fn step_lcm(&mut self, frame: &FootholdAnalysis, utime: i64, now: i64) {
+        let c = self.config;
+        let gait = match self.gait {
+            Some((g, true, at)) if at >= self.step_end_utime => g,
+            Some(_) => return,
+            None if self.defaults_used => return,
+            None => {
+                self.defaults_used = true;
+                GaitState {
+                    swing: c.node.default_swing,
+                    support_heel_y_m: c.node.default_support_heel_y_m,
+                    goal_y_m: None,
+                }
+            }
+        };
+        let step = match plan_step(frame, &gait, c.pipeline(), self.planner) {
             Ok((step, _)) => step,
             Err(e) => {
                 self.degraded = true;
@@ -162,13 +316,24 @@ impl Node<'_> {
             }
         };
         self.degraded = false;
+        self.send(&step, utime, now);
+        // A step not planned is tried again on the next frame of the same gait state.
+        if !matches!(step, Step::Planned(_)) {
+            self.step_end_utime = i64::MIN;
+        }
+    }
+
+    /// Publishes the swing plan and, for a planned step, its joint trajectory starting
+    /// `trajectory_lead_s` from `now`; returns that start.
+    fn send(&mut self, step: &Step, utime: i64, now: i64) -> i64 {
+        let c = self.config;
         self.publish(
             &c.lcm.swing_plan_channel,
-            &messages::step_to_plan_msg(&step, self.planner.name(), utime),
+            &messages::step_to_plan_msg(step, self.planner.name(), utime),
         );
-        if let Step::Planned(safe) = &step {
+        let start = now + (c.node.trajectory_lead_s * 1e6) as i64;
+        if let Step::Planned(safe) = step {
             let kinematics = safe.kinematics();
-            let start = now + (c.node.trajectory_lead_s * 1e6) as i64;
             let t = messages::trajectory_to_msg(&kinematics.joints, start);
             let duration = kinematics.joints.t_s.last().copied().unwrap_or(0.0);
             self.step_end_utime = start + (duration * 1e6) as i64;
@@ -176,11 +341,38 @@ impl Node<'_> {
             self.publish(&c.lcm.joint_trajectory_channel, &t);
             self.current = Some(t);
         } else {
-            self.counters.last_error = match &step {
+            self.counters.last_error = match step {
                 Step::Blocked { verdict } => format!("step not planned: swing track {verdict}"),
                 Step::Infeasible { error, .. } => format!("step infeasible: {error}"),
                 Step::Planned(_) => String::new(),
             };
+        }
+        start
+    }
+
+    /// New incomplete fragmented messages since the last heartbeat, reported with the fix.
+    fn check_incomplete(&mut self) {
+        let incomplete = self.lcm.stats().udpm.dropped;
+        if incomplete > self.counters.incomplete_seen {
+            let granted = self.lcm.recv_buffer().map_or(String::new(), |(_, g)| {
+                format!(" (the kernel granted a {g}-byte receive buffer)")
+            });
+            self.counters.last_error = format!(
+                "{incomplete} fragmented messages never completed{granted}: frames larger than \
+                 the receive buffer lose fragments; raise net.core.rmem_max and recv_buf_size in \
+                 the URL, or send depth images (exo.depth_image_t) instead of clouds"
+            );
+            eprintln!("exoplan node: {}", self.counters.last_error);
+            self.counters.incomplete_seen = incomplete;
+        }
+    }
+
+    /// Why the node cannot step now, when it is waiting for something.
+    fn waiting(&self) -> Option<String> {
+        match (&self.sequencer, &self.gait) {
+            (Some(seq), _) => seq.waiting_for.clone(),
+            (None, None) => Some("no gait state received: one step planned from the [node] defaults".into()),
+            (None, Some(_)) => None,
         }
     }
 
@@ -190,24 +382,33 @@ impl Node<'_> {
             utime: now_utime(),
             state: if k.planned == 0 {
                 PlannerStatusT::IDLE
-            } else if self.degraded || self.gait.is_none() {
+            } else if self.degraded || self.waiting().is_some() {
                 PlannerStatusT::DEGRADED
             } else {
                 PlannerStatusT::RUNNING
             },
-            using_default_gait: self.gait.is_none(),
+            using_default_gait: self.config.gait.source == GaitSource::Lcm && self.gait.is_none(),
             frames_received: k.received,
             frames_planned: k.planned,
             frames_dropped: subs[..2].iter().map(|s| s.dropped() as i64).sum(),
             frames_stale: k.stale,
             steps_planned: k.steps,
             messages_malformed: k.malformed + self.lcm.stats().udpm.malformed as i64,
-            last_error: if self.gait.is_none() && k.last_error.is_empty() {
-                "no gait state received: using the [node] defaults".to_owned()
-            } else {
-                k.last_error.clone()
+            messages_incomplete: self.lcm.stats().udpm.dropped as i64,
+            steps_landed: self.sequencer.as_ref().map_or(0, |s| s.landed() as i64),
+            last_error: match self.waiting() {
+                Some(w) if k.last_error.is_empty() || !self.degraded => w,
+                _ => k.last_error.clone(),
             },
         }
+    }
+}
+
+/// The camera's pose that a frame's floor gives.
+fn mount_of(a: &FootholdAnalysis) -> Mount {
+    Mount {
+        robot_from_optical: a.frame.robot_from_camera.rotation.to_rotation_matrix(),
+        height_m: a.frame.camera_height_m,
     }
 }
 
@@ -253,24 +454,53 @@ pub fn run_until(
     let clouds = lcm.subscribe(&escape(&ch.point_cloud_channel), latest())?;
     let depths = lcm.subscribe(&escape(&ch.depth_image_channel), latest())?;
     let gaits = lcm.subscribe(&escape(&ch.gait_state_channel), latest())?;
+    let joints = lcm.subscribe(&escape(&ch.joint_status_channel), latest())?;
     lcm.start()?;
+    let internal = config.gait.source == GaitSource::Internal;
     let mut node = Node {
         config,
         lcm,
         planner,
         gait: None,
+        defaults_used: false,
+        sequencer: internal.then(|| {
+            Sequencer::new(LegGeometry::from(&config.exo), &config.gait, config.node.default_swing)
+        }),
+        joints: None,
+        map: match internal && config.memory.enabled {
+            true => Some(TerrainMap::new(&config.memory)?),
+            false => None,
+        },
+        mount: None,
+        start_utime: now_utime(),
         current: None,
         step_end_utime: i64::MIN,
         counters: Counters::default(),
         degraded: false,
     };
     eprintln!(
-        "exoplan node: backend {}, frames on {} / {}, gait on {}",
+        "exoplan node: backend {}, frames on {} / {}, {}",
         planner.name(),
         ch.point_cloud_channel,
         ch.depth_image_channel,
-        ch.gait_state_channel
+        match internal {
+            true => format!(
+                "internal gait from the joint status on {}, terrain memory {}",
+                ch.joint_status_channel,
+                if config.memory.enabled { "on" } else { "off" }
+            ),
+            false => format!("gait state on {}", ch.gait_state_channel),
+        }
     );
+    if let Some((asked, granted)) = lcm.recv_buffer()
+        && granted < asked
+    {
+        eprintln!(
+            "exoplan node: the kernel granted a {granted}-byte receive buffer for the {asked} \
+             asked: a fragmented frame larger than that loses fragments. Raise the limit \
+             (`sysctl -w net.core.rmem_max={asked}`), or send depth images"
+        );
+    }
     if config.perception.pixel_pitch_rad == 0.0 && config.perception.min_voxel_density > 0.0 {
         eprintln!(
             "exoplan node: a point cloud does not carry its camera's pixel pitch, so the density \
@@ -310,7 +540,11 @@ pub fn run_until(
                 rings,
                 next_beat.saturating_duration_since(Instant::now()).min(repeat),
             );
-            node.take_gait(&gaits);
+            if internal {
+                node.take_joints(&joints);
+            } else {
+                node.take_gait(&gaits);
+            }
             if let Some((utime, cloud)) = node.take_frame(&clouds, &depths) {
                 node.process(utime, &cloud);
             }
@@ -322,6 +556,7 @@ pub fn run_until(
                 }
             }
             if Instant::now() >= next_beat {
+                node.check_incomplete();
                 let s = node.status(&[&clouds, &depths, &gaits]);
                 node.publish(&ch.planner_status_channel, &s);
                 next_beat = Instant::now() + heartbeat;

@@ -31,6 +31,8 @@ fn config() -> Config {
     c.node.trajectory_repeat_hz = 20.0;
     c.node.status_rate_hz = 10.0;
     c.node.stale_after_s = 30.0;
+    // A gait state machine drives these tests.
+    c.gait.source = crate::config::GaitSource::Lcm;
     // A point cloud over LCM does not know its camera's pixel pitch: the density test
     // needs it from the configuration.
     c.perception.pixel_pitch_rad = Preset::D455Small.intrinsics().pixel_pitch_rad();

@@ -8,33 +8,8 @@ use perception::FootholdAnalysis;
 use perception::tracks::Track;
 use planner_api::kinematics::Side;
 use planner_api::{ExoParams, HeightProfile};
-use serde::{Deserialize, Serialize};
 
-/// How the next foothold is chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Policy {
-    /// Sequences of the next footholds, the first of the best one executed.
-    Lookahead,
-    /// The thesis: the current frame's best window.
-    Greedy,
-}
-
-impl Policy {
-    /// Its name in reports.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Policy::Lookahead => "lookahead",
-            Policy::Greedy => "greedy",
-        }
-    }
-}
-
-/// Footholds per sequence searched by `lookahead`.
-pub const DEFAULT_LOOKAHEAD_STEPS: usize = 3;
-
-/// The most footholds per sequence (the search grows as the candidates to this power).
-pub const MAX_LOOKAHEAD_STEPS: usize = 4;
+pub use crate::config::{DEFAULT_LOOKAHEAD_STEPS, MAX_LOOKAHEAD_STEPS, Policy};
 
 /// Spacing of the candidate footholds (m).
 const CANDIDATE_STEP_M: f64 = 0.02;

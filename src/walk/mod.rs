@@ -206,7 +206,7 @@ impl Default for WalkOptions {
 
 /// The measured legs, world frame: the support foot's heel fixed at `support_heel` on the
 /// floor, the hip where the support leg's measured angles put it.
-fn measured_poses(geom: &LegGeometry, q: &[f64], swing: Side, support_heel_y_m: f64) -> [LegPose; 2] {
+pub fn measured_poses(geom: &LegGeometry, q: &[f64], swing: Side, support_heel_y_m: f64) -> [LegPose; 2] {
     let angles = |side: Side| match side {
         Side::Left => [q[0], q[1], q[4]],
         Side::Right => [q[2], q[3], q[5]],
@@ -408,91 +408,20 @@ pub fn run(
                 break;
             }
         };
-        let chose = Instant::now();
-        let goals: Vec<Option<f64>> = match options.policy {
-            Policy::Greedy => vec![None],
-            Policy::Lookahead => {
-                let stance = Stance {
-                    swing,
-                    swing_heel_y_m: st.heels[swing.index()],
-                    support_heel_y_m: support_heel,
-                };
-                let ranked = Lookahead::new(&analysis, exo, pelvis, options.lookahead_steps).ranked(&stance);
-                match ranked.is_empty() {
-                    false => ranked
-                        .iter()
-                        .take(MAX_FOOTHOLD_TRIES)
-                        .map(|g| Some(g - pelvis))
-                        .collect(),
-                    true => {
-                        record.status = "no-admissible-step".into();
-                        record.plan_s = started.elapsed().as_secs_f64();
-                        steps.push(record);
-                        // Name a drop ahead in the swing track: what stopped the walk.
-                        let drop = analysis
-                            .track(swing)
-                            .drop_y_m
-                            .map_or(String::new(), |y| format!(" (a drop {y:.2} m ahead)"));
-                        end = Some((
-                            Outcome::Stopped,
-                            Some(format!(
-                                "step {}: no admissible step for the {swing} foot in view{drop}",
-                                index + 1
-                            )),
-                        ));
-                        break;
-                    }
-                }
-            }
+        let stance = Stance {
+            swing,
+            swing_heel_y_m: st.heels[swing.index()],
+            support_heel_y_m: support_heel,
         };
-        record.footstep_s = chose.elapsed().as_secs_f64();
-        // The policy's footholds, best first, until one is planned and passes the gates.
-        let mut planned = None;
-        for goal in goals {
-            let gait = GaitState {
-                swing,
-                support_heel_y_m: support_heel - pelvis,
-                goal_y_m: goal,
-            };
-            let p = plan_step(&analysis, &gait, config.pipeline(), planner);
-            let done = matches!(p, Ok((Step::Planned(_) | Step::Blocked { .. }, _)));
-            planned = Some(p);
-            if done {
-                break;
-            }
-        }
+        let chosen = choose_step(&analysis, &stance, config, planner, options);
+        record.footstep_s = chosen.footstep_s;
         record.plan_s = started.elapsed().as_secs_f64();
-        let Some(planned) = planned else {
-            // The policy gives at least one foothold, or the walk stopped above.
-            record.status = "no-admissible-step".into();
-            steps.push(record);
-            end = Some((
-                Outcome::Stopped,
-                Some(format!("step {}: no foothold to plan", index + 1)),
-            ));
-            break;
-        };
-        let safe = match planned {
-            Ok((Step::Planned(safe), _)) => safe,
-            Ok((Step::Blocked { verdict }, _)) => {
-                record.status = verdict.as_str().into();
+        let safe = match chosen.step {
+            Ok(safe) => safe,
+            Err(NoStep { status, reason }) => {
+                record.status = status;
                 steps.push(record);
-                end = Some((
-                    Outcome::Stopped,
-                    Some(format!("step {}: the {swing} track is {verdict}", index + 1)),
-                ));
-                break;
-            }
-            Ok((Step::Infeasible { error, .. }, _)) => {
-                record.status = "infeasible".into();
-                steps.push(record);
-                end = Some((Outcome::Stopped, Some(format!("step {}: {error}", index + 1))));
-                break;
-            }
-            Err(e) => {
-                record.status = "infeasible".into();
-                steps.push(record);
-                end = Some((Outcome::Stopped, Some(format!("step {}: {e}", index + 1))));
+                end = Some((Outcome::Stopped, Some(format!("step {}: {reason}", index + 1))));
                 break;
             }
         };
@@ -717,9 +646,96 @@ fn two_step_drift(drifts: &[(f64, f64)], which: fn(&(f64, f64)) -> f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Why no step was chosen: the record's status and the reason.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NoStep {
+    /// `blocked`, `no-valid-window`, `infeasible` or `no-admissible-step`.
+    pub status: String,
+    /// Why, naming the foot, the track or the gate.
+    pub reason: String,
+}
+
+/// A step chosen and planned, or why not, and the footstep policy's time.
+pub struct Chosen {
+    /// The step that passed every gate.
+    pub step: Result<Box<planner_api::safe_step::SafeStep>, NoStep>,
+    /// The footstep policy's wall time (s).
+    pub footstep_s: f64,
+}
+
+/// The next step from `analysis` (robot frame, origin under the camera at the pelvis,
+/// midway between the heels of `stance`, world frame): the footstep policy's footholds,
+/// best first, until one is planned and passes the gates. `walk` and `exoplan node`
+/// choose their steps here.
+pub fn choose_step(
+    analysis: &perception::FootholdAnalysis,
+    stance: &Stance,
+    config: &Config,
+    planner: &dyn SwingPlanner,
+    options: WalkOptions,
+) -> Chosen {
+    let chose = Instant::now();
+    let (swing, pelvis) = (stance.swing, stance.pelvis_y_m());
+    let no = |status: &str, reason: String| NoStep {
+        status: status.into(),
+        reason,
+    };
+    let goals: Vec<Option<f64>> = match options.policy {
+        Policy::Greedy => vec![None],
+        Policy::Lookahead => {
+            let ranked = Lookahead::new(analysis, &config.exo, pelvis, options.lookahead_steps).ranked(stance);
+            if ranked.is_empty() {
+                // Name a drop ahead in the swing track: what stopped the walk.
+                let drop = analysis
+                    .track(swing)
+                    .drop_y_m
+                    .map_or(String::new(), |y| format!(" (a drop {y:.2} m ahead)"));
+                return Chosen {
+                    step: Err(no(
+                        "no-admissible-step",
+                        format!("no admissible step for the {swing} foot in view{drop}"),
+                    )),
+                    footstep_s: chose.elapsed().as_secs_f64(),
+                };
+            }
+            ranked
+                .iter()
+                .take(MAX_FOOTHOLD_TRIES)
+                .map(|g| Some(g - pelvis))
+                .collect()
+        }
+    };
+    let footstep_s = chose.elapsed().as_secs_f64();
+    let mut planned = None;
+    for goal in goals {
+        let gait = GaitState {
+            swing,
+            support_heel_y_m: stance.support_heel_y_m - pelvis,
+            goal_y_m: goal,
+        };
+        let p = plan_step(analysis, &gait, config.pipeline(), planner);
+        let done = matches!(p, Ok((Step::Planned(_) | Step::Blocked { .. }, _)));
+        planned = Some(p);
+        if done {
+            break;
+        }
+    }
+    let step = match planned {
+        None => Err(no("no-admissible-step", "no foothold to plan".into())),
+        Some(Ok((Step::Planned(safe), _))) => Ok(safe),
+        Some(Ok((Step::Blocked { verdict }, _))) => Err(no(
+            verdict.as_str(),
+            format!("the {swing} track is {verdict}"),
+        )),
+        Some(Ok((Step::Infeasible { error, .. }, _))) => Err(no("infeasible", error.to_string())),
+        Some(Err(e)) => Err(no("infeasible", e.to_string())),
+    };
+    Chosen { step, footstep_s }
+}
+
 /// The walker's legs as solids, world frame: thigh, shank and foot of each leg on its
 /// track's centre line.
-fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> Vec<perception::synth::Capsule> {
+pub fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> Vec<perception::synth::Capsule> {
     let m = &config.memory;
     let lateral = config.exo.feet_gap_m / 2.0 + config.exo.foot_width_m / 2.0;
     Side::BOTH

@@ -150,6 +150,39 @@ pub struct DepthImage {
     pub depth: Vec<u16>,
 }
 
+impl DepthImage {
+    /// The depth image a pinhole camera `k` makes of `cloud` (optical frame): each point in
+    /// front of the camera projected to its pixel, the nearest kept, its depth rounded to
+    /// `depth_scale_m`; pixels without a point, or beyond the 16-bit range, have no depth.
+    /// A cloud from [`DepthIntrinsics::deproject`] comes back to its image.
+    pub fn from_cloud(cloud: &PointCloud, k: &DepthIntrinsics) -> Self {
+        let mut depth = vec![0u16; k.width * k.height];
+        for p in &cloud.points {
+            let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            if z.is_nan() || z <= 0.0 {
+                continue;
+            }
+            let (u, v) = ((x * k.fx / z + k.cx).round(), (y * k.fy / z + k.cy).round());
+            let d = (z / k.depth_scale_m).round();
+            if !((0.0..k.width as f64).contains(&u)
+                && (0.0..k.height as f64).contains(&v)
+                && (1.0..f64::from(u16::MAX)).contains(&d))
+            {
+                continue;
+            }
+            let at = &mut depth[v as usize * k.width + u as usize];
+            if *at == 0 || (d as u16) < *at {
+                *at = d as u16;
+            }
+        }
+        Self {
+            width: k.width,
+            height: k.height,
+            depth,
+        }
+    }
+}
+
 /// Reads a 16-bit grayscale depth PNG.
 pub fn read_depth_png(path: &Path) -> Result<DepthImage, LoadError> {
     let bytes = read(path)?;
@@ -210,4 +243,40 @@ pub fn load_depth_png(path: &Path, intrinsics: &DepthIntrinsics) -> Result<Point
         });
     }
     Ok(cloud)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+    use super::*;
+
+    /// A rendered frame through its depth image and back: every point returns to its
+    /// pixel, within half a depth unit along its ray.
+    #[test]
+    fn a_rendered_cloud_comes_back_from_its_depth_image() {
+        let k = crate::synth::Preset::D455Small.intrinsics();
+        let camera = crate::synth::CameraSpec {
+            preset: crate::synth::Preset::D455Small,
+            ..crate::synth::CameraSpec::default()
+        };
+        let render = crate::synth::render(&camera, &[]);
+        let image = DepthImage::from_cloud(&render.cloud, &k);
+        let back = k.deproject(&image.depth).unwrap();
+        assert_eq!(back.points.len(), render.cloud.points.len());
+        let mut a = render.cloud.points.clone();
+        let mut b = back.points.clone();
+        let key = |p: &[f32; 3]| ((f64::from(p[0]) * k.fx / f64::from(p[2])).round() as i64, (f64::from(p[1]) * k.fy / f64::from(p[2])).round() as i64);
+        a.sort_by_key(key);
+        b.sort_by_key(key);
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (0..3).map(|i| (p[i] - q[i]).abs()).fold(0.0_f32, f32::max))
+            .fold(0.0_f32, f32::max);
+        assert!(f64::from(worst) <= 0.5 * k.depth_scale_m * 1.01 + 1e-6, "{worst}");
+        // A point behind the camera or off the image has no pixel.
+        let odd = PointCloud::from_raw(vec![[0.0, 0.0, -1.0], [100.0, 0.0, 1.0], [0.0, 0.0, 1.0]]);
+        let image = DepthImage::from_cloud(&odd, &k);
+        assert_eq!(image.depth.iter().filter(|&&d| d > 0).count(), 1);
+    }
 }

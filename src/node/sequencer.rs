@@ -1,0 +1,254 @@
+//! The node's own gait (`[gait] source = "internal"`): the stance read from the joint
+//! status, each step followed until the legs have arrived at its last sample, the feet
+//! alternated, and the next step allowed after `double_support_s`. Odometry is FK of the
+//! measured angles with the support foot fixed on the floor, in the node's own world frame
+//! (y forward, 0 at the pelvis where the node started).
+
+use lcm_types::exo::JointStatusT;
+use planner_api::kinematics::{JOINT_NAMES, JointTrajectory, LegGeometry, LegPose, Side, fk};
+
+use crate::config::GaitConfig;
+use crate::walk::footsteps::Stance;
+use crate::walk::measured_poses;
+
+/// The measured angles in [`JOINT_NAMES`] order, from a joint status; an ankle it does not
+/// name is 0 (the fixed ankle).
+pub fn angles(status: &JointStatusT) -> Result<[f64; 6], String> {
+    let mut q = [0.0; 6];
+    for (k, name) in JOINT_NAMES.iter().enumerate() {
+        match status.joint_names.iter().position(|n| n == name) {
+            Some(i) => {
+                let v = status.q.get(i).copied().unwrap_or(f64::NAN);
+                if !v.is_finite() {
+                    return Err(format!("joint status: {name} = {v} is not a finite angle"));
+                }
+                q[k] = v;
+            }
+            None if name.ends_with("ankle") => {}
+            None => return Err(format!("joint status names no {name}")),
+        }
+    }
+    Ok(q)
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Phase {
+    /// No stance known yet.
+    Unknown,
+    /// Both feet on the floor since this time.
+    Standing { since_utime: i64 },
+    /// A step under way: it ends at `end_utime`, its last sample is `last` (joint, angle).
+    Stepping { end_utime: i64, last: Vec<(usize, f64)> },
+}
+
+/// The internal gait's state.
+#[derive(Debug, Clone)]
+pub struct Sequencer {
+    geom: LegGeometry,
+    settings: GaitConfig,
+    swing: Side,
+    heels: [f64; 2],
+    phase: Phase,
+    landed: u64,
+    /// Why no step can be planned now, when that is not just waiting.
+    pub waiting_for: Option<String>,
+}
+
+impl Sequencer {
+    /// Before the first joint status; `default_swing` swings first when the heels are level.
+    pub fn new(geom: LegGeometry, settings: &GaitConfig, default_swing: Side) -> Self {
+        Self {
+            geom,
+            settings: settings.clone(),
+            swing: default_swing,
+            heels: [0.0; 2],
+            phase: Phase::Unknown,
+            landed: 0,
+            waiting_for: Some("no joint status yet: the stance is unknown".into()),
+        }
+    }
+
+    /// Steps landed so far.
+    pub fn landed(&self) -> u64 {
+        self.landed
+    }
+
+    /// The leg that swings next (or now).
+    pub fn swing(&self) -> Side {
+        self.swing
+    }
+
+    /// The heels' y in the node's world frame, `[left, right]`.
+    pub fn heels(&self) -> [f64; 2] {
+        self.heels
+    }
+
+    /// The measured legs in the node's world frame (the support foot at its heel).
+    pub fn poses(&self, q: &[f64; 6]) -> Option<[LegPose; 2]> {
+        (self.phase != Phase::Unknown)
+            .then(|| measured_poses(&self.geom, q, self.swing, self.heels[self.swing.other().index()]))
+    }
+
+    /// Takes the measured angles `q` at `utime`: learns the stance, or lands a step.
+    pub fn observe(&mut self, q: &[f64; 6], utime: i64) {
+        match &self.phase {
+            Phase::Unknown => {
+                let leg = |side: Side| {
+                    let (h, k, a) = match side {
+                        Side::Left => (0, 1, 4),
+                        Side::Right => (2, 3, 5),
+                    };
+                    fk(&self.geom, nalgebra::Vector2::zeros(), [q[h], q[k], q[a]])
+                };
+                let (l, r) = (leg(Side::Left), leg(Side::Right));
+                let rise = (l.heel.y - r.heel.y).abs();
+                if rise > self.settings.standing_tolerance_m {
+                    self.waiting_for = Some(format!(
+                        "the heels differ by {:.1} cm in height (more than [gait] \
+                         standing_tolerance_m = {} m): not both feet on the floor, no step planned",
+                        rise * 100.0,
+                        self.settings.standing_tolerance_m
+                    ));
+                    return;
+                }
+                self.heels = [l.heel.x, r.heel.x];
+                // The trailing foot swings; level heels keep the default.
+                if (l.heel.x - r.heel.x).abs() > 0.01 {
+                    self.swing = if l.heel.x < r.heel.x { Side::Left } else { Side::Right };
+                }
+                self.phase = Phase::Standing { since_utime: utime };
+                self.waiting_for = None;
+            }
+            Phase::Standing { .. } => {}
+            Phase::Stepping { end_utime, last } => {
+                let tol = self.settings.arrival_tolerance_deg.to_radians();
+                if utime < *end_utime {
+                    return;
+                }
+                if let Some((k, want)) = last.iter().find(|(k, want)| (q[*k] - want).abs() > tol) {
+                    self.waiting_for = Some(format!(
+                        "the step ended but {} is {:.1}° from its last sample",
+                        JOINT_NAMES[*k],
+                        (q[*k] - want).abs().to_degrees()
+                    ));
+                    return;
+                }
+                let support = self.swing.other();
+                let poses = measured_poses(&self.geom, q, self.swing, self.heels[support.index()]);
+                self.heels[self.swing.index()] = poses[self.swing.index()].heel.x;
+                self.swing = support;
+                self.landed += 1;
+                self.phase = Phase::Standing { since_utime: utime };
+                self.waiting_for = None;
+            }
+        }
+    }
+
+    /// The stance to plan from, once both feet have stood for `double_support_s`.
+    pub fn ready(&self, utime: i64) -> Option<Stance> {
+        let Phase::Standing { since_utime } = self.phase else {
+            return None;
+        };
+        ((utime - since_utime) as f64 * 1e-6 >= self.settings.double_support_s).then_some(Stance {
+            swing: self.swing,
+            swing_heel_y_m: self.heels[self.swing.index()],
+            support_heel_y_m: self.heels[self.swing.other().index()],
+        })
+    }
+
+    /// A step's trajectory starting at `start_utime` was sent.
+    pub fn started(&mut self, joints: &JointTrajectory, start_utime: i64) {
+        let duration = joints.t_s.last().copied().unwrap_or(0.0);
+        let last = joints
+            .names
+            .iter()
+            .enumerate()
+            .filter_map(|(i, name)| {
+                let k = JOINT_NAMES.iter().position(|n| n == name)?;
+                Some((k, *joints.q_rad.last()?.get(i)?))
+            })
+            .collect();
+        self.phase = Phase::Stepping {
+            end_utime: start_utime + (duration * 1e6) as i64,
+            last,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+    use super::*;
+    use planner_api::kinematics::{ik_support, joint_angles};
+
+    fn standing(geom: &LegGeometry, hip_m: f64, left_heel: f64, right_heel: f64) -> [f64; 6] {
+        let hip = nalgebra::Vector2::new(0.0, hip_m);
+        let l = joint_angles(&ik_support(geom, hip, nalgebra::Vector2::new(left_heel, 0.0), 0.0).unwrap());
+        let r = joint_angles(&ik_support(geom, hip, nalgebra::Vector2::new(right_heel, 0.0), 0.0).unwrap());
+        [l[0], l[1], r[0], r[1], l[2], r[2]]
+    }
+
+    fn config() -> (LegGeometry, GaitConfig) {
+        (LegGeometry::from(&planner_api::ExoParams::default()), GaitConfig::default())
+    }
+
+    /// The stance comes from the measured angles: the trailing foot swings, from where
+    /// it stands; a raised foot is no stance.
+    #[test]
+    fn the_stance_is_read_from_the_joints() {
+        let (geom, settings) = config();
+        let mut s = Sequencer::new(geom, &settings, Side::Right);
+        assert_eq!(s.ready(0), None);
+        s.observe(&standing(&geom, 0.75, 0.2, -0.2), 0);
+        let st = s.ready(1_000_000).unwrap();
+        assert_eq!(st.swing, Side::Right);
+        assert!((st.swing_heel_y_m + 0.2).abs() < 1e-6 && (st.support_heel_y_m - 0.2).abs() < 1e-6);
+        // Not before double support is over.
+        assert_eq!(s.ready((settings.double_support_s * 0.5e6) as i64), None);
+        let mut s = Sequencer::new(geom, &settings, Side::Right);
+        s.observe(&standing(&geom, 0.75, -0.15, 0.25), 0);
+        assert_eq!(s.ready(1_000_000).unwrap().swing, Side::Left);
+        // The left foot 5 cm up: its hip flexed, knee bent more.
+        let mut q = standing(&geom, 0.75, 0.2, -0.2);
+        q[1] += 0.4;
+        let mut s = Sequencer::new(geom, &settings, Side::Right);
+        s.observe(&q, 0);
+        assert_eq!(s.ready(1_000_000), None);
+        assert!(s.waiting_for.as_deref().unwrap().contains("not both feet"), "{:?}", s.waiting_for);
+    }
+
+    /// A step lands only after its end and once the legs are at its last sample; then
+    /// the feet alternate and the landed heel is where FK puts it.
+    #[test]
+    fn a_step_lands_when_the_legs_arrive() {
+        let (geom, settings) = config();
+        let mut s = Sequencer::new(geom, &settings, Side::Right);
+        let start = standing(&geom, 0.75, 0.2, -0.2);
+        s.observe(&start, 0);
+        // The right foot steps to 0.6 (hip midway at 0.4 then).
+        let end_q = standing(&geom, 0.75, -0.2, 0.2);
+        let joints = JointTrajectory {
+            names: &JOINT_NAMES,
+            t_s: vec![0.0, 1.0],
+            q_rad: vec![start.to_vec(), end_q.to_vec()],
+            qd_rad_s: vec![vec![0.0; 6]; 2],
+        };
+        s.started(&joints, 1_000_000);
+        assert_eq!(s.ready(1_500_000), None);
+        // Arrived, but the trajectory has not ended.
+        s.observe(&end_q, 1_900_000);
+        assert_eq!(s.landed(), 0);
+        // Ended, but a knee 5° off.
+        let mut off = end_q;
+        off[3] += 5f64.to_radians();
+        s.observe(&off, 2_100_000);
+        assert_eq!(s.landed(), 0);
+        assert!(s.waiting_for.as_deref().unwrap().contains("right_knee"));
+        s.observe(&end_q, 2_200_000);
+        assert_eq!(s.landed(), 1);
+        let st = s.ready(2_200_000 + 1_000_000).unwrap();
+        assert_eq!(st.swing, Side::Left);
+        assert!((st.support_heel_y_m - 0.6).abs() < 1e-6, "{st:?}");
+        assert!((st.swing_heel_y_m - 0.2).abs() < 1e-6, "{st:?}");
+    }
+}
