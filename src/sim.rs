@@ -154,6 +154,7 @@ pub fn run(
     let mut frames: i64 = 0;
     let mut poses: Option<[LegPose; 2]> = None;
     let mut idle_since = start;
+    let mut pending: Option<(Side, i64, i64)> = None;
     let outcome: (Outcome, Option<String>) = loop {
         if duration.is_some_and(|d| start.elapsed() >= d) {
             break (Outcome::Stopped, Some("the sim's --duration-s ran out".into()));
@@ -168,18 +169,29 @@ pub fn run(
                 Err(_) => w.malformed += 1,
             }
         }
-        // A new step starts when its trajectory's start has come.
+        // A trajectory arrives before it starts (the node's lead); it is the next step
+        // from its start on.
         if let Some(m) = trajectories.latest() {
             match m.decode::<JointTrajectoryT>() {
                 Ok(t) => match swing_of(&t, &geom) {
-                    Some((swing, s, e)) if w.steps.last().is_none_or(|a| a.start_utime != s) => {
-                        new_step(&mut w, swing, s, e);
+                    Some(next) if w.steps.last().is_none_or(|a| a.start_utime != next.1) => {
+                        pending = Some(next);
                     }
                     Some(_) => {}
                     None => w.malformed += 1,
                 },
                 Err(_) => w.malformed += 1,
             }
+        }
+        if let Some((swing, s, e)) = pending
+            && now_utime() >= s
+        {
+            // A step cut short by the next lands where its leg is now.
+            if let Some(p) = &poses {
+                land(&mut w, p, i64::MAX, &profiles);
+            }
+            new_step(&mut w, swing, s, e);
+            pending = None;
         }
         // Every joint status: the measured legs, judged.
         while let Some(m) = statuses.try_recv() {
@@ -198,7 +210,7 @@ pub fn run(
         if let Some(p) = &poses {
             land(&mut w, p, now, &profiles);
         }
-        if w.steps.last().is_some_and(|a| now < a.end_utime) {
+        if pending.is_some() || w.steps.last().is_some_and(|a| now < a.end_utime) {
             idle_since = Instant::now();
         }
         // The outcome.
@@ -310,10 +322,6 @@ pub fn run(
 
 /// A new step: its swing leg lifts, the other becomes the support where it stands.
 fn new_step(w: &mut World2, swing: Side, start_utime: i64, end_utime: i64) {
-    // A step cut short by a newer trajectory lands where its leg is when the next begins.
-    if let Some(prev) = w.steps.last_mut() {
-        prev.landed = true;
-    }
     w.support = swing.other();
     let support_heel = w.heels[w.support.index()];
     w.steps.push(Active {
@@ -382,7 +390,8 @@ fn judge(w: &mut World2, truth: &World, geom: &LegGeometry, q: [f64; 6], utime: 
     poses
 }
 
-/// Reads the landed heel of the current step once it has settled.
+/// Reads the landed heel of the current step once it has settled (`now` past its end and
+/// the settling time).
 fn land(w: &mut World2, poses: &[LegPose; 2], now: i64, profiles: &[Option<planner_api::HeightProfile>; 2]) {
     let Some(a) = w.steps.last_mut() else { return };
     if a.landed || now < a.end_utime + (SETTLE_S * 1e6) as i64 {

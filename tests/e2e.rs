@@ -14,6 +14,7 @@ use exoplan::config::Config;
 use exoplan::pipeline::{self, GaitState, Step};
 use lcm_transport::official::{Peer, Toolkit, assert_in_netns, run_inner_test};
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
+use lcm_types::Message;
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT};
 use nalgebra::Vector2;
 use perception::Scenario;
@@ -21,6 +22,8 @@ use planner_api::kinematics::{LegGeometry, LegPose, Side, fk};
 use planner_api::referee::leg_clearance;
 
 const URL: &str = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608";
+/// liblcm's default URL: no receive buffer asked for.
+const DEFAULT_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
 const WAIT: Duration = Duration::from_secs(90);
 /// RMS tracking bound (rad): 0.01 rad on a 0.9 m leg moves the sole by at most 9 mm,
 /// less than the 1 cm the planner's enlarged profile keeps from every obstacle face.
@@ -49,7 +52,8 @@ fn scenario_path(name: &str) -> String {
 /// The configuration of every process here: the default, except that a step starts 1 s
 /// after it is planned, so the simulated legs (which start straight) reach the first
 /// step's lift-off pose and settle before it.
-const TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n";
+/// The camera's `--gait` stands in for a lab's gait state machine (`[gait] source = "lcm"`).
+const TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n[gait]\nsource = \"lcm\"\n";
 
 /// A point cloud over LCM does not carry its camera's pixel pitch: the node is told the
 /// rendering camera's (the D455 preset's), as a lab sets its own, so that it runs the
@@ -62,7 +66,8 @@ fn with_pixel_pitch(config: &str) -> String {
 /// The step tests' controller waits 2 s for a repeat before it holds: a watchdog fault
 /// during their step then means the node stopped repeating, not that two busy cores
 /// delayed a datagram. (The watchdog test keeps the default 0.2 s.)
-const STEP_TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n[pid]\nwatchdog_s = 2.0\n";
+const STEP_TEST_CONFIG: &str =
+    "[node]\ntrajectory_lead_s = 1.0\n[pid]\nwatchdog_s = 2.0\n[gait]\nsource = \"lcm\"\n";
 
 /// The lowest joint-status rate the step tests accept, as a share of the configured one:
 /// generous, so only a controller that stops publishing fails it.
@@ -594,9 +599,15 @@ fn inner_python_peer() {
         .flat_map(|v| v.to_le_bytes())
         .collect();
     std::fs::write(&raw, bytes).unwrap();
+    // An 848×480 frame: 4.4 MB, 70 datagrams.
+    let k = perception::synth::Preset::D455.intrinsics();
+    assert_eq!((k.width, k.height), (848, 480));
+    let bytes = exoplan::messages::cloud_to_msg(&cloud, 0, "camera_optical").encode().unwrap().len();
+    assert!(bytes > 4_000_000, "the cloud is {bytes} bytes");
     let lcm = Lcm::new(URL).unwrap();
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
-    let _node = exoplan(&["node"]);
+    // liblcm's default URL, no receive buffer named: the node asks for its own.
+    let _node = exoplan_env(&["node"], &[("LCM_DEFAULT_URL", DEFAULT_URL)]);
     let mut peer = tk
         .python(&format!(
             r#"
@@ -608,7 +619,7 @@ m = exo.point_cloud_t()
 m.frame_id = "camera_optical"
 m.n = len(a) // 3
 m.points = [a[i:i + 3].tolist() for i in range(0, len(a), 3)]
-lc = lcm.LCM("{URL}")
+lc = lcm.LCM("{DEFAULT_URL}")
 got = []
 lc.subscribe("EXO_JOINT_TRAJECTORY", lambda ch, data: got.append(exo.joint_trajectory_t.decode(data)))
 while not got:
@@ -648,8 +659,51 @@ print(t.n, ",".join(t.joint_names), " ".join(repr(v) for v in t.q[0]))
     );
     std::fs::remove_dir_all(&dir).unwrap();
     println!(
-        "FIGURE python peer: trajectory of {} samples, first {q0:?}; status: {}",
-        101, s.last_error
+        "FIGURE python peer: {bytes}-byte clouds over liblcm's default URL; trajectory of {} samples, first {q0:?}; status: {}; incomplete messages {}",
+        101, s.last_error, s.messages_incomplete
+    );
+}
+
+/// A kernel limit below what the node asks for is said on stderr, with the fix.
+#[test]
+fn a_capped_receive_buffer_is_reported() {
+    outer("inner_capped_buffer");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by a_capped_receive_buffer_is_reported"]
+fn inner_capped_buffer() {
+    assert_in_netns();
+    let max: usize = std::fs::read_to_string("/proc/sys/net/core/rmem_max")
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    // More than the kernel grants (it books at most twice rmem_max).
+    let asked = 4 * max;
+    let url = format!("udpm://239.255.76.67:7667?ttl=0&recv_buf_size={asked}");
+    let mut node = Peer(
+        Command::new(env!("CARGO_BIN_EXE_exoplan"))
+            .args(["node", "--duration-s", "1", "--url", &url, "--config"])
+            .arg(config_file(TEST_CONFIG))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let deadline = Instant::now() + WAIT;
+    while node.0.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the node did not stop after 1 s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut node.0.stderr.take().unwrap(), &mut err).unwrap();
+    println!("FIGURE capped buffer: rmem_max {max}, asked {asked}: {err}");
+    assert!(
+        err.contains(&format!("granted a {}-byte receive buffer for the {asked} asked", 2 * max))
+            && err.contains("net.core.rmem_max"),
+        "{err}"
     );
 }
 

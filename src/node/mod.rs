@@ -338,6 +338,7 @@ impl Node<'_> {
             let duration = kinematics.joints.t_s.last().copied().unwrap_or(0.0);
             self.step_end_utime = start + (duration * 1e6) as i64;
             self.counters.steps += 1;
+            self.counters.last_error.clear();
             self.publish(&c.lcm.joint_trajectory_channel, &t);
             self.current = Some(t);
         } else {
@@ -397,7 +398,7 @@ impl Node<'_> {
             messages_incomplete: self.lcm.stats().udpm.dropped as i64,
             steps_landed: self.sequencer.as_ref().map_or(0, |s| s.landed() as i64),
             last_error: match self.waiting() {
-                Some(w) if k.last_error.is_empty() || !self.degraded => w,
+                Some(w) if k.last_error.is_empty() => w,
                 _ => k.last_error.clone(),
             },
         }

@@ -1,0 +1,341 @@
+//! The closed loop over udpm: `exoplan sim` (the world: camera frames from the moving
+//! pelvis, the referee) + `exoplan node` (the internal gait) + `exoplan pid` (the joints),
+//! three processes in real time inside a private network namespace. What is asserted is
+//! the walk's outcome and physics, checked against the in-process `walk` of the same
+//! course; every wait is bounded.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use exoplan::config::Config;
+use exoplan::walk::{self, Outcome, WalkOptions};
+use lcm_transport::official::{Peer, assert_in_netns, run_inner_test};
+use lcm_transport::{Lcm, SubscribeOptions, now_utime};
+use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT, SimStatusT};
+use perception::Scenario;
+
+const URL: &str = "udpm://239.255.76.67:7667?ttl=0";
+/// A whole course walks in well under this, on a busy 2-core machine too.
+const WAIT: Duration = Duration::from_secs(240);
+
+/// The legs stay out of the sim's frames and the node's self-filter: from a standing start
+/// with an empty map, the legs hide the near field in front of the feet (see the README).
+const CONFIG: &str = "[memory]\nlegs = false\n";
+
+fn outer(inner: &str) {
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one = ONE.lock().unwrap_or_else(|p| p.into_inner());
+    run_inner_test(inner, &[]);
+}
+
+fn course(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/courses/{name}.toml"))
+}
+
+fn config_file(text: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("exo-loop-{}-{}.toml", std::process::id(), text.len()));
+    let tmp = p.with_extension("tmp");
+    std::fs::write(&tmp, text).unwrap();
+    std::fs::rename(&tmp, &p).unwrap();
+    p
+}
+
+fn exoplan(args: &[&str], config: &Path, stdout: Stdio) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_exoplan"))
+        .args(args)
+        .arg("--config")
+        .arg(config)
+        .env("LCM_DEFAULT_URL", URL)
+        .stdin(Stdio::null())
+        .stdout(stdout)
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for `child` to exit within `WAIT`; its stdout, parsed as `walk --json`'s document.
+fn outcome(mut child: Child, what: &str) -> (bool, serde_json::Value) {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut out = String::new();
+            std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut out).unwrap();
+            return (status.success(), serde_json::from_str(&out).unwrap());
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{what}: the sim did not end within {WAIT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// The in-process walk of the course with the same configuration: its landed heels.
+fn walk_heels(name: &str, config: &Config) -> Vec<(String, f64)> {
+    let scenario = Scenario::load(&course(name)).unwrap();
+    let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
+    let report = walk::run(&scenario, config, planner.as_ref(), WalkOptions::default()).unwrap();
+    assert_eq!(report.outcome, Outcome::Finished, "{name}: the in-process walk must finish");
+    heels(&serde_json::to_value(&report).unwrap())
+}
+
+fn heels(report: &serde_json::Value) -> Vec<(String, f64)> {
+    report["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| Some((s["side"].as_str()?.to_owned(), s["heel_y_m"].as_f64()?)))
+        .collect()
+}
+
+fn closed_loop(name: &str) {
+    let config = Config::from_toml(CONFIG, "test").unwrap();
+    let want = walk_heels(name, &config);
+    let file = config_file(CONFIG);
+    let path = course(name);
+    let scenario = path.to_str().unwrap();
+    let _pid = Peer(exoplan(&["pid", "--scenario", scenario], &file, Stdio::null()));
+    let _node = Peer(exoplan(&["node"], &file, Stdio::null()));
+    let started = Instant::now();
+    let sim = exoplan(&["sim", "--scenario", scenario, "--json"], &file, Stdio::piped());
+    let (ok, report) = outcome(sim, name);
+    let wall_s = started.elapsed().as_secs_f64();
+    let got = heels(&report);
+    println!(
+        "FIGURE closed loop {name}: {} in {wall_s:.1} s wall, {} collisions, least leg clearance {:?} m; heels over LCM {:?}; in-process walk {:?}",
+        report["outcome"], report["collisions"], report["min_leg_clearance_m"], got, want
+    );
+    assert!(ok, "{name}: the sim's exit status is a failure: {report}");
+    assert_eq!(report["outcome"], "finished", "{name}: {report}");
+    assert_eq!(report["collisions"], 0, "{name}: {report}");
+    assert_eq!(got.len(), want.len(), "{name}: steps over LCM {got:?}, in process {want:?}");
+    for ((side_a, a), (side_b, b)) in got.iter().zip(&want) {
+        assert_eq!(side_a, side_b, "{name}: {got:?} vs {want:?}");
+        assert!((a - b).abs() < 0.02, "{name}: a heel {:.1} cm from the in-process walk's", (a - b).abs() * 100.0);
+    }
+    // Real time: the steps took at least their trajectories' duration each.
+    let step_s = Config::default().exo.step_duration_s;
+    assert!(
+        wall_s >= got.len() as f64 * step_s,
+        "{name}: {} steps in {wall_s:.1} s is faster than real time",
+        got.len()
+    );
+}
+
+#[test]
+fn sim_node_and_pid_walk_two_boxes_on_one_track() {
+    outer("inner_two_boxes");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by sim_node_and_pid_walk_two_boxes_on_one_track"]
+fn inner_two_boxes() {
+    assert_in_netns();
+    closed_loop("two-boxes-one-track");
+}
+
+#[test]
+fn sim_node_and_pid_walk_alternating_tracks() {
+    outer("inner_alternating");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by sim_node_and_pid_walk_alternating_tracks"]
+fn inner_alternating() {
+    assert_in_netns();
+    closed_loop("alternating-tracks");
+}
+
+fn step_end(t: &JointTrajectoryT) -> i64 {
+    t.utime + (t.t_s[t.t_s.len() - 1] * 1e6) as i64
+}
+
+/// The node killed between steps: the pid holds the legs within its watchdog period, the
+/// sim sees no collision; a new node reads the stance from the joints and the walk
+/// finishes from where it stood.
+#[test]
+fn a_node_killed_mid_walk_and_restarted_resumes_the_walk() {
+    outer("inner_restart");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by a_node_killed_mid_walk_and_restarted_resumes_the_walk"]
+fn inner_restart() {
+    assert_in_netns();
+    // A long double support leaves a wide window to kill the node in.
+    let text = format!("{CONFIG}[gait]\ndouble_support_s = 1.5\n");
+    let file = config_file(&text);
+    let path = course("two-boxes-one-track");
+    let scenario = path.to_str().unwrap();
+    let lcm = Lcm::new(URL).unwrap();
+    let many = || SubscribeOptions {
+        capacity: 100_000,
+        ..SubscribeOptions::default()
+    };
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let joints = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    let sims = lcm.subscribe("EXO_SIM_STATUS", many()).unwrap();
+    let _pid = Peer(exoplan(&["pid", "--scenario", scenario], &file, Stdio::null()));
+    let node = Peer(exoplan(&["node"], &file, Stdio::null()));
+    let sim = exoplan(&["sim", "--scenario", scenario, "--json", "--stall-s", "30"], &file, Stdio::piped());
+    // The second step's trajectory; the node dies 0.7 s after it ends (the legs have
+    // landed, the next step is 1.5 s of double support away).
+    let deadline = Instant::now() + WAIT;
+    let mut starts = std::collections::BTreeSet::new();
+    let second = loop {
+        assert!(Instant::now() < deadline, "no second step within {WAIT:?}");
+        if let Some(m) = trajs.recv_timeout(Duration::from_millis(100)) {
+            let t: JointTrajectoryT = m.decode().unwrap();
+            starts.insert(t.utime);
+            if starts.len() == 2 && t.utime == *starts.last().unwrap() {
+                break t;
+            }
+        }
+    };
+    while now_utime() < step_end(&second) + 700_000 {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    drop(node); // SIGKILL
+    let killed = now_utime();
+    // Two seconds without a node: the pid holds (its watchdog fault), nothing moves into a box.
+    while now_utime() < killed + 2_000_000 {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let after: Vec<JointStatusT> = std::iter::from_fn(|| joints.try_recv())
+        .map(|m| m.decode::<JointStatusT>().unwrap())
+        .filter(|s| s.utime > killed)
+        .collect();
+    let newer: Vec<i64> = std::iter::from_fn(|| trajs.try_recv())
+        .map(|m| m.decode::<JointTrajectoryT>().unwrap().utime)
+        .filter(|&u| u > second.utime)
+        .collect();
+    assert!(newer.is_empty(), "a third step started before the kill: {newer:?}");
+    let fault = after
+        .iter()
+        .find(|s| s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0)
+        .expect("the pid never held after the node's death");
+    let reaction_s = (fault.utime - killed) as f64 * 1e-6;
+    let watchdog_s = Config::default().pid.watchdog_s;
+    // One watchdog period, and the repeat period the last message may have come before.
+    assert!(
+        reaction_s <= watchdog_s + 0.1,
+        "the pid held {reaction_s:.3} s after the kill (watchdog {watchdog_s} s)"
+    );
+    let during: Vec<SimStatusT> = std::iter::from_fn(|| sims.try_recv())
+        .map(|m| m.decode::<SimStatusT>().unwrap())
+        .collect();
+    let last = during.last().expect("no sim status while the node was dead");
+    assert_eq!(last.outcome, SimStatusT::WALKING);
+    assert_eq!(last.collision_ticks, 0, "a collision while the node was dead");
+    assert_eq!(last.steps, 2, "the sim counts {} steps landed", last.steps);
+    // A new node: it reads the stance from the joint status and walks on.
+    let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
+    let _node = Peer(exoplan(&["node"], &file, Stdio::null()));
+    let (ok, report) = outcome(sim, "restart");
+    let status: Vec<PlannerStatusT> = std::iter::from_fn(|| planner.try_recv())
+        .map(|m| m.decode::<PlannerStatusT>().unwrap())
+        .collect();
+    println!(
+        "FIGURE restart: pid held {:.0} ms after the kill; the sim {} with {} collisions after {} steps; heels {:?}; the new node landed {:?} steps",
+        reaction_s * 1e3,
+        report["outcome"],
+        report["collisions"],
+        heels(&report).len(),
+        heels(&report),
+        status.last().map(|s| s.steps_landed)
+    );
+    assert!(ok, "{report}");
+    assert_eq!(report["outcome"], "finished", "{report}");
+    assert_eq!(report["collisions"], 0, "{report}");
+    // The walk went on from the second step's heel: the next steps are ahead of it.
+    let h = heels(&report);
+    assert!(h.len() > 2 && h[2].1 > h[0].1, "{h:?}");
+    assert!(status.last().is_some_and(|s| s.steps_landed >= 1), "the new node landed no step");
+}
+
+/// Garbage on every channel while the loop walks, the sim's included, and fragmented
+/// messages that never complete: each process counts what it could not use, and the walk
+/// still finishes without collision.
+#[test]
+fn garbage_on_every_channel_during_a_walk_is_counted_and_survived() {
+    outer("inner_garbage_walk");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by garbage_on_every_channel_during_a_walk_is_counted_and_survived"]
+fn inner_garbage_walk() {
+    assert_in_netns();
+    use rand::{Rng, SeedableRng};
+    let file = config_file(CONFIG);
+    let path = course("two-boxes-one-track");
+    let scenario = path.to_str().unwrap();
+    let lcm = Lcm::new(URL).unwrap();
+    let many = || SubscribeOptions {
+        capacity: 100_000,
+        ..SubscribeOptions::default()
+    };
+    let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
+    let joints = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    let sims = lcm.subscribe("EXO_SIM_STATUS", many()).unwrap();
+    let _pid = Peer(exoplan(&["pid", "--scenario", scenario], &file, Stdio::null()));
+    let _node = Peer(exoplan(&["node"], &file, Stdio::null()));
+    let mut sim = exoplan(&["sim", "--scenario", scenario, "--json"], &file, Stdio::piped());
+    let raw = std::net::UdpSocket::bind("0.0.0.0:0").unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let c = Config::default().lcm;
+    let channels = [
+        c.point_cloud_channel,
+        c.depth_image_channel,
+        c.gait_state_channel,
+        c.footholds_channel,
+        c.swing_plan_channel,
+        c.joint_trajectory_channel,
+        c.joint_status_channel,
+        c.planner_status_channel,
+        exoplan::sim::SIM_STATUS_CHANNEL.to_owned(),
+    ];
+    let deadline = Instant::now() + WAIT;
+    let mut seq = 1_000_000u32;
+    while sim.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the sim did not end within {WAIT:?}");
+        for ch in &channels {
+            let junk: Vec<u8> = (0..rng.random_range(0..2000)).map(|_| rng.random()).collect();
+            lcm.publish(ch, &junk).unwrap();
+        }
+        // A 100 kB depth image whose second fragment is lost: superseded by the next.
+        seq += 1;
+        let payload: Vec<u8> = (0..100_000).map(|_| rng.random()).collect();
+        let datagrams = lcm_transport::udpm::encode(&channels[1], &payload, seq).unwrap();
+        for (i, d) in datagrams.iter().enumerate() {
+            if i != 1 {
+                raw.send_to(d, "239.255.76.67:7667").unwrap();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let (ok, report) = outcome(sim, "garbage");
+    let decoded = |sub: &lcm_transport::Subscription| -> Vec<lcm_transport::Received> { std::iter::from_fn(|| sub.try_recv()).collect() };
+    let node: Vec<PlannerStatusT> = decoded(&planner).iter().filter_map(|m| m.decode().ok()).collect();
+    let pid: Vec<JointStatusT> = decoded(&joints).iter().filter_map(|m| m.decode().ok()).collect();
+    let sim_status: Vec<SimStatusT> = decoded(&sims).iter().filter_map(|m| m.decode().ok()).collect();
+    let (n, p, s) = (node.last().unwrap(), pid.last().unwrap(), sim_status.last().unwrap());
+    let incomplete = node.iter().map(|s| s.messages_incomplete).max().unwrap_or(0);
+    let said = node.iter().find(|s| s.last_error.contains("never completed"));
+    println!(
+        "FIGURE garbage during a walk: the sim {} ({} collisions), counted {} malformed; node {} malformed, {} incomplete ({:?}); pid {} malformed",
+        report["outcome"],
+        report["collisions"],
+        s.messages_malformed,
+        n.messages_malformed,
+        incomplete,
+        said.map(|s| &s.last_error),
+        p.messages_malformed
+    );
+    assert!(ok && report["outcome"] == "finished" && report["collisions"] == 0, "{report}");
+    assert_eq!(s.outcome, SimStatusT::FINISHED);
+    assert!(s.messages_malformed > 0 && n.messages_malformed > 0 && p.messages_malformed > 0);
+    assert!(incomplete > 0, "no incomplete message counted");
+    assert!(said.is_some_and(|s| s.last_error.contains("recv_buf_size")), "the fix is not named");
+}
