@@ -181,8 +181,14 @@ fn sim(args: SimArgs, registry: &Registry) -> anyhow::Result<bool> {
         stall_s: args.stall_s,
         legs: args.legs,
     };
-    let report = crate::sim::run(&scenario, &config, &lcm, options, duration(args.process.duration_s)?)
-        .with_context(|| format!("simulating {}", args.scenario.display()))?;
+    let report = crate::sim::run(
+        &scenario,
+        &config,
+        &lcm,
+        options,
+        duration(args.process.duration_s)?,
+    )
+    .with_context(|| format!("simulating {}", args.scenario.display()))?;
     if args.json {
         say(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;
     } else {

@@ -78,7 +78,11 @@ fn swing_of(t: &JointTrajectoryT, geom: &LegGeometry) -> Option<(Side, i64, i64)
         rise[0] = rise[0].max(l.heel.y - r.heel.y);
         rise[1] = rise[1].max(r.heel.y - l.heel.y);
     }
-    let swing = if rise[0] > rise[1] { Side::Left } else { Side::Right };
+    let swing = if rise[0] > rise[1] {
+        Side::Left
+    } else {
+        Side::Right
+    };
     let duration = t.t_s.last().copied().filter(|d| d.is_finite() && *d >= 0.0)?;
     Some((swing, t.utime, t.utime + (duration * 1e6) as i64))
 }
@@ -143,7 +147,11 @@ pub fn run(
     eprintln!(
         "exoplan sim: {} on {} (finish at y = {finish:.2} m), joints from {}, status on {SIM_STATUS_CHANNEL}",
         if options.clouds { "clouds" } else { "depth images" },
-        if options.clouds { &ch.point_cloud_channel } else { &ch.depth_image_channel },
+        if options.clouds {
+            &ch.point_cloud_channel
+        } else {
+            &ch.depth_image_channel
+        },
         ch.joint_status_channel
     );
     let start = Instant::now();
@@ -195,9 +203,11 @@ pub fn run(
         }
         // Every joint status: the measured legs, judged.
         while let Some(m) = statuses.try_recv() {
-            let q = match m.decode::<JointStatusT>().map_err(|e| e.to_string()).and_then(|s| {
-                angles(&s).map(|q| (q, s.utime))
-            }) {
+            let q = match m
+                .decode::<JointStatusT>()
+                .map_err(|e| e.to_string())
+                .and_then(|s| angles(&s).map(|q| (q, s.utime)))
+            {
                 Ok(q) => q,
                 Err(_) => {
                     w.malformed += 1;
@@ -236,7 +246,10 @@ pub fn run(
         if all_landed && w.steps.len() >= scenario.walk.max_steps {
             break (
                 Outcome::Stopped,
-                Some(format!("max_steps = {} reached before the finish", scenario.walk.max_steps)),
+                Some(format!(
+                    "max_steps = {} reached before the finish",
+                    scenario.walk.max_steps
+                )),
             );
         }
         if idle_since.elapsed().as_secs_f64() > options.stall_s {
@@ -255,9 +268,10 @@ pub fn run(
         // The camera, from the measured pelvis.
         if Instant::now() >= next_frame {
             next_frame = Instant::now().max(next_frame + frame_period);
-            let hip = poses.map_or(Vector2::new((w.heels[0] + w.heels[1]) / 2.0, exo.hip_height_m), |p| {
-                p[w.support.index()].hip
-            });
+            let hip = poses.map_or(
+                Vector2::new((w.heels[0] + w.heels[1]) / 2.0, exo.hip_height_m),
+                |p| p[w.support.index()].hip,
+            );
             let solids = match &poses {
                 Some(p) if options.legs => leg_solids(config, p),
                 _ => Vec::new(),
@@ -296,7 +310,13 @@ pub fn run(
         Outcome::Stopped => SimStatusT::STOPPED,
         Outcome::Collided => SimStatusT::COLLIDED,
     };
-    let last = status(&w, poses.as_ref(), code, frames, outcome.1.as_deref().unwrap_or(""));
+    let last = status(
+        &w,
+        poses.as_ref(),
+        code,
+        frames,
+        outcome.1.as_deref().unwrap_or(""),
+    );
     // The end is said a few times: a listener must not miss it for one lost datagram.
     for _ in 0..3 {
         lcm.publish_message(SIM_STATUS_CHANNEL, &last)?;
@@ -345,7 +365,14 @@ fn new_step(w: &mut World2, swing: Side, start_utime: i64, end_utime: i64) {
 }
 
 /// The measured legs at `utime` (support foot at its heel), judged by the referee.
-fn judge(w: &mut World2, truth: &World, geom: &LegGeometry, q: [f64; 6], utime: i64, start_utime: i64) -> [LegPose; 2] {
+fn judge(
+    w: &mut World2,
+    truth: &World,
+    geom: &LegGeometry,
+    q: [f64; 6],
+    utime: i64,
+    start_utime: i64,
+) -> [LegPose; 2] {
     let poses = measured_poses(geom, &q, w.support.other(), w.heels[w.support.index()]);
     let t_s = (utime - start_utime) as f64 * 1e-6;
     let index = w.steps.len().saturating_sub(1);
@@ -359,11 +386,13 @@ fn judge(w: &mut World2, truth: &World, geom: &LegGeometry, q: [f64; 6], utime: 
         _ => (poses[swing.index()], false),
     };
     let mut hit = false;
-    for (side, pose, floor) in [(swing, &judged, airborne), (support, &poses[support.index()], false)] {
+    for (side, pose, floor) in [
+        (swing, &judged, airborne),
+        (support, &poses[support.index()], false),
+    ] {
         if let Some(p) = world::penetration(truth, side, pose, floor, t_s) {
             hit = true;
-            if w
-                .first_penetration
+            if w.first_penetration
                 .is_none_or(|(i, f)| i == index && p.depth_m > f.depth_m)
             {
                 w.first_penetration = Some((index, p));

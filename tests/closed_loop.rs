@@ -73,11 +73,16 @@ fn outcome(mut child: Child, what: &str) -> (bool, serde_json::Value) {
 }
 
 /// The in-process walk of the course with the same configuration: its landed heels.
-fn walk_heels(name: &str, config: &Config) -> Vec<(String, f64)> {
-    let scenario = Scenario::load(&course(name)).unwrap();
+fn walk_heels(path: &Path, config: &Config) -> Vec<(String, f64)> {
+    let scenario = Scenario::load(path).unwrap();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     let report = walk::run(&scenario, config, planner.as_ref(), WalkOptions::default()).unwrap();
-    assert_eq!(report.outcome, Outcome::Finished, "{name}: the in-process walk must finish");
+    assert_eq!(
+        report.outcome,
+        Outcome::Finished,
+        "{}: the in-process walk must finish",
+        path.display()
+    );
     heels(&serde_json::to_value(&report).unwrap())
 }
 
@@ -90,19 +95,26 @@ fn heels(report: &serde_json::Value) -> Vec<(String, f64)> {
         .collect()
 }
 
-fn closed_loop(name: &str) {
-    let config = Config::from_toml(CONFIG, "test").unwrap();
-    let want = walk_heels(name, &config);
-    let file = config_file(CONFIG);
-    let path = course(name);
+/// The closed loop on the course at `path` with the configuration `text`: the sim's exit
+/// status, its report and the wall time (s).
+fn loop_walk(path: &Path, text: &str) -> (bool, serde_json::Value, f64) {
+    let file = config_file(text);
     let scenario = path.to_str().unwrap();
     let _pid = Peer(exoplan(&["pid", "--scenario", scenario], &file, Stdio::null()));
     let _node = Peer(exoplan(&["node"], &file, Stdio::null()));
     let started = Instant::now();
     let sim = exoplan(&["sim", "--scenario", scenario, "--json"], &file, Stdio::piped());
-    let (ok, report) = outcome(sim, name);
-    let wall_s = started.elapsed().as_secs_f64();
-    let got = heels(&report);
+    let (ok, report) = outcome(sim, &path.display().to_string());
+    (ok, report, started.elapsed().as_secs_f64())
+}
+
+/// The loop finished cleanly, its heels within 2 cm of `want`'s, in real time.
+fn assert_walked_as(
+    name: &str,
+    (ok, report, wall_s): &(bool, serde_json::Value, f64),
+    want: &[(String, f64)],
+) {
+    let got = heels(report);
     println!(
         "FIGURE closed loop {name}: {} in {wall_s:.1} s wall, {} collisions, least leg clearance {:?} m; heels over LCM {:?}; in-process walk {:?}",
         report["outcome"], report["collisions"], report["min_leg_clearance_m"], got, want
@@ -110,18 +122,59 @@ fn closed_loop(name: &str) {
     assert!(ok, "{name}: the sim's exit status is a failure: {report}");
     assert_eq!(report["outcome"], "finished", "{name}: {report}");
     assert_eq!(report["collisions"], 0, "{name}: {report}");
-    assert_eq!(got.len(), want.len(), "{name}: steps over LCM {got:?}, in process {want:?}");
-    for ((side_a, a), (side_b, b)) in got.iter().zip(&want) {
+    assert_eq!(
+        got.len(),
+        want.len(),
+        "{name}: steps over LCM {got:?}, in process {want:?}"
+    );
+    for ((side_a, a), (side_b, b)) in got.iter().zip(want) {
         assert_eq!(side_a, side_b, "{name}: {got:?} vs {want:?}");
-        assert!((a - b).abs() < 0.02, "{name}: a heel {:.1} cm from the in-process walk's", (a - b).abs() * 100.0);
+        assert!(
+            (a - b).abs() < 0.02,
+            "{name}: a heel {:.1} cm from the in-process walk's",
+            (a - b).abs() * 100.0
+        );
     }
     // Real time: the steps took at least their trajectories' duration each.
     let step_s = Config::default().exo.step_duration_s;
     assert!(
-        wall_s >= got.len() as f64 * step_s,
+        *wall_s >= got.len() as f64 * step_s,
         "{name}: {} steps in {wall_s:.1} s is faster than real time",
         got.len()
     );
+}
+
+fn closed_loop(name: &str) {
+    let config = Config::from_toml(CONFIG, "test").unwrap();
+    let path = course(name);
+    let want = walk_heels(&path, &config);
+    assert_walked_as(name, &loop_walk(&path, CONFIG), &want);
+}
+
+/// At 40° the box being stepped over is out of view at take-off: the node plans from its
+/// terrain memory (odometry from the joint status) and the loop finishes as the in-process
+/// walk does; with the memory off the sim reports the collision and fails.
+#[test]
+fn the_node_plans_from_its_terrain_memory_over_lcm() {
+    outer("inner_memory");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by the_node_plans_from_its_terrain_memory_over_lcm"]
+fn inner_memory() {
+    assert_in_netns();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/memory/two-boxes-40deg.toml");
+    let config = Config::from_toml(CONFIG, "test").unwrap();
+    let want = walk_heels(&path, &config);
+    assert_walked_as("two-boxes-40deg", &loop_walk(&path, CONFIG), &want);
+    let blind = format!("{CONFIG}enabled = false\n");
+    let (ok, report, _) = loop_walk(&path, &blind);
+    println!(
+        "FIGURE closed loop two-boxes-40deg without memory: {} ({}), {} collisions",
+        report["outcome"], report["reason"], report["collisions"]
+    );
+    assert!(!ok, "without memory the sim claims a clean walk: {report}");
+    assert_ne!(report["outcome"], "finished", "{report}");
 }
 
 #[test]
@@ -179,7 +232,11 @@ fn inner_restart() {
     let sims = lcm.subscribe("EXO_SIM_STATUS", many()).unwrap();
     let _pid = Peer(exoplan(&["pid", "--scenario", scenario], &file, Stdio::null()));
     let node = Peer(exoplan(&["node"], &file, Stdio::null()));
-    let sim = exoplan(&["sim", "--scenario", scenario, "--json", "--stall-s", "30"], &file, Stdio::piped());
+    let sim = exoplan(
+        &["sim", "--scenario", scenario, "--json", "--stall-s", "30"],
+        &file,
+        Stdio::piped(),
+    );
     // The second step's trajectory; the node dies 0.7 s after it ends (the legs have
     // landed, the next step is 1.5 s of double support away).
     let deadline = Instant::now() + WAIT;
@@ -211,7 +268,10 @@ fn inner_restart() {
         .map(|m| m.decode::<JointTrajectoryT>().unwrap().utime)
         .filter(|&u| u > second.utime)
         .collect();
-    assert!(newer.is_empty(), "a third step started before the kill: {newer:?}");
+    assert!(
+        newer.is_empty(),
+        "a third step started before the kill: {newer:?}"
+    );
     let fault = after
         .iter()
         .find(|s| s.fault_flags & JointStatusT::FAULT_WATCHDOG != 0)
@@ -252,7 +312,10 @@ fn inner_restart() {
     // The walk went on from the second step's heel: the next steps are ahead of it.
     let h = heels(&report);
     assert!(h.len() > 2 && h[2].1 > h[0].1, "{h:?}");
-    assert!(status.last().is_some_and(|s| s.steps_landed >= 1), "the new node landed no step");
+    assert!(
+        status.last().is_some_and(|s| s.steps_landed >= 1),
+        "the new node landed no step"
+    );
 }
 
 /// Garbage on every channel while the loop walks, the sim's included, and fragmented
@@ -316,11 +379,17 @@ fn inner_garbage_walk() {
         std::thread::sleep(Duration::from_millis(100));
     }
     let (ok, report) = outcome(sim, "garbage");
-    let decoded = |sub: &lcm_transport::Subscription| -> Vec<lcm_transport::Received> { std::iter::from_fn(|| sub.try_recv()).collect() };
+    let decoded = |sub: &lcm_transport::Subscription| -> Vec<lcm_transport::Received> {
+        std::iter::from_fn(|| sub.try_recv()).collect()
+    };
     let node: Vec<PlannerStatusT> = decoded(&planner).iter().filter_map(|m| m.decode().ok()).collect();
     let pid: Vec<JointStatusT> = decoded(&joints).iter().filter_map(|m| m.decode().ok()).collect();
     let sim_status: Vec<SimStatusT> = decoded(&sims).iter().filter_map(|m| m.decode().ok()).collect();
-    let (n, p, s) = (node.last().unwrap(), pid.last().unwrap(), sim_status.last().unwrap());
+    let (n, p, s) = (
+        node.last().unwrap(),
+        pid.last().unwrap(),
+        sim_status.last().unwrap(),
+    );
     let incomplete = node.iter().map(|s| s.messages_incomplete).max().unwrap_or(0);
     let said = node.iter().find(|s| s.last_error.contains("never completed"));
     println!(
@@ -333,9 +402,15 @@ fn inner_garbage_walk() {
         said.map(|s| &s.last_error),
         p.messages_malformed
     );
-    assert!(ok && report["outcome"] == "finished" && report["collisions"] == 0, "{report}");
+    assert!(
+        ok && report["outcome"] == "finished" && report["collisions"] == 0,
+        "{report}"
+    );
     assert_eq!(s.outcome, SimStatusT::FINISHED);
     assert!(s.messages_malformed > 0 && n.messages_malformed > 0 && p.messages_malformed > 0);
     assert!(incomplete > 0, "no incomplete message counted");
-    assert!(said.is_some_and(|s| s.last_error.contains("recv_buf_size")), "the fix is not named");
+    assert!(
+        said.is_some_and(|s| s.last_error.contains("recv_buf_size")),
+        "the fix is not named"
+    );
 }

@@ -602,7 +602,10 @@ fn inner_python_peer() {
     // An 848×480 frame: 4.4 MB, 70 datagrams.
     let k = perception::synth::Preset::D455.intrinsics();
     assert_eq!((k.width, k.height), (848, 480));
-    let bytes = exoplan::messages::cloud_to_msg(&cloud, 0, "camera_optical").encode().unwrap().len();
+    let bytes = exoplan::messages::cloud_to_msg(&cloud, 0, "camera_optical")
+        .encode()
+        .unwrap()
+        .len();
     assert!(bytes > 4_000_000, "the cloud is {bytes} bytes");
     let lcm = Lcm::new(URL).unwrap();
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
@@ -701,8 +704,10 @@ fn inner_capped_buffer() {
     std::io::Read::read_to_string(&mut node.0.stderr.take().unwrap(), &mut err).unwrap();
     println!("FIGURE capped buffer: rmem_max {max}, asked {asked}: {err}");
     assert!(
-        err.contains(&format!("granted a {}-byte receive buffer for the {asked} asked", 2 * max))
-            && err.contains("net.core.rmem_max"),
+        err.contains(&format!(
+            "granted a {}-byte receive buffer for the {asked} asked",
+            2 * max
+        )) && err.contains("net.core.rmem_max"),
         "{err}"
     );
 }

@@ -190,7 +190,11 @@ impl Node<'_> {
 
     /// Perception on `cloud`, the walker's own legs removed first when their pose is
     /// known; also the floor they hide (robot frame).
-    fn perceive(&mut self, cloud: &PointCloud, now: i64) -> Result<(FootholdAnalysis, Vec<[f64; 2]>), perception::PerceptionError> {
+    fn perceive(
+        &mut self,
+        cloud: &PointCloud,
+        now: i64,
+    ) -> Result<(FootholdAnalysis, Vec<[f64; 2]>), perception::PerceptionError> {
         let c = self.config;
         let poses = self.poses(now).filter(|_| c.memory.legs);
         let Some(poses) = poses else {
@@ -202,8 +206,13 @@ impl Node<'_> {
             Some(m) => m,
             None => mount_of(&analyze(cloud, &c.exo, &c.perception)?),
         };
-        let hip_y = poses[self.sequencer.as_ref().map_or(0, |s| s.swing().other().index())].hip.x;
-        let robot: Vec<_> = leg_solids(c, &poses).iter().map(|l| l.moved_back(hip_y)).collect();
+        let hip_y = poses[self.sequencer.as_ref().map_or(0, |s| s.swing().other().index())]
+            .hip
+            .x;
+        let robot: Vec<_> = leg_solids(c, &poses)
+            .iter()
+            .map(|l| l.moved_back(hip_y))
+            .collect();
         let (filtered, removed) = remove_solids(cloud, &mount, &robot, c.memory.self_filter_margin_m);
         Ok((analyze(&filtered, &c.exo, &c.perception)?, removed.shadow))
     }
@@ -221,7 +230,10 @@ impl Node<'_> {
         };
         self.mount = Some(mount_of(&frame));
         self.counters.planned += 1;
-        self.publish(&c.lcm.footholds_channel, &messages::analysis_to_msg(&frame, utime));
+        self.publish(
+            &c.lcm.footholds_channel,
+            &messages::analysis_to_msg(&frame, utime),
+        );
         let poses = self.poses(now);
         if let (Some(map), Some(seq), Some(poses)) = (&mut self.map, &self.sequencer, poses) {
             map.fuse(
@@ -279,7 +291,11 @@ impl Node<'_> {
                     &SwingPlanT {
                         utime,
                         backend: self.planner.name().to_owned(),
-                        status: if blocked { SwingPlanT::BLOCKED } else { SwingPlanT::INFEASIBLE },
+                        status: if blocked {
+                            SwingPlanT::BLOCKED
+                        } else {
+                            SwingPlanT::INFEASIBLE
+                        },
                         reason: no.reason.clone(),
                         clearance_m: f64::NAN,
                         ..SwingPlanT::default()
@@ -465,7 +481,11 @@ pub fn run_until(
         gait: None,
         defaults_used: false,
         sequencer: internal.then(|| {
-            Sequencer::new(LegGeometry::from(&config.exo), &config.gait, config.node.default_swing)
+            Sequencer::new(
+                LegGeometry::from(&config.exo),
+                &config.gait,
+                config.node.default_swing,
+            )
         }),
         joints: None,
         map: match internal && config.memory.enabled {

@@ -114,7 +114,11 @@ impl Sequencer {
                 self.heels = [l.heel.x, r.heel.x];
                 // The trailing foot swings; level heels keep the default.
                 if (l.heel.x - r.heel.x).abs() > 0.01 {
-                    self.swing = if l.heel.x < r.heel.x { Side::Left } else { Side::Right };
+                    self.swing = if l.heel.x < r.heel.x {
+                        Side::Left
+                    } else {
+                        Side::Right
+                    };
                 }
                 self.phase = Phase::Standing { since_utime: utime };
                 self.waiting_for = None;
@@ -189,7 +193,10 @@ mod tests {
     }
 
     fn config() -> (LegGeometry, GaitConfig) {
-        (LegGeometry::from(&planner_api::ExoParams::default()), GaitConfig::default())
+        (
+            LegGeometry::from(&planner_api::ExoParams::default()),
+            GaitConfig::default(),
+        )
     }
 
     /// The stance comes from the measured angles: the trailing foot swings, from where
@@ -214,7 +221,11 @@ mod tests {
         let mut s = Sequencer::new(geom, &settings, Side::Right);
         s.observe(&q, 0);
         assert_eq!(s.ready(1_000_000), None);
-        assert!(s.waiting_for.as_deref().unwrap().contains("not both feet"), "{:?}", s.waiting_for);
+        assert!(
+            s.waiting_for.as_deref().unwrap().contains("not both feet"),
+            "{:?}",
+            s.waiting_for
+        );
     }
 
     /// A step lands only after its end and once the legs are at its last sample; then

@@ -683,7 +683,8 @@ pub fn choose_step(
     let goals: Vec<Option<f64>> = match options.policy {
         Policy::Greedy => vec![None],
         Policy::Lookahead => {
-            let ranked = Lookahead::new(analysis, &config.exo, pelvis, options.lookahead_steps).ranked(stance);
+            let ranked =
+                Lookahead::new(analysis, &config.exo, pelvis, options.lookahead_steps).ranked(stance);
             if ranked.is_empty() {
                 // Name a drop ahead in the swing track: what stopped the walk.
                 let drop = analysis
@@ -723,10 +724,9 @@ pub fn choose_step(
     let step = match planned {
         None => Err(no("no-admissible-step", "no foothold to plan".into())),
         Some(Ok((Step::Planned(safe), _))) => Ok(safe),
-        Some(Ok((Step::Blocked { verdict }, _))) => Err(no(
-            verdict.as_str(),
-            format!("the {swing} track is {verdict}"),
-        )),
+        Some(Ok((Step::Blocked { verdict }, _))) => {
+            Err(no(verdict.as_str(), format!("the {swing} track is {verdict}")))
+        }
         Some(Ok((Step::Infeasible { error, .. }, _))) => Err(no("infeasible", error.to_string())),
         Some(Err(e)) => Err(no("infeasible", e.to_string())),
     };

@@ -265,7 +265,12 @@ mod tests {
         assert_eq!(back.points.len(), render.cloud.points.len());
         let mut a = render.cloud.points.clone();
         let mut b = back.points.clone();
-        let key = |p: &[f32; 3]| ((f64::from(p[0]) * k.fx / f64::from(p[2])).round() as i64, (f64::from(p[1]) * k.fy / f64::from(p[2])).round() as i64);
+        let key = |p: &[f32; 3]| {
+            (
+                (f64::from(p[0]) * k.fx / f64::from(p[2])).round() as i64,
+                (f64::from(p[1]) * k.fy / f64::from(p[2])).round() as i64,
+            )
+        };
         a.sort_by_key(key);
         b.sort_by_key(key);
         let worst = a
