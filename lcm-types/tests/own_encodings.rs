@@ -10,7 +10,7 @@ use std::fmt::Debug;
 
 use lcm_types::exo::{
     DepthImageT, FootholdAnalysisT, GaitStateT, JointCommandT, JointStatusT, JointTrajectoryT, ObstacleT,
-    PlannerStatusT, PointCloudT, SwingPlanT,
+    PlannerStatusT, PointCloudT, SimStatusT, SwingPlanT,
 };
 use lcm_types::{DecodeError, Message};
 
@@ -147,6 +147,21 @@ fn every_exo_decoder_survives_its_own_encoding_damaged() {
             messages_incomplete: 3,
             steps_landed: 4,
             last_error: "none".into(),
+        }),
+        exercise(&SimStatusT {
+            utime: 5,
+            outcome: SimStatusT::FINISHED,
+            steps: 7,
+            pelvis_y_m: 2.4,
+            pelvis_z_m: 0.75,
+            heel_y_m: [2.2, 2.55],
+            heel_z_m: [0.0, 0.001],
+            support_side: 0,
+            collision_ticks: 0,
+            min_leg_clearance_m: 0.08,
+            frames_published: 360,
+            messages_malformed: 2,
+            reason: String::new(),
         }),
         exercise(&PointCloudT {
             utime: 4,

@@ -4,7 +4,7 @@
 
 use lcm_types::exo::{
     DepthImageT, FootholdAnalysisT, GaitStateT, JointCommandT, JointStatusT, JointTrajectoryT, ObstacleT,
-    PlannerStatusT, PointCloudT, SwingPlanT,
+    PlannerStatusT, PointCloudT, SimStatusT, SwingPlanT,
 };
 use lcm_types::rtest::{HeaderT, JointNamesT};
 use lcm_types::{DecodeError, EncodeError, Message};
@@ -141,7 +141,7 @@ proptest! {
             };
         }
         all!(DepthImageT, FootholdAnalysisT, GaitStateT, JointCommandT, JointStatusT, JointTrajectoryT,
-            ObstacleT, PlannerStatusT, PointCloudT, SwingPlanT, JointNamesT, HeaderT);
+            ObstacleT, PlannerStatusT, PointCloudT, SimStatusT, SwingPlanT, JointNamesT, HeaderT);
     }
 
     #[test]
