@@ -162,12 +162,12 @@ fn node(args: ProcessArgs, registry: &Registry) -> anyhow::Result<()> {
 
 fn pid(args: PidArgs, registry: &Registry) -> anyhow::Result<()> {
     let config = load_config(args.process.config.as_deref(), registry)?;
-    let lcm = open_lcm(&config, args.process.url.as_deref())?;
     let q0 = match &args.scenario {
         Some(path) => crate::pid::standing_angles(&Scenario::load(path)?, &config.exo)
             .with_context(|| format!("standing as {}", path.display()))?,
         None => [0.0; 6],
     };
+    let lcm = open_lcm(&config, args.process.url.as_deref())?;
     let mut legs = controller::SimulatedLegs::new(q0, config.pid.max_torque_nm);
     crate::pid::run(&config, &lcm, &mut legs, duration(args.process.duration_s)?)
 }
@@ -175,12 +175,13 @@ fn pid(args: PidArgs, registry: &Registry) -> anyhow::Result<()> {
 fn sim(args: SimArgs, registry: &Registry) -> anyhow::Result<bool> {
     let config = load_config(args.process.config.as_deref(), registry)?;
     let scenario = Scenario::load(&args.scenario)?;
-    let lcm = open_lcm(&config, args.process.url.as_deref())?;
     let options = crate::sim::SimOptions {
         clouds: args.clouds,
         stall_s: args.stall_s,
         legs: args.legs,
     };
+    options.validate()?;
+    let lcm = open_lcm(&config, args.process.url.as_deref())?;
     let report = crate::sim::run(
         &scenario,
         &config,

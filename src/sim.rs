@@ -47,6 +47,18 @@ pub struct SimOptions {
     pub legs: bool,
 }
 
+impl SimOptions {
+    /// Checks the options before anything is opened.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            self.stall_s.is_finite() && self.stall_s > 0.0,
+            "--stall-s {} must be a positive number of seconds",
+            self.stall_s
+        );
+        Ok(())
+    }
+}
+
 /// A step under way or done, from its joint trajectory.
 struct Active {
     start_utime: i64,
@@ -110,11 +122,7 @@ pub fn run(
     options: SimOptions,
     duration: Option<Duration>,
 ) -> anyhow::Result<WalkReport> {
-    anyhow::ensure!(
-        options.stall_s.is_finite() && options.stall_s > 0.0,
-        "--stall-s {} must be a positive number of seconds",
-        options.stall_s
-    );
+    options.validate()?;
     let exo = &config.exo;
     let geom = LegGeometry::from(exo);
     let truth = World::new(scenario, exo);
@@ -305,6 +313,13 @@ pub fn run(
         }
         std::thread::sleep(Duration::from_millis(2));
     };
+    let wall_s = start.elapsed().as_secs_f64();
+    eprintln!(
+        "exoplan sim: {}: {frames} frames in {wall_s:.1} s ({:.1} Hz of {} asked)",
+        outcome.0.as_str(),
+        frames as f64 / wall_s.max(1e-9),
+        scenario.camera.rate_hz
+    );
     let code = match outcome.0 {
         Outcome::Finished => SimStatusT::FINISHED,
         Outcome::Stopped => SimStatusT::STOPPED,

@@ -317,7 +317,11 @@ fn bad_inputs_fail_naming_the_problem() {
     std::fs::write(&bad_cfg, "[planner]\nbackend = \"rrt\"\n").unwrap();
     let bad_scn = dir.path().join("bad_scenario.toml");
     std::fs::write(&bad_scn, "[camera]\npitch_deg = 120.0\n").unwrap();
-    let cases: [(Vec<&str>, &[&str]); 5] = [
+    let far = dir.path().join("far.toml");
+    std::fs::write(&far, "[walker]\nsupport_heel_y_m = 0.9\n").unwrap();
+    let gait = dir.path().join("gait.toml");
+    std::fs::write(&gait, "[gait]\nsource = \"remote\"\n").unwrap();
+    let cases: [(Vec<&str>, &[&str]); 9] = [
         (
             vec!["plan", "--cloud", bad_pcd.to_str().unwrap()],
             &["bad.pcd", "truncated"],
@@ -341,6 +345,23 @@ fn bad_inputs_fail_naming_the_problem() {
             &["pitch_deg", "120"],
         ),
         (vec!["demo", "--backend", "teleport"], &["teleport", "qp"]),
+        // The LCM processes refuse before they open the bus.
+        (
+            vec!["sim", "--scenario", "scenarios/thesis-a.toml", "--stall-s", "nan"],
+            &["--stall-s", "NaN"],
+        ),
+        (
+            vec!["sim", "--scenario", bad_scn.to_str().unwrap()],
+            &["pitch_deg", "120"],
+        ),
+        (
+            vec!["pid", "--scenario", far.to_str().unwrap()],
+            &["far.toml", "standing"],
+        ),
+        (
+            vec!["node", "--config", gait.to_str().unwrap()],
+            &["remote", "source"],
+        ),
     ];
     for (args, needles) in cases {
         let out = exoplan(&args);
