@@ -47,6 +47,8 @@ enum Command {
     Scene(SceneArgs),
     /// Walk a course, step after step, in simulated time.
     Walk(WalkArgs),
+    /// The node's work on one frame, repeated warm: each stage's median and p95.
+    Profile(ProfileArgs),
     /// The comparative study of trajectory generators.
     Bench(BenchArgs),
     /// Print the documented default configuration, or check a configuration file.
@@ -75,6 +77,34 @@ struct ProcessArgs {
     /// Planner backend (node only; overrides the config).
     #[arg(long)]
     backend: Option<String>,
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    /// A .pcd or .ply cloud (camera frame of [perception] frame).
+    #[arg(long, required_unless_present_any = ["scenario", "depth"], conflicts_with_all = ["scenario", "depth"])]
+    cloud: Option<PathBuf>,
+    /// A 16-bit depth PNG (with --intrinsics).
+    #[arg(long, requires = "intrinsics", conflicts_with = "scenario")]
+    depth: Option<PathBuf>,
+    /// Intrinsics JSON of the depth image.
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
+    /// A scenario TOML: rendered by the synthetic camera.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Timed runs (after one warm-up).
+    #[arg(long, default_value_t = 200)]
+    runs: usize,
+    /// Configuration file.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Planner backend (overrides the config).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -428,21 +458,11 @@ fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
     }
     let planner = registry.build(&config.planner)?;
     let t = Instant::now();
-    let (cloud, mut gait, truth) = if let Some(path) = &args.cloud {
-        let cloud = load_cloud(path)?;
-        (cloud, DEFAULT_GAIT, Vec::new())
-    } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
-        let k = perception::io::DepthIntrinsics::load(k)?;
-        let cloud = perception::io::load_depth_png(path, &k)?;
-        (cloud, DEFAULT_GAIT, Vec::new())
-    } else if let Some(path) = &args.scenario {
-        let s = Scenario::load(path)?;
-        let r = s.render();
-        let gait = GaitState::from(&s.walker);
-        (r.cloud, gait, r.boxes)
-    } else {
-        bail!("give --cloud, --depth with --intrinsics, or --scenario");
-    };
+    let (cloud, mut gait, truth) = load_input(
+        args.cloud.as_deref(),
+        args.depth.as_deref().zip(args.intrinsics.as_deref()),
+        args.scenario.as_deref(),
+    )?;
     let load_s = t.elapsed().as_secs_f64();
     if let Some(side) = args.swing {
         gait.swing = side;
@@ -461,6 +481,55 @@ fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.out {
         write_plots(&out, &config, dir)?;
+    }
+    Ok(())
+}
+
+/// A cloud, a depth image or a rendered scenario, with the gait it comes with (the
+/// scenario's walker, else the defaults) and the scenario's true boxes.
+fn load_input(
+    cloud: Option<&Path>,
+    depth: Option<(&Path, &Path)>,
+    scenario: Option<&Path>,
+) -> anyhow::Result<(
+    perception::PointCloud,
+    GaitState,
+    Vec<perception::synth::BoxTruth>,
+)> {
+    if let Some(path) = cloud {
+        Ok((load_cloud(path)?, DEFAULT_GAIT, Vec::new()))
+    } else if let Some((path, k)) = depth {
+        let k = perception::io::DepthIntrinsics::load(k)?;
+        Ok((
+            perception::io::load_depth_png(path, &k)?,
+            DEFAULT_GAIT,
+            Vec::new(),
+        ))
+    } else if let Some(path) = scenario {
+        let s = Scenario::load(path)?;
+        let r = s.render();
+        Ok((r.cloud, GaitState::from(&s.walker), r.boxes))
+    } else {
+        bail!("give --cloud, --depth with --intrinsics, or --scenario");
+    }
+}
+
+fn profile(args: ProfileArgs, registry: &Registry) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref(), registry)?;
+    if let Some(b) = args.backend {
+        config.planner.backend = b;
+    }
+    let planner = registry.build(&config.planner)?;
+    let (cloud, gait, _) = load_input(
+        args.cloud.as_deref(),
+        args.depth.as_deref().zip(args.intrinsics.as_deref()),
+        args.scenario.as_deref(),
+    )?;
+    let p = crate::profile::run(&cloud, &gait, &config, planner.as_ref(), args.runs)?;
+    if args.json {
+        say(&format!("{}\n", serde_json::to_string_pretty(&p)?))?;
+    } else {
+        say(&crate::profile::table(&p))?;
     }
     Ok(())
 }
@@ -640,6 +709,7 @@ fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
             }
         }
         Command::Bench(a) => bench(a, registry),
+        Command::Profile(a) => profile(a, registry),
         Command::Demo(a) => demo(a, registry),
         Command::Plan(a) => plan(a, registry),
         Command::Scene(a) => scene(a),

@@ -11,6 +11,7 @@ pub mod node;
 pub mod pid;
 pub mod pipeline;
 pub mod plots;
+pub mod profile;
 pub mod registry;
 pub mod report;
 pub mod sim;

@@ -321,7 +321,7 @@ fn bad_inputs_fail_naming_the_problem() {
     std::fs::write(&far, "[walker]\nsupport_heel_y_m = 0.9\n").unwrap();
     let gait = dir.path().join("gait.toml");
     std::fs::write(&gait, "[gait]\nsource = \"remote\"\n").unwrap();
-    let cases: [(Vec<&str>, &[&str]); 9] = [
+    let cases: [(Vec<&str>, &[&str]); 10] = [
         (
             vec!["plan", "--cloud", bad_pcd.to_str().unwrap()],
             &["bad.pcd", "truncated"],
@@ -361,6 +361,10 @@ fn bad_inputs_fail_naming_the_problem() {
         (
             vec!["node", "--config", gait.to_str().unwrap()],
             &["remote", "source"],
+        ),
+        (
+            vec!["profile", "--scenario", "scenarios/thesis-a.toml", "--runs", "0"],
+            &["--runs 0"],
         ),
     ];
     for (args, needles) in cases {
@@ -622,5 +626,37 @@ fn a_closed_stdout_is_no_panic() {
             status.success() && !err.contains("panicked"),
             "{args:?}: {status}: {err}"
         );
+    }
+}
+
+/// `profile` runs the node's per-frame work and reports every stage, each one timed.
+#[test]
+fn profile_reports_every_stage() {
+    let out = exoplan(&[
+        "profile",
+        "--scenario",
+        "scenarios/thesis-a.toml",
+        "--runs",
+        "5",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["runs"], 5);
+    assert_eq!(v["steps_planned"], 5, "thesis (a) plans every time: {v}");
+    let stages = v["stages"].as_array().unwrap();
+    let names: Vec<&str> = stages.iter().map(|s| s["stage"].as_str().unwrap()).collect();
+    for want in [
+        "voxel grid",
+        "ground plane",
+        "obstacles",
+        "perception",
+        "terrain memory",
+        "pipeline",
+    ] {
+        assert!(names.contains(&want), "no stage {want}: {v}");
+    }
+    for s in stages {
+        assert!(s["median_ms"].as_f64().unwrap() > 0.0, "{s} was not timed");
     }
 }

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::tracks::{self, MinDistance, ScoreSettings, Track, TrackGeometry};
 use crate::{
     FrameConvention, GroundPlane, GroundSettings, Obstacle, PerceptionError, PointCloud, RobotFrame,
-    VoxelGrid, fit_standing_floor, obstacles,
+    VoxelGrid, fit_standing_floor_from, obstacles,
 };
 
 /// The density test's default share: a quarter of a facing surface's density. On the
@@ -281,6 +281,51 @@ pub fn analyze(
     params: &ExoParams,
     settings: &PerceptionSettings,
 ) -> Result<FootholdAnalysis, PerceptionError> {
+    analyze_from(cloud, params, settings, None)
+}
+
+/// Perception over a stream of frames: each frame's floor is tried first in the next
+/// ([`crate::fit_ground_from`]), so a view with little floor in it does not pay RANSAC's
+/// full search every frame; a frame perception refuses forgets it.
+#[derive(Debug, Clone, Default)]
+pub struct FrameStream {
+    prior: Option<crate::PlanePrior>,
+}
+
+impl FrameStream {
+    /// A stream with no floor known yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// [`analyze`] with the previous frame's floor as the prior.
+    pub fn analyze(
+        &mut self,
+        cloud: &PointCloud,
+        params: &ExoParams,
+        settings: &PerceptionSettings,
+    ) -> Result<FootholdAnalysis, PerceptionError> {
+        let a = analyze_from(cloud, params, settings, self.prior.as_ref());
+        self.prior = a
+            .as_ref()
+            .ok()
+            .map(|a| crate::PlanePrior::of(&a.ground, a.voxels));
+        a
+    }
+
+    /// The floor the next frame tries first.
+    pub fn prior(&self) -> Option<&crate::PlanePrior> {
+        self.prior.as_ref()
+    }
+}
+
+/// [`analyze`], trying `prior` (the previous frame's floor) before RANSAC's random search.
+pub fn analyze_from(
+    cloud: &PointCloud,
+    params: &ExoParams,
+    settings: &PerceptionSettings,
+    prior: Option<&crate::PlanePrior>,
+) -> Result<FootholdAnalysis, PerceptionError> {
     settings.validate()?;
     params.validate()?;
     if cloud.is_empty() {
@@ -318,7 +363,7 @@ pub fn analyze(
     let grid = VoxelGrid::new(cloud, settings.leaf_m);
     let centroids = grid.centroids();
     let t1 = Instant::now();
-    let ground = fit_standing_floor(&centroids, &settings.ground, settings.max_drop_m)?;
+    let ground = fit_standing_floor_from(&centroids, &settings.ground, settings.max_drop_m, prior)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
     let split = frame.split(

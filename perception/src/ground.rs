@@ -147,8 +147,48 @@ impl Columns {
     }
 }
 
+/// The previous frame's floor, tried before any random sample: a walking exoskeleton's
+/// floor barely moves between frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanePrior {
+    /// Its unit normal (input frame).
+    pub normal: Vector3<f64>,
+    /// Its offset (m).
+    pub offset_m: f64,
+    /// The share of that frame's points it held.
+    pub inlier_fraction: f64,
+}
+
+/// A prior is taken, without sampling, when it holds at least this share of its own
+/// frame's inlier fraction in the new frame; otherwise the floor has changed (a step, a
+/// slope, a camera knocked) and RANSAC searches from scratch.
+pub const PRIOR_KEEP: f64 = 0.9;
+
+impl PlanePrior {
+    /// The prior a fitted plane gives for the next frame, `points` being the frame's
+    /// point count.
+    pub fn of(plane: &GroundPlane, points: usize) -> Self {
+        Self {
+            normal: plane.normal.into_inner(),
+            offset_m: plane.offset_m,
+            inlier_fraction: plane.inliers.len() as f64 / points.max(1) as f64,
+        }
+    }
+}
+
 /// Fits the ground plane to `points` (input frame).
 pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane, PerceptionError> {
+    fit_ground_from(points, s, None)
+}
+
+/// [`fit_ground`], trying `previous` (the last frame's floor) first: when it still holds [`PRIOR_KEEP`] of its inlier
+/// fraction (and the mount allows it), it replaces the random search and only the refit
+/// runs (`iterations` is 0); the refits reach the plane RANSAC's best sample reaches.
+pub fn fit_ground_from(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    previous: Option<&PlanePrior>,
+) -> Result<GroundPlane, PerceptionError> {
     let n = points.len();
     if n < 3 {
         return Err(PerceptionError::TooFewPoints {
@@ -175,7 +215,19 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     let columns = Columns::new(points);
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let mut best: Option<(Vector3<f64>, f64, usize)> = None;
-    let mut k = f64::from(s.max_iterations);
+    if let Some(p) = previous.filter(|p| p.normal.iter().chain([&p.offset_m]).all(|v| v.is_finite()))
+        && mount_allows(&p.normal, p.offset_m)
+    {
+        let count = columns.count_within(&p.normal, p.offset_m, s.threshold_m, n);
+        let share = count as f64 / n as f64;
+        if share >= PRIOR_KEEP * p.inlier_fraction && share >= s.min_inlier_fraction {
+            best = Some((p.normal, p.offset_m, count));
+        }
+    }
+    let mut k = match best {
+        Some(_) => 0.0,
+        None => f64::from(s.max_iterations),
+    };
     let mut iterations = 0u32;
     let mut skipped = 0u32;
     while f64::from(iterations) < k && iterations < s.max_iterations && skipped < 10 * s.max_iterations {
@@ -296,7 +348,17 @@ pub fn fit_standing_floor(
     s: &GroundSettings,
     max_drop_m: f64,
 ) -> Result<GroundPlane, PerceptionError> {
-    let plane = fit_ground(points, s)?;
+    fit_standing_floor_from(points, s, max_drop_m, None)
+}
+
+/// [`fit_standing_floor`] with the previous frame's floor tried first ([`fit_ground_from`]).
+pub fn fit_standing_floor_from(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    max_drop_m: f64,
+    prior: Option<&PlanePrior>,
+) -> Result<GroundPlane, PerceptionError> {
+    let plane = fit_ground_from(points, s, prior)?;
     // Only points nearer the camera than the plane's floor begins can start a nearer
     // level: the search costs nothing where none are (the usual frame).
     let n = plane.normal.into_inner();

@@ -23,10 +23,16 @@ pub mod synth;
 pub mod tracks;
 mod voxel;
 
-pub use analysis::{DEFAULT_MIN_VOXEL_DENSITY, FootholdAnalysis, PerceptionSettings, StageTimings, analyze};
+pub use analysis::{
+    DEFAULT_MIN_VOXEL_DENSITY, FootholdAnalysis, FrameStream, PerceptionSettings, StageTimings, analyze,
+    analyze_from,
+};
 pub use cloud::{FrameConvention, PointCloud};
 pub use frame::{RobotFrame, Split};
-pub use ground::{GroundPlane, GroundSettings, fit_ground, fit_standing_floor};
+pub use ground::{
+    GroundPlane, GroundSettings, PlanePrior, fit_ground, fit_ground_from, fit_standing_floor,
+    fit_standing_floor_from,
+};
 pub use obstacles::Obstacle;
 pub use scenario::{Scenario, Walker};
 pub use tracks::{MinDistance, Track, Verdict};

@@ -33,7 +33,7 @@ use lcm_types::exo::{
 };
 use perception::memory::{Odometry, TerrainMap};
 use perception::self_filter::{Mount, remove_solids};
-use perception::{FootholdAnalysis, PointCloud, analyze};
+use perception::{FootholdAnalysis, FrameStream, PointCloud, analyze};
 use planner_api::SwingPlanner;
 use planner_api::kinematics::LegGeometry;
 
@@ -77,6 +77,8 @@ struct Node<'a> {
     map: Option<TerrainMap>,
     /// The camera's pose from the newest frame's floor, for the self-filter.
     mount: Option<Mount>,
+    /// Perception over the frames: each frame's floor tried first in the next.
+    stream: FrameStream,
     start_utime: i64,
     current: Option<JointTrajectoryT>,
     step_end_utime: i64,
@@ -198,7 +200,7 @@ impl Node<'_> {
         let c = self.config;
         let poses = self.poses(now).filter(|_| c.memory.legs);
         let Some(poses) = poses else {
-            return Ok((analyze(cloud, &c.exo, &c.perception)?, Vec::new()));
+            return Ok((self.stream.analyze(cloud, &c.exo, &c.perception)?, Vec::new()));
         };
         // The camera's pose: the previous frame's floor (it barely moves between frames),
         // or this frame's on the first one.
@@ -214,7 +216,10 @@ impl Node<'_> {
             .map(|l| l.moved_back(hip_y))
             .collect();
         let (filtered, removed) = remove_solids(cloud, &mount, &robot, c.memory.self_filter_margin_m);
-        Ok((analyze(&filtered, &c.exo, &c.perception)?, removed.shadow))
+        Ok((
+            self.stream.analyze(&filtered, &c.exo, &c.perception)?,
+            removed.shadow,
+        ))
     }
 
     fn process(&mut self, utime: i64, cloud: &PointCloud) {
@@ -493,6 +498,7 @@ pub fn run_until(
             false => None,
         },
         mount: None,
+        stream: FrameStream::new(),
         start_utime: now_utime(),
         current: None,
         step_end_utime: i64::MIN,

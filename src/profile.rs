@@ -1,0 +1,195 @@
+//! `exoplan profile`: the node's work on one frame, repeated warm in one process — the
+//! previous frame's floor tried first ([`perception::FrameStream`]), the terrain memory's
+//! fusion and view when `[memory] enabled`, the footstep policy, the plan, IK and every
+//! gate ([`crate::walk::choose_step`]) — with each stage's median and 95th percentile. The
+//! command a lab runs on its own computer.
+
+use std::time::Instant;
+
+use perception::memory::{Odometry, TerrainMap};
+use perception::{FrameStream, PointCloud};
+use planner_api::SwingPlanner;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::pipeline::GaitState;
+use crate::walk::footsteps::Stance;
+use crate::walk::{WalkOptions, choose_step};
+
+/// The most runs one profile makes.
+pub const MAX_RUNS: usize = 100_000;
+
+/// One stage's wall times over the runs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stage {
+    /// Its name.
+    pub stage: &'static str,
+    /// Median (ms).
+    pub median_ms: f64,
+    /// 95th percentile (ms).
+    pub p95_ms: f64,
+}
+
+/// What a profile measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Profile {
+    /// Timed runs (after one warm-up run).
+    pub runs: usize,
+    /// Points in the frame.
+    pub points: usize,
+    /// The backend.
+    pub backend: String,
+    /// Runs whose step passed every gate.
+    pub steps_planned: usize,
+    /// The stages, in pipeline order, then the whole.
+    pub stages: Vec<Stage>,
+}
+
+/// Why a profile could not run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProfileError {
+    /// `runs` is 0 or above [`MAX_RUNS`].
+    #[error("--runs {0} is outside [1, {MAX_RUNS}]")]
+    Runs(usize),
+    /// Perception refused the frame.
+    #[error("perception: {0}")]
+    Perception(#[from] perception::PerceptionError),
+}
+
+/// The median and the 95th percentile (nearest rank) of `v` (s), in ms.
+fn stats(stage: &'static str, v: &mut [f64]) -> Stage {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1] * 1e3;
+    Stage {
+        stage,
+        median_ms: at(0.5),
+        p95_ms: at(0.95),
+    }
+}
+
+/// Runs the node's per-frame work on `cloud` `runs` times (plus one warm-up), the walker
+/// standing as `gait` says (the swing heel as far behind the pelvis as the support heel is
+/// ahead).
+pub fn run(
+    cloud: &PointCloud,
+    gait: &GaitState,
+    config: &Config,
+    planner: &dyn SwingPlanner,
+    runs: usize,
+) -> Result<Profile, ProfileError> {
+    if !(1..=MAX_RUNS).contains(&runs) {
+        return Err(ProfileError::Runs(runs));
+    }
+    let (exo, perception) = (&config.exo, &config.perception);
+    let mut stream = FrameStream::new();
+    let mut map = match config.memory.enabled {
+        true => Some(TerrainMap::new(&config.memory)?),
+        false => None,
+    };
+    let stance = Stance {
+        swing: gait.swing,
+        swing_heel_y_m: -gait.support_heel_y_m,
+        support_heel_y_m: gait.support_heel_y_m,
+    };
+    let options = WalkOptions {
+        policy: config.gait.footsteps,
+        lookahead_steps: config.gait.lookahead_steps,
+    };
+    const STAGES: [&str; 9] = [
+        "voxel grid",
+        "ground plane",
+        "robot frame",
+        "obstacles",
+        "tracks and footholds",
+        "perception",
+        "terrain memory",
+        "step: footholds, plan, IK, gates",
+        "pipeline",
+    ];
+    let mut times: [Vec<f64>; 9] = Default::default();
+    let mut planned = 0;
+    let started = Instant::now();
+    for k in 0..=runs {
+        let t0 = Instant::now();
+        let frame = stream.analyze(cloud, exo, perception)?;
+        let t1 = Instant::now();
+        let analysis = match &mut map {
+            Some(m) => {
+                m.fuse(
+                    &frame,
+                    Odometry {
+                        pelvis_y_m: 0.0,
+                        yaw_rad: 0.0,
+                        t_s: started.elapsed().as_secs_f64(),
+                    },
+                );
+                m.analysis_hidden(&frame, &[], exo, perception)?
+            }
+            None => frame.clone(),
+        };
+        let t2 = Instant::now();
+        let chosen = choose_step(&analysis, &stance, config, planner, options);
+        let t3 = Instant::now();
+        if k == 0 {
+            continue;
+        }
+        planned += usize::from(chosen.step.is_ok());
+        let s = &frame.timings;
+        let row = [
+            s.voxel_s,
+            s.ground_s,
+            s.frame_s,
+            s.obstacles_s,
+            s.tracks_s,
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            (t3 - t2).as_secs_f64(),
+            (t3 - t0).as_secs_f64(),
+        ];
+        for (v, x) in times.iter_mut().zip(row) {
+            v.push(x);
+        }
+    }
+    Ok(Profile {
+        runs,
+        points: cloud.len(),
+        backend: planner.name().to_owned(),
+        steps_planned: planned,
+        stages: STAGES
+            .iter()
+            .zip(times.iter_mut())
+            .map(|(name, v)| stats(name, v))
+            .collect(),
+    })
+}
+
+/// The profile as a Markdown table.
+pub fn table(p: &Profile) -> String {
+    let mut out = format!(
+        "{} points, {} runs warm, backend {}, {} of them planned a step\n\n| stage | median (ms) | p95 (ms) |\n|---|---|---|\n",
+        p.points, p.runs, p.backend, p.steps_planned
+    );
+    for s in &p.stages {
+        out.push_str(&format!(
+            "| {} | {:.3} | {:.3} |\n",
+            s.stage, s.median_ms, s.p95_ms
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_are_nearest_rank() {
+        let mut v: Vec<f64> = (1..=100).map(|i| f64::from(i) * 1e-3).collect();
+        v.reverse();
+        let s = stats("x", &mut v);
+        assert_eq!((s.median_ms, s.p95_ms), (50.0, 95.0));
+        let s = stats("y", &mut [2e-3]);
+        assert_eq!((s.median_ms, s.p95_ms), (2.0, 2.0));
+    }
+}
