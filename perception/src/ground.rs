@@ -276,31 +276,34 @@ pub fn fit_ground_from(
     // lowest voxels) that would tilt the plane towards them where little floor is seen;
     // the inliers are then those of the final plane at the threshold.
     let (mut normal, mut d) = (normal, d);
-    let mut inliers = Vec::new();
-    for threshold in [s.threshold_m, s.threshold_m * TIGHT_REFIT] {
-        let (mut current, mut fit) = select_and_fit(points, &normal, d, threshold);
-        for _ in 0..s.refits.max(1) {
-            // A refit that leaves the mount's range has drifted off the floor: keep the last.
-            let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) else {
-                break;
-            };
+    let inliers = if s.refits <= 1 {
+        // PCL's method: one refit at the threshold, its inliers those of the refit plane.
+        let (mut inliers, fit) = select_and_fit(points, &normal, d, s.threshold_m);
+        if let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) {
             (normal, d) = plane;
-            let (next, next_fit) = select_and_fit(points, &normal, d, threshold);
-            let same = next == current;
-            (current, fit) = (next, next_fit);
-            if same {
-                break;
+            inliers = select_and_fit(points, &normal, d, s.threshold_m).0;
+        }
+        inliers
+    } else {
+        for threshold in [s.threshold_m, s.threshold_m * TIGHT_REFIT] {
+            let (mut current, mut fit) = signature_and_fit(points, &normal, d, threshold);
+            for _ in 0..s.refits {
+                // A refit that leaves the mount's range has drifted off the floor: keep
+                // the last.
+                let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) else {
+                    break;
+                };
+                (normal, d) = plane;
+                let (next, next_fit) = signature_and_fit(points, &normal, d, threshold);
+                let same = next == current;
+                (current, fit) = (next, next_fit);
+                if same {
+                    break;
+                }
             }
         }
-        inliers = current;
-        if s.refits <= 1 {
-            // PCL's method: one refit at the threshold.
-            break;
-        }
-    }
-    if s.refits > 1 {
-        inliers = select_and_fit(points, &normal, d, s.threshold_m).0;
-    }
+        select_and_fit(points, &normal, d, s.threshold_m).0
+    };
     if (inliers.len() as f64) < s.min_inlier_fraction * n as f64 {
         return Err(PerceptionError::NoPlane {
             reason: format!(
@@ -426,15 +429,51 @@ fn select_and_fit(
     d: f64,
     threshold: f64,
 ) -> (Vec<usize>, Option<(Vector3<f64>, f64)>) {
+    let mut inliers = Vec::new();
+    let fit = scan(points, n, d, threshold, |i| inliers.push(i));
+    (inliers, fit)
+}
+
+/// What identifies an inlier set without storing it: its size and a hash of its indices
+/// in order (sets that differ collide with probability about 2⁻⁶⁴).
+type Signature = (usize, u64);
+
+/// [`select_and_fit`] without the index list: the refit rounds only ask whether the
+/// inliers changed.
+fn signature_and_fit(
+    points: &[[f64; 3]],
+    n: &Vector3<f64>,
+    d: f64,
+    threshold: f64,
+) -> (Signature, Option<(Vector3<f64>, f64)>) {
+    let (mut count, mut hash) = (0usize, 0u64);
+    let fit = scan(points, n, d, threshold, |i| {
+        count += 1;
+        hash = (hash.rotate_left(5) ^ i as u64).wrapping_mul(0x517c_c1b7_2722_0a95);
+    });
+    ((count, hash), fit)
+}
+
+/// The inliers of the plane `n · p + d = 0`, each handed to `inlier`, and in the same pass
+/// the least-squares plane through them (normal = smallest eigenvector of their
+/// covariance), if they span one.
+fn scan(
+    points: &[[f64; 3]],
+    n: &Vector3<f64>,
+    d: f64,
+    threshold: f64,
+    mut inlier: impl FnMut(usize),
+) -> Option<(Vector3<f64>, f64)> {
     // Moments about a point on the plane, near the data (the foot of the origin), which
     // keeps the one-pass covariance well conditioned.
     let o = -d * n;
-    let mut inliers = Vec::new();
+    let mut count = 0usize;
     let mut m1 = [0.0f64; 3];
     let mut m2 = [0.0f64; 6];
     for (i, p) in points.iter().enumerate() {
         if (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs() < threshold {
-            inliers.push(i);
+            inlier(i);
+            count += 1;
             let (x, y, z) = (p[0] - o.x, p[1] - o.y, p[2] - o.z);
             m1 = [m1[0] + x, m1[1] + y, m1[2] + z];
             m2 = [
@@ -447,22 +486,20 @@ fn select_and_fit(
             ];
         }
     }
-    if inliers.len() < 3 {
-        return (inliers, None);
+    if count < 3 {
+        return None;
     }
-    let k = inliers.len() as f64;
+    let k = count as f64;
     let mean = Vector3::from(m1) / k;
     let cov = Matrix3::new(m2[0], m2[1], m2[2], m2[1], m2[3], m2[4], m2[2], m2[4], m2[5]) / k
         - mean * mean.transpose();
     let eig = SymmetricEigen::new(cov);
-    let fit = eig
-        .eigenvalues
+    eig.eigenvalues
         .iter()
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(b.1))
         .and_then(|(j, _)| Unit::try_new(eig.eigenvectors.column(j).into_owned(), 1e-12))
-        .map(|normal| (normal.into_inner(), -normal.dot(&(mean + o))));
-    (inliers, fit)
+        .map(|normal| (normal.into_inner(), -normal.dot(&(mean + o))))
 }
 
 #[cfg(test)]
