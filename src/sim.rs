@@ -74,12 +74,17 @@ struct Active {
     poses: [Vec<(f64, LegPose)>; 2],
 }
 
+/// The longest step trajectory the sim takes (s); a longer one is malformed.
+const MAX_STEP_S: f64 = 60.0;
+
 /// The leg whose heel rises highest above the other's over `t`, and the trajectory's
-/// start and end; `None` when the trajectory is not a step of both legs.
+/// start and end; `None` when the trajectory is not a step of both legs (a hip or knee
+/// missing, a row shorter than the names, a value not finite, no or too long a duration).
 fn swing_of(t: &JointTrajectoryT, geom: &LegGeometry) -> Option<(Side, i64, i64)> {
     let col = |name: &str| t.joint_names.iter().position(|n| n == name);
     let cols: Vec<Option<usize>> = JOINT_NAMES.iter().map(|n| col(n)).collect();
-    if cols[..4].iter().any(Option::is_none) || t.q.is_empty() {
+    let whole = |row: &Vec<f64>| row.len() >= t.joint_names.len() && row.iter().all(|v| v.is_finite());
+    if cols[..4].iter().any(Option::is_none) || t.q.is_empty() || !t.q.iter().all(whole) {
         return None;
     }
     let at = |row: &[f64], k: usize| cols[k].and_then(|c| row.get(c).copied()).unwrap_or(0.0);
@@ -95,8 +100,8 @@ fn swing_of(t: &JointTrajectoryT, geom: &LegGeometry) -> Option<(Side, i64, i64)
     } else {
         Side::Right
     };
-    let duration = t.t_s.last().copied().filter(|d| d.is_finite() && *d >= 0.0)?;
-    Some((swing, t.utime, t.utime + (duration * 1e6) as i64))
+    let duration = t.t_s.last().copied().filter(|d| (0.0..=MAX_STEP_S).contains(d))?;
+    Some((swing, t.utime, t.utime.checked_add((duration * 1e6) as i64)?))
 }
 
 /// The world's state.
@@ -112,6 +117,8 @@ struct World2 {
     backend: String,
     last_plan: Option<SwingPlanT>,
     malformed: i64,
+    /// When the newest judged joint status arrived (the sim's clock).
+    last_status_utime: i64,
 }
 
 /// Runs the world until the walk ends (or `duration`); returns the walk's report.
@@ -151,6 +158,7 @@ pub fn run(
         backend: String::new(),
         last_plan: None,
         malformed: 0,
+        last_status_utime: i64::MIN,
     };
     eprintln!(
         "exoplan sim: {} on {} (finish at y = {finish:.2} m), joints from {}, status on {SIM_STATUS_CHANNEL}",
@@ -178,11 +186,11 @@ pub fn run(
         // Plans: the backend's name and why a step was not planned.
         if let Some(m) = plans.latest() {
             match m.decode::<SwingPlanT>() {
-                Ok(p) => {
+                Ok(p) if (SwingPlanT::OPTIMAL..=SwingPlanT::INFEASIBLE).contains(&p.status) => {
                     w.backend.clone_from(&p.backend);
                     w.last_plan = Some(p);
                 }
-                Err(_) => w.malformed += 1,
+                _ => w.malformed += 1,
             }
         }
         // A trajectory arrives before it starts (the node's lead); it is the next step
@@ -190,6 +198,10 @@ pub fn run(
         if let Some(m) = trajectories.latest() {
             match m.decode::<JointTrajectoryT>() {
                 Ok(t) => match swing_of(&t, &geom) {
+                    // A step starting far in the future is no step of this walk.
+                    Some(next) if next.1.saturating_sub(now_utime()) > (MAX_STEP_S * 1e6) as i64 => {
+                        w.malformed += 1;
+                    }
                     Some(next) if w.steps.last().is_none_or(|a| a.start_utime != next.1) => {
                         pending = Some(next);
                     }
@@ -209,12 +221,13 @@ pub fn run(
             new_step(&mut w, swing, s, e);
             pending = None;
         }
-        // Every joint status: the measured legs, judged.
+        // Every joint status: the measured legs, judged, at the time it arrived (the
+        // controller's own stamps are another clock, or garbage).
         while let Some(m) = statuses.try_recv() {
             let q = match m
                 .decode::<JointStatusT>()
                 .map_err(|e| e.to_string())
-                .and_then(|s| angles(&s).map(|q| (q, s.utime)))
+                .and_then(|s| angles(&s).map(|q| (q, m.recv_utime)))
             {
                 Ok(q) => q,
                 Err(_) => {
@@ -223,10 +236,13 @@ pub fn run(
                 }
             };
             poses = Some(judge(&mut w, &truth, &geom, q.0, q.1, start_utime));
+            w.last_status_utime = q.1;
         }
         let now = now_utime();
+        // A step lands once a status from after its settling time has been judged.
         if let Some(p) = &poses {
-            land(&mut w, p, now, &profiles);
+            let at = w.last_status_utime;
+            land(&mut w, p, at, &profiles);
         }
         if pending.is_some() || w.steps.last().is_some_and(|a| now < a.end_utime) {
             idle_since = Instant::now();
@@ -355,24 +371,21 @@ pub fn run(
     })
 }
 
-/// A new step: its swing leg lifts, the other becomes the support where it stands.
+/// A new step: its swing leg lifts, the other becomes the support where it stands. Its
+/// status is the newest swing plan's (sent just before its trajectory).
 fn new_step(w: &mut World2, swing: Side, start_utime: i64, end_utime: i64) {
     w.support = swing.other();
     let support_heel = w.heels[w.support.index()];
+    let mut record = StepRecord::new(swing, support_heel);
+    record.status = w
+        .last_plan
+        .as_ref()
+        .map_or("planned".into(), |p| plan_status(p.status).into());
     w.steps.push(Active {
         start_utime,
         end_utime,
         swing,
-        record: StepRecord {
-            side: swing,
-            status: String::new(),
-            support_heel_y_m: support_heel,
-            heel_y_m: None,
-            peak_height_m: None,
-            leg_clearance_m: None,
-            plan_s: 0.0,
-            footstep_s: 0.0,
-        },
+        record,
         touchdown: None,
         landed: false,
         poses: [Vec::new(), Vec::new()],
@@ -389,7 +402,7 @@ fn judge(
     start_utime: i64,
 ) -> [LegPose; 2] {
     let poses = measured_poses(geom, &q, w.support.other(), w.heels[w.support.index()]);
-    let t_s = (utime - start_utime) as f64 * 1e-6;
+    let t_s = utime.saturating_sub(start_utime) as f64 * 1e-6;
     let index = w.steps.len().saturating_sub(1);
     let (swing, support) = (w.support.other(), w.support);
     let active = w.steps.last_mut();
@@ -438,17 +451,13 @@ fn judge(
 /// the settling time).
 fn land(w: &mut World2, poses: &[LegPose; 2], now: i64, profiles: &[Option<planner_api::HeightProfile>; 2]) {
     let Some(a) = w.steps.last_mut() else { return };
-    if a.landed || now < a.end_utime + (SETTLE_S * 1e6) as i64 {
+    if a.landed || now < a.end_utime.saturating_add((SETTLE_S * 1e6) as i64) {
         return;
     }
     a.landed = true;
     let heel = poses[a.swing.index()].heel.x;
     w.heels[a.swing.index()] = heel;
     a.record.heel_y_m = Some(heel);
-    a.record.status = w
-        .last_plan
-        .as_ref()
-        .map_or("planned".into(), |p| plan_status(p.status).into());
     let clearance = Side::BOTH
         .into_iter()
         .filter_map(|side| {
@@ -534,6 +543,15 @@ mod tests {
             row.reverse();
         }
         assert_eq!(swing_of(&t, &geom).unwrap().0, scenario.walker.swing);
+        // Too long, or ending beyond the end of time: no step.
+        let mut long = messages::trajectory_to_msg(&step.kinematics().joints, 5);
+        *long.t_s.last_mut().unwrap() = 1e6;
+        assert!(swing_of(&long, &geom).is_none());
+        let late = messages::trajectory_to_msg(&step.kinematics().joints, i64::MAX - 10);
+        assert!(swing_of(&late, &geom).is_none());
+        let mut nan = messages::trajectory_to_msg(&step.kinematics().joints, 5);
+        nan.q[3][1] = f64::NAN;
+        assert!(swing_of(&nan, &geom).is_none());
         // Without the knees it is no step.
         t.joint_names.retain(|n| !n.ends_with("knee"));
         assert!(swing_of(&t, &geom).is_none());

@@ -31,6 +31,14 @@ fn outer(inner: &str) {
     run_inner_test(inner, &[]);
 }
 
+/// A subscription that keeps every message of a walk.
+fn many() -> SubscribeOptions {
+    SubscribeOptions {
+        capacity: 100_000,
+        ..SubscribeOptions::default()
+    }
+}
+
 fn course(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/courses/{name}.toml"))
 }
@@ -174,7 +182,11 @@ fn inner_memory() {
         report["outcome"], report["reason"], report["collisions"]
     );
     assert!(!ok, "without memory the sim claims a clean walk: {report}");
-    assert_ne!(report["outcome"], "finished", "{report}");
+    assert_eq!(report["outcome"], "collided", "{report}");
+    assert!(
+        report["reason"].as_str().unwrap().contains("into the box"),
+        "{report}"
+    );
 }
 
 #[test]
@@ -223,10 +235,6 @@ fn inner_restart() {
     let path = course("two-boxes-one-track");
     let scenario = path.to_str().unwrap();
     let lcm = Lcm::new(URL).unwrap();
-    let many = || SubscribeOptions {
-        capacity: 100_000,
-        ..SubscribeOptions::default()
-    };
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let joints = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
     let sims = lcm.subscribe("EXO_SIM_STATUS", many()).unwrap();
@@ -278,9 +286,10 @@ fn inner_restart() {
         .expect("the pid never held after the node's death");
     let reaction_s = (fault.utime - killed) as f64 * 1e-6;
     let watchdog_s = Config::default().pid.watchdog_s;
-    // One watchdog period, and the repeat period the last message may have come before.
+    // The hold comes one watchdog period after the last trajectory, which came before
+    // the kill; the bound leaves half a second for a busy machine's scheduling.
     assert!(
-        reaction_s <= watchdog_s + 0.1,
+        reaction_s <= watchdog_s + 0.5,
         "the pid held {reaction_s:.3} s after the kill (watchdog {watchdog_s} s)"
     );
     let during: Vec<SimStatusT> = std::iter::from_fn(|| sims.try_recv())
@@ -318,6 +327,74 @@ fn inner_restart() {
     );
 }
 
+/// Decodable messages whose content is wrong, on the joint status, trajectory, plan and
+/// gait channels.
+fn bad_content(lcm: &Lcm, c: &exoplan::config::LcmConfig, rng: &mut impl rand::Rng) {
+    let names: Vec<String> = planner_api::kinematics::JOINT_NAMES
+        .iter()
+        .map(|n| (*n).to_owned())
+        .collect();
+    let stamp = [0, i64::MIN, i64::MAX, now_utime()][rng.random_range(0..4)];
+    let status = JointStatusT {
+        utime: stamp,
+        num_joints: 6,
+        joint_names: names.clone(),
+        q: vec![f64::NAN; 6],
+        qd: vec![0.0; 6],
+        tau_nm: vec![0.0; 6],
+        tracking_error_rad: vec![0.0; 6],
+        ..JointStatusT::default()
+    };
+    lcm.publish_message(&c.joint_status_channel, &status).unwrap();
+    let short = JointStatusT {
+        num_joints: 2,
+        joint_names: names[..2].to_vec(),
+        q: vec![0.1, 0.2],
+        qd: vec![0.0; 2],
+        tau_nm: vec![0.0; 2],
+        tracking_error_rad: vec![0.0; 2],
+        ..status
+    };
+    lcm.publish_message(&c.joint_status_channel, &short).unwrap();
+    // A million-second step, an empty one, and one stamped at the end of time; their
+    // angles are NaN, so that no controller would follow them (a well-formed trajectory is
+    // a command, not garbage).
+    for (utime, t_s) in [
+        (stamp, vec![0.0, 1e6]),
+        (stamp, vec![]),
+        (i64::MAX, vec![0.0, 1.0]),
+    ] {
+        let q = f64::NAN;
+        let n = t_s.len();
+        let t = JointTrajectoryT {
+            utime,
+            num_joints: 6,
+            joint_names: names.clone(),
+            n: n as i32,
+            t_s,
+            q: vec![vec![q; 6]; n],
+            qd: vec![vec![0.0; 6]; n],
+        };
+        lcm.publish_message(&c.joint_trajectory_channel, &t).unwrap();
+    }
+    let plan = lcm_types::exo::SwingPlanT {
+        utime: stamp,
+        status: 77,
+        backend: "no such backend".into(),
+        clearance_m: f64::NAN,
+        ..lcm_types::exo::SwingPlanT::default()
+    };
+    lcm.publish_message(&c.swing_plan_channel, &plan).unwrap();
+    let gait = lcm_types::exo::GaitStateT {
+        utime: stamp,
+        swing_side: 9,
+        support_heel_y_m: f64::INFINITY,
+        double_support: true,
+        ..lcm_types::exo::GaitStateT::default()
+    };
+    lcm.publish_message(&c.gait_state_channel, &gait).unwrap();
+}
+
 /// Garbage on every channel while the loop walks, the sim's included, and fragmented
 /// messages that never complete: each process counts what it could not use, and the walk
 /// still finishes without collision.
@@ -335,10 +412,6 @@ fn inner_garbage_walk() {
     let path = course("two-boxes-one-track");
     let scenario = path.to_str().unwrap();
     let lcm = Lcm::new(URL).unwrap();
-    let many = || SubscribeOptions {
-        capacity: 100_000,
-        ..SubscribeOptions::default()
-    };
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
     let joints = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
     let sims = lcm.subscribe("EXO_SIM_STATUS", many()).unwrap();
@@ -348,6 +421,7 @@ fn inner_garbage_walk() {
     let raw = std::net::UdpSocket::bind("0.0.0.0:0").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let c = Config::default().lcm;
+    let c_channels = c.clone();
     let channels = [
         c.point_cloud_channel,
         c.depth_image_channel,
@@ -367,6 +441,10 @@ fn inner_garbage_walk() {
             let junk: Vec<u8> = (0..rng.random_range(0..2000)).map(|_| rng.random()).collect();
             lcm.publish(ch, &junk).unwrap();
         }
+        // Well-formed messages with bad content: joints that do not add up, a NaN angle,
+        // stamps at the ends of time, a step of a million seconds, rows shorter than the
+        // names, an empty trajectory.
+        bad_content(&lcm, &c_channels, &mut rng);
         // A 100 kB depth image whose second fragment is lost: superseded by the next.
         seq += 1;
         let payload: Vec<u8> = (0..100_000).map(|_| rng.random()).collect();

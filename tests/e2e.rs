@@ -682,8 +682,8 @@ fn inner_capped_buffer() {
         .trim()
         .parse()
         .unwrap();
-    // More than the kernel grants (it books at most twice rmem_max).
-    let asked = 4 * max;
+    // More than the kernel sets.
+    let asked = max + 1;
     let url = format!("udpm://239.255.76.67:7667?ttl=0&recv_buf_size={asked}");
     let mut node = Peer(
         Command::new(env!("CARGO_BIN_EXE_exoplan"))
@@ -704,10 +704,8 @@ fn inner_capped_buffer() {
     std::io::Read::read_to_string(&mut node.0.stderr.take().unwrap(), &mut err).unwrap();
     println!("FIGURE capped buffer: rmem_max {max}, asked {asked}: {err}");
     assert!(
-        err.contains(&format!(
-            "granted a {}-byte receive buffer for the {asked} asked",
-            2 * max
-        )) && err.contains("net.core.rmem_max"),
+        err.contains(&format!("set a {max}-byte receive buffer for the {asked} asked"))
+            && err.contains("net.core.rmem_max"),
         "{err}"
     );
 }

@@ -45,9 +45,10 @@ use sequencer::Sequencer;
 
 pub mod sequencer;
 
-/// The receive buffer the node asks for when the URL names none (bytes): an 848×480
-/// `exo.point_cloud_t` is 4.4 MB, and a frame's datagrams must fit while the node is busy.
-pub const RECV_BUF_BYTES: usize = 8 << 20;
+/// The receive buffer the node asks for when the URL names none (bytes; Linux books twice
+/// this for data and its bookkeeping): an 848×480 `exo.point_cloud_t` is 4.4 MB, and a
+/// frame's datagrams must fit while the node is busy.
+pub const RECV_BUF_BYTES: usize = 4 << 20;
 
 /// Counters of the heartbeat.
 #[derive(Debug, Clone, Default)]
@@ -148,7 +149,7 @@ impl Node<'_> {
         match decoded {
             Ok((utime, cloud)) => {
                 self.counters.received += 1;
-                let age_s = (now_utime() - utime) as f64 * 1e-6;
+                let age_s = now_utime().saturating_sub(utime) as f64 * 1e-6;
                 if age_s > self.config.node.stale_after_s {
                     self.counters.stale += 1;
                     return None;
@@ -163,12 +164,14 @@ impl Node<'_> {
     }
 
     /// Takes the newest joint status: the measured angles, and the internal gait's news.
+    /// It is timed by its arrival, on the node's clock: a controller's own stamps (another
+    /// clock, or garbage) never decide when a step has ended.
     fn take_joints(&mut self, sub: &Subscription) {
         let Some(m) = sub.latest() else { return };
         let got = m
             .decode::<JointStatusT>()
             .map_err(|e| e.to_string())
-            .and_then(|s| sequencer::angles(&s).map(|q| (q, s.utime)));
+            .and_then(|s| sequencer::angles(&s).map(|q| (q, m.recv_utime)));
         match got {
             Ok((q, utime)) => {
                 if let Some(seq) = &mut self.sequencer {
@@ -184,7 +187,7 @@ impl Node<'_> {
     /// `stale_after_s` (internal gait only).
     fn poses(&self, now: i64) -> Option<[planner_api::kinematics::LegPose; 2]> {
         let (q, utime) = self.joints?;
-        if (now - utime) as f64 * 1e-6 > self.config.node.stale_after_s {
+        if now.saturating_sub(utime) as f64 * 1e-6 > self.config.node.stale_after_s {
             return None;
         }
         self.sequencer.as_ref()?.poses(&q)
@@ -246,7 +249,7 @@ impl Node<'_> {
                 Odometry {
                     pelvis_y_m: poses[seq.swing().other().index()].hip.x,
                     yaw_rad: 0.0,
-                    t_s: (utime - self.start_utime) as f64 * 1e-6,
+                    t_s: utime.saturating_sub(self.start_utime) as f64 * 1e-6,
                 },
             );
         }
@@ -265,6 +268,14 @@ impl Node<'_> {
         let Some(stance) = self.sequencer.as_ref().and_then(|s| s.ready(now)) else {
             return;
         };
+        // No step from a stance the joints no longer confirm (the controller silent).
+        if self.poses(now).is_none() {
+            self.counters.last_error = format!(
+                "no joint status for over stale_after_s = {} s: no step planned",
+                c.node.stale_after_s
+            );
+            return;
+        }
         let analysis = match &self.map {
             Some(map) => match map.analysis_hidden(frame, shadow, &c.exo, &c.perception) {
                 Ok(a) => a,
@@ -319,14 +330,11 @@ impl Node<'_> {
             Some((g, true, at)) if at >= self.step_end_utime => g,
             Some(_) => return,
             None if self.defaults_used => return,
-            None => {
-                self.defaults_used = true;
-                GaitState {
-                    swing: c.node.default_swing,
-                    support_heel_y_m: c.node.default_support_heel_y_m,
-                    goal_y_m: None,
-                }
-            }
+            None => GaitState {
+                swing: c.node.default_swing,
+                support_heel_y_m: c.node.default_support_heel_y_m,
+                goal_y_m: None,
+            },
         };
         let step = match plan_step(frame, &gait, c.pipeline(), self.planner) {
             Ok((step, _)) => step,
@@ -338,8 +346,11 @@ impl Node<'_> {
         };
         self.degraded = false;
         self.send(&step, utime, now);
-        // A step not planned is tried again on the next frame of the same gait state.
-        if !matches!(step, Step::Planned(_)) {
+        // A step not planned is tried again on the next frame of the same gait state (or
+        // of the defaults, until one is planned).
+        if matches!(step, Step::Planned(_)) {
+            self.defaults_used |= self.gait.is_none();
+        } else {
             self.step_end_utime = i64::MIN;
         }
     }
@@ -377,7 +388,7 @@ impl Node<'_> {
         let incomplete = self.lcm.stats().udpm.dropped;
         if incomplete > self.counters.incomplete_seen {
             let granted = self.lcm.recv_buffer().map_or(String::new(), |(_, g)| {
-                format!(" (the kernel granted a {g}-byte receive buffer)")
+                format!(" (the kernel set a {}-byte receive buffer)", g / 2)
             });
             self.counters.last_error = format!(
                 "{incomplete} fragmented messages never completed{granted}: frames larger than \
@@ -519,13 +530,17 @@ pub fn run_until(
             false => format!("gait state on {}", ch.gait_state_channel),
         }
     );
-    if let Some((asked, granted)) = lcm.recv_buffer()
-        && granted < asked
+    // Linux reports twice what it set (the bookkeeping share): set below asked means the
+    // kernel's limit capped it.
+    if let Some((asked, reported)) = lcm.recv_buffer()
+        && reported / 2 < asked
     {
         eprintln!(
-            "exoplan node: the kernel granted a {granted}-byte receive buffer for the {asked} \
-             asked: a fragmented frame larger than that loses fragments. Raise the limit \
-             (`sysctl -w net.core.rmem_max={asked}`), or send depth images"
+            "exoplan node: the kernel set a {}-byte receive buffer for the {asked} asked \
+             (net.core.rmem_max caps it): a fragmented frame larger than about twice that \
+             loses fragments. Raise the limit (`sysctl -w net.core.rmem_max={asked}`), or send \
+             depth images",
+            reported / 2
         );
     }
     if config.perception.pixel_pitch_rad == 0.0 && config.perception.min_voxel_density > 0.0 {

@@ -31,6 +31,10 @@ pub fn angles(status: &JointStatusT) -> Result<[f64; 6], String> {
     Ok(q)
 }
 
+/// A step whose legs are not at its last sample this long after its end is given up: the
+/// stance is read again from the joints (s).
+pub const ARRIVAL_TIMEOUT_S: f64 = 3.0;
+
 #[derive(Debug, Clone, PartialEq)]
 enum Phase {
     /// No stance known yet.
@@ -129,12 +133,18 @@ impl Sequencer {
                 if utime < *end_utime {
                     return;
                 }
-                if let Some((k, want)) = last.iter().find(|(k, want)| (q[*k] - want).abs() > tol) {
+                if let Some(&(k, want)) = last.iter().find(|(k, want)| (q[*k] - want).abs() > tol) {
+                    // Legs that never arrive (a fault, a torque limit): the stance is read
+                    // again from the joints, and no step comes from a foot in the air.
+                    let given_up = utime.saturating_sub(*end_utime) as f64 * 1e-6 > ARRIVAL_TIMEOUT_S;
                     self.waiting_for = Some(format!(
                         "the step ended but {} is {:.1}° from its last sample",
-                        JOINT_NAMES[*k],
-                        (q[*k] - want).abs().to_degrees()
+                        JOINT_NAMES[k],
+                        (q[k] - want).abs().to_degrees()
                     ));
+                    if given_up {
+                        self.phase = Phase::Unknown;
+                    }
                     return;
                 }
                 let support = self.swing.other();
@@ -153,11 +163,13 @@ impl Sequencer {
         let Phase::Standing { since_utime } = self.phase else {
             return None;
         };
-        ((utime - since_utime) as f64 * 1e-6 >= self.settings.double_support_s).then_some(Stance {
-            swing: self.swing,
-            swing_heel_y_m: self.heels[self.swing.index()],
-            support_heel_y_m: self.heels[self.swing.other().index()],
-        })
+        (utime.saturating_sub(since_utime) as f64 * 1e-6 >= self.settings.double_support_s).then_some(
+            Stance {
+                swing: self.swing,
+                swing_heel_y_m: self.heels[self.swing.index()],
+                support_heel_y_m: self.heels[self.swing.other().index()],
+            },
+        )
     }
 
     /// A step's trajectory starting at `start_utime` was sent.
@@ -173,7 +185,7 @@ impl Sequencer {
             })
             .collect();
         self.phase = Phase::Stepping {
-            end_utime: start_utime + (duration * 1e6) as i64,
+            end_utime: start_utime.saturating_add((duration * 1e6) as i64),
             last,
         };
     }
@@ -257,6 +269,21 @@ mod tests {
         assert!(s.waiting_for.as_deref().unwrap().contains("right_knee"));
         s.observe(&end_q, 2_200_000);
         assert_eq!(s.landed(), 1);
+        // Legs that never arrive: after the timeout the stance is read again.
+        let mut stuck = Sequencer::new(geom, &settings, Side::Right);
+        stuck.observe(&start, 0);
+        stuck.started(&joints, 1_000_000);
+        stuck.observe(&off, 2_500_000);
+        assert!(stuck.poses(&off).is_some());
+        let late = 2_000_000 + (ARRIVAL_TIMEOUT_S * 1e6) as i64 + 1;
+        stuck.observe(&off, late);
+        assert!(stuck.poses(&off).is_none(), "still stepping after the timeout");
+        stuck.observe(&end_q, late + 1);
+        assert_eq!(stuck.landed(), 0);
+        assert!(
+            stuck.ready(late + 1 + 1_000_000).is_some(),
+            "the stance was not read again"
+        );
         let st = s.ready(2_200_000 + 1_000_000).unwrap();
         assert_eq!(st.swing, Side::Left);
         assert!((st.support_heel_y_m - 0.6).abs() < 1e-6, "{st:?}");

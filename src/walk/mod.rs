@@ -95,6 +95,22 @@ pub struct StepRecord {
     pub footstep_s: f64,
 }
 
+impl StepRecord {
+    /// A step of `side` from the support heel at `support_heel_y_m`, nothing measured yet.
+    pub fn new(side: Side, support_heel_y_m: f64) -> Self {
+        Self {
+            side,
+            status: String::new(),
+            support_heel_y_m,
+            heel_y_m: None,
+            peak_height_m: None,
+            leg_clearance_m: None,
+            plan_s: 0.0,
+            footstep_s: 0.0,
+        }
+    }
+}
+
 /// A measured instant, world frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TracePoint {
@@ -340,16 +356,7 @@ pub fn run(
         let (swing, support) = (st.swing, st.swing.other());
         let pelvis = (st.heels[0] + st.heels[1]) / 2.0;
         let support_heel = st.heels[support.index()];
-        let mut record = StepRecord {
-            side: swing,
-            status: String::new(),
-            support_heel_y_m: support_heel,
-            heel_y_m: None,
-            peak_height_m: None,
-            leg_clearance_m: None,
-            plan_s: 0.0,
-            footstep_s: 0.0,
-        };
+        let mut record = StepRecord::new(swing, support_heel);
         // The camera rides on the pelvis: its height follows the measured hip.
         let started = Instant::now();
         let seen = see(
