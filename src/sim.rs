@@ -33,6 +33,8 @@ pub const SIM_STATUS_CHANNEL: &str = "EXO_SIM_STATUS";
 
 /// A landed heel is read this long after its trajectory ends (s), as `walk` does.
 const SETTLE_S: f64 = 0.3;
+/// A swing heel higher than this above the floor has not landed (m).
+const LANDED_M: f64 = 0.02;
 /// The status goes out at this rate (Hz).
 const STATUS_HZ: f64 = 10.0;
 
@@ -216,7 +218,7 @@ pub fn run(
         {
             // A step cut short by the next lands where its leg is now.
             if let Some(p) = &poses {
-                land(&mut w, p, i64::MAX, &profiles);
+                land(&mut w, p, i64::MAX, &profiles, true);
             }
             new_step(&mut w, swing, s, e);
             pending = None;
@@ -242,7 +244,7 @@ pub fn run(
         // A step lands once a status from after its settling time has been judged.
         if let Some(p) = &poses {
             let at = w.last_status_utime;
-            land(&mut w, p, at, &profiles);
+            land(&mut w, p, at, &profiles, false);
         }
         if pending.is_some() || w.steps.last().is_some_and(|a| now < a.end_utime) {
             idle_since = Instant::now();
@@ -277,9 +279,16 @@ pub fn run(
             );
         }
         if idle_since.elapsed().as_secs_f64() > options.stall_s {
-            let why = match (&poses, &w.last_plan) {
-                (None, _) => "no joint status arrived".to_owned(),
-                (_, Some(p)) if matches!(p.status, SwingPlanT::BLOCKED | SwingPlanT::INFEASIBLE) => {
+            let up = w.steps.last().filter(|a| !a.landed).zip(poses.as_ref());
+            let why = match (&poses, &w.last_plan, up) {
+                (None, _, _) => "no joint status arrived".to_owned(),
+                (_, _, Some((a, p))) => format!(
+                    "step {}: the {} foot did not come down (its heel {:.1} cm above the floor)",
+                    w.steps.len(),
+                    a.swing,
+                    p[a.swing.index()].heel.y * 100.0
+                ),
+                (_, Some(p), None) if matches!(p.status, SwingPlanT::BLOCKED | SwingPlanT::INFEASIBLE) => {
                     format!("step {}: {}", w.steps.len() + 1, p.reason)
                 }
                 _ => format!("step {}: no step came", w.steps.len() + 1),
@@ -449,9 +458,20 @@ fn judge(
 
 /// Reads the landed heel of the current step once it has settled (`now` past its end and
 /// the settling time).
-fn land(w: &mut World2, poses: &[LegPose; 2], now: i64, profiles: &[Option<planner_api::HeightProfile>; 2]) {
+fn land(
+    w: &mut World2,
+    poses: &[LegPose; 2],
+    now: i64,
+    profiles: &[Option<planner_api::HeightProfile>; 2],
+    cut_short: bool,
+) {
     let Some(a) = w.steps.last_mut() else { return };
     if a.landed || now < a.end_utime.saturating_add((SETTLE_S * 1e6) as i64) {
+        return;
+    }
+    // A foot held in the air (the controller holding after its planner died) has not
+    // landed, unless the next step starts from it.
+    if !cut_short && poses[a.swing.index()].heel.y > LANDED_M {
         return;
     }
     a.landed = true;

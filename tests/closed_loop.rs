@@ -492,3 +492,75 @@ fn inner_garbage_walk() {
         "the fix is not named"
     );
 }
+
+/// The node killed mid-swing: the pid holds the legs where they are (a foot in the air)
+/// and the sim sees no collision; a restarted node reads a foot in the air, says so and
+/// plans nothing; the sim stops the walk, without a collision.
+#[test]
+fn a_node_killed_mid_swing_is_not_resumed_from_a_foot_in_the_air() {
+    outer("inner_kill_mid_swing");
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by a_node_killed_mid_swing_is_not_resumed_from_a_foot_in_the_air"]
+fn inner_kill_mid_swing() {
+    assert_in_netns();
+    let file = config_file(CONFIG);
+    let path = course("two-boxes-one-track");
+    let scenario = path.to_str().unwrap();
+    let lcm = Lcm::new(URL).unwrap();
+    let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
+    let sims = lcm.subscribe("EXO_SIM_STATUS", many()).unwrap();
+    let _pid = Peer(exoplan(&["pid", "--scenario", scenario], &file, Stdio::null()));
+    let node = Peer(exoplan(&["node"], &file, Stdio::null()));
+    let sim = exoplan(
+        &["sim", "--scenario", scenario, "--json", "--stall-s", "6"],
+        &file,
+        Stdio::piped(),
+    );
+    // The first step, killed 0.45 s into its swing: the swing foot is up.
+    let t: JointTrajectoryT = trajs
+        .recv_timeout(WAIT)
+        .unwrap_or_else(|| panic!("no trajectory within {WAIT:?}"))
+        .decode()
+        .unwrap();
+    while now_utime() < t.utime + 450_000 {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    drop(node);
+    let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let _node = Peer(exoplan(&["node"], &file, Stdio::null()));
+    let (ok, report) = outcome(sim, "mid-swing kill");
+    let status: Vec<PlannerStatusT> = std::iter::from_fn(|| planner.try_recv())
+        .map(|m| m.decode::<PlannerStatusT>().unwrap())
+        .collect();
+    let heels_up = std::iter::from_fn(|| sims.try_recv())
+        .map(|m| m.decode::<SimStatusT>().unwrap())
+        .map(|s| (s.heel_z_m[0] - s.heel_z_m[1]).abs())
+        .last()
+        .unwrap();
+    let last = status.last().expect("no heartbeat from the restarted node");
+    println!(
+        "FIGURE mid-swing kill: the sim {} ({}), {} collisions; the feet {:.1} cm apart in height at the end; the new node: {} steps, \"{}\"",
+        report["outcome"],
+        report["reason"],
+        report["collisions"],
+        heels_up * 100.0,
+        last.steps_planned,
+        last.last_error
+    );
+    assert!(!ok);
+    assert_eq!(report["outcome"], "stopped", "{report}");
+    assert_eq!(report["collisions"], 0, "{report}");
+    assert!(
+        report["reason"].as_str().unwrap().contains("did not come down"),
+        "{report}"
+    );
+    assert!(heels_up > 0.02, "the swing foot came down: {heels_up} m");
+    assert_eq!(
+        last.steps_planned, 0,
+        "the new node planned from a foot in the air"
+    );
+    assert!(last.last_error.contains("not both feet"), "{}", last.last_error);
+}
