@@ -25,6 +25,13 @@ const WAIT: Duration = Duration::from_secs(240);
 /// with an empty map, the legs hide the near field in front of the feet (see the README).
 const CONFIG: &str = "[memory]\nlegs = false\n";
 
+/// Each step planned from one frame: the loop and the in-process walk then see the same
+/// frame at each double support and agree to the millimetre. (With the terrain memory the
+/// maps differ — frames at the sim's rate from the measured hip, against `walk`'s — and a
+/// foothold near a tie moves by a candidate: two-boxes-one-track's fifth heel lands
+/// 1.5–3.5 cm from the in-process walk's over runs.)
+const SINGLE_FRAME: &str = "[memory]\nlegs = false\nenabled = false\n";
+
 fn outer(inner: &str) {
     static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _one = ONE.lock().unwrap_or_else(|p| p.into_inner());
@@ -153,10 +160,10 @@ fn assert_walked_as(
 }
 
 fn closed_loop(name: &str) {
-    let config = Config::from_toml(CONFIG, "test").unwrap();
+    let config = Config::from_toml(SINGLE_FRAME, "test").unwrap();
     let path = course(name);
     let want = walk_heels(&path, &config);
-    assert_walked_as(name, &loop_walk(&path, CONFIG), &want);
+    assert_walked_as(name, &loop_walk(&path, SINGLE_FRAME), &want);
 }
 
 /// At 40° the box being stepped over is out of view at take-off: the node plans from its
