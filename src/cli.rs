@@ -79,20 +79,27 @@ struct ProcessArgs {
     backend: Option<String>,
 }
 
+/// One frame: a cloud, a depth image or a rendered scenario.
 #[derive(Args)]
-struct ProfileArgs {
+struct InputArgs {
     /// A .pcd or .ply cloud (camera frame of [perception] frame).
     #[arg(long, required_unless_present_any = ["scenario", "depth"], conflicts_with_all = ["scenario", "depth"])]
     cloud: Option<PathBuf>,
     /// A 16-bit depth PNG (with --intrinsics).
     #[arg(long, requires = "intrinsics", conflicts_with = "scenario")]
     depth: Option<PathBuf>,
-    /// Intrinsics JSON of the depth image.
+    /// Intrinsics JSON of the depth image (Open3D layout or fx, fy, cx, cy; depth_scale m/unit).
     #[arg(long)]
     intrinsics: Option<PathBuf>,
     /// A scenario TOML: rendered by the synthetic camera.
     #[arg(long)]
     scenario: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    #[command(flatten)]
+    input: InputArgs,
     /// Timed runs (after one warm-up).
     #[arg(long, default_value_t = 200)]
     runs: usize,
@@ -284,18 +291,8 @@ struct DemoArgs {
 
 #[derive(Args)]
 struct PlanArgs {
-    /// A .pcd or .ply cloud (camera frame of [perception] frame).
-    #[arg(long, required_unless_present_any = ["scenario", "depth"], conflicts_with_all = ["scenario", "depth"])]
-    cloud: Option<PathBuf>,
-    /// A 16-bit depth PNG (with --intrinsics).
-    #[arg(long, requires = "intrinsics", conflicts_with = "scenario")]
-    depth: Option<PathBuf>,
-    /// Intrinsics JSON of the depth image (Open3D layout or fx, fy, cx, cy; depth_scale m/unit).
-    #[arg(long)]
-    intrinsics: Option<PathBuf>,
-    /// A scenario TOML: rendered by the synthetic camera.
-    #[arg(long)]
-    scenario: Option<PathBuf>,
+    #[command(flatten)]
+    input: InputArgs,
     /// Configuration file.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -458,11 +455,7 @@ fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
     }
     let planner = registry.build(&config.planner)?;
     let t = Instant::now();
-    let (cloud, mut gait, truth) = load_input(
-        args.cloud.as_deref(),
-        args.depth.as_deref().zip(args.intrinsics.as_deref()),
-        args.scenario.as_deref(),
-    )?;
+    let (cloud, mut gait, truth) = load_input(&args.input)?;
     let load_s = t.elapsed().as_secs_f64();
     if let Some(side) = args.swing {
         gait.swing = side;
@@ -488,24 +481,22 @@ fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
 /// A cloud, a depth image or a rendered scenario, with the gait it comes with (the
 /// scenario's walker, else the defaults) and the scenario's true boxes.
 fn load_input(
-    cloud: Option<&Path>,
-    depth: Option<(&Path, &Path)>,
-    scenario: Option<&Path>,
+    input: &InputArgs,
 ) -> anyhow::Result<(
     perception::PointCloud,
     GaitState,
     Vec<perception::synth::BoxTruth>,
 )> {
-    if let Some(path) = cloud {
+    if let Some(path) = &input.cloud {
         Ok((load_cloud(path)?, DEFAULT_GAIT, Vec::new()))
-    } else if let Some((path, k)) = depth {
+    } else if let (Some(path), Some(k)) = (&input.depth, &input.intrinsics) {
         let k = perception::io::DepthIntrinsics::load(k)?;
         Ok((
             perception::io::load_depth_png(path, &k)?,
             DEFAULT_GAIT,
             Vec::new(),
         ))
-    } else if let Some(path) = scenario {
+    } else if let Some(path) = &input.scenario {
         let s = Scenario::load(path)?;
         let r = s.render();
         Ok((r.cloud, GaitState::from(&s.walker), r.boxes))
@@ -520,11 +511,7 @@ fn profile(args: ProfileArgs, registry: &Registry) -> anyhow::Result<()> {
         config.planner.backend = b;
     }
     let planner = registry.build(&config.planner)?;
-    let (cloud, gait, _) = load_input(
-        args.cloud.as_deref(),
-        args.depth.as_deref().zip(args.intrinsics.as_deref()),
-        args.scenario.as_deref(),
-    )?;
+    let (cloud, gait, _) = load_input(&args.input)?;
     let p = crate::profile::run(&cloud, &gait, &config, planner.as_ref(), args.runs)?;
     if args.json {
         say(&format!("{}\n", serde_json::to_string_pretty(&p)?))?;

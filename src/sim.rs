@@ -251,19 +251,7 @@ pub fn run(
         }
         // The outcome.
         if let Some((step, p)) = w.first_penetration {
-            let into = p
-                .box_y0_m
-                .map_or("the floor".to_owned(), |y| format!("the box at y = {y:.3} m"));
-            break (
-                Outcome::Collided,
-                Some(format!(
-                    "step {}: the {} {} went {:.1} mm into {into}",
-                    step + 1,
-                    p.side,
-                    p.part.as_str(),
-                    p.depth_m * 1e3
-                )),
-            );
+            break (Outcome::Collided, Some(p.reason(step)));
         }
         let all_landed = w.steps.last().is_none_or(|a| a.landed);
         if all_landed && w.heels.iter().all(|&h| h >= finish) {

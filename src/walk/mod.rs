@@ -455,19 +455,7 @@ pub fn run(
         }
         steps.push(record);
         if let Some((step, p)) = st.first_penetration {
-            let into = p
-                .box_y0_m
-                .map_or("the floor".to_owned(), |y| format!("the box at y = {y:.3} m"));
-            end = Some((
-                Outcome::Collided,
-                Some(format!(
-                    "step {}: the {} {} went {:.1} mm into {into}",
-                    step + 1,
-                    p.side,
-                    p.part.as_str(),
-                    p.depth_m * 1e3
-                )),
-            ));
+            end = Some((Outcome::Collided, Some(p.reason(step))));
             break;
         }
         if let Some(why) = done.refused {

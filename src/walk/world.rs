@@ -122,6 +122,22 @@ pub struct Penetration {
     pub box_y0_m: Option<f64>,
 }
 
+impl Penetration {
+    /// The walk's reason for a collision in step `step` (0-based).
+    pub fn reason(&self, step: usize) -> String {
+        let into = self
+            .box_y0_m
+            .map_or("the floor".to_owned(), |y| format!("the box at y = {y:.3} m"));
+        format!(
+            "step {}: the {} {} went {:.1} mm into {into}",
+            step + 1,
+            self.side,
+            self.part.as_str(),
+            self.depth_m * 1e3
+        )
+    }
+}
+
 fn segments(pose: &LegPose) -> [(Part, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>); 3] {
     [
         (Part::Thigh, pose.hip, pose.knee),
