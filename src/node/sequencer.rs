@@ -18,7 +18,13 @@ pub fn angles(status: &JointStatusT) -> Result<[f64; 6], String> {
     for (k, name) in JOINT_NAMES.iter().enumerate() {
         match status.joint_names.iter().position(|n| n == name) {
             Some(i) => {
-                let v = status.q.get(i).copied().unwrap_or(f64::NAN);
+                let Some(&v) = status.q.get(i) else {
+                    return Err(format!(
+                        "joint status names {} joints but carries {} angles",
+                        status.joint_names.len(),
+                        status.q.len()
+                    ));
+                };
                 if !v.is_finite() {
                     return Err(format!("joint status: {name} = {v} is not a finite angle"));
                 }
@@ -80,11 +86,6 @@ impl Sequencer {
     /// The leg that swings next (or now).
     pub fn swing(&self) -> Side {
         self.swing
-    }
-
-    /// The heels' y in the node's world frame, `[left, right]`.
-    pub fn heels(&self) -> [f64; 2] {
-        self.heels
     }
 
     /// The measured legs in the node's world frame (the support foot at its heel).
@@ -238,6 +239,48 @@ mod tests {
             "{:?}",
             s.waiting_for
         );
+    }
+
+    /// The angles come by name, whatever the order; a missing ankle is the fixed ankle's
+    /// 0; a missing hip or knee, a NaN, or a list shorter than its names is refused.
+    #[test]
+    fn angles_are_read_by_name() {
+        let names = [
+            "right_knee",
+            "left_hip",
+            "right_hip",
+            "left_knee",
+            "right_ankle",
+            "left_ankle",
+        ];
+        let status = |names: &[&str], q: Vec<f64>| JointStatusT {
+            num_joints: names.len() as i32,
+            joint_names: names.iter().map(|n| (*n).to_owned()).collect(),
+            q,
+            ..JointStatusT::default()
+        };
+        let q = angles(&status(&names, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0])).unwrap();
+        // JOINT_NAMES order: left_hip, left_knee, right_hip, right_knee, left_ankle, right_ankle.
+        assert_eq!(q, [2.0, 4.0, 3.0, 1.0, 6.0, 5.0]);
+        let q = angles(&status(&names[..4], vec![1.0, 2.0, 3.0, 4.0])).unwrap();
+        assert_eq!(q, [2.0, 4.0, 3.0, 1.0, 0.0, 0.0]);
+        let e = angles(&status(&names[1..], vec![2.0, 3.0, 4.0, 5.0, 6.0])).unwrap_err();
+        assert!(e.contains("right_knee"), "{e}");
+        let e = angles(&status(&names, vec![1.0, f64::NAN, 3.0, 4.0, 5.0, 6.0])).unwrap_err();
+        assert!(e.contains("left_hip") && e.contains("NaN"), "{e}");
+        let e = angles(&status(&names, vec![1.0, 2.0])).unwrap_err();
+        assert!(e.contains("6 joints but carries 2 angles"), "{e}");
+    }
+
+    /// Heels level within a centimetre keep the default swing leg.
+    #[test]
+    fn level_heels_keep_the_default_swing() {
+        let (geom, settings) = config();
+        for default in Side::BOTH {
+            let mut s = Sequencer::new(geom, &settings, default);
+            s.observe(&standing(&geom, 0.75, 0.1, 0.105), 0);
+            assert_eq!(s.ready(1_000_000).unwrap().swing, default);
+        }
     }
 
     /// A step lands only after its end and once the legs are at its last sample; then
