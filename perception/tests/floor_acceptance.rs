@@ -5,32 +5,14 @@
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
+mod common;
+
+use common::{mounted, wall};
+
 use nalgebra::Vector3;
 use perception::synth::{CameraSpec, SceneBox, render};
 use perception::{PerceptionError, PerceptionSettings, analyze};
 use planner_api::ExoParams;
-
-fn wall(center_x_m: f64, near_y_m: f64, length_m: f64, width_m: f64, height_m: f64) -> SceneBox {
-    SceneBox {
-        center_x_m,
-        near_y_m,
-        length_m,
-        width_m,
-        height_m,
-        yaw_deg: 0.0,
-    }
-}
-
-/// Settings that know the mount: the floor normal its pitch gives, within the default 25°.
-fn mounted(camera: &CameraSpec) -> PerceptionSettings {
-    PerceptionSettings {
-        ground: perception::GroundSettings {
-            expected_normal: Some(camera.floor_optical().0),
-            ..Default::default()
-        },
-        ..PerceptionSettings::default()
-    }
-}
 
 /// The found plane against the camera's true floor: (angle in degrees, offset error in m,
 /// the plane's share of the voxels).

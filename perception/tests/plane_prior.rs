@@ -5,30 +5,13 @@
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
+mod common;
+
+use common::{mounted, wall};
+
 use perception::synth::{CameraSpec, SceneBox, render};
-use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PlanePrior, analyze, analyze_from};
+use perception::{FootholdAnalysis, FrameStream, PlanePrior, analyze, analyze_from};
 use planner_api::ExoParams;
-
-fn wall(center_x_m: f64, near_y_m: f64, length_m: f64, width_m: f64, height_m: f64) -> SceneBox {
-    SceneBox {
-        center_x_m,
-        near_y_m,
-        length_m,
-        width_m,
-        height_m,
-        yaw_deg: 0.0,
-    }
-}
-
-fn mounted(camera: &CameraSpec) -> PerceptionSettings {
-    PerceptionSettings {
-        ground: perception::GroundSettings {
-            expected_normal: Some(camera.floor_optical().0),
-            ..Default::default()
-        },
-        ..PerceptionSettings::default()
-    }
-}
 
 /// The scenes: the thesis's camera over a box, and forward views with walls where 9–20 %
 /// of the voxels are floor (RANSAC's adaptive stop then runs all its iterations).

@@ -1,5 +1,6 @@
 //! Shared by the accuracy tests: one-to-one matching of detections to true boxes, and
-//! error bounds derived from the depth camera's noise model and pixel footprint.
+//! error bounds derived from the depth camera's noise model and pixel footprint; and by the
+//! floor tests: walls as scene boxes, settings that know the camera's mount.
 
 #![allow(dead_code, clippy::unwrap_used)] // each test binary uses a part
 
@@ -204,4 +205,34 @@ pub fn fit_plane(points: &[[f64; 3]]) -> (Vector3<f64>, f64) {
         offset = -offset;
     }
     (normal, offset)
+}
+
+/// An upright box as a wall (no yaw).
+pub fn wall(
+    center_x_m: f64,
+    near_y_m: f64,
+    length_m: f64,
+    width_m: f64,
+    height_m: f64,
+) -> perception::synth::SceneBox {
+    perception::synth::SceneBox {
+        center_x_m,
+        near_y_m,
+        length_m,
+        width_m,
+        height_m,
+        yaw_deg: 0.0,
+    }
+}
+
+/// Settings that know the mount: the floor normal `camera`'s pitch gives, within the
+/// default 25°.
+pub fn mounted(camera: &perception::synth::CameraSpec) -> perception::PerceptionSettings {
+    perception::PerceptionSettings {
+        ground: perception::GroundSettings {
+            expected_normal: Some(camera.floor_optical().0),
+            ..Default::default()
+        },
+        ..perception::PerceptionSettings::default()
+    }
 }
