@@ -24,22 +24,22 @@ fn stages(c: &mut Criterion) {
         b.iter(|| VoxelGrid::new(std::hint::black_box(&cloud), 0.025))
     });
     g.bench_function("ground_ransac", |b| {
-        b.iter(|| fit_ground(std::hint::black_box(&centroids), &GroundSettings::default()))
+        b.iter(|| fit_ground(std::hint::black_box(centroids), &GroundSettings::default()))
     });
     let forced = GroundSettings {
         adaptive: false,
         ..GroundSettings::default()
     };
     g.bench_function("ransac_3000_forced", |b| {
-        b.iter(|| fit_ground(std::hint::black_box(&centroids), &forced))
+        b.iter(|| fit_ground(std::hint::black_box(centroids), &forced))
     });
-    let plane = fit_ground(&centroids, &settings.ground).expect("the frame has a floor");
+    let plane = fit_ground(centroids, &settings.ground).expect("the frame has a floor");
     g.bench_function("robot_frame", |b| {
         b.iter(|| {
             let frame =
                 RobotFrame::from_plane(std::hint::black_box(&plane), settings.frame).expect("a frame");
             frame.split(
-                &centroids,
+                centroids,
                 &plane,
                 settings.obstacle_min_height_m,
                 settings.max_drop_m,
@@ -48,7 +48,7 @@ fn stages(c: &mut Criterion) {
     });
     let frame = RobotFrame::from_plane(&plane, settings.frame).expect("a frame");
     let split = frame.split(
-        &centroids,
+        centroids,
         &plane,
         settings.obstacle_min_height_m,
         settings.max_drop_m,

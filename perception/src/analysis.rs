@@ -290,6 +290,8 @@ pub fn analyze(
 #[derive(Debug, Clone, Default)]
 pub struct FrameStream {
     prior: Option<crate::PlanePrior>,
+    /// The voxel grid, its buffers kept from frame to frame.
+    grid: VoxelGrid,
 }
 
 impl FrameStream {
@@ -305,7 +307,7 @@ impl FrameStream {
         params: &ExoParams,
         settings: &PerceptionSettings,
     ) -> Result<FootholdAnalysis, PerceptionError> {
-        let a = analyze_from(cloud, params, settings, self.prior.as_ref());
+        let a = analyze_in(cloud, params, settings, self.prior.as_ref(), &mut self.grid);
         self.prior = a
             .as_ref()
             .ok()
@@ -326,6 +328,17 @@ pub fn analyze_from(
     settings: &PerceptionSettings,
     prior: Option<&crate::PlanePrior>,
 ) -> Result<FootholdAnalysis, PerceptionError> {
+    analyze_in(cloud, params, settings, prior, &mut VoxelGrid::default())
+}
+
+/// [`analyze_from`] into `grid`'s buffers.
+fn analyze_in(
+    cloud: &PointCloud,
+    params: &ExoParams,
+    settings: &PerceptionSettings,
+    prior: Option<&crate::PlanePrior>,
+    grid: &mut VoxelGrid,
+) -> Result<FootholdAnalysis, PerceptionError> {
     settings.validate()?;
     params.validate()?;
     if cloud.is_empty() {
@@ -336,38 +349,27 @@ pub fn analyze_from(
         });
     }
     let t0 = Instant::now();
-    let (lo, hi) = (settings.min_range_m.powi(2), settings.max_range_m.powi(2));
-    let in_range = |p: &[f32; 3]| {
-        let r2 = p.iter().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>();
-        (lo..=hi).contains(&r2)
-    };
-    let out_of_range = cloud.points.iter().filter(|p| !in_range(p)).count();
-    let ranged;
-    let cloud = if out_of_range == 0 {
-        cloud
-    } else {
-        ranged = PointCloud {
-            points: cloud.points.iter().copied().filter(in_range).collect(),
-            invalid: cloud.invalid,
-            pixel_pitch_rad: cloud.pixel_pitch_rad,
-        };
-        &ranged
-    };
-    if cloud.len() < 3 {
+    grid.rebuild(
+        cloud,
+        settings.leaf_m,
+        crate::RangeFilter::between(settings.min_range_m, settings.max_range_m),
+    );
+    let grid = &*grid;
+    let out_of_range = grid.excluded();
+    if cloud.len() - out_of_range < 3 {
         return Err(PerceptionError::TooFewPoints {
             stage: "input within [min_range_m, max_range_m]",
-            found: cloud.len(),
+            found: cloud.len() - out_of_range,
             needed: 3,
         });
     }
-    let grid = VoxelGrid::new(cloud, settings.leaf_m);
     let centroids = grid.centroids();
     let t1 = Instant::now();
-    let ground = fit_standing_floor_from(&centroids, &settings.ground, settings.max_drop_m, prior)?;
+    let ground = fit_standing_floor_from(centroids, &settings.ground, settings.max_drop_m, prior)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
     let split = frame.split(
-        &centroids,
+        centroids,
         &ground,
         settings.obstacle_min_height_m,
         settings.max_drop_m,
@@ -376,7 +378,7 @@ pub fn analyze_from(
     let t3 = Instant::now();
     let geometry = TrackGeometry::new(params);
     let obstacles = obstacles::cluster(
-        &grid,
+        grid,
         cloud,
         &frame,
         &obstacle_voxels,
@@ -396,7 +398,7 @@ pub fn analyze_from(
     let t5 = Instant::now();
     let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
     Ok(FootholdAnalysis {
-        input_points: cloud.len() + out_of_range,
+        input_points: cloud.len(),
         invalid_points: cloud.invalid,
         out_of_range_points: out_of_range,
         voxels: grid.len(),

@@ -129,16 +129,18 @@ pub fn cluster(
     }
     // Raw points of each cluster, in the robot frame.
     let mut raw: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); group_voxels.len()];
-    let mut voxel_group = vec![u32::MAX; grid.len()];
-    for (k, &v) in obstacle_voxels.iter().enumerate() {
-        voxel_group[v] = label[k] as u32;
-    }
-    for (p, &v) in cloud.points.iter().zip(&grid.point_voxel) {
-        let g = voxel_group[v as usize];
-        if g != u32::MAX {
+    // The clustered voxels' points, taken in the cloud's order.
+    let mut spans: Vec<(std::ops::Range<usize>, usize)> = obstacle_voxels
+        .iter()
+        .zip(&label)
+        .flat_map(|(&v, &g)| grid.points_of(v).map(move |r| (r, g)))
+        .collect();
+    spans.sort_unstable_by_key(|s| s.0.start);
+    for (range, g) in spans {
+        for p in &cloud.points[range] {
             let r = frame.to_robot(&[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]);
             if r.z > min_height_m {
-                raw[g as usize].push(r);
+                raw[g].push(r);
             }
         }
     }

@@ -7,6 +7,11 @@
 //! by (k, j, i). PCL gives up (returns the input) when that 32-bit index would overflow;
 //! here the cells then go into a hash map (same cells, same order): no extent fails.
 //! Integer cell indices stay apart from the metric centroids.
+//!
+//! A grid keeps its buffers: [`VoxelGrid::rebuild`] on the next frame allocates nothing
+//! once they have grown to a frame's size.
+
+use std::ops::Range;
 
 use rustc_hash::FxHashMap;
 
@@ -24,26 +29,99 @@ pub struct Voxel {
 }
 
 /// The downsampled cloud.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default)]
 pub struct VoxelGrid {
     /// Leaf size (m).
     pub leaf_m: f64,
     /// Occupied voxels in PCL's order.
     pub voxels: Vec<Voxel>,
-    /// For each input point, the index of its voxel in `voxels`.
-    pub point_voxel: Vec<u32>,
+    /// Their centroids, in the same order.
+    centroids: Vec<[f64; 3]>,
+    /// Runs of consecutive input points in one voxel, `start..end`, grouped by voxel in
+    /// voxel order and in point order within a voxel.
+    runs: Vec<(u32, u32)>,
+    /// Voxel `v`'s runs are `runs[first_run[v]..first_run[v + 1]]`.
+    first_run: Vec<u32>,
+    /// Input points left out: outside the range asked for, or not finite.
+    excluded: usize,
+    /// Buffers reused from frame to frame.
+    scratch: Scratch,
+}
+
+/// The grid's working buffers.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    /// Per point: its ordered cell key ([`EXCLUDED`] for a point left out).
+    keys: Vec<u32>,
+    /// Per run: its key and its index, sorted by key.
+    run_keys: Vec<(u32, u32)>,
+    /// The radix sort's other buffer.
+    sort: Vec<(u32, u32)>,
+    /// Per run: the end of its points (exclusive).
+    run_ends: Vec<u32>,
+    /// The hash path's cells: slot per cell, cell and rank per slot.
+    map: FxHashMap<[i64; 3], u32>,
+    cells: Vec<[i64; 3]>,
+    order: Vec<u32>,
+    rank: Vec<u32>,
+}
+
+impl PartialEq for VoxelGrid {
+    /// Same leaf, voxels and point-to-voxel runs (the buffers aside).
+    fn eq(&self, other: &Self) -> bool {
+        self.leaf_m == other.leaf_m
+            && self.voxels == other.voxels
+            && self.runs == other.runs
+            && self.first_run == other.first_run
+            && self.excluded == other.excluded
+    }
+}
+
+/// The key of a point left out: above every cell's (a cell index needs at most
+/// `u32::MAX` cells, so keys stay below it).
+const EXCLUDED: u32 = u32::MAX;
+
+/// The squared ranges (m²) of the points a grid takes, inclusive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RangeFilter {
+    /// Smallest squared range (m²).
+    pub min_m2: f64,
+    /// Largest squared range (m²).
+    pub max_m2: f64,
+}
+
+impl RangeFilter {
+    /// Points between `min_m` and `max_m` from the input frame's origin, both included.
+    pub fn between(min_m: f64, max_m: f64) -> Self {
+        Self {
+            min_m2: min_m * min_m,
+            max_m2: max_m * max_m,
+        }
+    }
+
+    /// Every finite point.
+    pub const ALL: Self = Self {
+        min_m2: 0.0,
+        max_m2: f64::MAX,
+    };
+
+    /// True when `p` is taken (never for a point with a NaN or infinite coordinate).
+    fn takes(&self, p: &[f32; 3]) -> bool {
+        let r2 = p.iter().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>();
+        self.min_m2 <= r2 && r2 <= self.max_m2
+    }
 }
 
 /// 1.5 · 2²³: adding it to an `f32` of magnitude below 2²² rounds it to an integer held in
 /// the low bits of the mantissa.
 const ROUNDER: f32 = 12_582_912.0;
 
-/// `floor` for `|v| < 2²²`, exact, in plain float and integer arithmetic that vectorises
+/// `floor` for `|v| < 2²²`, exact (garbage, but no overflow, beyond), in plain float and integer arithmetic that vectorises
 /// (a float-to-int conversion does not: Rust's saturating cast needs scalar fix-ups).
 fn floor_small(v: f32) -> i32 {
     let m = v + ROUNDER;
-    let nearest = m.to_bits() as i32 - ROUNDER.to_bits() as i32;
-    nearest - i32::from(m - ROUNDER > v)
+    let nearest = (m.to_bits() as i32).wrapping_sub(ROUNDER.to_bits() as i32);
+    nearest.wrapping_sub(i32::from(m - ROUNDER > v))
 }
 
 /// `floor` for finite `f32` in the `i64` range, without a libm call.
@@ -52,78 +130,159 @@ fn floor_i64(v: f32) -> i64 {
     t - i64::from((t as f32) > v)
 }
 
-/// The smallest and largest coordinate per axis, or `None` for no points. (Eight points
-/// at a time in independent lanes, so that the loop vectorises.)
-fn bounds(points: &[[f32; 3]]) -> Option<([f32; 3], [f32; 3])> {
-    const LANES: usize = 24;
-    let first = *points.first()?;
+/// Points per step of the vectorised passes.
+const POINTS: usize = 8;
+
+/// Bounds on the coordinates of the points `range` takes: per axis, the smallest and
+/// largest coordinate clamped to `±limit` (a taken point lies within the limit, so the
+/// bounds hold every taken point; they are tight unless a point left out lies beyond
+/// them), or `None` for no finite point. (Eight points at a time in independent lanes,
+/// so that the loop vectorises; a NaN leaves the lanes unchanged.)
+fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
+    const LANES: usize = 3 * POINTS;
+    let clamp = |v: f32| {
+        if v < -limit {
+            -limit
+        } else if v > limit {
+            limit
+        } else {
+            v
+        }
+    };
+    let mut lo = [f32::INFINITY; LANES];
+    let mut hi = [f32::NEG_INFINITY; LANES];
     let flat = points.as_flattened();
-    let mut lo = [0.0f32; LANES];
-    let mut hi = [0.0f32; LANES];
-    for l in 0..LANES {
-        (lo[l], hi[l]) = (first[l % 3], first[l % 3]);
-    }
     let mut chunks = flat.chunks_exact(LANES);
     for c in &mut chunks {
         for l in 0..LANES {
-            lo[l] = if c[l] < lo[l] { c[l] } else { lo[l] };
-            hi[l] = if c[l] > hi[l] { c[l] } else { hi[l] };
+            let v = clamp(c[l]);
+            lo[l] = if v < lo[l] { v } else { lo[l] };
+            hi[l] = if v > hi[l] { v } else { hi[l] };
         }
     }
-    let (mut lo3, mut hi3) = (first, first);
+    let (mut lo3, mut hi3) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
     for l in 0..LANES {
         lo3[l % 3] = lo3[l % 3].min(lo[l]);
         hi3[l % 3] = hi3[l % 3].max(hi[l]);
     }
     for (l, &v) in chunks.remainder().iter().enumerate() {
+        let v = clamp(v);
         lo3[l % 3] = lo3[l % 3].min(v);
         hi3[l % 3] = hi3[l % 3].max(v);
     }
-    Some((lo3, hi3))
+    (0..3).all(|k| lo3[k] <= hi3[k]).then_some((lo3, hi3))
 }
 
-/// PCL's linear cell index `i + j·dx + k·dx·dy` of every point, relative to the cell
-/// `lo`. (The floors are taken eight points at a time, so that they vectorise.)
-fn cell_keys(points: &[[f32; 3]], inv: f32, lo: [i32; 3], dx: u32, dxy: u32) -> Vec<u32> {
-    const POINTS: usize = 8;
-    let floor = |v: f32, lo: i32| (floor_small(v) - lo) as u32;
-    let key = |c: [u32; 3]| c[0] + c[1] * dx + c[2] * dxy;
+/// Into `keys`: PCL's linear cell index `i + j·dx + k·dx·dy` of every point `range`
+/// takes, relative to the cell `lo`, and [`EXCLUDED`] for the others. (The floors are
+/// taken eight points at a time, so that they vectorise; a point left out may be far
+/// outside the lattice, and its wrapped key is replaced.)
+fn cell_keys(
+    points: &[[f32; 3]],
+    range: RangeFilter,
+    inv: f32,
+    lo: [i32; 3],
+    dims: [u32; 2],
+    keys: &mut Vec<u32>,
+) {
+    let [dx, dxy] = dims;
+    let floor = |v: f32, lo: i32| floor_small(v).wrapping_sub(lo) as u32;
+    let key = |c: [u32; 3]| {
+        c[0].wrapping_add(c[1].wrapping_mul(dx))
+            .wrapping_add(c[2].wrapping_mul(dxy))
+    };
     let lo24: [i32; 3 * POINTS] = std::array::from_fn(|l| lo[l % 3]);
-    let mut keys = Vec::with_capacity(points.len());
-    let mut chunks = points.as_flattened().chunks_exact(3 * POINTS);
+    keys.clear();
+    keys.reserve(points.len());
+    let mut chunks = points.chunks_exact(POINTS);
     for c in &mut chunks {
+        let flat = c.as_flattened();
         let mut cell = [0u32; 3 * POINTS];
         for l in 0..3 * POINTS {
-            cell[l] = floor(c[l] * inv, lo24[l]);
+            cell[l] = floor(flat[l] * inv, lo24[l]);
         }
         for q in 0..POINTS {
-            keys.push(key([cell[3 * q], cell[3 * q + 1], cell[3 * q + 2]]));
+            let k = key([cell[3 * q], cell[3 * q + 1], cell[3 * q + 2]]);
+            keys.push(if range.takes(&c[q]) { k } else { EXCLUDED });
         }
     }
-    for p in chunks.remainder().chunks_exact(3) {
-        keys.push(key([0, 1, 2].map(|k| floor(p[k] * inv, lo[k]))));
+    for p in chunks.remainder() {
+        let k = key([0, 1, 2].map(|a| floor(p[a] * inv, lo[a])));
+        keys.push(if range.takes(p) { k } else { EXCLUDED });
     }
-    keys
+}
+
+/// Stable LSD radix sort of `items` by their `u32` key, one byte per pass (the four
+/// histograms counted in one pass first), skipping the bytes all keys share; `buffer` is
+/// the other half of the double buffer.
+fn radix_sort(items: &mut Vec<(u32, u32)>, buffer: &mut Vec<(u32, u32)>) {
+    let mut counts = [[0usize; 256]; 4];
+    for it in items.iter() {
+        for (b, c) in counts.iter_mut().enumerate() {
+            c[(it.0 >> (8 * b)) as usize & 0xff] += 1;
+        }
+    }
+    buffer.clear();
+    buffer.resize(items.len(), (0, 0));
+    for (b, count) in counts.iter().enumerate() {
+        if count.contains(&items.len()) {
+            continue;
+        }
+        let mut offsets = [0usize; 256];
+        let mut sum = 0;
+        for (o, &c) in offsets.iter_mut().zip(count) {
+            (*o, sum) = (sum, sum + c);
+        }
+        for it in items.iter() {
+            let d = (it.0 >> (8 * b)) as usize & 0xff;
+            buffer[offsets[d]] = *it;
+            offsets[d] += 1;
+        }
+        std::mem::swap(items, buffer);
+    }
 }
 
 impl VoxelGrid {
-    /// Downsamples `cloud` with cubic voxels of `leaf_m` (must be > 0).
+    /// Downsamples `cloud` (its finite points) with cubic voxels of `leaf_m` (must be > 0).
+    pub fn new(cloud: &PointCloud, leaf_m: f64) -> Self {
+        Self::within(cloud, leaf_m, RangeFilter::ALL)
+    }
+
+    /// Downsamples the points of `cloud` that `range` takes.
+    pub fn within(cloud: &PointCloud, leaf_m: f64, range: RangeFilter) -> Self {
+        let mut grid = Self::default();
+        grid.rebuild(cloud, leaf_m, range);
+        grid
+    }
+
+    /// Downsamples the points of `cloud` that `range` takes into this grid, reusing its
+    /// buffers.
     ///
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
-    /// points are first cut into runs of one cell, then the runs (several times fewer
-    /// than the points) are sorted by PCL's 32-bit linear cell index (radix sort), and
-    /// each cell's points are summed from its runs. When the extent overflows that index
-    /// (where PCL gives up) or the cells lie beyond ±2²¹ of the origin, the cells go into
-    /// a hash map instead.
-    pub fn new(cloud: &PointCloud, leaf_m: f64) -> Self {
+    /// points are cut into runs of one cell and summed run by run in one pass; then the
+    /// runs (several times fewer than the points) are sorted by PCL's 32-bit linear cell
+    /// index (radix sort), and each cell sums its runs. When the extent overflows that
+    /// index (where PCL gives up) or the cells lie beyond ±2²¹ of the origin, a hash map
+    /// orders the cells instead.
+    pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter) {
+        self.build(cloud, leaf_m, range, false);
+    }
+
+    /// [`Self::rebuild`], through the hash map when `hashed`.
+    fn build(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, hashed: bool) {
         let points = &cloud.points;
+        self.leaf_m = leaf_m;
+        self.voxels.clear();
+        self.centroids.clear();
+        self.runs.clear();
+        self.first_run.clear();
         let inv = (1.0 / leaf_m) as f32;
-        let Some((lo, hi)) = bounds(points) else {
-            return Self {
-                leaf_m,
-                voxels: Vec::new(),
-                point_voxel: Vec::new(),
-            };
+        // Rounded up: no taken point's coordinate is clamped.
+        let limit = (range.max_m2.sqrt().min(f64::from(f32::MAX)) as f32).next_up();
+        let Some((lo, hi)) = bounds(points, limit) else {
+            self.excluded = points.len();
+            self.first_run.push(0);
+            return;
         };
         // Scaling by a positive factor and floor are monotonic: the cells of the
         // coordinate extremes bound every cell.
@@ -134,134 +293,141 @@ impl VoxelGrid {
         let fits = dims
             .iter()
             .try_fold(1u64, |acc, &d| acc.checked_mul(d))
-            .is_some_and(|cells| cells <= u64::from(u32::MAX));
-        if !(fits && near) {
-            return Self::with_hash(cloud, leaf_m);
+            .is_some_and(|cells| cells < u64::from(EXCLUDED));
+        if fits && near && !hashed {
+            let lo = lo.map(|v| v as i32);
+            let (dx, dxy) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
+            cell_keys(points, range, inv, lo, [dx, dxy], &mut self.scratch.keys);
+            self.gather(points, |key| {
+                let (k, rest) = (key / dxy, key % dxy);
+                let (j, i) = (rest / dx, rest % dx);
+                [
+                    i64::from(lo[0]) + i64::from(i),
+                    i64::from(lo[1]) + i64::from(j),
+                    i64::from(lo[2]) + i64::from(k),
+                ]
+            });
+        } else {
+            self.hash_keys(points, range, inv);
+            let cells = std::mem::take(&mut self.scratch.cells);
+            let order = std::mem::take(&mut self.scratch.order);
+            self.gather(points, |rank| cells[order[rank as usize] as usize]);
+            (self.scratch.cells, self.scratch.order) = (cells, order);
         }
-        let lo = lo.map(|v| v as i32);
-        let (dx, dxy) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
-        let mut keys = cell_keys(points, inv, lo, dx, dxy);
-        // Runs of consecutive points in one cell; `keys` becomes each point's run. (The
-        // loop has no data-dependent branch: a cloud in scan order changes cell every
-        // two or three points.) The points are summed later, run by run, per cell.
-        let run_count = 1 + keys.windows(2).filter(|w| w[0] != w[1]).count();
-        let mut runs: Vec<(u32, u32)> = vec![(0, 0); run_count];
-        // Index of each run's last point: run r is `ends[r - 1] + 1 ..= ends[r]`.
-        let mut ends: Vec<u32> = vec![0; run_count];
-        let (mut run, mut prev) = (0usize, keys[0]);
-        for (i, key) in keys.iter_mut().enumerate() {
-            let new = *key != prev;
-            prev = *key;
-            run += usize::from(new);
-            runs[run] = (prev, run as u32);
-            ends[run] = i as u32;
-            *key = run as u32;
+    }
+
+    /// The hash path's keys: each taken point's cell's rank in PCL's order.
+    fn hash_keys(&mut self, points: &[[f32; 3]], range: RangeFilter, inv: f32) {
+        let Scratch {
+            keys,
+            map,
+            cells,
+            order,
+            rank,
+            ..
+        } = &mut self.scratch;
+        map.clear();
+        cells.clear();
+        keys.clear();
+        // Sensor clouds come in scan order, so a point usually shares its neighbour's cell.
+        let mut last: Option<([i64; 3], u32)> = None;
+        for p in points {
+            if !range.takes(p) {
+                keys.push(EXCLUDED);
+                continue;
+            }
+            let cell = p.map(|v| floor_i64(v * inv));
+            let slot = match last {
+                Some((c, s)) if c == cell => s,
+                _ => *map.entry(cell).or_insert_with(|| {
+                    cells.push(cell);
+                    cells.len() as u32 - 1
+                }),
+            };
+            last = Some((cell, slot));
+            keys.push(slot);
         }
-        let run_points = |r: usize| {
-            let start = if r == 0 { 0 } else { ends[r - 1] as usize + 1 };
-            &points[start..=ends[r] as usize]
+        order.clear();
+        order.extend(0..cells.len() as u32);
+        order.sort_unstable_by_key(|&i| {
+            let c = cells[i as usize];
+            (c[2], c[1], c[0])
+        });
+        rank.clear();
+        rank.resize(cells.len(), 0);
+        for (r, &i) in order.iter().enumerate() {
+            rank[i as usize] = r as u32;
+        }
+        for k in keys.iter_mut().filter(|k| **k != EXCLUDED) {
+            *k = rank[*k as usize];
+        }
+    }
+
+    /// From the points' ordered keys: the runs, summed in one pass, sorted by key; each
+    /// key's runs make a voxel at `cell_of(key)`.
+    fn gather(&mut self, points: &[[f32; 3]], cell_of: impl Fn(u32) -> [i64; 3]) {
+        let Scratch {
+            keys,
+            run_keys,
+            sort,
+            run_ends,
+            ..
+        } = &mut self.scratch;
+        let Some(&first) = keys.first() else {
+            self.first_run.push(0);
+            return;
         };
-        radsort::sort_by_key(&mut runs, |r| r.0);
-        let cells = 1 + runs.windows(2).filter(|w| w[0].0 != w[1].0).count();
-        let mut voxels: Vec<Voxel> = Vec::with_capacity(cells);
-        let mut run_voxel = vec![0u32; runs.len()];
+        let run_count = 1 + keys.windows(2).filter(|w| w[0] != w[1]).count();
+        run_keys.clear();
+        run_keys.resize(run_count, (0, 0));
+        run_ends.clear();
+        run_ends.resize(run_count, 0);
+        // No data-dependent branch: a cloud in scan order changes cell every two or three
+        // points.
+        let (mut run, mut prev) = (0usize, first);
+        for (i, &key) in keys.iter().enumerate() {
+            run += usize::from(key != prev);
+            prev = key;
+            run_keys[run] = (key, run as u32);
+            run_ends[run] = i as u32 + 1;
+        }
+        radix_sort(run_keys, sort);
         let mut at = 0;
-        while at < runs.len() {
-            let key = runs[at].0;
+        while at < run_keys.len() && run_keys[at].0 != EXCLUDED {
+            let key = run_keys[at].0;
+            self.first_run.push(self.runs.len() as u32);
             let (mut sum, mut count) = ([0.0f64; 3], 0u32);
-            while at < runs.len() && runs[at].0 == key {
-                let r = runs[at].1 as usize;
-                let run = run_points(r);
-                for p in run {
+            while at < run_keys.len() && run_keys[at].0 == key {
+                let r = run_keys[at].1 as usize;
+                let start = if r == 0 { 0 } else { run_ends[r - 1] };
+                self.runs.push((start, run_ends[r]));
+                count += run_ends[r] - start;
+                for p in &points[start as usize..run_ends[r] as usize] {
                     sum = [
                         sum[0] + f64::from(p[0]),
                         sum[1] + f64::from(p[1]),
                         sum[2] + f64::from(p[2]),
                     ];
                 }
-                count += run.len() as u32;
-                run_voxel[r] = voxels.len() as u32;
                 at += 1;
             }
             let n = f64::from(count);
-            let (k, rest) = (key / dxy, key % dxy);
-            let (j, i) = (rest / dx, rest % dx);
-            voxels.push(Voxel {
-                cell: [
-                    i64::from(lo[0]) + i64::from(i),
-                    i64::from(lo[1]) + i64::from(j),
-                    i64::from(lo[2]) + i64::from(k),
-                ],
-                centroid: [sum[0] / n, sum[1] / n, sum[2] / n],
+            let centroid = sum.map(|v| v / n);
+            self.voxels.push(Voxel {
+                cell: cell_of(key),
+                centroid,
                 count,
             });
+            self.centroids.push(centroid);
         }
-        for r in &mut keys {
-            *r = run_voxel[*r as usize];
-        }
-        Self {
-            leaf_m,
-            voxels,
-            point_voxel: keys,
-        }
-    }
-
-    /// The hash-map path for extents beyond a 64-bit linear index.
-    fn with_hash(cloud: &PointCloud, leaf_m: f64) -> Self {
-        let inv = (1.0 / leaf_m) as f32;
-        let mut map: FxHashMap<[i64; 3], usize> = FxHashMap::default();
-        let mut acc: Vec<([i64; 3], [f64; 3], u32)> = Vec::new();
-        let mut point_slot: Vec<u32> = Vec::with_capacity(cloud.points.len());
-        // Sensor clouds come in scan order, so a point usually shares its neighbour's cell.
-        let mut last: Option<([i64; 3], usize)> = None;
-        for p in &cloud.points {
-            let cell = [
-                floor_i64(p[0] * inv),
-                floor_i64(p[1] * inv),
-                floor_i64(p[2] * inv),
-            ];
-            let slot = match last {
-                Some((c, s)) if c == cell => s,
-                _ => *map.entry(cell).or_insert_with(|| {
-                    acc.push((cell, [0.0; 3], 0));
-                    acc.len() - 1
-                }),
-            };
-            last = Some((cell, slot));
-            point_slot.push(slot as u32);
-            let a = &mut acc[slot];
-            a.1[0] += f64::from(p[0]);
-            a.1[1] += f64::from(p[1]);
-            a.1[2] += f64::from(p[2]);
-            a.2 += 1;
-        }
-        let mut order: Vec<u32> = (0..acc.len() as u32).collect();
-        order.sort_unstable_by_key(|&i| {
-            let c = acc[i as usize].0;
-            (c[2], c[1], c[0])
-        });
-        let mut rank = vec![0u32; acc.len()];
-        for (r, &i) in order.iter().enumerate() {
-            rank[i as usize] = r as u32;
-        }
-        let voxels = order
+        self.first_run.push(self.runs.len() as u32);
+        self.excluded = run_keys[at..]
             .iter()
-            .map(|&i| {
-                let (cell, sum, count) = acc[i as usize];
-                let n = f64::from(count);
-                Voxel {
-                    cell,
-                    centroid: [sum[0] / n, sum[1] / n, sum[2] / n],
-                    count,
-                }
+            .map(|&(_, r)| {
+                let r = r as usize;
+                (run_ends[r] - if r == 0 { 0 } else { run_ends[r - 1] }) as usize
             })
-            .collect();
-        let point_voxel = point_slot.into_iter().map(|s| rank[s as usize]).collect();
-        Self {
-            leaf_m,
-            voxels,
-            point_voxel,
-        }
+            .sum();
     }
 
     /// Number of voxels.
@@ -274,15 +440,51 @@ impl VoxelGrid {
         self.voxels.is_empty()
     }
 
-    /// The centroids.
-    pub fn centroids(&self) -> Vec<[f64; 3]> {
-        self.voxels.iter().map(|v| v.centroid).collect()
+    /// The centroids, in voxel order.
+    pub fn centroids(&self) -> &[[f64; 3]] {
+        &self.centroids
+    }
+
+    /// Input points left out: outside the range, or not finite.
+    pub fn excluded(&self) -> usize {
+        self.excluded
+    }
+
+    /// The input points of voxel `v` (an index into `voxels`), as ranges of point indices
+    /// in increasing order.
+    pub fn points_of(&self, v: usize) -> impl Iterator<Item = Range<usize>> + '_ {
+        let runs = match (self.first_run.get(v), self.first_run.get(v + 1)) {
+            (Some(&a), Some(&b)) => &self.runs[a as usize..b as usize],
+            _ => &[],
+        };
+        runs.iter().map(|&(a, b)| a as usize..b as usize)
+    }
+
+    /// For each of the `points` input points, its voxel's index, `u32::MAX` for a point
+    /// left out.
+    pub fn point_voxels(&self, points: usize) -> Vec<u32> {
+        let mut out = vec![u32::MAX; points];
+        for v in 0..self.len() {
+            for r in self.points_of(v) {
+                out[r].fill(v as u32);
+            }
+        }
+        out
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    impl VoxelGrid {
+        /// The grid through the hash path.
+        fn with_hash(cloud: &PointCloud, leaf_m: f64) -> Self {
+            let mut grid = Self::default();
+            grid.build(cloud, leaf_m, RangeFilter::ALL, true);
+            grid
+        }
+    }
 
     #[test]
     fn centroids_per_cell_and_pcl_order() {
@@ -314,7 +516,7 @@ mod tests {
         let g = VoxelGrid::new(&cloud, 0.025);
         assert_eq!(g.len(), 3);
         assert_eq!(g.voxels[2].count, 2);
-        assert_eq!(g.point_voxel, vec![0, 2, 2, 1]);
+        assert_eq!(g.point_voxels(4), vec![0, 2, 2, 1]);
     }
 
     #[test]
@@ -353,6 +555,53 @@ mod tests {
             let cloud = PointCloud::new(points);
             proptest::prop_assert_eq!(VoxelGrid::new(&cloud, leaf_m), VoxelGrid::with_hash(&cloud, leaf_m));
         }
+    }
+
+    proptest::proptest! {
+        /// Points out of range, NaN or infinite are left out exactly as if the cloud had
+        /// been filtered first: the same voxels, each holding the same points; a grid
+        /// rebuilt over another frame's buffers equals a fresh one.
+        #[test]
+        fn the_range_filter_is_a_filtered_cloud(
+            points in proptest::collection::vec((-4.0f32..4.0, -4.0f32..4.0, -4.0f32..4.0, 0u8..20), 1..1500),
+            min_m in 0.0f64..1.0,
+            span_m in 0.5f64..6.0,
+        ) {
+            let points: Vec<[f32; 3]> = points
+                .iter()
+                .map(|&(x, y, z, kind)| match kind {
+                    0 => [f32::NAN, y, z],
+                    1 => [x, f32::INFINITY, z],
+                    _ => [x, y, z],
+                })
+                .collect();
+            let range = RangeFilter::between(min_m, min_m + span_m);
+            let kept: Vec<usize> = (0..points.len()).filter(|&i| range.takes(&points[i])).collect();
+            let filtered = PointCloud::new(kept.iter().map(|&i| points[i]).collect());
+            let cloud = PointCloud::new(points);
+            let mut grid = VoxelGrid::new(&filtered, 0.05);
+            let reference = grid.clone();
+            grid.rebuild(&cloud, 0.025, range);
+            grid.rebuild(&cloud, 0.05, range);
+            proptest::prop_assert_eq!(&grid.voxels, &reference.voxels);
+            proptest::prop_assert_eq!(grid.excluded(), cloud.len() - kept.len());
+            let map = grid.point_voxels(cloud.len());
+            let mut expected = vec![u32::MAX; cloud.len()];
+            for (k, &v) in reference.point_voxels(kept.len()).iter().enumerate() {
+                expected[kept[k]] = v;
+            }
+            proptest::prop_assert_eq!(map, expected);
+            proptest::prop_assert_eq!(grid, VoxelGrid::within(&cloud, 0.05, range));
+        }
+    }
+
+    #[test]
+    fn no_point_in_range_is_an_empty_grid() {
+        let cloud = PointCloud::new(vec![[0.01, 0.0, 0.0], [30.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0]]);
+        let g = VoxelGrid::within(&cloud, 0.025, RangeFilter::between(0.1, 20.0));
+        assert!(g.is_empty());
+        assert_eq!(g.excluded(), 3);
+        assert_eq!(g.points_of(0).count(), 0);
     }
 
     #[test]

@@ -82,8 +82,8 @@ fn the_pavement_is_the_floor_and_the_invalid_depths_are_counted() {
     );
     let voxels: Vec<Vector3<f64>> = perception::VoxelGrid::new(&labelled, 0.025)
         .centroids()
-        .into_iter()
-        .map(Vector3::from)
+        .iter()
+        .map(|&c| Vector3::from(c))
         .collect();
     let (n, d) = lsq_plane(&voxels);
     let angle = a.ground.normal.dot(&n).clamp(-1.0, 1.0).acos().to_degrees();

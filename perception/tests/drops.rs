@@ -155,7 +155,7 @@ fn the_floor_stood_on_is_found_when_a_step_down_fills_more_of_the_view() {
     };
     let camera = CameraSpec::default();
     let r = render_scene(&camera, &[], &[step]);
-    let points: Vec<[f64; 3]> = perception::VoxelGrid::new(&r.cloud, 0.025).centroids();
+    let points: Vec<[f64; 3]> = perception::VoxelGrid::new(&r.cloud, 0.025).centroids().to_vec();
     let largest = perception::fit_ground(&points, &Default::default()).unwrap();
     assert!(
         (largest.offset_m - 1.15).abs() < 0.01,

@@ -34,7 +34,9 @@ struct Versus {
 
 impl Case {
     fn centroids(&self) -> Vec<[f64; 3]> {
-        VoxelGrid::new(&load_pcd(&self.input).unwrap(), 0.025).centroids()
+        VoxelGrid::new(&load_pcd(&self.input).unwrap(), 0.025)
+            .centroids()
+            .to_vec()
     }
 
     fn versus(&self, p: &GroundPlane) -> Versus {
