@@ -64,6 +64,13 @@ pub struct PerceptionSettings {
     /// (the longest step plus the largest obstacle and the safe distance, 1.05 m by
     /// default) and the footstep look-ahead's (three steps). `inf`: everywhere.
     pub region_horizon_m: f64,
+    /// Once a floor is known (a [`FrameStream`]'s previous frame), only the cells this far
+    /// beyond the region (`region_margin_m` beside the tracks, `region_horizon_m` ahead) in
+    /// that floor's robot frame are voxelised (m): the floor is fitted to them, and the
+    /// floor and drops are reported within them. The frame is analysed whole when the new
+    /// floor has moved so far from the last that the region might reach beyond them.
+    /// `inf`: every frame whole.
+    pub crop_margin_m: f64,
     /// σ of the step-length Gaussian (m). Thesis: 0.30.
     pub score_sigma_m: f64,
     /// Extra distance of full score beyond the minimum distance (m). Thesis: 0.05.
@@ -91,6 +98,7 @@ impl Default for PerceptionSettings {
             pixel_pitch_rad: 0.0,
             region_margin_m: 0.3,
             region_horizon_m: 3.0,
+            crop_margin_m: 0.5,
             score_sigma_m: 0.30,
             score_ramp_m: 0.05,
             window_step_m: 0.01,
@@ -118,10 +126,16 @@ impl PerceptionSettings {
                     min_share: self.min_voxel_density,
                     pixel_pitch_rad,
                 }),
-            region: obstacles::Region {
-                half_width_m: params.feet_gap_m / 2.0 + params.foot_width_m + self.region_margin_m,
-                horizon_m: self.region_horizon_m,
-            },
+            region: self.region(params),
+        }
+    }
+
+    /// Where obstacles are clustered: the tracks of `params` widened by `region_margin_m`,
+    /// out to `region_horizon_m`.
+    pub fn region(&self, params: &ExoParams) -> obstacles::Region {
+        obstacles::Region {
+            half_width_m: params.feet_gap_m / 2.0 + params.foot_width_m + self.region_margin_m,
+            horizon_m: self.region_horizon_m,
         }
     }
 
@@ -168,6 +182,7 @@ impl PerceptionSettings {
         for (field, v) in [
             ("region_margin_m", self.region_margin_m),
             ("region_horizon_m", self.region_horizon_m),
+            ("crop_margin_m", self.crop_margin_m),
         ] {
             if v.is_nan() || v < 0.0 {
                 return Err(PerceptionError::Setting {
@@ -264,6 +279,9 @@ pub struct FootholdAnalysis {
     pub floor_robot: Vec<Vector3<f64>>,
     /// Robot-frame voxel centroids more than `max_drop_m` below the floor.
     pub drops_robot: Vec<Vector3<f64>>,
+    /// Whether only the cells around the region were voxelised
+    /// ([`PerceptionSettings::crop_margin_m`]).
+    pub cropped: bool,
     /// Stage timings.
     pub timings: StageTimings,
 }
@@ -349,12 +367,74 @@ fn analyze_in(
         });
     }
     let t0 = Instant::now();
-    grid.rebuild(
-        cloud,
-        settings.leaf_m,
-        crate::RangeFilter::between(settings.min_range_m, settings.max_range_m),
-    );
-    let grid = &*grid;
+    let range = crate::RangeFilter::between(settings.min_range_m, settings.max_range_m);
+    if let Some(crop) = prior.and_then(|p| Crop::of(p, params, settings)) {
+        grid.rebuild(cloud, settings.leaf_m, range, Some(&crop.cells));
+        if let Ok(a) = analyze_grid(cloud, params, settings, prior, grid, t0)
+            && crop.holds(&a.frame, settings)
+        {
+            return Ok(FootholdAnalysis { cropped: true, ..a });
+        }
+    }
+    grid.rebuild(cloud, settings.leaf_m, range, None);
+    analyze_grid(cloud, params, settings, prior, grid, t0)
+}
+
+/// The cells around the region in the previous floor's robot frame
+/// ([`PerceptionSettings::crop_margin_m`]).
+struct Crop {
+    cells: crate::CellCrop,
+    /// The previous floor's robot frame.
+    frame: RobotFrame,
+    margin_m: f64,
+}
+
+impl Crop {
+    /// The crop around `settings`' region in `prior`'s frame; `None` when the margin or
+    /// the region is unbounded, or the prior gives no frame.
+    fn of(prior: &crate::PlanePrior, params: &ExoParams, settings: &PerceptionSettings) -> Option<Self> {
+        let region = settings.region(params);
+        let margin_m = settings.crop_margin_m;
+        let half_width_m = region.half_width_m + margin_m;
+        let ahead_m = region.horizon_m + margin_m;
+        if !(half_width_m.is_finite() && ahead_m.is_finite()) {
+            return None;
+        }
+        let normal = nalgebra::Unit::try_new(prior.normal, 1e-9)?;
+        let frame = RobotFrame::from_normal(&normal, prior.offset_m, settings.frame).ok()?;
+        let cells = crate::CellCrop::touching(
+            &frame.robot_from_camera,
+            [-half_width_m, f64::NEG_INFINITY, f64::NEG_INFINITY],
+            [half_width_m, ahead_m, f64::INFINITY],
+        );
+        Some(Self {
+            cells,
+            frame,
+            margin_m,
+        })
+    }
+
+    /// True when every point within `max_range_m` of the camera moves by at most the
+    /// margin between the crop's frame and `frame` (the floor fitted in it): the region in
+    /// `frame` then lies inside the crop.
+    fn holds(&self, frame: &RobotFrame, settings: &PerceptionSettings) -> bool {
+        let change = self.frame.robot_from_camera * frame.robot_from_camera.inverse();
+        let reach_m = settings.max_range_m + frame.camera_height_m.abs();
+        let moved_m =
+            2.0 * (change.rotation.angle() / 2.0).sin() * reach_m + change.translation.vector.norm();
+        moved_m <= self.margin_m
+    }
+}
+
+/// The rest of [`analyze_in`] on the voxelised `grid`; `t0` is when the frame began.
+fn analyze_grid(
+    cloud: &PointCloud,
+    params: &ExoParams,
+    settings: &PerceptionSettings,
+    prior: Option<&crate::PlanePrior>,
+    grid: &VoxelGrid,
+    t0: Instant,
+) -> Result<FootholdAnalysis, PerceptionError> {
     let out_of_range = grid.excluded();
     if cloud.len() - out_of_range < 3 {
         return Err(PerceptionError::TooFewPoints {
@@ -408,6 +488,7 @@ fn analyze_in(
         tracks,
         floor_robot,
         drops_robot,
+        cropped: false,
         timings: StageTimings {
             voxel_s: s(t0, t1),
             ground_s: s(t1, t2),

@@ -4,7 +4,7 @@
 //! camera centre projected on the plane. With a camera that only pitches this is the
 //! thesis's rotation (§2.3.5); it stays right when the camera also rolls.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::{FrameConvention, GroundPlane, PerceptionError};
 
@@ -22,7 +22,16 @@ pub struct RobotFrame {
 impl RobotFrame {
     /// The frame of `plane` for a camera whose axes follow `convention`.
     pub fn from_plane(plane: &GroundPlane, convention: FrameConvention) -> Result<Self, PerceptionError> {
-        let z = plane.normal.into_inner();
+        Self::from_normal(&plane.normal, plane.offset_m, convention)
+    }
+
+    /// The frame of the plane of unit `normal` (pointing to the camera) and `offset_m`.
+    pub fn from_normal(
+        normal: &Unit<Vector3<f64>>,
+        offset_m: f64,
+        convention: FrameConvention,
+    ) -> Result<Self, PerceptionError> {
+        let z = normal.into_inner();
         let forward = convention.forward();
         let along = forward - z * forward.dot(&z);
         let y = along
@@ -37,11 +46,11 @@ impl RobotFrame {
             y.transpose(),
             z.transpose(),
         ]));
-        let origin = -z * plane.offset_m;
+        let origin = -z * offset_m;
         let translation = Translation3::from(-(rot * origin));
         Ok(Self {
             robot_from_camera: Isometry3::from_parts(translation, UnitQuaternion::from_rotation_matrix(&rot)),
-            camera_height_m: plane.offset_m,
+            camera_height_m: offset_m,
             tilt_rad: (-forward.dot(&z)).clamp(-1.0, 1.0).asin(),
         })
     }
@@ -98,7 +107,6 @@ pub struct Split {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Unit;
 
     #[test]
     fn pitched_camera_frame() {

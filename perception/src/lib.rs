@@ -36,7 +36,7 @@ pub use ground::{
 pub use obstacles::Obstacle;
 pub use scenario::{Scenario, Walker};
 pub use tracks::{MinDistance, Track, Verdict};
-pub use voxel::{RangeFilter, Voxel, VoxelGrid};
+pub use voxel::{CellCrop, RangeFilter, Voxel, VoxelGrid};
 
 /// What can go wrong in perception.
 #[derive(Debug, thiserror::Error)]

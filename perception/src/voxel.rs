@@ -15,6 +15,8 @@ use std::ops::Range;
 
 use rustc_hash::FxHashMap;
 
+use nalgebra::Isometry3;
+
 use crate::PointCloud;
 
 /// One occupied voxel.
@@ -44,6 +46,8 @@ pub struct VoxelGrid {
     first_run: Vec<u32>,
     /// Input points left out: outside the range asked for, or not finite.
     excluded: usize,
+    /// Input points in range in the cells the crop left out.
+    cropped: usize,
     /// Buffers reused from frame to frame.
     scratch: Scratch,
 }
@@ -51,7 +55,7 @@ pub struct VoxelGrid {
 /// The grid's working buffers.
 #[derive(Debug, Clone, Default)]
 struct Scratch {
-    /// Per point: its ordered cell key ([`EXCLUDED`] for a point left out).
+    /// Per point: its ordered cell key ([`EXCLUDED`] or [`CROPPED`] for a point left out).
     keys: Vec<u32>,
     /// Per run: its key and its index, sorted by key.
     run_keys: Vec<(u32, u32)>,
@@ -74,12 +78,16 @@ impl PartialEq for VoxelGrid {
             && self.runs == other.runs
             && self.first_run == other.first_run
             && self.excluded == other.excluded
+            && self.cropped == other.cropped
     }
 }
 
-/// The key of a point left out: above every cell's (a cell index needs at most
-/// `u32::MAX` cells, so keys stay below it).
+/// The key of a point out of range: above every cell's (the linear index is used for
+/// fewer than [`CROPPED`] cells, so keys stay below both).
 const EXCLUDED: u32 = u32::MAX;
+
+/// The key of a point in range in a cell the crop leaves out.
+const CROPPED: u32 = u32::MAX - 1;
 
 /// The squared ranges (m²) of the points a grid takes, inclusive.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,6 +117,104 @@ impl RangeFilter {
     fn takes(&self, p: &[f32; 3]) -> bool {
         let r2 = p.iter().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>();
         self.min_m2 <= r2 && r2 <= self.max_m2
+    }
+}
+
+/// The cells a grid keeps: those holding any point of a box in a frame of its own (a
+/// robot frame). A cell is kept or left out whole, so every voxel kept is exactly the
+/// full cloud's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellCrop {
+    /// Rows of the rotation from the input frame into the box's frame.
+    rot: [[f64; 3]; 3],
+    /// The translation.
+    t: [f64; 3],
+    /// The box's corners (m; unbounded sides are infinities).
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl CellCrop {
+    /// The cells holding any point of the box `[lo, hi]` (m, unbounded sides as
+    /// infinities) of the frame `box_from_input`.
+    pub fn touching(box_from_input: &Isometry3<f64>, lo: [f64; 3], hi: [f64; 3]) -> Self {
+        let m = box_from_input.rotation.to_rotation_matrix();
+        Self {
+            rot: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
+            t: box_from_input.translation.vector.into(),
+            lo,
+            hi,
+        }
+    }
+}
+
+/// One bounded axis of a crop for one lattice: `lo ≤ a · cell + b ≤ hi` on a cell's
+/// integer index, which is the box axis at the cell's centre, the bounds widened by a
+/// cell's half diagonal (and 1 mm for the `f32` arithmetic).
+#[derive(Debug, Clone, Copy, Default)]
+struct Slab {
+    a: [f32; 3],
+    b: f32,
+    lo: f32,
+    hi: f32,
+}
+
+/// What a grid takes: the points in range, in the cells the crop keeps.
+#[derive(Debug, Clone, Copy)]
+struct Select {
+    range: RangeFilter,
+    /// The crop's bounded axes: `slabs[..slab_count]`.
+    slabs: [Slab; 3],
+    slab_count: usize,
+    /// `1 / leaf` in `f32`, as PCL.
+    inv: f32,
+}
+
+impl Select {
+    fn new(range: RangeFilter, crop: Option<&CellCrop>, leaf_m: f64) -> Self {
+        let inv = (1.0 / leaf_m) as f32;
+        let leaf = f64::from(1.0 / inv);
+        let widen = leaf * 3f64.sqrt() / 2.0 + 1e-3;
+        let mut select = Self {
+            range,
+            slabs: [Slab::default(); 3],
+            slab_count: 0,
+            inv,
+        };
+        if let Some(c) = crop {
+            for k in 0..3 {
+                if c.lo[k] == f64::NEG_INFINITY && c.hi[k] == f64::INFINITY {
+                    continue;
+                }
+                let r = c.rot[k];
+                select.slabs[select.slab_count] = Slab {
+                    a: r.map(|v| (v * leaf) as f32),
+                    b: (0.5 * leaf * (r[0] + r[1] + r[2]) + c.t[k]) as f32,
+                    lo: (c.lo[k] - widen) as f32,
+                    hi: (c.hi[k] + widen) as f32,
+                };
+                select.slab_count += 1;
+            }
+        }
+        select
+    }
+
+    /// The bounded axes.
+    fn slabs(&self) -> &[Slab] {
+        &self.slabs[..self.slab_count]
+    }
+
+    /// True when the crop keeps the cell `cell` (integer index as `f32`).
+    fn keeps(&self, cell: [f32; 3]) -> bool {
+        self.slabs().iter().all(|s| {
+            let v = s.a[0] * cell[0] + s.a[1] * cell[1] + s.a[2] * cell[2] + s.b;
+            s.lo <= v && v <= s.hi
+        })
+    }
+
+    /// True when the crop leaves out the cell of `p` (a point in range).
+    fn crops(&self, p: &[f32; 3]) -> bool {
+        !self.keeps(p.map(|v| floor_i64(v * self.inv) as f32))
     }
 }
 
@@ -174,41 +280,76 @@ fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
 }
 
 /// Into `keys`: PCL's linear cell index `i + j·dx + k·dx·dy` of every point `range`
-/// takes, relative to the cell `lo`, and [`EXCLUDED`] for the others. (The floors are
-/// taken eight points at a time, so that they vectorise; a point left out may be far
-/// outside the lattice, and its wrapped key is replaced.)
-fn cell_keys(
-    points: &[[f32; 3]],
-    range: RangeFilter,
-    inv: f32,
-    lo: [i32; 3],
-    dims: [u32; 2],
-    keys: &mut Vec<u32>,
-) {
-    let [dx, dxy] = dims;
-    let floor = |v: f32, lo: i32| floor_small(v).wrapping_sub(lo) as u32;
-    let key = |c: [u32; 3]| {
+/// takes in a cell the crop keeps, relative to the cell `lo`; [`EXCLUDED`] or
+/// [`CROPPED`] for the others. (Four points at a time in independent lanes, so that the
+/// floors and the tests vectorise without spilling; the range test in `f32`, exact only
+/// for a chunk with a point near one of its spheres; a point left out may be far outside
+/// the lattice, and its wrapped key is replaced.)
+fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2], keys: &mut Vec<u32>) {
+    const POINTS: usize = 4;
+    let ([dx, dxy], inv) = (dims, select.inv);
+    let key = |f: [i32; 3]| {
+        let c = [0, 1, 2].map(|k| f[k].wrapping_sub(lo[k]) as u32);
         c[0].wrapping_add(c[1].wrapping_mul(dx))
             .wrapping_add(c[2].wrapping_mul(dxy))
     };
-    let lo24: [i32; 3 * POINTS] = std::array::from_fn(|l| lo[l % 3]);
-    keys.clear();
-    keys.reserve(points.len());
-    let mut chunks = points.chunks_exact(POINTS);
-    for c in &mut chunks {
-        let flat = c.as_flattened();
-        let mut cell = [0u32; 3 * POINTS];
-        for l in 0..3 * POINTS {
-            cell[l] = floor(flat[l] * inv, lo24[l]);
+    let pick = |p: &[f32; 3], f: [i32; 3]| {
+        if !select.range.takes(p) {
+            EXCLUDED
+        } else if !select.keeps(f.map(|v| v as f32)) {
+            CROPPED
+        } else {
+            key(f)
         }
+    };
+    // Certain answers of the `f32` range test: inside above `inner_lo` and below
+    // `inner_hi`, outside below `outer_lo` or above `outer_hi`.
+    let [inner_lo, inner_hi, outer_lo, outer_hi] = [
+        select.range.min_m2 * (1.0 + 1e-5),
+        select.range.max_m2 * (1.0 - 1e-5),
+        select.range.min_m2 * (1.0 - 1e-5),
+        select.range.max_m2 * (1.0 + 1e-5),
+    ]
+    .map(|v| v as f32);
+    keys.clear();
+    keys.resize(points.len(), 0);
+    let mut chunks = points.chunks_exact(POINTS);
+    let mut out = keys.chunks_exact_mut(POINTS);
+    // All-ones when `b`: selects without a branch.
+    let mask = |b: bool| u32::from(b).wrapping_neg();
+    for (c, out) in (&mut chunks).zip(&mut out) {
+        let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k]) };
+        let (x, y, z) = (axis(0), axis(1), axis(2));
+        let floor = |v: [f32; POINTS]| v.map(|v| floor_small(v * inv));
+        let (fx, fy, fz) = (floor(x), floor(y), floor(z));
+        let (cx, cy, cz) = (fx.map(|v| v as f32), fy.map(|v| v as f32), fz.map(|v| v as f32));
+        let mut kept = [u32::MAX; POINTS];
+        for s in select.slabs() {
+            for q in 0..POINTS {
+                let v = s.a[0] * cx[q] + s.a[1] * cy[q] + s.a[2] * cz[q] + s.b;
+                kept[q] &= mask(s.lo <= v) & mask(v <= s.hi);
+            }
+        }
+        let mut uncertain = false;
         for q in 0..POINTS {
-            let k = key([cell[3 * q], cell[3 * q + 1], cell[3 * q + 2]]);
-            keys.push(if range.takes(&c[q]) { k } else { EXCLUDED });
+            let r2 = x[q] * x[q] + y[q] * y[q] + z[q] * z[q];
+            let inside = mask(inner_lo < r2) & mask(r2 < inner_hi);
+            let within = mask(outer_lo <= r2) & mask(r2 <= outer_hi);
+            uncertain |= (within & !inside) != 0;
+            let k = (fx[q].wrapping_sub(lo[0]) as u32)
+                .wrapping_add((fy[q].wrapping_sub(lo[1]) as u32).wrapping_mul(dx))
+                .wrapping_add((fz[q].wrapping_sub(lo[2]) as u32).wrapping_mul(dxy));
+            let taken = (k & kept[q]) | (CROPPED & !kept[q]);
+            out[q] = (taken & inside) | (EXCLUDED & !inside);
+        }
+        if uncertain {
+            for q in 0..POINTS {
+                out[q] = pick(&c[q], [fx[q], fy[q], fz[q]]);
+            }
         }
     }
-    for p in chunks.remainder() {
-        let k = key([0, 1, 2].map(|a| floor(p[a] * inv, lo[a])));
-        keys.push(if range.takes(p) { k } else { EXCLUDED });
+    for (p, out) in chunks.remainder().iter().zip(out.into_remainder()) {
+        *out = pick(p, p.map(|v| floor_small(v * inv)));
     }
 }
 
@@ -251,12 +392,12 @@ impl VoxelGrid {
     /// Downsamples the points of `cloud` that `range` takes.
     pub fn within(cloud: &PointCloud, leaf_m: f64, range: RangeFilter) -> Self {
         let mut grid = Self::default();
-        grid.rebuild(cloud, leaf_m, range);
+        grid.rebuild(cloud, leaf_m, range, None);
         grid
     }
 
-    /// Downsamples the points of `cloud` that `range` takes into this grid, reusing its
-    /// buffers.
+    /// Downsamples the points of `cloud` that `range` takes, in the cells `crop` keeps
+    /// (all without one), into this grid, reusing its buffers.
     ///
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
     /// points are cut into runs of one cell and summed run by run in one pass; then the
@@ -264,23 +405,31 @@ impl VoxelGrid {
     /// index (radix sort), and each cell sums its runs. When the extent overflows that
     /// index (where PCL gives up) or the cells lie beyond ±2²¹ of the origin, a hash map
     /// orders the cells instead.
-    pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter) {
-        self.build(cloud, leaf_m, range, false);
+    pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, crop: Option<&CellCrop>) {
+        self.build(cloud, leaf_m, range, crop, false);
     }
 
     /// [`Self::rebuild`], through the hash map when `hashed`.
-    fn build(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, hashed: bool) {
+    fn build(
+        &mut self,
+        cloud: &PointCloud,
+        leaf_m: f64,
+        range: RangeFilter,
+        crop: Option<&CellCrop>,
+        hashed: bool,
+    ) {
         let points = &cloud.points;
         self.leaf_m = leaf_m;
         self.voxels.clear();
         self.centroids.clear();
         self.runs.clear();
         self.first_run.clear();
-        let inv = (1.0 / leaf_m) as f32;
+        let select = Select::new(range, crop, leaf_m);
+        let inv = select.inv;
         // Rounded up: no taken point's coordinate is clamped.
         let limit = (range.max_m2.sqrt().min(f64::from(f32::MAX)) as f32).next_up();
         let Some((lo, hi)) = bounds(points, limit) else {
-            self.excluded = points.len();
+            (self.excluded, self.cropped) = (points.len(), 0);
             self.first_run.push(0);
             return;
         };
@@ -293,11 +442,11 @@ impl VoxelGrid {
         let fits = dims
             .iter()
             .try_fold(1u64, |acc, &d| acc.checked_mul(d))
-            .is_some_and(|cells| cells < u64::from(EXCLUDED));
+            .is_some_and(|cells| cells < u64::from(CROPPED));
         if fits && near && !hashed {
             let lo = lo.map(|v| v as i32);
             let (dx, dxy) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
-            cell_keys(points, range, inv, lo, [dx, dxy], &mut self.scratch.keys);
+            cell_keys(points, &select, lo, [dx, dxy], &mut self.scratch.keys);
             self.gather(points, |key| {
                 let (k, rest) = (key / dxy, key % dxy);
                 let (j, i) = (rest / dx, rest % dx);
@@ -308,7 +457,7 @@ impl VoxelGrid {
                 ]
             });
         } else {
-            self.hash_keys(points, range, inv);
+            self.hash_keys(points, &select);
             let cells = std::mem::take(&mut self.scratch.cells);
             let order = std::mem::take(&mut self.scratch.order);
             self.gather(points, |rank| cells[order[rank as usize] as usize]);
@@ -317,7 +466,7 @@ impl VoxelGrid {
     }
 
     /// The hash path's keys: each taken point's cell's rank in PCL's order.
-    fn hash_keys(&mut self, points: &[[f32; 3]], range: RangeFilter, inv: f32) {
+    fn hash_keys(&mut self, points: &[[f32; 3]], select: &Select) {
         let Scratch {
             keys,
             map,
@@ -332,11 +481,15 @@ impl VoxelGrid {
         // Sensor clouds come in scan order, so a point usually shares its neighbour's cell.
         let mut last: Option<([i64; 3], u32)> = None;
         for p in points {
-            if !range.takes(p) {
+            if !select.range.takes(p) {
                 keys.push(EXCLUDED);
                 continue;
             }
-            let cell = p.map(|v| floor_i64(v * inv));
+            if select.crops(p) {
+                keys.push(CROPPED);
+                continue;
+            }
+            let cell = p.map(|v| floor_i64(v * select.inv));
             let slot = match last {
                 Some((c, s)) if c == cell => s,
                 _ => *map.entry(cell).or_insert_with(|| {
@@ -358,7 +511,7 @@ impl VoxelGrid {
         for (r, &i) in order.iter().enumerate() {
             rank[i as usize] = r as u32;
         }
-        for k in keys.iter_mut().filter(|k| **k != EXCLUDED) {
+        for k in keys.iter_mut().filter(|k| **k < CROPPED) {
             *k = rank[*k as usize];
         }
     }
@@ -391,15 +544,28 @@ impl VoxelGrid {
             run_keys[run] = (key, run as u32);
             run_ends[run] = i as u32 + 1;
         }
+        // The runs out of range and in cells the crop leaves out are counted and dropped
+        // before the sort.
+        let start = |r: usize| if r == 0 { 0 } else { run_ends[r - 1] };
+        (self.cropped, self.excluded) = (0, 0);
+        run_keys.retain(|&(key, r)| {
+            let points = (run_ends[r as usize] - start(r as usize)) as usize;
+            match key {
+                EXCLUDED => self.excluded += points,
+                CROPPED => self.cropped += points,
+                _ => return true,
+            }
+            false
+        });
         radix_sort(run_keys, sort);
         let mut at = 0;
-        while at < run_keys.len() && run_keys[at].0 != EXCLUDED {
+        while at < run_keys.len() {
             let key = run_keys[at].0;
             self.first_run.push(self.runs.len() as u32);
             let (mut sum, mut count) = ([0.0f64; 3], 0u32);
             while at < run_keys.len() && run_keys[at].0 == key {
                 let r = run_keys[at].1 as usize;
-                let start = if r == 0 { 0 } else { run_ends[r - 1] };
+                let start = start(r);
                 self.runs.push((start, run_ends[r]));
                 count += run_ends[r] - start;
                 for p in &points[start as usize..run_ends[r] as usize] {
@@ -421,13 +587,6 @@ impl VoxelGrid {
             self.centroids.push(centroid);
         }
         self.first_run.push(self.runs.len() as u32);
-        self.excluded = run_keys[at..]
-            .iter()
-            .map(|&(_, r)| {
-                let r = r as usize;
-                (run_ends[r] - if r == 0 { 0 } else { run_ends[r - 1] }) as usize
-            })
-            .sum();
     }
 
     /// Number of voxels.
@@ -448,6 +607,11 @@ impl VoxelGrid {
     /// Input points left out: outside the range, or not finite.
     pub fn excluded(&self) -> usize {
         self.excluded
+    }
+
+    /// Input points in range in the cells the crop left out.
+    pub fn cropped(&self) -> usize {
+        self.cropped
     }
 
     /// The input points of voxel `v` (an index into `voxels`), as ranges of point indices
@@ -481,7 +645,7 @@ mod tests {
         /// The grid through the hash path.
         fn with_hash(cloud: &PointCloud, leaf_m: f64) -> Self {
             let mut grid = Self::default();
-            grid.build(cloud, leaf_m, RangeFilter::ALL, true);
+            grid.build(cloud, leaf_m, RangeFilter::ALL, None, true);
             grid
         }
     }
@@ -581,8 +745,8 @@ mod tests {
             let cloud = PointCloud::new(points);
             let mut grid = VoxelGrid::new(&filtered, 0.05);
             let reference = grid.clone();
-            grid.rebuild(&cloud, 0.025, range);
-            grid.rebuild(&cloud, 0.05, range);
+            grid.rebuild(&cloud, 0.025, range, None);
+            grid.rebuild(&cloud, 0.05, range, None);
             proptest::prop_assert_eq!(&grid.voxels, &reference.voxels);
             proptest::prop_assert_eq!(grid.excluded(), cloud.len() - kept.len());
             let map = grid.point_voxels(cloud.len());
@@ -592,6 +756,53 @@ mod tests {
             }
             proptest::prop_assert_eq!(map, expected);
             proptest::prop_assert_eq!(grid, VoxelGrid::within(&cloud, 0.05, range));
+        }
+    }
+
+    proptest::proptest! {
+        /// A cropped grid is a subsequence of the full grid, voxel for voxel the same
+        /// (cell, centroid, count, points); it holds every voxel with a point in the box;
+        /// the hash path crops alike.
+        #[test]
+        fn a_crop_keeps_whole_voxels_and_every_one_touching_the_box(
+            points in proptest::collection::vec((-2.0f32..2.0, -2.0f32..2.0, 0.2f32..4.0), 1..1500),
+            (roll, pitch, yaw) in (-0.5f64..0.5, -1.2f64..0.2, -0.5f64..0.5),
+            t in (-0.5f64..0.5, -0.5f64..0.5, 0.0f64..1.5),
+            half_width_m in 0.1f64..1.5,
+            ahead_m in 0.5f64..3.0,
+        ) {
+            let box_from_input = Isometry3::new(
+                nalgebra::Vector3::new(t.0, t.1, t.2),
+                nalgebra::Vector3::new(roll, pitch, yaw),
+            );
+            let (lo, hi) = ([-half_width_m, f64::NEG_INFINITY, -0.3], [half_width_m, ahead_m, f64::INFINITY]);
+            let crop = CellCrop::touching(&box_from_input, lo, hi);
+            let cloud = PointCloud::new(points.iter().map(|p| [p.0, p.1, p.2]).collect());
+            let full = VoxelGrid::new(&cloud, 0.05);
+            let mut cropped = VoxelGrid::default();
+            cropped.rebuild(&cloud, 0.05, RangeFilter::ALL, Some(&crop));
+            let mut from = 0;
+            for (v, voxel) in cropped.voxels.iter().enumerate() {
+                let at = from + full.voxels[from..].iter().position(|f| f.cell == voxel.cell).unwrap();
+                proptest::prop_assert_eq!(voxel, &full.voxels[at]);
+                proptest::prop_assert_eq!(cropped.points_of(v).collect::<Vec<_>>(), full.points_of(at).collect::<Vec<_>>());
+                from = at + 1;
+            }
+            let inside = |p: &[f32; 3]| {
+                let b = box_from_input * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+                (0..3).all(|k| lo[k] <= b[k] && b[k] <= hi[k])
+            };
+            for (v, voxel) in full.voxels.iter().enumerate() {
+                if full.points_of(v).flatten().any(|i| inside(&cloud.points[i])) {
+                    proptest::prop_assert!(cropped.voxels.iter().any(|c| c.cell == voxel.cell), "{:?} touches the box", voxel.cell);
+                }
+            }
+            let kept: usize = cropped.voxels.iter().map(|v| v.count as usize).sum();
+            proptest::prop_assert_eq!(cropped.cropped(), cloud.len() - kept);
+            proptest::prop_assert_eq!(cropped.excluded(), 0);
+            let mut hashed = VoxelGrid::default();
+            hashed.build(&cloud, 0.05, RangeFilter::ALL, Some(&crop), true);
+            proptest::prop_assert_eq!(hashed, cropped);
         }
     }
 

@@ -1,0 +1,192 @@
+//! The crop around the region ([`perception::PerceptionSettings::crop_margin_m`]): once a
+//! stream knows its floor, only the cells around the region are voxelised. The floor is
+//! then fitted to the floor around the tracks, and the analysis matches the whole frame's:
+//! the same obstacles (measured within 2 mm), verdicts and footholds. A floor that moved
+//! more than the margin allows is analysed whole, exactly as without the crop.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+mod common;
+
+use common::{mounted, wall};
+
+use perception::io::load_cloud;
+use perception::synth::{CameraSpec, SceneBox, render};
+use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PointCloud};
+use planner_api::ExoParams;
+
+fn whole(settings: &PerceptionSettings) -> PerceptionSettings {
+    PerceptionSettings {
+        crop_margin_m: f64::INFINITY,
+        ..settings.clone()
+    }
+}
+
+/// Two frames of one camera: the thesis's view over boxes, a view in a room, a low
+/// camera in a corridor.
+fn scenes() -> Vec<(&'static str, CameraSpec, Vec<SceneBox>)> {
+    vec![
+        (
+            "60° over two boxes",
+            CameraSpec::default(),
+            vec![
+                wall(0.1, 0.45, 0.17, 0.17, 0.17),
+                wall(-0.12, 1.0, 0.1, 0.2, 0.08),
+            ],
+        ),
+        (
+            "15° in a room",
+            CameraSpec {
+                pitch_deg: 15.0,
+                max_range_m: 10.0,
+                ..CameraSpec::default()
+            },
+            vec![
+                wall(0.0, 4.0, 0.2, 8.0, 3.0),
+                wall(-1.6, -0.5, 4.5, 0.1, 3.0),
+                wall(1.6, -0.5, 4.5, 0.1, 3.0),
+                wall(0.1, 0.95, 0.15, 0.17, 0.12),
+            ],
+        ),
+        (
+            "0.5 m, 6° in a corridor",
+            CameraSpec {
+                height_m: 0.5,
+                pitch_deg: 6.0,
+                max_range_m: 10.0,
+                ..CameraSpec::default()
+            },
+            vec![
+                wall(0.0, 7.0, 0.2, 8.0, 3.0),
+                wall(-0.9, -0.5, 7.5, 0.1, 2.0),
+                wall(0.9, -0.5, 7.5, 0.1, 2.0),
+                wall(0.05, 1.2, 0.2, 0.2, 0.1),
+            ],
+        ),
+    ]
+}
+
+/// The second frame streamed after the first, cropped and whole.
+fn streamed(first: &PointCloud, next: &PointCloud, settings: &PerceptionSettings) -> [FootholdAnalysis; 2] {
+    let exo = ExoParams::default();
+    [settings.clone(), whole(settings)].map(|s| {
+        let mut stream = FrameStream::new();
+        let a = stream.analyze(first, &exo, &s).unwrap();
+        assert!(!a.cropped, "a first frame has no floor to crop around");
+        stream.analyze(next, &exo, &s).unwrap()
+    })
+}
+
+fn matches_whole(what: &str, cropped: &FootholdAnalysis, whole: &FootholdAnalysis) {
+    assert!(cropped.cropped && !whole.cropped, "{what}: not cropped");
+    let angle = cropped
+        .ground
+        .normal
+        .dot(&whole.ground.normal)
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    let offset = (cropped.ground.offset_m - whole.ground.offset_m).abs();
+    println!(
+        "FIGURE {what}: {} of {} voxels kept; floor {angle:.4}° and {:.3} mm from the whole frame's",
+        cropped.voxels,
+        whole.voxels,
+        offset * 1e3
+    );
+    assert!(cropped.voxels < whole.voxels, "{what}: nothing cropped");
+    assert!(
+        angle < 0.05 && offset < 5e-4,
+        "{what}: {angle}°, {offset} m apart"
+    );
+    assert_eq!(
+        cropped.obstacles.len(),
+        whole.obstacles.len(),
+        "{what}: obstacles"
+    );
+    for (a, b) in cropped.obstacles.iter().zip(&whole.obstacles) {
+        for (m, x, y) in [
+            ("distance", a.distance_m, b.distance_m),
+            ("length", a.length_m, b.length_m),
+            ("width", a.width_m, b.width_m),
+            ("height", a.height_m, b.height_m),
+        ] {
+            assert!((x - y).abs() < 2e-3, "{what}: {m} {x} against {y}");
+        }
+        assert_eq!(
+            a.points_robot.len(),
+            b.points_robot.len(),
+            "{what}: obstacle points"
+        );
+        assert_eq!(a.tracks, b.tracks, "{what}: tracks touched");
+    }
+    for (s, t) in cropped.tracks.iter().zip(&whole.tracks) {
+        assert_eq!(s.verdict, t.verdict, "{what}: verdicts");
+        match (s.foothold_y_m, t.foothold_y_m) {
+            (Some(a), Some(b)) => assert!((a - b).abs() <= 0.0101, "{what}: footholds {a} and {b}"),
+            (a, b) => assert_eq!(a, b, "{what}: footholds"),
+        }
+    }
+}
+
+#[test]
+fn a_cropped_frame_matches_the_whole_frame() {
+    for (what, camera, boxes) in scenes() {
+        let settings = mounted(&camera);
+        let first = render(&camera, &boxes).cloud;
+        let next = render(
+            &CameraSpec {
+                seed: camera.seed + 1,
+                ..camera
+            },
+            &boxes,
+        )
+        .cloud;
+        let [cropped, whole] = streamed(&first, &next, &settings);
+        matches_whole(what, &cropped, &whole);
+    }
+}
+
+#[test]
+fn the_shared_synthetic_frames_crop_alike() {
+    for name in ["scene_r848x480_binary.pcd", "scene_r424x240_binary.pcd"] {
+        let path = format!(
+            "{}/../../shared/data/synthetic/{name}",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let cloud = load_cloud(path.as_ref()).unwrap();
+        let [cropped, whole] = streamed(&cloud, &cloud, &PerceptionSettings::default());
+        matches_whole(name, &cropped, &whole);
+    }
+}
+
+#[test]
+fn a_floor_moved_beyond_the_margin_is_analysed_whole() {
+    let exo = ExoParams::default();
+    let boxes = vec![wall(0.1, 0.45, 0.17, 0.17, 0.17)];
+    let camera = CameraSpec::default();
+    let settings = mounted(&camera);
+    // 3° more pitch: every point within 20 m may move by up to 1.1 m, beyond the 0.5 m
+    // margin.
+    let tilted = CameraSpec {
+        pitch_deg: camera.pitch_deg + 3.0,
+        ..camera
+    };
+    let [first, next] = [camera, tilted].map(|c| render(&c, &boxes).cloud);
+    let mut stream = FrameStream::new();
+    stream.analyze(&first, &exo, &settings).unwrap();
+    let prior = *stream.prior().unwrap();
+    let a = stream.analyze(&next, &exo, &settings).unwrap();
+    assert!(!a.cropped, "a floor 3° away was cropped around");
+    let b = perception::analyze_from(&next, &exo, &whole(&settings), Some(&prior)).unwrap();
+    assert_eq!(a.ground, b.ground);
+    assert_eq!(a.obstacles, b.obstacles);
+    assert_eq!(a.floor_robot, b.floor_robot);
+    // With a margin of 2 m the same frame is cropped.
+    let wide = PerceptionSettings {
+        crop_margin_m: 2.0,
+        ..settings
+    };
+    let mut stream = FrameStream::new();
+    stream.analyze(&first, &exo, &wide).unwrap();
+    assert!(stream.analyze(&next, &exo, &wide).unwrap().cropped);
+}
