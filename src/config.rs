@@ -298,6 +298,28 @@ impl Config {
         self.node.validate()?;
         self.gait.validate()?;
         self.memory.validate().context("in section [memory]")?;
+        if self.memory.enabled {
+            // The map is fed only what perception voxelises: with the crop, the cells
+            // around the region.
+            let region = self.perception.region(&self.exo);
+            let margin = self.perception.crop_margin_m;
+            anyhow::ensure!(
+                self.memory.half_width_m <= region.half_width_m + margin,
+                "[memory] `half_width_m` = {} reaches beyond what perception sees with \
+                 [perception] `crop_margin_m` = {margin} ({:.3} m beside the walker): widen \
+                 the margin or narrow the map",
+                self.memory.half_width_m,
+                region.half_width_m + margin
+            );
+            anyhow::ensure!(
+                self.memory.ahead_m <= region.horizon_m + margin,
+                "[memory] `ahead_m` = {} reaches beyond what perception sees with \
+                 [perception] `crop_margin_m` = {margin} ({:.3} m ahead): widen the margin \
+                 or shorten the map",
+                self.memory.ahead_m,
+                region.horizon_m + margin
+            );
+        }
         if !self.lcm.url.is_empty() {
             lcm_transport::Url::parse(&self.lcm.url).context("in section [lcm]")?;
         }
@@ -322,6 +344,13 @@ mod tests {
         assert!(format!("{err:#}").contains("foot_length_m"), "{err:#}");
         let err = Config::from_toml("[perception.ground]\nthreshold_m = -1.0\n", "t.toml").unwrap_err();
         assert!(format!("{err:#}").contains("threshold_m"), "{err:#}");
+        // A map wider than the crop perception makes is named; an unbounded crop takes it.
+        let wide = "[memory]\nenabled = true\nhalf_width_m = 1.5\n";
+        let err = Config::from_toml(wide, "t.toml").unwrap_err();
+        assert!(format!("{err:#}").contains("crop_margin_m"), "{err:#}");
+        Config::from_toml(&format!("{wide}[perception]\ncrop_margin_m = inf\n"), "t.toml").unwrap();
+        let long = "[memory]\nenabled = true\nahead_m = 5.0\n";
+        assert!(format!("{:#}", Config::from_toml(long, "t.toml").unwrap_err()).contains("ahead_m"));
         // The joint limits: an inverted range and a NaN name their keys; the old [pid]
         // copies are gone.
         let err = Config::from_toml("[joints]\nknee_min_deg = 160.0\n", "t.toml").unwrap_err();
