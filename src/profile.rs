@@ -41,6 +41,9 @@ pub struct Profile {
     pub backend: String,
     /// Runs whose step passed every gate.
     pub steps_planned: usize,
+    /// Runs whose frame was voxelised only around the region
+    /// (`[perception] crop_margin_m`).
+    pub frames_cropped: usize,
     /// The stages, in pipeline order, then the whole.
     pub stages: Vec<Stage>,
 }
@@ -108,7 +111,7 @@ pub fn run(
         "pipeline",
     ];
     let mut times: [Vec<f64>; 9] = Default::default();
-    let mut planned = 0;
+    let (mut planned, mut cropped) = (0, 0);
     let started = Instant::now();
     for k in 0..=runs {
         let t0 = Instant::now();
@@ -135,6 +138,7 @@ pub fn run(
             continue;
         }
         planned += usize::from(chosen.step.is_ok());
+        cropped += usize::from(frame.cropped);
         let s = &frame.timings;
         let row = [
             s.voxel_s,
@@ -156,6 +160,7 @@ pub fn run(
         points: cloud.len(),
         backend: planner.name().to_owned(),
         steps_planned: planned,
+        frames_cropped: cropped,
         stages: STAGES
             .iter()
             .zip(times.iter_mut())
@@ -167,8 +172,8 @@ pub fn run(
 /// The profile as a Markdown table.
 pub fn table(p: &Profile) -> String {
     let mut out = format!(
-        "{} points, {} runs warm, backend {}, {} of them planned a step\n\n| stage | median (ms) | p95 (ms) |\n|---|---|---|\n",
-        p.points, p.runs, p.backend, p.steps_planned
+        "{} points, {} runs warm, backend {}, {} of them planned a step, {} voxelised around the region only\n\n| stage | median (ms) | p95 (ms) |\n|---|---|---|\n",
+        p.points, p.runs, p.backend, p.steps_planned, p.frames_cropped
     );
     for s in &p.stages {
         out.push_str(&format!(

@@ -98,7 +98,7 @@ impl Default for PerceptionSettings {
             pixel_pitch_rad: 0.0,
             region_margin_m: 0.3,
             region_horizon_m: 3.0,
-            crop_margin_m: 0.5,
+            crop_margin_m: 0.25,
             score_sigma_m: 0.30,
             score_ramp_m: 0.05,
             window_step_m: 0.01,

@@ -38,7 +38,9 @@ pub struct MemorySettings {
     pub half_width_m: f64,
     /// Its extent behind the pelvis (m).
     pub behind_m: f64,
-    /// Its extent ahead of the pelvis (m).
+    /// Its extent ahead of the pelvis (m): beyond the region's horizon (3 m by default)
+    /// nothing is planned, and perception voxelises no farther than the horizon plus its
+    /// `crop_margin_m`.
     pub ahead_m: f64,
     /// `walk` renders the walker's legs (thigh, shank and foot of each, capsules of the
     /// radii below in their measured pose) and removes them from every frame by the
@@ -62,7 +64,7 @@ impl Default for MemorySettings {
             max_age_s: 30.0,
             half_width_m: 0.5,
             behind_m: 1.0,
-            ahead_m: 3.5,
+            ahead_m: 3.25,
             legs: true,
             thigh_radius_m: 0.07,
             shank_radius_m: 0.05,

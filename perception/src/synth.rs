@@ -31,6 +31,10 @@ pub enum Preset {
     D455,
     /// The same at 424×240.
     D455Small,
+    /// The same at 1280×720, its largest depth mode.
+    D455Hd,
+    /// RealSense D415 depth at 1280×720, 65°×40°.
+    D415,
 }
 
 impl Preset {
@@ -39,6 +43,8 @@ impl Preset {
         match self {
             Preset::D455 => DepthIntrinsics::from_fov(848, 480, 87.0, 58.0),
             Preset::D455Small => DepthIntrinsics::from_fov(424, 240, 87.0, 58.0),
+            Preset::D455Hd => DepthIntrinsics::from_fov(1280, 720, 87.0, 58.0),
+            Preset::D415 => DepthIntrinsics::from_fov(1280, 720, 65.0, 40.0),
         }
     }
 }

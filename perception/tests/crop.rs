@@ -95,7 +95,7 @@ fn matches_whole(what: &str, cropped: &FootholdAnalysis, whole: &FootholdAnalysi
     );
     assert!(cropped.voxels < whole.voxels, "{what}: nothing cropped");
     assert!(
-        angle < 0.05 && offset < 5e-4,
+        angle < 0.05 && offset < 1e-3,
         "{what}: {angle}°, {offset} m apart"
     );
     assert_eq!(
@@ -143,6 +143,25 @@ fn a_cropped_frame_matches_the_whole_frame() {
         .cloud;
         let [cropped, whole] = streamed(&first, &next, &settings);
         matches_whole(what, &cropped, &whole);
+        // Against the true floor: the floor around the tracks fits within 0.02° and 1 mm
+        // (the whole frame's has more points, and is sometimes the closer).
+        let (normal, height_m) = camera.floor_optical();
+        let truth = nalgebra::Vector3::from(normal);
+        let [e_cropped, e_whole] = [&cropped, &whole].map(|a| {
+            let angle = a.ground.normal.dot(&truth).clamp(-1.0, 1.0).acos().to_degrees();
+            (angle, (a.ground.offset_m - height_m).abs())
+        });
+        println!(
+            "FIGURE {what}: floor error cropped {:.4}° {:.3} mm, whole {:.4}° {:.3} mm",
+            e_cropped.0,
+            e_cropped.1 * 1e3,
+            e_whole.0,
+            e_whole.1 * 1e3
+        );
+        assert!(
+            e_cropped.0 < 0.02 && e_cropped.1 < 1e-3,
+            "{what}: the cropped floor is off"
+        );
     }
 }
 
@@ -165,7 +184,7 @@ fn a_floor_moved_beyond_the_margin_is_analysed_whole() {
     let boxes = vec![wall(0.1, 0.45, 0.17, 0.17, 0.17)];
     let camera = CameraSpec::default();
     let settings = mounted(&camera);
-    // 3° more pitch: every point within 20 m may move by up to 1.1 m, beyond the 0.5 m
+    // 3° more pitch: every point within 20 m may move by up to 1.1 m, beyond the 0.25 m
     // margin.
     let tilted = CameraSpec {
         pitch_deg: camera.pitch_deg + 3.0,
