@@ -356,6 +356,10 @@ struct BenchArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Plans of each step by one planner, the solve and step times their median: the
+    /// planner warm, as in the node (1..=1000).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=1000))]
+    repeats: u16,
     /// Output folder.
     #[arg(long, default_value = "exoplan-bench")]
     out: PathBuf,
@@ -561,15 +565,17 @@ fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
         registry,
         &args.backends,
         jobs,
+        usize::from(args.repeats),
         scenarios.len() > 20,
     )?;
     let elapsed = started.elapsed().as_secs_f64();
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let header = format!(
-        "`exoplan bench --suite {} --backends {} --seed {} --jobs {jobs}`: {} scenarios in {elapsed:.1} s.",
+        "`exoplan bench --suite {} --backends {} --seed {} --jobs {jobs} --repeats {}`: {} scenarios in {elapsed:.1} s.",
         args.suite,
         args.backends.join(","),
         args.seed,
+        args.repeats,
         scenarios.len()
     );
     let summary = output::summary(&rows, &args.backends, &header);

@@ -114,6 +114,11 @@ pub struct Config {
     /// Clarabel's iterative refinement of each KKT solve. Off by default: it halves the
     /// solve time, and the constraints' slack (1 µm) absorbs the lost accuracy.
     pub iterative_refinement: bool,
+    /// Clarabel's Ruiz equilibration of the problem data. Off by default: the rows are
+    /// Bernstein coefficients in [0, 1] against heights in metres, already of one scale,
+    /// and without it the interior point takes 10–12 iterations on the thesis suite
+    /// instead of 12–17.
+    pub equilibrate: bool,
     /// Clarabel's iteration limit.
     pub max_iterations: u32,
 }
@@ -139,6 +144,7 @@ impl Default for Config {
             delay_max: 0.6,
             linear_solver: LinearSolver::Qdldl,
             iterative_refinement: false,
+            equilibrate: false,
             max_iterations: 200,
         }
     }

@@ -208,6 +208,7 @@ pub fn solve(basis: &Basis, config: &Config, problem: &SwingProblem) -> Result<S
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .iterative_refinement_enable(config.iterative_refinement)
+        .equilibrate_enable(config.equilibrate)
         .max_iter(config.max_iterations)
         .direct_solve_method(config.linear_solver.clarabel_name().to_owned())
         .build()

@@ -103,12 +103,27 @@ impl Row {
     }
 }
 
+/// The planner's time of a planned step.
+fn solve_time(step: &Step) -> Option<f64> {
+    match step {
+        Step::Planned(s) => Some(s.plan().stats.solve_time_s),
+        _ => None,
+    }
+}
+
+/// The median of `v` (the upper one of an even count), `None` for none.
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied()
+}
+
 fn evaluate(
     name: &str,
     scenario: &Scenario,
     config: &Config,
     registry: &Registry,
     backends: &[String],
+    repeats: usize,
 ) -> anyhow::Result<Vec<Row>> {
     let render = scenario.render();
     let gait = GaitState::from(&scenario.walker);
@@ -126,6 +141,16 @@ fn evaluate(
         .map(|b| {
             let planner = registry.build_named(b, &config.planner)?;
             let (step, timings) = plan_step(&analysis, &gait, config.pipeline(), planner.as_ref())?;
+            // The same plan again, warm: its times are the median of all.
+            let mut solve_times = vec![solve_time(&step)];
+            let mut step_times = vec![timings.total_s];
+            for _ in 1..repeats {
+                let (again, t) = plan_step(&analysis, &gait, config.pipeline(), planner.as_ref())?;
+                solve_times.push(solve_time(&again));
+                step_times.push(t.total_s);
+            }
+            let solve_time_s = median(solve_times.into_iter().flatten().collect());
+            let step_time_s = median(step_times).unwrap_or(timings.total_s);
             Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, verdict.as_str()),
                 Step::Infeasible { error, .. } => Row {
@@ -152,8 +177,8 @@ fn evaluate(
                         int_sq_jerk: Some(jerk),
                         max_joint_speed_rad_s: Some(metrics::max_joint_speed(&kinematics.joints)),
                         iterations: Some(plan.stats.iterations),
-                        solve_time_s: Some(plan.stats.solve_time_s),
-                        step_time_s: Some(timings.total_s),
+                        solve_time_s,
+                        step_time_s: Some(step_time_s),
                         path: plan.trajectory.samples().iter().map(|s| (s.y_m, s.z_m)).collect(),
                         obstacle: problem.profile().runs(),
                         enlarged: problem.enlarged().runs(),
@@ -165,13 +190,16 @@ fn evaluate(
         .collect()
 }
 
-/// Runs every backend on every scenario with `jobs` threads; rows in scenario order.
+/// Runs every backend on every scenario with `jobs` threads, each step planned `repeats`
+/// times by one planner (the times the median: the planner warm, as in the node); rows in
+/// scenario order.
 pub fn run(
     scenarios: &[(String, Scenario)],
     config: &Config,
     registry: &Registry,
     backends: &[String],
     jobs: usize,
+    repeats: usize,
     progress: bool,
 ) -> anyhow::Result<Vec<Row>> {
     for b in backends {
@@ -193,8 +221,8 @@ pub fn run(
         scenarios
             .par_iter()
             .map(|(name, s)| {
-                let r =
-                    evaluate(name, s, config, registry, backends).with_context(|| format!("scenario {name}"));
+                let r = evaluate(name, s, config, registry, backends, repeats)
+                    .with_context(|| format!("scenario {name}"));
                 bar.inc(1);
                 r
             })
@@ -224,10 +252,13 @@ mod tests {
         let config = Config::default();
         let backends = vec!["random".to_owned(), "qp".to_owned()];
         let registry = Registry::with_builtins();
-        let one = run(&scenarios, &config, &registry, &backends, 1, false).unwrap();
-        let two = run(&scenarios, &config, &registry, &backends, 2, false).unwrap();
+        let one = run(&scenarios, &config, &registry, &backends, 1, 1, false).unwrap();
+        let two = run(&scenarios, &config, &registry, &backends, 2, 1, false).unwrap();
         assert_eq!(one.len(), 12);
         assert_eq!(strip_times(&one), strip_times(&two));
+        // Nor on the repeats, which only time the same plans again.
+        let again = run(&scenarios, &config, &registry, &backends, 1, 3, false).unwrap();
+        assert_eq!(strip_times(&one), strip_times(&again));
         // Every planned step clears the enlarged obstacle.
         assert!(one.iter().filter_map(|r| r.clearance_m).all(|c| c >= -1e-9));
     }
@@ -239,6 +270,7 @@ mod tests {
             &Config::default(),
             &Registry::with_builtins(),
             &["warp".to_owned()],
+            1,
             1,
             false,
         )
