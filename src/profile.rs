@@ -41,6 +41,8 @@ pub struct Profile {
     pub backend: String,
     /// Runs whose step passed every gate.
     pub steps_planned: usize,
+    /// Why the last run planned no step, when it did not (`status: reason`).
+    pub last_refusal: Option<String>,
     /// Runs whose frame was voxelised only around the region
     /// (`[perception] crop_margin_m`).
     pub frames_cropped: usize,
@@ -111,7 +113,7 @@ pub fn run(
         "pipeline",
     ];
     let mut times: [Vec<f64>; 9] = Default::default();
-    let (mut planned, mut cropped) = (0, 0);
+    let (mut planned, mut cropped, mut refusal) = (0, 0, None);
     let started = Instant::now();
     for k in 0..=runs {
         let t0 = Instant::now();
@@ -138,6 +140,7 @@ pub fn run(
             continue;
         }
         planned += usize::from(chosen.step.is_ok());
+        refusal = chosen.step.err().map(|e| format!("{}: {}", e.status, e.reason));
         cropped += usize::from(frame.cropped);
         let s = &frame.timings;
         let row = [
@@ -161,6 +164,7 @@ pub fn run(
         backend: planner.name().to_owned(),
         steps_planned: planned,
         frames_cropped: cropped,
+        last_refusal: refusal,
         stages: STAGES
             .iter()
             .zip(times.iter_mut())
@@ -175,6 +179,12 @@ pub fn table(p: &Profile) -> String {
         "{} points, {} runs warm, backend {}, {} of them planned a step, {} voxelised around the region only\n\n| stage | median (ms) | p95 (ms) |\n|---|---|---|\n",
         p.points, p.runs, p.backend, p.steps_planned, p.frames_cropped
     );
+    if let Some(r) = &p.last_refusal {
+        out.insert_str(
+            out.find("\n\n").unwrap_or(out.len()),
+            &format!("\nthe last run planned no step: {r}"),
+        );
+    }
     for s in &p.stages {
         out.push_str(&format!(
             "| {} | {:.3} | {:.3} |\n",
