@@ -55,13 +55,17 @@ pub struct VoxelGrid {
 /// The grid's working buffers.
 #[derive(Debug, Clone, Default)]
 struct Scratch {
-    /// Per point: its ordered cell key ([`EXCLUDED`] or [`CROPPED`] for a point left out).
+    /// The hash path's keys per point: the cell's rank ([`EXCLUDED`] or [`CROPPED`] for a
+    /// point left out).
     keys: Vec<u32>,
-    /// Per run: its key and its index, sorted by key.
+    /// Per run: its key and its index (as long as the most points yet: written by
+    /// index).
     run_keys: Vec<(u32, u32)>,
+    /// The runs in range and kept by the crop, sorted by key.
+    kept: Vec<(u32, u32)>,
     /// The radix sort's other buffer.
     sort: Vec<(u32, u32)>,
-    /// Per run: the end of its points (exclusive).
+    /// Per run: the end of its points (exclusive), as long as `run_keys`.
     run_ends: Vec<u32>,
     /// The hash path's cells: slot per cell, cell and rank per slot.
     map: FxHashMap<[i64; 3], u32>,
@@ -279,13 +283,57 @@ fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
     (0..3).all(|k| lo3[k] <= hi3[k]).then_some((lo3, hi3))
 }
 
-/// Into `keys`: PCL's linear cell index `i + j·dx + k·dx·dy` of every point `range`
+/// The runs of consecutive points of one key, built point by point without a branch: a
+/// cloud in scan order changes cell every two or three points.
+struct RunBuilder<'a> {
+    /// Per run: its key and index.
+    runs: &'a mut Vec<(u32, u32)>,
+    /// Per run: the end of its points (exclusive).
+    ends: &'a mut Vec<u32>,
+    /// The current run (`usize::MAX` before the first point).
+    run: usize,
+    prev: u32,
+}
+
+impl<'a> RunBuilder<'a> {
+    /// A builder for `points` points over the buffers (grown, never shrunk or cleared).
+    fn new(runs: &'a mut Vec<(u32, u32)>, ends: &'a mut Vec<u32>, points: usize) -> Self {
+        if runs.len() < points {
+            runs.resize(points, (0, 0));
+        }
+        if ends.len() < points {
+            ends.resize(points, 0);
+        }
+        Self {
+            runs,
+            ends,
+            run: usize::MAX,
+            prev: 0,
+        }
+    }
+
+    /// Point `i` (in order from 0) has `key`.
+    fn push(&mut self, i: usize, key: u32) {
+        let new = key != self.prev || i == 0;
+        self.run = self.run.wrapping_add(usize::from(new));
+        self.prev = key;
+        self.runs[self.run] = (key, self.run as u32);
+        self.ends[self.run] = i as u32 + 1;
+    }
+
+    /// The runs so far.
+    fn count(&self) -> usize {
+        self.run.wrapping_add(1)
+    }
+}
+
+/// Into `runs`: PCL's linear cell index `i + j·dx + k·dx·dy` of every point `range`
 /// takes in a cell the crop keeps, relative to the cell `lo`; [`EXCLUDED`] or
 /// [`CROPPED`] for the others. (Four points at a time in independent lanes, so that the
 /// floors and the tests vectorise without spilling; the range test in `f32`, exact only
 /// for a chunk with a point near one of its spheres; a point left out may be far outside
 /// the lattice, and its wrapped key is replaced.)
-fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2], keys: &mut Vec<u32>) {
+fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2], runs: &mut RunBuilder) {
     const POINTS: usize = 4;
     let ([dx, dxy], inv) = (dims, select.inv);
     let key = |f: [i32; 3]| {
@@ -311,13 +359,11 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2],
         select.range.max_m2 * (1.0 + 1e-5),
     ]
     .map(|v| v as f32);
-    keys.clear();
-    keys.resize(points.len(), 0);
     let mut chunks = points.chunks_exact(POINTS);
-    let mut out = keys.chunks_exact_mut(POINTS);
     // All-ones when `b`: selects without a branch.
     let mask = |b: bool| u32::from(b).wrapping_neg();
-    for (c, out) in (&mut chunks).zip(&mut out) {
+    for (n, c) in (&mut chunks).enumerate() {
+        let mut out = [0u32; POINTS];
         let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k]) };
         let (x, y, z) = (axis(0), axis(1), axis(2));
         let floor = |v: [f32; POINTS]| v.map(|v| floor_small(v * inv));
@@ -347,9 +393,13 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2],
                 out[q] = pick(&c[q], [fx[q], fy[q], fz[q]]);
             }
         }
+        for (q, &k) in out.iter().enumerate() {
+            runs.push(POINTS * n + q, k);
+        }
     }
-    for (p, out) in chunks.remainder().iter().zip(out.into_remainder()) {
-        *out = pick(p, p.map(|v| floor_small(v * inv)));
+    let done = points.len() - chunks.remainder().len();
+    for (q, p) in chunks.remainder().iter().enumerate() {
+        runs.push(done + q, pick(p, p.map(|v| floor_small(v * inv))));
     }
 }
 
@@ -446,8 +496,13 @@ impl VoxelGrid {
         if fits && near && !hashed {
             let lo = lo.map(|v| v as i32);
             let (dx, dxy) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
-            cell_keys(points, &select, lo, [dx, dxy], &mut self.scratch.keys);
-            self.gather(points, |key| {
+            let Scratch {
+                run_keys, run_ends, ..
+            } = &mut self.scratch;
+            let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
+            cell_keys(points, &select, lo, [dx, dxy], &mut runs);
+            let count = runs.count();
+            self.gather(points, count, |key| {
                 let (k, rest) = (key / dxy, key % dxy);
                 let (j, i) = (rest / dx, rest % dx);
                 [
@@ -458,9 +513,20 @@ impl VoxelGrid {
             });
         } else {
             self.hash_keys(points, &select);
+            let Scratch {
+                keys,
+                run_keys,
+                run_ends,
+                ..
+            } = &mut self.scratch;
+            let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
+            for (i, &k) in keys.iter().enumerate() {
+                runs.push(i, k);
+            }
+            let count = runs.count();
             let cells = std::mem::take(&mut self.scratch.cells);
             let order = std::mem::take(&mut self.scratch.order);
-            self.gather(points, |rank| cells[order[rank as usize] as usize]);
+            self.gather(points, count, |rank| cells[order[rank as usize] as usize]);
             (self.scratch.cells, self.scratch.order) = (cells, order);
         }
     }
@@ -516,47 +582,31 @@ impl VoxelGrid {
         }
     }
 
-    /// From the points' ordered keys: the runs, summed in one pass, sorted by key; each
-    /// key's runs make a voxel at `cell_of(key)`.
-    fn gather(&mut self, points: &[[f32; 3]], cell_of: impl Fn(u32) -> [i64; 3]) {
+    /// From the first `run_count` runs (in scratch): those in range and kept by the crop,
+    /// sorted by key; each key's runs make a voxel at `cell_of(key)`, its points summed
+    /// run by run.
+    fn gather(&mut self, points: &[[f32; 3]], run_count: usize, cell_of: impl Fn(u32) -> [i64; 3]) {
         let Scratch {
-            keys,
             run_keys,
+            kept,
             sort,
             run_ends,
             ..
         } = &mut self.scratch;
-        let Some(&first) = keys.first() else {
-            self.first_run.push(0);
-            return;
-        };
-        let run_count = 1 + keys.windows(2).filter(|w| w[0] != w[1]).count();
-        run_keys.clear();
-        run_keys.resize(run_count, (0, 0));
-        run_ends.clear();
-        run_ends.resize(run_count, 0);
-        // No data-dependent branch: a cloud in scan order changes cell every two or three
-        // points.
-        let (mut run, mut prev) = (0usize, first);
-        for (i, &key) in keys.iter().enumerate() {
-            run += usize::from(key != prev);
-            prev = key;
-            run_keys[run] = (key, run as u32);
-            run_ends[run] = i as u32 + 1;
-        }
         // The runs out of range and in cells the crop leaves out are counted and dropped
         // before the sort.
         let start = |r: usize| if r == 0 { 0 } else { run_ends[r - 1] };
         (self.cropped, self.excluded) = (0, 0);
-        run_keys.retain(|&(key, r)| {
+        kept.clear();
+        for &(key, r) in &run_keys[..run_count] {
             let points = (run_ends[r as usize] - start(r as usize)) as usize;
             match key {
                 EXCLUDED => self.excluded += points,
                 CROPPED => self.cropped += points,
-                _ => return true,
+                _ => kept.push((key, r)),
             }
-            false
-        });
+        }
+        let run_keys = kept;
         radix_sort(run_keys, sort);
         let mut at = 0;
         while at < run_keys.len() {
