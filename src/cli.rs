@@ -357,7 +357,7 @@ struct BenchArgs {
     #[arg(long)]
     jobs: Option<usize>,
     /// Plans of each step by one planner, the solve and step times their median: the
-    /// planner warm, as in the node (1..=1000).
+    /// planner warm (1..=1000; scenario suites, not course folders).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=1000))]
     repeats: u16,
     /// Output folder.

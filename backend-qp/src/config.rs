@@ -114,10 +114,11 @@ pub struct Config {
     /// Clarabel's iterative refinement of each KKT solve. Off by default: it halves the
     /// solve time, and the constraints' slack (1 µm) absorbs the lost accuracy.
     pub iterative_refinement: bool,
-    /// Clarabel's Ruiz equilibration of the problem data. Off by default: the rows are
-    /// Bernstein coefficients in [0, 1] against heights in metres, already of one scale,
-    /// and without it the interior point takes 10–12 iterations on the thesis suite
-    /// instead of 12–17.
+    /// Clarabel's Ruiz equilibration of the problem data. Off by default: the constraint
+    /// rows are Bernstein coefficients in [0, 1] against heights in metres; measured
+    /// without it, the interior point takes 10–12 iterations on the thesis suite instead
+    /// of 12–17, and the 500 random scenes keep their statuses. (The cost matrix carries
+    /// `2·T^(1−2r)`; a much longer or shorter step than the thesis's may want it on.)
     pub equilibrate: bool,
     /// Clarabel's iteration limit.
     pub max_iterations: u32,

@@ -182,7 +182,6 @@ impl PerceptionSettings {
         for (field, v) in [
             ("region_margin_m", self.region_margin_m),
             ("region_horizon_m", self.region_horizon_m),
-            ("crop_margin_m", self.crop_margin_m),
         ] {
             if v.is_nan() || v < 0.0 {
                 return Err(PerceptionError::Setting {
@@ -190,6 +189,15 @@ impl PerceptionSettings {
                     reason: format!("{v} is not a value >= 0 (inf: no limit)"),
                 });
             }
+        }
+        if self.crop_margin_m.is_nan() || self.crop_margin_m <= 0.0 {
+            return Err(PerceptionError::Setting {
+                field: "crop_margin_m",
+                reason: format!(
+                    "{} is not a value > 0 (inf: no crop; 0 would analyse every frame twice)",
+                    self.crop_margin_m
+                ),
+            });
         }
         if !(self.min_range_m.is_finite() && self.min_range_m >= 0.0) {
             return Err(PerceptionError::Setting {
@@ -265,7 +273,7 @@ pub struct FootholdAnalysis {
     pub invalid_points: usize,
     /// Input points outside `[min_range_m, max_range_m]`, dropped.
     pub out_of_range_points: usize,
-    /// The voxel grid.
+    /// Voxels in the grid (of the crop, when `cropped`).
     pub voxels: usize,
     /// The ground plane (input frame).
     pub ground: GroundPlane,
@@ -280,8 +288,11 @@ pub struct FootholdAnalysis {
     /// Robot-frame voxel centroids more than `max_drop_m` below the floor.
     pub drops_robot: Vec<Vector3<f64>>,
     /// Whether only the cells around the region were voxelised
-    /// ([`PerceptionSettings::crop_margin_m`]).
+    /// ([`PerceptionSettings::crop_margin_m`]): `voxels`, the floor, the drops and the
+    /// plane's inliers are then those of the crop.
     pub cropped: bool,
+    /// Input points in range in the cells the crop left out (0 for a whole frame).
+    pub cropped_points: usize,
     /// Stage timings.
     pub timings: StageTimings,
 }
@@ -304,7 +315,10 @@ pub fn analyze(
 
 /// Perception over a stream of frames: each frame's floor is tried first in the next
 /// ([`crate::fit_ground_from`]), so a view with little floor in it does not pay RANSAC's
-/// full search every frame; a frame perception refuses forgets it.
+/// full search every frame, and the next frame is voxelised only around the region in
+/// that floor's frame ([`PerceptionSettings::crop_margin_m`]); a frame perception
+/// refuses forgets it. A frame whose floor moved beyond the crop's margin is analysed
+/// whole; its prior then holds the crop's floor share, so RANSAC usually searches again.
 #[derive(Debug, Clone, Default)]
 pub struct FrameStream {
     prior: Option<crate::PlanePrior>,
@@ -326,10 +340,19 @@ impl FrameStream {
         settings: &PerceptionSettings,
     ) -> Result<FootholdAnalysis, PerceptionError> {
         let a = analyze_in(cloud, params, settings, self.prior.as_ref(), &mut self.grid);
-        self.prior = a
-            .as_ref()
-            .ok()
-            .map(|a| crate::PlanePrior::of(&a.ground, a.voxels));
+        self.prior = a.as_ref().ok().map(|a| {
+            let prior = crate::PlanePrior::of(&a.ground, a.voxels);
+            // The next frame is cropped around this floor: after a whole frame, its share
+            // is the one inside that crop, so that like is compared with like.
+            let inside = (!a.cropped)
+                .then(|| Crop::of(&prior, params, settings))
+                .flatten()
+                .and_then(|c| c.share_inside(self.grid.centroids(), &a.ground.inliers, &a.frame));
+            crate::PlanePrior {
+                inlier_fraction: inside.unwrap_or(prior.inlier_fraction),
+                ..prior
+            }
+        });
         a
     }
 
@@ -339,7 +362,11 @@ impl FrameStream {
     }
 }
 
-/// [`analyze`], trying `prior` (the previous frame's floor) before RANSAC's random search.
+/// [`analyze`], trying `prior` (the previous frame's floor) before RANSAC's random search,
+/// and voxelising only the cells around the region in its frame when
+/// [`PerceptionSettings::crop_margin_m`] is finite (the whole frame when the floor found
+/// there moved beyond the margin, or the crop is refused). `timings.voxel_s` then includes
+/// a refused crop's work.
 pub fn analyze_from(
     cloud: &PointCloud,
     params: &ExoParams,
@@ -370,14 +397,14 @@ fn analyze_in(
     let range = crate::RangeFilter::between(settings.min_range_m, settings.max_range_m);
     if let Some(crop) = prior.and_then(|p| Crop::of(p, params, settings)) {
         grid.rebuild(cloud, settings.leaf_m, range, Some(&crop.cells));
-        if let Ok(a) = analyze_grid(cloud, params, settings, prior, grid, t0)
-            && crop.holds(&a.frame, settings)
-        {
-            return Ok(FootholdAnalysis { cropped: true, ..a });
+        if let Ok(Some(a)) = analyze_grid(cloud, params, settings, prior, grid, t0, Some(&crop)) {
+            return Ok(a);
         }
     }
     grid.rebuild(cloud, settings.leaf_m, range, None);
-    analyze_grid(cloud, params, settings, prior, grid, t0)
+    analyze_grid(cloud, params, settings, prior, grid, t0, None)?.ok_or_else(|| PerceptionError::NoPlane {
+        reason: "no crop was asked for, yet the frame was refused as one".into(),
+    })
 }
 
 /// The cells around the region in the previous floor's robot frame
@@ -387,6 +414,9 @@ struct Crop {
     /// The previous floor's robot frame.
     frame: RobotFrame,
     margin_m: f64,
+    /// The box in that frame: `|x| <= half_width_m`, `y <= ahead_m`.
+    half_width_m: f64,
+    ahead_m: f64,
 }
 
 impl Crop {
@@ -411,22 +441,38 @@ impl Crop {
             cells,
             frame,
             margin_m,
+            half_width_m,
+            ahead_m,
         })
     }
 
-    /// True when every point within `max_range_m` of the camera moves by at most the
-    /// margin between the crop's frame and `frame` (the floor fitted in it): the region in
-    /// `frame` then lies inside the crop.
+    /// True when every point within `max_range_m` of the camera moves along the floor by
+    /// at most the margin between the crop's frame and `frame` (the floor fitted in it):
+    /// the region in `frame` then lies inside the crop (which has no height limit).
     fn holds(&self, frame: &RobotFrame, settings: &PerceptionSettings) -> bool {
         let change = self.frame.robot_from_camera * frame.robot_from_camera.inverse();
         let reach_m = settings.max_range_m + frame.camera_height_m.abs();
-        let moved_m =
-            2.0 * (change.rotation.angle() / 2.0).sin() * reach_m + change.translation.vector.norm();
+        let t = change.translation.vector;
+        let moved_m = 2.0 * (change.rotation.angle() / 2.0).sin() * reach_m + t.x.hypot(t.y);
         moved_m <= self.margin_m
+    }
+
+    /// The floor's share of the voxels whose centroid lies in the crop's box (unwidened),
+    /// of a whole frame analysed with `frame` from its `plane`: the share a cropped next
+    /// frame is compared with. `None` when no voxel lies there.
+    fn share_inside(&self, centroids: &[[f64; 3]], inliers: &[usize], frame: &RobotFrame) -> Option<f64> {
+        let inside = |c: &[f64; 3]| {
+            let r = frame.to_robot(c);
+            r.x.abs() <= self.half_width_m && r.y <= self.ahead_m
+        };
+        let voxels = centroids.iter().filter(|c| inside(c)).count();
+        let floor = inliers.iter().filter(|&&i| inside(&centroids[i])).count();
+        (voxels > 0).then(|| floor as f64 / voxels as f64)
     }
 }
 
 /// The rest of [`analyze_in`] on the voxelised `grid`; `t0` is when the frame began.
+/// `None` when `crop` (the grid's) does not hold for the floor found.
 fn analyze_grid(
     cloud: &PointCloud,
     params: &ExoParams,
@@ -434,7 +480,8 @@ fn analyze_grid(
     prior: Option<&crate::PlanePrior>,
     grid: &VoxelGrid,
     t0: Instant,
-) -> Result<FootholdAnalysis, PerceptionError> {
+    crop: Option<&Crop>,
+) -> Result<Option<FootholdAnalysis>, PerceptionError> {
     let out_of_range = grid.excluded();
     if cloud.len() - out_of_range < 3 {
         return Err(PerceptionError::TooFewPoints {
@@ -448,6 +495,9 @@ fn analyze_grid(
     let ground = fit_standing_floor_from(centroids, &settings.ground, settings.max_drop_m, prior)?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
+    if crop.is_some_and(|c| !c.holds(&frame, settings)) {
+        return Ok(None);
+    }
     let split = frame.split(
         centroids,
         &ground,
@@ -477,7 +527,7 @@ fn analyze_grid(
     )?;
     let t5 = Instant::now();
     let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
-    Ok(FootholdAnalysis {
+    Ok(Some(FootholdAnalysis {
         input_points: cloud.len(),
         invalid_points: cloud.invalid,
         out_of_range_points: out_of_range,
@@ -488,7 +538,8 @@ fn analyze_grid(
         tracks,
         floor_robot,
         drops_robot,
-        cropped: false,
+        cropped: crop.is_some(),
+        cropped_points: grid.cropped(),
         timings: StageTimings {
             voxel_s: s(t0, t1),
             ground_s: s(t1, t2),
@@ -497,5 +548,5 @@ fn analyze_grid(
             tracks_s: s(t4, t5),
             total_s: s(t0, t5),
         },
-    })
+    }))
 }

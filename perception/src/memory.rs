@@ -39,8 +39,8 @@ pub struct MemorySettings {
     /// Its extent behind the pelvis (m).
     pub behind_m: f64,
     /// Its extent ahead of the pelvis (m): beyond the region's horizon (3 m by default)
-    /// nothing is planned, and perception voxelises no farther than the horizon plus its
-    /// `crop_margin_m`.
+    /// nothing is planned, and a cropped frame holds nothing beyond the horizon plus
+    /// perception's `crop_margin_m`.
     pub ahead_m: f64,
     /// `walk` renders the walker's legs (thigh, shank and foot of each, capsules of the
     /// radii below in their measured pose) and removes them from every frame by the

@@ -3,7 +3,7 @@
 //!
 //! ```toml
 //! [camera]
-//! preset = "d455"       # or "d455-small"
+//! preset = "d455"       # or "d455-small", "d455-hd" (1280x720), "d415"
 //! height_m = 1.0
 //! pitch_deg = 60.0      # downward from horizontal
 //! roll_deg = 0.0

@@ -44,6 +44,8 @@ pub struct VoxelGrid {
     runs: Vec<(u32, u32)>,
     /// Voxel `v`'s runs are `runs[first_run[v]..first_run[v + 1]]`.
     first_run: Vec<u32>,
+    /// Input points.
+    points: usize,
     /// Input points left out: outside the range asked for, or not finite.
     excluded: usize,
     /// Input points in range in the cells the crop left out.
@@ -81,6 +83,7 @@ impl PartialEq for VoxelGrid {
             && self.voxels == other.voxels
             && self.runs == other.runs
             && self.first_run == other.first_run
+            && self.points == other.points
             && self.excluded == other.excluded
             && self.cropped == other.cropped
     }
@@ -119,14 +122,17 @@ impl RangeFilter {
 
     /// True when `p` is taken (never for a point with a NaN or infinite coordinate).
     fn takes(&self, p: &[f32; 3]) -> bool {
+        // (The squares of finite `f32` stay finite in `f64`.)
         let r2 = p.iter().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>();
-        self.min_m2 <= r2 && r2 <= self.max_m2
+        r2.is_finite() && self.min_m2 <= r2 && r2 <= self.max_m2
     }
 }
 
-/// The cells a grid keeps: those holding any point of a box in a frame of its own (a
-/// robot frame). A cell is kept or left out whole, so every voxel kept is exactly the
-/// full cloud's.
+/// The cells a grid keeps: every cell holding a point of a box in a frame of its own (a
+/// robot frame), and some cells beside it (those whose centre lies within a cell's half
+/// diagonal of the box). A cell is kept or left out whole, so every voxel kept is exactly
+/// the full cloud's. (The test runs in `f32` with 1 mm to spare: exact within about 4 km
+/// of the input frame's origin.)
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CellCrop {
     /// Rows of the rotation from the input frame into the box's frame.
@@ -237,17 +243,18 @@ fn floor_small(v: f32) -> i32 {
 /// `floor` for finite `f32` in the `i64` range, without a libm call.
 fn floor_i64(v: f32) -> i64 {
     let t = v as i64;
-    t - i64::from((t as f32) > v)
+    t.saturating_sub(i64::from((t as f32) > v))
 }
 
-/// Points per step of the vectorised passes.
+/// Points per step of the bounds pass.
 const POINTS: usize = 8;
 
 /// Bounds on the coordinates of the points `range` takes: per axis, the smallest and
-/// largest coordinate clamped to `±limit` (a taken point lies within the limit, so the
-/// bounds hold every taken point; they are tight unless a point left out lies beyond
-/// them), or `None` for no finite point. (Eight points at a time in independent lanes,
-/// so that the loop vectorises; a NaN leaves the lanes unchanged.)
+/// largest finite coordinate clamped to `±limit` (a taken point is finite and lies within
+/// the limit, so the bounds hold every taken point; they are tight unless a point left out
+/// lies beyond them), or `None` when no axis has a finite coordinate. (Eight points at a
+/// time in independent lanes, so that the loop vectorises; a value that is not finite
+/// leaves the lanes unchanged.)
 fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
     const LANES: usize = 3 * POINTS;
     let clamp = |v: f32| {
@@ -265,7 +272,7 @@ fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
     let mut chunks = flat.chunks_exact(LANES);
     for c in &mut chunks {
         for l in 0..LANES {
-            let v = clamp(c[l]);
+            let v = if c[l].is_finite() { clamp(c[l]) } else { f32::NAN };
             lo[l] = if v < lo[l] { v } else { lo[l] };
             hi[l] = if v > hi[l] { v } else { hi[l] };
         }
@@ -275,7 +282,12 @@ fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
         lo3[l % 3] = lo3[l % 3].min(lo[l]);
         hi3[l % 3] = hi3[l % 3].max(hi[l]);
     }
-    for (l, &v) in chunks.remainder().iter().enumerate() {
+    for (l, &v) in chunks
+        .remainder()
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+    {
         let v = clamp(v);
         lo3[l % 3] = lo3[l % 3].min(v);
         hi3[l % 3] = hi3[l % 3].max(v);
@@ -382,9 +394,7 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2],
             let inside = mask(inner_lo < r2) & mask(r2 < inner_hi);
             let within = mask(outer_lo <= r2) & mask(r2 <= outer_hi);
             uncertain |= (within & !inside) != 0;
-            let k = (fx[q].wrapping_sub(lo[0]) as u32)
-                .wrapping_add((fy[q].wrapping_sub(lo[1]) as u32).wrapping_mul(dx))
-                .wrapping_add((fz[q].wrapping_sub(lo[2]) as u32).wrapping_mul(dxy));
+            let k = key([fx[q], fy[q], fz[q]]);
             let taken = (k & kept[q]) | (CROPPED & !kept[q]);
             out[q] = (taken & inside) | (EXCLUDED & !inside);
         }
@@ -450,9 +460,9 @@ impl VoxelGrid {
     /// (all without one), into this grid, reusing its buffers.
     ///
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
-    /// points are cut into runs of one cell and summed run by run in one pass; then the
-    /// runs (several times fewer than the points) are sorted by PCL's 32-bit linear cell
-    /// index (radix sort), and each cell sums its runs. When the extent overflows that
+    /// key pass cuts the points into runs of one cell as it goes; the runs kept (several
+    /// times fewer than the points) are sorted by PCL's 32-bit linear cell index (radix
+    /// sort), and each cell sums the points of its runs. When the extent overflows that
     /// index (where PCL gives up) or the cells lie beyond ±2²¹ of the origin, a hash map
     /// orders the cells instead.
     pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, crop: Option<&CellCrop>) {
@@ -469,6 +479,7 @@ impl VoxelGrid {
         hashed: bool,
     ) {
         let points = &cloud.points;
+        self.points = points.len();
         self.leaf_m = leaf_m;
         self.voxels.clear();
         self.centroids.clear();
@@ -674,10 +685,9 @@ impl VoxelGrid {
         runs.iter().map(|&(a, b)| a as usize..b as usize)
     }
 
-    /// For each of the `points` input points, its voxel's index, `u32::MAX` for a point
-    /// left out.
-    pub fn point_voxels(&self, points: usize) -> Vec<u32> {
-        let mut out = vec![u32::MAX; points];
+    /// For each input point, its voxel's index, `u32::MAX` for a point left out.
+    pub fn point_voxels(&self) -> Vec<u32> {
+        let mut out = vec![u32::MAX; self.points];
         for v in 0..self.len() {
             for r in self.points_of(v) {
                 out[r].fill(v as u32);
@@ -692,6 +702,13 @@ mod tests {
     use super::*;
 
     impl VoxelGrid {
+        /// This grid with `n` more points left out after its own.
+        fn with_excluded(mut self, n: usize) -> Self {
+            self.excluded += n;
+            self.points += n;
+            self
+        }
+
         /// The grid through the hash path.
         fn with_hash(cloud: &PointCloud, leaf_m: f64) -> Self {
             let mut grid = Self::default();
@@ -730,7 +747,7 @@ mod tests {
         let g = VoxelGrid::new(&cloud, 0.025);
         assert_eq!(g.len(), 3);
         assert_eq!(g.voxels[2].count, 2);
-        assert_eq!(g.point_voxels(4), vec![0, 2, 2, 1]);
+        assert_eq!(g.point_voxels(), vec![0, 2, 2, 1]);
     }
 
     #[test]
@@ -744,7 +761,8 @@ mod tests {
         let g = VoxelGrid::new(&cloud, 0.025);
         assert_eq!(g.voxels.iter().map(|v| v.count).collect::<Vec<_>>(), vec![2, 1]);
         assert_eq!(g.voxels[0].cell, [2_400_000, 40, 80]);
-        assert_eq!(g, VoxelGrid::with_hash(&cloud, 0.025));
+        let mean = (f64::from(60_000.0f32) + f64::from(60_000.01f32)) / 2.0;
+        assert_eq!(g.voxels[0].centroid, [mean, f64::from(1.0f32), f64::from(2.0f32)]);
     }
 
     proptest::proptest! {
@@ -799,9 +817,9 @@ mod tests {
             grid.rebuild(&cloud, 0.05, range, None);
             proptest::prop_assert_eq!(&grid.voxels, &reference.voxels);
             proptest::prop_assert_eq!(grid.excluded(), cloud.len() - kept.len());
-            let map = grid.point_voxels(cloud.len());
+            let map = grid.point_voxels();
             let mut expected = vec![u32::MAX; cloud.len()];
-            for (k, &v) in reference.point_voxels(kept.len()).iter().enumerate() {
+            for (k, &v) in reference.point_voxels().iter().enumerate() {
                 expected[kept[k]] = v;
             }
             proptest::prop_assert_eq!(map, expected);
@@ -827,10 +845,27 @@ mod tests {
             );
             let (lo, hi) = ([-half_width_m, f64::NEG_INFINITY, -0.3], [half_width_m, ahead_m, f64::INFINITY]);
             let crop = CellCrop::touching(&box_from_input, lo, hi);
-            let cloud = PointCloud::new(points.iter().map(|p| [p.0, p.1, p.2]).collect());
-            let full = VoxelGrid::new(&cloud, 0.05);
+            // Every fifth point moved onto one of the range's spheres, where the key pass's
+            // `f32` range test is uncertain and the exact one decides.
+            let range = RangeFilter::between(0.5, 3.0);
+            let cloud = PointCloud::new(
+                points
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        let p = [p.0, p.1, p.2];
+                        let r = p.iter().map(|v| v * v).sum::<f32>().sqrt();
+                        match i % 10 {
+                            0 => p.map(|v| v * (0.5 / r)),
+                            5 => p.map(|v| v * (3.0 / r)),
+                            _ => p,
+                        }
+                    })
+                    .collect(),
+            );
+            let full = VoxelGrid::within(&cloud, 0.05, range);
             let mut cropped = VoxelGrid::default();
-            cropped.rebuild(&cloud, 0.05, RangeFilter::ALL, Some(&crop));
+            cropped.rebuild(&cloud, 0.05, range, Some(&crop));
             let mut from = 0;
             for (v, voxel) in cropped.voxels.iter().enumerate() {
                 let at = from + full.voxels[from..].iter().position(|f| f.cell == voxel.cell).unwrap();
@@ -848,11 +883,32 @@ mod tests {
                 }
             }
             let kept: usize = cropped.voxels.iter().map(|v| v.count as usize).sum();
-            proptest::prop_assert_eq!(cropped.cropped(), cloud.len() - kept);
-            proptest::prop_assert_eq!(cropped.excluded(), 0);
+            proptest::prop_assert_eq!(cropped.excluded(), full.excluded());
+            proptest::prop_assert_eq!(cropped.cropped(), cloud.len() - full.excluded() - kept);
             let mut hashed = VoxelGrid::default();
-            hashed.build(&cloud, 0.05, RangeFilter::ALL, Some(&crop), true);
+            hashed.build(&cloud, 0.05, range, Some(&crop), true);
             proptest::prop_assert_eq!(hashed, cropped);
+        }
+    }
+
+    #[test]
+    fn infinite_points_are_left_out_and_do_not_widen_the_lattice() {
+        let finite = [[0.01f32, 0.0, 0.5], [0.02, 0.01, 0.5], [1.0, 1.0, 1.0]];
+        let mut points = finite.to_vec();
+        points.extend([
+            [f32::NEG_INFINITY, 0.0, 0.0],
+            [0.0, f32::INFINITY, 0.0],
+            [f32::NAN, 0.0, 0.0],
+        ]);
+        for range in [RangeFilter::ALL, RangeFilter::between(0.0, f64::INFINITY)] {
+            let g = VoxelGrid::within(&PointCloud::new(points.clone()), 0.025, range);
+            assert_eq!(
+                g,
+                VoxelGrid::within(&PointCloud::new(finite.to_vec()), 0.025, range).with_excluded(3)
+            );
+            assert!(g.centroids().iter().flatten().all(|v| v.is_finite()));
+            // The finite points' lattice: the fast path, not the hash map.
+            assert!(g.scratch.keys.is_empty(), "the hash path was taken");
         }
     }
 
@@ -910,6 +966,10 @@ mod tests {
             1.0,
             39.999_996,
             -39.999_996,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            -1e30,
+            1e30,
         ] {
             assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
         }

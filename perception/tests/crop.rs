@@ -8,19 +8,12 @@
 
 mod common;
 
-use common::{mounted, wall};
+use common::{mounted, wall, whole};
 
 use perception::io::load_cloud;
 use perception::synth::{CameraSpec, SceneBox, render};
 use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PointCloud};
 use planner_api::ExoParams;
-
-fn whole(settings: &PerceptionSettings) -> PerceptionSettings {
-    PerceptionSettings {
-        crop_margin_m: f64::INFINITY,
-        ..settings.clone()
-    }
-}
 
 /// Two frames of one camera: the thesis's view over boxes, a view in a room, a low
 /// camera in a corridor.
@@ -79,6 +72,16 @@ fn streamed(first: &PointCloud, next: &PointCloud, settings: &PerceptionSettings
 
 fn matches_whole(what: &str, cropped: &FootholdAnalysis, whole: &FootholdAnalysis) {
     assert!(cropped.cropped && !whole.cropped, "{what}: not cropped");
+    assert!(
+        cropped.cropped_points > 0 && whole.cropped_points == 0,
+        "{what}: cropped points"
+    );
+    // The whole first frame's floor share, taken inside the crop, is the cropped frame's:
+    // the prior is taken without a search.
+    assert_eq!(
+        cropped.ground.iterations, 0,
+        "{what}: the cropped frame searched again"
+    );
     let angle = cropped
         .ground
         .normal
@@ -112,11 +115,19 @@ fn matches_whole(what: &str, cropped: &FootholdAnalysis, whole: &FootholdAnalysi
         ] {
             assert!((x - y).abs() < 2e-3, "{what}: {m} {x} against {y}");
         }
+        // The same raw points, in the same order: they differ only by the two floors.
         assert_eq!(
             a.points_robot.len(),
             b.points_robot.len(),
             "{what}: obstacle points"
         );
+        let apart = a
+            .points_robot
+            .iter()
+            .zip(&b.points_robot)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max);
+        assert!(apart < 2e-3, "{what}: obstacle points {apart} m apart");
         assert_eq!(a.tracks, b.tracks, "{what}: tracks touched");
     }
     for (s, t) in cropped.tracks.iter().zip(&whole.tracks) {
@@ -208,4 +219,39 @@ fn a_floor_moved_beyond_the_margin_is_analysed_whole() {
     let mut stream = FrameStream::new();
     stream.analyze(&first, &exo, &wide).unwrap();
     assert!(stream.analyze(&next, &exo, &wide).unwrap().cropped);
+}
+
+#[test]
+fn a_lower_camera_finds_its_new_floor_in_the_crop() {
+    // 15 cm lower: along the floor the view barely moves, so the frame is cropped; the old
+    // floor holds no share there, and RANSAC finds the new one among the crop's voxels.
+    let exo = ExoParams::default();
+    let boxes = vec![wall(0.1, 0.45, 0.17, 0.17, 0.17)];
+    let camera = CameraSpec::default();
+    let lower = CameraSpec {
+        height_m: camera.height_m - 0.15,
+        ..camera
+    };
+    let settings = mounted(&camera);
+    let [first, next] = [camera, lower].map(|c| render(&c, &boxes).cloud);
+    let mut stream = FrameStream::new();
+    stream.analyze(&first, &exo, &settings).unwrap();
+    let a = stream.analyze(&next, &exo, &settings).unwrap();
+    assert!(a.cropped, "the lower camera's frame was not cropped");
+    assert!(a.ground.iterations > 0, "the old floor was taken");
+    let fresh = perception::analyze(&next, &exo, &whole(&settings)).unwrap();
+    let angle = a
+        .ground
+        .normal
+        .dot(&fresh.ground.normal)
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    let offset = (a.ground.offset_m - fresh.ground.offset_m).abs();
+    assert!(
+        angle < 0.05 && offset < 1e-3,
+        "{angle}°, {offset} m from the whole frame's floor"
+    );
+    assert!((a.ground.offset_m - lower.height_m).abs() < 2e-3);
+    assert_eq!(a.obstacles.len(), fresh.obstacles.len());
 }

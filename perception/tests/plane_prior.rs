@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{mounted, wall};
+use common::{mounted, wall, whole};
 
 use perception::synth::{CameraSpec, SceneBox, render};
 use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PlanePrior, analyze, analyze_from};
@@ -56,11 +56,8 @@ fn scenes() -> Vec<(String, CameraSpec, Vec<SceneBox>)> {
 
 /// The camera's settings with every frame analysed whole: these tests are about the
 /// prior alone (the crop around the region has its own, `tests/crop.rs`).
-fn whole(camera: &CameraSpec) -> PerceptionSettings {
-    PerceptionSettings {
-        crop_margin_m: f64::INFINITY,
-        ..mounted(camera)
-    }
+fn uncropped(camera: &CameraSpec) -> PerceptionSettings {
+    whole(&mounted(camera))
 }
 
 fn same_result(what: &str, a: &FootholdAnalysis, b: &FootholdAnalysis) {
@@ -88,7 +85,7 @@ fn same_result(what: &str, a: &FootholdAnalysis, b: &FootholdAnalysis) {
 fn an_unmoved_floor_skips_the_search_and_changes_nothing() {
     let exo = ExoParams::default();
     for (what, camera, boxes) in scenes() {
-        let settings = whole(&camera);
+        let settings = uncropped(&camera);
         let cloud = render(&camera, &boxes).cloud;
         let alone = analyze(&cloud, &exo, &settings).unwrap();
         let prior = PlanePrior::of(&alone.ground, alone.voxels);
@@ -145,7 +142,7 @@ fn an_unmoved_floor_skips_the_search_and_changes_nothing() {
 fn a_changed_floor_is_found_again() {
     let exo = ExoParams::default();
     let camera = CameraSpec::default();
-    let settings = whole(&camera);
+    let settings = uncropped(&camera);
     let boxes = [wall(0.1, 0.45, 0.17, 0.17, 0.17)];
     let first = analyze(&render(&camera, &boxes).cloud, &exo, &settings).unwrap();
     // The camera 15 cm lower (a step down, a squat), then tilted 6° more.

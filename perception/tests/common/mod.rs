@@ -236,3 +236,11 @@ pub fn mounted(camera: &perception::synth::CameraSpec) -> perception::Perception
         ..perception::PerceptionSettings::default()
     }
 }
+
+/// `settings` with every frame analysed whole (no crop around the region).
+pub fn whole(settings: &perception::PerceptionSettings) -> perception::PerceptionSettings {
+    perception::PerceptionSettings {
+        crop_margin_m: f64::INFINITY,
+        ..settings.clone()
+    }
+}
