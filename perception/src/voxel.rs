@@ -250,10 +250,10 @@ fn floor_i64(v: f32) -> i64 {
 const POINTS: usize = 8;
 
 /// Bounds on the coordinates of the points `range` takes: per axis, the smallest and
-/// largest finite coordinate clamped to `±limit` (a taken point is finite and lies within
-/// the limit, so the bounds hold every taken point; they are tight unless a point left out
-/// lies beyond them), or `None` when no axis has a finite coordinate. (Eight points at a
-/// time in independent lanes, so that the loop vectorises; a value that is not finite
+/// largest coordinate clamped to `±limit` (a taken point is finite and lies within the
+/// limit, so the bounds hold every taken point; they are tight unless a point left out
+/// lies beyond them, an infinite one at the limit), or `None` when no axis has a number.
+/// (Eight points at a time in independent lanes, so that the loop vectorises; a NaN
 /// leaves the lanes unchanged.)
 fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
     const LANES: usize = 3 * POINTS;
@@ -272,7 +272,7 @@ fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
     let mut chunks = flat.chunks_exact(LANES);
     for c in &mut chunks {
         for l in 0..LANES {
-            let v = if c[l].is_finite() { clamp(c[l]) } else { f32::NAN };
+            let v = clamp(c[l]);
             lo[l] = if v < lo[l] { v } else { lo[l] };
             hi[l] = if v > hi[l] { v } else { hi[l] };
         }
@@ -282,12 +282,7 @@ fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
         lo3[l % 3] = lo3[l % 3].min(lo[l]);
         hi3[l % 3] = hi3[l % 3].max(hi[l]);
     }
-    for (l, &v) in chunks
-        .remainder()
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-    {
+    for (l, &v) in chunks.remainder().iter().enumerate() {
         let v = clamp(v);
         lo3[l % 3] = lo3[l % 3].min(v);
         hi3[l % 3] = hi3[l % 3].max(v);
@@ -487,8 +482,9 @@ impl VoxelGrid {
         self.first_run.clear();
         let select = Select::new(range, crop, leaf_m);
         let inv = select.inv;
-        // Rounded up: no taken point's coordinate is clamped.
-        let limit = (range.max_m2.sqrt().min(f64::from(f32::MAX)) as f32).next_up();
+        // Rounded up: no taken point's coordinate is clamped (an infinity is, to a finite
+        // limit).
+        let limit = (range.max_m2.sqrt() as f32).next_up().min(f32::MAX);
         let Some((lo, hi)) = bounds(points, limit) else {
             (self.excluded, self.cropped) = (points.len(), 0);
             self.first_run.push(0);
@@ -702,13 +698,6 @@ mod tests {
     use super::*;
 
     impl VoxelGrid {
-        /// This grid with `n` more points left out after its own.
-        fn with_excluded(mut self, n: usize) -> Self {
-            self.excluded += n;
-            self.points += n;
-            self
-        }
-
         /// The grid through the hash path.
         fn with_hash(cloud: &PointCloud, leaf_m: f64) -> Self {
             let mut grid = Self::default();
@@ -892,23 +881,28 @@ mod tests {
     }
 
     #[test]
-    fn infinite_points_are_left_out_and_do_not_widen_the_lattice() {
-        let finite = [[0.01f32, 0.0, 0.5], [0.02, 0.01, 0.5], [1.0, 1.0, 1.0]];
-        let mut points = finite.to_vec();
-        points.extend([
-            [f32::NEG_INFINITY, 0.0, 0.0],
-            [0.0, f32::INFINITY, 0.0],
-            [f32::NAN, 0.0, 0.0],
-        ]);
-        for range in [RangeFilter::ALL, RangeFilter::between(0.0, f64::INFINITY)] {
+    fn infinite_points_are_left_out() {
+        // Nine finite points (the bounds pass's lanes take eight at a time) and three more.
+        let finite: Vec<[f32; 3]> = (0..9).map(|i| [0.01 * i as f32, 0.0, 0.5]).collect();
+        let mut points = vec![[f32::NEG_INFINITY, 0.0, 0.0], [0.0, f32::INFINITY, 0.0]];
+        points.extend(&finite);
+        points.push([f32::NAN, 0.0, 0.0]);
+        let mut reference = PointCloud::new(vec![[f32::NAN; 3]; 2]);
+        reference.points.extend(&finite);
+        reference.points.push([f32::NAN; 3]);
+        for range in [
+            RangeFilter::ALL,
+            RangeFilter::between(0.0, f64::INFINITY),
+            RangeFilter::between(0.0, 20.0),
+        ] {
             let g = VoxelGrid::within(&PointCloud::new(points.clone()), 0.025, range);
-            assert_eq!(
-                g,
-                VoxelGrid::within(&PointCloud::new(finite.to_vec()), 0.025, range).with_excluded(3)
-            );
+            assert_eq!(g, VoxelGrid::within(&reference, 0.025, range), "{range:?}");
+            assert_eq!(g.excluded(), 3);
             assert!(g.centroids().iter().flatten().all(|v| v.is_finite()));
-            // The finite points' lattice: the fast path, not the hash map.
-            assert!(g.scratch.keys.is_empty(), "the hash path was taken");
+            // A bounded range bounds the lattice: the fast path, not the hash map. (Without
+            // a bound an infinity reaches the limit of `f32`, and the hash map orders.)
+            let bounded = range.max_m2 < 1e6;
+            assert_eq!(g.scratch.keys.is_empty(), bounded, "{range:?}");
         }
     }
 
