@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{mounted, wall, whole};
+use common::{floors_apart, mounted, wall, whole};
 
 use perception::io::load_cloud;
 use perception::synth::{CameraSpec, SceneBox, render};
@@ -82,14 +82,7 @@ fn matches_whole(what: &str, cropped: &FootholdAnalysis, whole: &FootholdAnalysi
         cropped.ground.iterations, 0,
         "{what}: the cropped frame searched again"
     );
-    let angle = cropped
-        .ground
-        .normal
-        .dot(&whole.ground.normal)
-        .clamp(-1.0, 1.0)
-        .acos()
-        .to_degrees();
-    let offset = (cropped.ground.offset_m - whole.ground.offset_m).abs();
+    let (angle, offset) = floors_apart(&cropped.ground, &whole.ground);
     println!(
         "FIGURE {what}: {} of {} voxels kept; floor {angle:.4}° and {:.3} mm from the whole frame's",
         cropped.voxels,
@@ -240,14 +233,7 @@ fn a_lower_camera_finds_its_new_floor_in_the_crop() {
     assert!(a.cropped, "the lower camera's frame was not cropped");
     assert!(a.ground.iterations > 0, "the old floor was taken");
     let fresh = perception::analyze(&next, &exo, &whole(&settings)).unwrap();
-    let angle = a
-        .ground
-        .normal
-        .dot(&fresh.ground.normal)
-        .clamp(-1.0, 1.0)
-        .acos()
-        .to_degrees();
-    let offset = (a.ground.offset_m - fresh.ground.offset_m).abs();
+    let (angle, offset) = floors_apart(&a.ground, &fresh.ground);
     assert!(
         angle < 0.05 && offset < 1e-3,
         "{angle}°, {offset} m from the whole frame's floor"

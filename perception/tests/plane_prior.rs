@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{mounted, wall, whole};
+use common::{floors_apart, mounted, wall, whole};
 
 use perception::synth::{CameraSpec, SceneBox, render};
 use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PlanePrior, analyze, analyze_from};
@@ -61,14 +61,7 @@ fn uncropped(camera: &CameraSpec) -> PerceptionSettings {
 }
 
 fn same_result(what: &str, a: &FootholdAnalysis, b: &FootholdAnalysis) {
-    let angle = a
-        .ground
-        .normal
-        .dot(&b.ground.normal)
-        .clamp(-1.0, 1.0)
-        .acos()
-        .to_degrees();
-    let offset = (a.ground.offset_m - b.ground.offset_m).abs();
+    let (angle, offset) = floors_apart(&a.ground, &b.ground);
     assert!(
         angle < 0.01 && offset < 1e-4,
         "{what}: {angle}°, {offset} m apart"
@@ -116,14 +109,7 @@ fn an_unmoved_floor_skips_the_search_and_changes_nothing() {
         let streamed = stream.analyze(&next, &exo, &settings).unwrap();
         let fresh = analyze(&next, &exo, &settings).unwrap();
         assert_eq!(streamed.ground.iterations, 0, "{what}: the stream searched again");
-        let angle = streamed
-            .ground
-            .normal
-            .dot(&fresh.ground.normal)
-            .clamp(-1.0, 1.0)
-            .acos()
-            .to_degrees();
-        let offset = (streamed.ground.offset_m - fresh.ground.offset_m).abs();
+        let (angle, offset) = floors_apart(&streamed.ground, &fresh.ground);
         assert!(
             angle < 0.05 && offset < 1e-3,
             "{what}: next frame {angle}°, {offset} m from a fresh search"

@@ -244,3 +244,9 @@ pub fn whole(settings: &perception::PerceptionSettings) -> perception::Perceptio
         ..settings.clone()
     }
 }
+
+/// The angle (deg) between two floors' normals and the difference of their offsets (m).
+pub fn floors_apart(a: &perception::GroundPlane, b: &perception::GroundPlane) -> (f64, f64) {
+    let angle = a.normal.dot(&b.normal).clamp(-1.0, 1.0).acos().to_degrees();
+    (angle, (a.offset_m - b.offset_m).abs())
+}
