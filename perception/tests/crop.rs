@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{floors_apart, mounted, wall, whole};
+use common::{corridor, floors_apart, low_camera, mounted, wall, whole};
 
 use perception::io::load_cloud;
 use perception::synth::{CameraSpec, SceneBox, render};
@@ -43,18 +43,8 @@ fn scenes() -> Vec<(&'static str, CameraSpec, Vec<SceneBox>)> {
         ),
         (
             "0.5 m, 6° in a corridor",
-            CameraSpec {
-                height_m: 0.5,
-                pitch_deg: 6.0,
-                max_range_m: 10.0,
-                ..CameraSpec::default()
-            },
-            vec![
-                wall(0.0, 7.0, 0.2, 8.0, 3.0),
-                wall(-0.9, -0.5, 7.5, 0.1, 2.0),
-                wall(0.9, -0.5, 7.5, 0.1, 2.0),
-                wall(0.05, 1.2, 0.2, 0.2, 0.1),
-            ],
+            low_camera(),
+            [corridor(0.9, 7.0), vec![wall(0.05, 1.2, 0.2, 0.2, 0.1)]].concat(),
         ),
     ]
 }

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{mounted, wall};
+use common::{corridor, low_camera, mounted, wall};
 
 use nalgebra::Vector3;
 use perception::synth::{CameraSpec, SceneBox, render};
@@ -62,17 +62,8 @@ fn a_forward_view_with_little_floor_finds_the_floor() {
 #[test]
 fn a_low_level_camera_finds_the_floor() {
     // A wheelchair or child-size mount: 0.5 m high, 6° down, a wall 1.2 m ahead and walls 0.6 m either side.
-    let camera = CameraSpec {
-        height_m: 0.5,
-        pitch_deg: 6.0,
-        max_range_m: 10.0,
-        ..CameraSpec::default()
-    };
-    let boxes = [
-        wall(0.0, 1.2, 0.2, 8.0, 3.0),
-        wall(-0.65, -0.5, 1.7, 0.1, 2.0),
-        wall(0.65, -0.5, 1.7, 0.1, 2.0),
-    ];
+    let camera = low_camera();
+    let boxes = corridor(0.65, 1.2);
     let (angle, offset, share) = plane_error(&camera, &mounted(&camera), &boxes);
     assert!(share <= 0.2, "{share:.3}");
     assert!(angle < 0.5 && offset < 0.01, "{angle:.3}°, {offset:.4} m");

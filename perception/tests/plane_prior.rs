@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{floors_apart, mounted, wall, whole};
+use common::{corridor, floors_apart, low_camera, mounted, wall, whole};
 
 use perception::synth::{CameraSpec, SceneBox, render};
 use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PlanePrior, analyze, analyze_from};
@@ -39,17 +39,8 @@ fn scenes() -> Vec<(String, CameraSpec, Vec<SceneBox>)> {
     }
     out.push((
         "0.5 m, 6° in a corridor".to_owned(),
-        CameraSpec {
-            height_m: 0.5,
-            pitch_deg: 6.0,
-            max_range_m: 10.0,
-            ..CameraSpec::default()
-        },
-        vec![
-            wall(0.0, 1.2, 0.2, 8.0, 3.0),
-            wall(-0.65, -0.5, 1.7, 0.1, 2.0),
-            wall(0.65, -0.5, 1.7, 0.1, 2.0),
-        ],
+        low_camera(),
+        corridor(0.65, 1.2),
     ));
     out
 }

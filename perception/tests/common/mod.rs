@@ -225,6 +225,27 @@ pub fn wall(
     }
 }
 
+/// A low, nearly level mount (a wheelchair's or a child-size exoskeleton's): 0.5 m high,
+/// 6° down, depths to 10 m.
+pub fn low_camera() -> perception::synth::CameraSpec {
+    perception::synth::CameraSpec {
+        height_m: 0.5,
+        pitch_deg: 6.0,
+        max_range_m: 10.0,
+        ..perception::synth::CameraSpec::default()
+    }
+}
+
+/// A corridor: walls `half_width_m` either side of the camera (0.1 m thick, 2 m high)
+/// from behind it to an end wall `end_m` ahead.
+pub fn corridor(half_width_m: f64, end_m: f64) -> Vec<perception::synth::SceneBox> {
+    vec![
+        wall(0.0, end_m, 0.2, 8.0, 3.0),
+        wall(-half_width_m, -0.5, end_m + 0.5, 0.1, 2.0),
+        wall(half_width_m, -0.5, end_m + 0.5, 0.1, 2.0),
+    ]
+}
+
 /// Settings that know the mount: the floor normal `camera`'s pitch gives, within the
 /// default 25°.
 pub fn mounted(camera: &perception::synth::CameraSpec) -> perception::PerceptionSettings {
