@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{corridor, floors_apart, low_camera, mounted, wall, whole};
+use common::{corridor, floors_apart, low_camera, mounted, next_frame, wall, whole};
 
 use perception::io::load_cloud;
 use perception::synth::{CameraSpec, SceneBox, render};
@@ -127,14 +127,7 @@ fn a_cropped_frame_matches_the_whole_frame() {
     for (what, camera, boxes) in scenes() {
         let settings = mounted(&camera);
         let first = render(&camera, &boxes).cloud;
-        let next = render(
-            &CameraSpec {
-                seed: camera.seed + 1,
-                ..camera
-            },
-            &boxes,
-        )
-        .cloud;
+        let next = next_frame(&camera, &boxes);
         let [cropped, whole] = streamed(&first, &next, &settings);
         matches_whole(what, &cropped, &whole);
         // Against the true floor: the floor around the tracks fits within 0.02° and 1 mm

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{corridor, floors_apart, low_camera, mounted, wall, whole};
+use common::{corridor, floors_apart, low_camera, mounted, next_frame, wall, whole};
 
 use perception::synth::{CameraSpec, SceneBox, render};
 use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PlanePrior, analyze, analyze_from};
@@ -87,14 +87,7 @@ fn an_unmoved_floor_skips_the_search_and_changes_nothing() {
         same_result(&what, &alone, &tracked);
         // The next frame of the same camera, new noise: the stream takes the prior and
         // finds what a fresh search finds.
-        let next = render(
-            &CameraSpec {
-                seed: camera.seed + 1,
-                ..camera
-            },
-            &boxes,
-        )
-        .cloud;
+        let next = next_frame(&camera, &boxes);
         let mut stream = FrameStream::new();
         stream.analyze(&cloud, &exo, &settings).unwrap();
         let streamed = stream.analyze(&next, &exo, &settings).unwrap();

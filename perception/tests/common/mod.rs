@@ -271,3 +271,15 @@ pub fn floors_apart(a: &perception::GroundPlane, b: &perception::GroundPlane) ->
     let angle = a.normal.dot(&b.normal).clamp(-1.0, 1.0).acos().to_degrees();
     (angle, (a.offset_m - b.offset_m).abs())
 }
+
+/// The next frame of `camera` over `boxes`: the same view, the noise of the next seed.
+pub fn next_frame(
+    camera: &perception::synth::CameraSpec,
+    boxes: &[perception::synth::SceneBox],
+) -> perception::PointCloud {
+    let camera = perception::synth::CameraSpec {
+        seed: camera.seed + 1,
+        ..*camera
+    };
+    perception::synth::render(&camera, boxes).cloud
+}
