@@ -5,7 +5,8 @@
 //! multiples of the leaf. Each occupied cell yields the centroid of its points. Output
 //! order is PCL's: by linear index `i + j·nx + k·nx·ny` relative to the min cell, i.e.
 //! by (k, j, i). PCL gives up (returns the input) when that 32-bit index would overflow;
-//! here the cells then go into a hash map (same cells, same order): no extent fails.
+//! here cells are keyed in 64 bits, and cells beyond ±2²⁰ of the origin go into a hash
+//! map (same cells, same order): no extent fails.
 //! Integer cell indices stay apart from the metric centroids.
 //!
 //! A grid keeps its buffers: [`VoxelGrid::rebuild`] on the next frame allocates nothing
@@ -59,14 +60,14 @@ pub struct VoxelGrid {
 struct Scratch {
     /// The hash path's keys per point: the cell's rank ([`EXCLUDED`] or [`CROPPED`] for a
     /// point left out).
-    keys: Vec<u32>,
+    keys: Vec<u64>,
     /// Per run: its key and its index (as long as the most points yet: written by
     /// index).
-    run_keys: Vec<(u32, u32)>,
+    run_keys: Vec<(u64, u32)>,
     /// The runs in range and kept by the crop, sorted by key.
-    kept: Vec<(u32, u32)>,
+    kept: Vec<(u64, u32)>,
     /// The radix sort's other buffer.
-    sort: Vec<(u32, u32)>,
+    sort: Vec<(u64, u32)>,
     /// Per run: the end of its points (exclusive), as long as `run_keys`.
     run_ends: Vec<u32>,
     /// The hash path's cells: slot per cell, cell and rank per slot.
@@ -89,12 +90,11 @@ impl PartialEq for VoxelGrid {
     }
 }
 
-/// The key of a point out of range: above every cell's (the linear index is used for
-/// fewer than [`CROPPED`] cells, so keys stay below both).
-const EXCLUDED: u32 = u32::MAX;
+/// The key of a point out of range: above every cell's (packed in 63 bits).
+const EXCLUDED: u64 = u64::MAX;
 
 /// The key of a point in range in a cell the crop leaves out.
-const CROPPED: u32 = u32::MAX - 1;
+const CROPPED: u64 = u64::MAX - 1;
 
 /// The squared ranges (m²) of the points a grid takes, inclusive.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -246,65 +246,39 @@ fn floor_i64(v: f32) -> i64 {
     t.saturating_sub(i64::from((t as f32) > v))
 }
 
-/// Points per step of the bounds pass.
-const POINTS: usize = 8;
+/// Cells per axis whose index packs into a 64-bit key: `-2²⁰ ≤ floor(p · (1/leaf)) < 2²⁰`.
+const NEAR: f32 = 1_048_576.0;
 
-/// Bounds on the coordinates of the points `range` takes: per axis, the smallest and
-/// largest coordinate clamped to `±limit` (a taken point is finite and lies within the
-/// limit, so the bounds hold every taken point; they are tight unless a point left out
-/// lies beyond them, an infinite one at the limit), or `None` when no axis has a number.
-/// (Eight points at a time in independent lanes, so that the loop vectorises; a NaN
-/// leaves the lanes unchanged.)
-fn bounds(points: &[[f32; 3]], limit: f32) -> Option<([f32; 3], [f32; 3])> {
-    const LANES: usize = 3 * POINTS;
-    let clamp = |v: f32| {
-        if v < -limit {
-            -limit
-        } else if v > limit {
-            limit
-        } else {
-            v
-        }
-    };
-    let mut lo = [f32::INFINITY; LANES];
-    let mut hi = [f32::NEG_INFINITY; LANES];
-    let flat = points.as_flattened();
-    let mut chunks = flat.chunks_exact(LANES);
-    for c in &mut chunks {
-        for l in 0..LANES {
-            let v = clamp(c[l]);
-            lo[l] = if v < lo[l] { v } else { lo[l] };
-            hi[l] = if v > hi[l] { v } else { hi[l] };
-        }
-    }
-    let (mut lo3, mut hi3) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for l in 0..LANES {
-        lo3[l % 3] = lo3[l % 3].min(lo[l]);
-        hi3[l % 3] = hi3[l % 3].max(hi[l]);
-    }
-    for (l, &v) in chunks.remainder().iter().enumerate() {
-        let v = clamp(v);
-        lo3[l % 3] = lo3[l % 3].min(v);
-        hi3[l % 3] = hi3[l % 3].max(v);
-    }
-    (0..3).all(|k| lo3[k] <= hi3[k]).then_some((lo3, hi3))
+/// One packed axis: the cell index plus 2²⁰, in 21 bits.
+const FIELD: u64 = (1 << 21) - 1;
+
+/// The 64-bit key of a near cell `[i, j, k]`: keys order as PCL orders its cells, by
+/// (k, j, i), and stay below [`CROPPED`].
+fn pack(f: [i32; 3]) -> u64 {
+    let b = f.map(|v| u64::from(v.wrapping_add(NEAR as i32) as u32) & FIELD);
+    (b[2] << 42) | (b[1] << 21) | b[0]
+}
+
+/// The cell of a key from [`pack`], its axes offset by 2²⁰ (so never negative).
+fn unpack(key: u64) -> [u64; 3] {
+    [0, 21, 42].map(|s| (key >> s) & FIELD)
 }
 
 /// The runs of consecutive points of one key, built point by point without a branch: a
 /// cloud in scan order changes cell every two or three points.
 struct RunBuilder<'a> {
     /// Per run: its key and index.
-    runs: &'a mut Vec<(u32, u32)>,
+    runs: &'a mut Vec<(u64, u32)>,
     /// Per run: the end of its points (exclusive).
     ends: &'a mut Vec<u32>,
     /// The current run (`usize::MAX` before the first point).
     run: usize,
-    prev: u32,
+    prev: u64,
 }
 
 impl<'a> RunBuilder<'a> {
     /// A builder for `points` points over the buffers (grown, never shrunk or cleared).
-    fn new(runs: &'a mut Vec<(u32, u32)>, ends: &'a mut Vec<u32>, points: usize) -> Self {
+    fn new(runs: &'a mut Vec<(u64, u32)>, ends: &'a mut Vec<u32>, points: usize) -> Self {
         if runs.len() < points {
             runs.resize(points, (0, 0));
         }
@@ -320,7 +294,7 @@ impl<'a> RunBuilder<'a> {
     }
 
     /// Point `i` (in order from 0) has `key`.
-    fn push(&mut self, i: usize, key: u32) {
+    fn push(&mut self, i: usize, key: u64) {
         let new = key != self.prev || i == 0;
         self.run = self.run.wrapping_add(usize::from(new));
         self.prev = key;
@@ -334,28 +308,32 @@ impl<'a> RunBuilder<'a> {
     }
 }
 
-/// Into `runs`: PCL's linear cell index `i + j·dx + k·dx·dy` of every point `range`
-/// takes in a cell the crop keeps, relative to the cell `lo`; [`EXCLUDED`] or
-/// [`CROPPED`] for the others. (Four points at a time in independent lanes, so that the
-/// floors and the tests vectorise without spilling; the range test in `f32`, exact only
-/// for a chunk with a point near one of its spheres; a point left out may be far outside
-/// the lattice, and its wrapped key is replaced.)
-fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2], runs: &mut RunBuilder) {
+/// Into `runs`: the [`pack`]ed cell of every point `select` takes in a cell the crop
+/// keeps; [`EXCLUDED`] or [`CROPPED`] for the others. False (and the keys garbage) when a
+/// point taken lies beyond the cells that pack. (One pass, with no lattice to find first;
+/// four points at a time in independent lanes, so that the floors and the tests vectorise
+/// without spilling; the range test in `f32`, exact only for a chunk with a point near one
+/// of its spheres.)
+fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> bool {
     const POINTS: usize = 4;
-    let ([dx, dxy], inv) = (dims, select.inv);
-    let key = |f: [i32; 3]| {
-        let c = [0, 1, 2].map(|k| f[k].wrapping_sub(lo[k]) as u32);
-        c[0].wrapping_add(c[1].wrapping_mul(dx))
-            .wrapping_add(c[2].wrapping_mul(dxy))
-    };
-    let pick = |p: &[f32; 3], f: [i32; 3]| {
+    let inv = select.inv;
+    let near = |s: f32| (-NEAR..NEAR).contains(&s);
+    // The key of one point, and false for a point taken beyond the cells that pack.
+    let pick = |p: &[f32; 3]| {
         if !select.range.takes(p) {
-            EXCLUDED
-        } else if !select.keeps(f.map(|v| v as f32)) {
-            CROPPED
-        } else {
-            key(f)
+            return (EXCLUDED, true);
         }
+        let s = p.map(|v| v * inv);
+        if !s.iter().all(|&v| near(v)) {
+            return (EXCLUDED, false);
+        }
+        let f = s.map(floor_small);
+        let key = if select.keeps(f.map(|v| v as f32)) {
+            pack(f)
+        } else {
+            CROPPED
+        };
+        (key, true)
     };
     // Certain answers of the `f32` range test: inside above `inner_lo` and below
     // `inner_hi`, outside below `outer_lo` or above `outer_hi`.
@@ -368,15 +346,15 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2],
     .map(|v| v as f32);
     let mut chunks = points.chunks_exact(POINTS);
     // All-ones when `b`: selects without a branch.
-    let mask = |b: bool| u32::from(b).wrapping_neg();
+    let mask = |b: bool| u64::from(b).wrapping_neg();
+    let mut far = 0;
     for (n, c) in (&mut chunks).enumerate() {
-        let mut out = [0u32; POINTS];
-        let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k]) };
-        let (x, y, z) = (axis(0), axis(1), axis(2));
-        let floor = |v: [f32; POINTS]| v.map(|v| floor_small(v * inv));
-        let (fx, fy, fz) = (floor(x), floor(y), floor(z));
+        let mut out = [0u64; POINTS];
+        let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k] * inv) };
+        let (sx, sy, sz) = (axis(0), axis(1), axis(2));
+        let (fx, fy, fz) = (sx.map(floor_small), sy.map(floor_small), sz.map(floor_small));
         let (cx, cy, cz) = (fx.map(|v| v as f32), fy.map(|v| v as f32), fz.map(|v| v as f32));
-        let mut kept = [u32::MAX; POINTS];
+        let mut kept = [u64::MAX; POINTS];
         for s in select.slabs() {
             for q in 0..POINTS {
                 let v = s.a[0] * cx[q] + s.a[1] * cy[q] + s.a[2] * cz[q] + s.b;
@@ -385,17 +363,21 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2],
         }
         let mut uncertain = false;
         for q in 0..POINTS {
-            let r2 = x[q] * x[q] + y[q] * y[q] + z[q] * z[q];
+            let p = c[q];
+            let r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
             let inside = mask(inner_lo < r2) & mask(r2 < inner_hi);
             let within = mask(outer_lo <= r2) & mask(r2 <= outer_hi);
             uncertain |= (within & !inside) != 0;
-            let k = key([fx[q], fy[q], fz[q]]);
+            far |= inside & !mask(near(sx[q]) & near(sy[q]) & near(sz[q]));
+            let k = pack([fx[q], fy[q], fz[q]]);
             let taken = (k & kept[q]) | (CROPPED & !kept[q]);
             out[q] = (taken & inside) | (EXCLUDED & !inside);
         }
         if uncertain {
             for q in 0..POINTS {
-                out[q] = pick(&c[q], [fx[q], fy[q], fz[q]]);
+                let (key, packs) = pick(&c[q]);
+                out[q] = key;
+                far |= mask(!packs);
             }
         }
         for (q, &k) in out.iter().enumerate() {
@@ -404,15 +386,38 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, lo: [i32; 3], dims: [u32; 2],
     }
     let done = points.len() - chunks.remainder().len();
     for (q, p) in chunks.remainder().iter().enumerate() {
-        runs.push(done + q, pick(p, p.map(|v| floor_small(v * inv))));
+        let (key, packs) = pick(p);
+        far |= mask(!packs);
+        runs.push(done + q, key);
     }
+    far == 0
 }
 
-/// Stable LSD radix sort of `items` by their `u32` key, one byte per pass (the four
-/// histograms counted in one pass first), skipping the bytes all keys share; `buffer` is
-/// the other half of the double buffer.
-fn radix_sort(items: &mut Vec<(u32, u32)>, buffer: &mut Vec<(u32, u32)>) {
-    let mut counts = [[0usize; 256]; 4];
+/// Replaces the [`pack`]ed keys of `kept` by PCL's linear cell index `i + j·dx + k·dx·dy`
+/// relative to the smallest cell; returns that cell (offset by 2²⁰ as the packed ones) and
+/// `[dx, dx·dy]`.
+fn linear_keys(kept: &mut [(u64, u32)]) -> ([u64; 3], [u64; 2]) {
+    let (mut lo, mut hi) = ([u64::MAX; 3], [0; 3]);
+    for &(key, _) in kept.iter() {
+        let c = unpack(key);
+        for k in 0..3 {
+            (lo[k], hi[k]) = (lo[k].min(c[k]), hi[k].max(c[k]));
+        }
+    }
+    let dx = hi[0].wrapping_sub(lo[0]).wrapping_add(1);
+    let dxy = dx.wrapping_mul(hi[1].wrapping_sub(lo[1]).wrapping_add(1));
+    for (key, _) in kept.iter_mut() {
+        let c = unpack(*key);
+        *key = (c[0] - lo[0]) + (c[1] - lo[1]) * dx + (c[2] - lo[2]) * dxy;
+    }
+    (lo, [dx, dxy])
+}
+
+/// Stable LSD radix sort of `items` by their key, one byte per pass (the histograms
+/// counted in one pass first), skipping the bytes all keys share; `buffer` is the other
+/// half of the double buffer.
+fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32)>) {
+    let mut counts = [[0usize; 256]; 8];
     for it in items.iter() {
         for (b, c) in counts.iter_mut().enumerate() {
             c[(it.0 >> (8 * b)) as usize & 0xff] += 1;
@@ -456,10 +461,10 @@ impl VoxelGrid {
     ///
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
     /// key pass cuts the points into runs of one cell as it goes; the runs kept (several
-    /// times fewer than the points) are sorted by PCL's 32-bit linear cell index (radix
-    /// sort), and each cell sums the points of its runs. When the extent overflows that
-    /// index (where PCL gives up) or the cells lie beyond ±2²¹ of the origin, a hash map
-    /// orders the cells instead.
+    /// times fewer than the points) are sorted by PCL's linear cell index over the kept
+    /// cells (radix sort), and each cell sums the points of its runs. When a point taken
+    /// lies beyond ±2²⁰ cells of the origin (26 km at 2.5 cm), a hash map orders the cells
+    /// instead.
     pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, crop: Option<&CellCrop>) {
         self.build(cloud, leaf_m, range, crop, false);
     }
@@ -481,42 +486,22 @@ impl VoxelGrid {
         self.runs.clear();
         self.first_run.clear();
         let select = Select::new(range, crop, leaf_m);
-        let inv = select.inv;
-        // Rounded up: no taken point's coordinate is clamped (an infinity is, to a finite
-        // limit).
-        let limit = (range.max_m2.sqrt() as f32).next_up().min(f32::MAX);
-        let Some((lo, hi)) = bounds(points, limit) else {
-            (self.excluded, self.cropped) = (points.len(), 0);
-            self.first_run.push(0);
-            return;
-        };
-        // Scaling by a positive factor and floor are monotonic: the cells of the
-        // coordinate extremes bound every cell.
-        let lo = lo.map(|v| floor_i64(v * inv));
-        let hi = hi.map(|v| floor_i64(v * inv));
-        let dims = [0, 1, 2].map(|k| hi[k].abs_diff(lo[k]).saturating_add(1));
-        let near = (0..3).all(|k| lo[k].unsigned_abs() < 1 << 21 && hi[k].unsigned_abs() < 1 << 21);
-        let fits = dims
-            .iter()
-            .try_fold(1u64, |acc, &d| acc.checked_mul(d))
-            .is_some_and(|cells| cells < u64::from(CROPPED));
-        if fits && near && !hashed {
-            let lo = lo.map(|v| v as i32);
-            let (dx, dxy) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
-            let Scratch {
-                run_keys, run_ends, ..
-            } = &mut self.scratch;
-            let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
-            cell_keys(points, &select, lo, [dx, dxy], &mut runs);
+        let Scratch {
+            keys,
+            run_keys,
+            run_ends,
+            ..
+        } = &mut self.scratch;
+        keys.clear();
+        let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
+        if !hashed && cell_keys(points, &select, &mut runs) {
             let count = runs.count();
-            self.gather(points, count, |key| {
+            self.keep_runs(count);
+            let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
+            self.sum_voxels(points, |key| {
                 let (k, rest) = (key / dxy, key % dxy);
-                let (j, i) = (rest / dx, rest % dx);
-                [
-                    i64::from(lo[0]) + i64::from(i),
-                    i64::from(lo[1]) + i64::from(j),
-                    i64::from(lo[2]) + i64::from(k),
-                ]
+                let cell = [rest % dx, rest / dx, k];
+                std::array::from_fn(|a| (lo[a] + cell[a]) as i64 - NEAR as i64)
             });
         } else {
             self.hash_keys(points, &select);
@@ -531,9 +516,10 @@ impl VoxelGrid {
                 runs.push(i, k);
             }
             let count = runs.count();
+            self.keep_runs(count);
             let cells = std::mem::take(&mut self.scratch.cells);
             let order = std::mem::take(&mut self.scratch.order);
-            self.gather(points, count, |rank| cells[order[rank as usize] as usize]);
+            self.sum_voxels(points, |rank| cells[order[rank as usize] as usize]);
             (self.scratch.cells, self.scratch.order) = (cells, order);
         }
     }
@@ -571,7 +557,7 @@ impl VoxelGrid {
                 }),
             };
             last = Some((cell, slot));
-            keys.push(slot);
+            keys.push(u64::from(slot));
         }
         order.clear();
         order.extend(0..cells.len() as u32);
@@ -585,35 +571,42 @@ impl VoxelGrid {
             rank[i as usize] = r as u32;
         }
         for k in keys.iter_mut().filter(|k| **k < CROPPED) {
-            *k = rank[*k as usize];
+            *k = u64::from(rank[*k as usize]);
         }
     }
 
-    /// From the first `run_count` runs (in scratch): those in range and kept by the crop,
-    /// sorted by key; each key's runs make a voxel at `cell_of(key)`, its points summed
-    /// run by run.
-    fn gather(&mut self, points: &[[f32; 3]], run_count: usize, cell_of: impl Fn(u32) -> [i64; 3]) {
+    /// Into `scratch.kept`: of the first `run_count` runs, those in range and kept by the
+    /// crop; the others are counted and dropped.
+    fn keep_runs(&mut self, run_count: usize) {
         let Scratch {
             run_keys,
             kept,
-            sort,
             run_ends,
             ..
         } = &mut self.scratch;
-        // The runs out of range and in cells the crop leaves out are counted and dropped
-        // before the sort.
-        let start = |r: usize| if r == 0 { 0 } else { run_ends[r - 1] };
         (self.cropped, self.excluded) = (0, 0);
         kept.clear();
         for &(key, r) in &run_keys[..run_count] {
-            let points = (run_ends[r as usize] - start(r as usize)) as usize;
+            let start = if r == 0 { 0 } else { run_ends[r as usize - 1] };
+            let points = (run_ends[r as usize] - start) as usize;
             match key {
                 EXCLUDED => self.excluded += points,
                 CROPPED => self.cropped += points,
                 _ => kept.push((key, r)),
             }
         }
-        let run_keys = kept;
+    }
+
+    /// The kept runs (in scratch) sorted by key; each key's runs make a voxel at
+    /// `cell_of(key)`, its points summed run by run.
+    fn sum_voxels(&mut self, points: &[[f32; 3]], cell_of: impl Fn(u64) -> [i64; 3]) {
+        let Scratch {
+            kept: run_keys,
+            sort,
+            run_ends,
+            ..
+        } = &mut self.scratch;
+        let start = |r: usize| if r == 0 { 0 } else { run_ends[r - 1] };
         radix_sort(run_keys, sort);
         let mut at = 0;
         while at < run_keys.len() {
@@ -748,6 +741,7 @@ mod tests {
             [60_000.05, 1.0, 2.0],
         ]);
         let g = VoxelGrid::new(&cloud, 0.025);
+        assert!(!g.scratch.keys.is_empty(), "beyond 2²⁰ cells: the hash path");
         assert_eq!(g.voxels.iter().map(|v| v.count).collect::<Vec<_>>(), vec![2, 1]);
         assert_eq!(g.voxels[0].cell, [2_400_000, 40, 80]);
         let mean = (f64::from(60_000.0f32) + f64::from(60_000.01f32)) / 2.0;
@@ -775,6 +769,38 @@ mod tests {
             points.extend(scatter.iter().map(|s| [s.0, s.1, s.2]));
             let cloud = PointCloud::new(points);
             proptest::prop_assert_eq!(VoxelGrid::new(&cloud, leaf_m), VoxelGrid::with_hash(&cloud, leaf_m));
+        }
+    }
+
+    #[test]
+    fn cells_at_the_edge_of_the_packed_keys() {
+        // Points on both sides of ±2²⁰ cells on each axis, with a range that takes them
+        // all: one cell beyond sends the frame to the hash path, those within pack; both
+        // give the hash path's grid.
+        let leaf_m = 0.25;
+        let edge = NEAR * leaf_m as f32;
+        let within = [-edge, (-edge).next_up(), edge.next_down()];
+        for (beyond, hashed) in [
+            (None, false),
+            (Some(edge), true),
+            (Some((-edge).next_down()), true),
+        ] {
+            for axis in 0..3 {
+                let mut points = vec![[0.1, 0.2, 0.3]];
+                for v in within.iter().chain(&beyond) {
+                    let mut p = [0.5f32; 3];
+                    p[axis] = *v;
+                    points.push(p);
+                    // A second point in the same cell.
+                    p[(axis + 1) % 3] += 0.1;
+                    points.push(p);
+                }
+                let cloud = PointCloud::new(points);
+                let g = VoxelGrid::new(&cloud, leaf_m);
+                assert_eq!(!g.scratch.keys.is_empty(), hashed, "{beyond:?} on axis {axis}");
+                assert_eq!(g, VoxelGrid::with_hash(&cloud, leaf_m));
+                assert_eq!(g.len(), 1 + within.len() - 1 + usize::from(beyond.is_some()));
+            }
         }
     }
 
@@ -882,7 +908,7 @@ mod tests {
 
     #[test]
     fn infinite_points_are_left_out() {
-        // Nine finite points (the bounds pass's lanes take eight at a time) and three more.
+        // Nine finite points and three more (the key pass's lanes take four at a time).
         let finite: Vec<[f32; 3]> = (0..9).map(|i| [0.01 * i as f32, 0.0, 0.5]).collect();
         let mut points = vec![[f32::NEG_INFINITY, 0.0, 0.0], [0.0, f32::INFINITY, 0.0]];
         points.extend(&finite);
@@ -899,10 +925,8 @@ mod tests {
             assert_eq!(g, VoxelGrid::within(&reference, 0.025, range), "{range:?}");
             assert_eq!(g.excluded(), 3);
             assert!(g.centroids().iter().flatten().all(|v| v.is_finite()));
-            // A bounded range bounds the lattice: the fast path, not the hash map. (Without
-            // a bound an infinity reaches the limit of `f32`, and the hash map orders.)
-            let bounded = range.max_m2 < 1e6;
-            assert_eq!(g.scratch.keys.is_empty(), bounded, "{range:?}");
+            // No point taken lies far: the fast path, not the hash map.
+            assert!(g.scratch.keys.is_empty(), "{range:?}");
         }
     }
 
