@@ -413,30 +413,41 @@ fn linear_keys(kept: &mut [(u64, u32)]) -> ([u64; 3], [u64; 2]) {
     (lo, [dx, dxy])
 }
 
-/// Stable LSD radix sort of `items` by their key, one byte per pass (the histograms
-/// counted in one pass first), skipping the bytes all keys share; `buffer` is the other
-/// half of the double buffer.
+/// Digits of at most this many bits per pass of [`radix_sort`].
+const DIGIT_BITS: u32 = 11;
+
+/// Stable LSD radix sort of `items` by their key: as few passes as the keys' significant
+/// bits need, with digits of up to [`DIGIT_BITS`] (the histograms counted in one pass
+/// first), skipping the digits all keys share; `buffer` is the other half of the double
+/// buffer.
 fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32)>) {
-    let mut counts = [[0usize; 256]; 8];
+    let bits = 64 - items.iter().fold(0, |acc, it| acc | it.0).leading_zeros();
+    let passes = bits.div_ceil(DIGIT_BITS) as usize;
+    if passes == 0 {
+        return;
+    }
+    let width = bits.div_ceil(passes as u32);
+    let digit = |key: u64, pass: usize| (key >> (width as usize * pass)) as usize & ((1 << width) - 1);
+    let mut counts = [[0u32; 1 << DIGIT_BITS]; 64usize.div_ceil(DIGIT_BITS as usize)];
     for it in items.iter() {
-        for (b, c) in counts.iter_mut().enumerate() {
-            c[(it.0 >> (8 * b)) as usize & 0xff] += 1;
+        for (pass, c) in counts[..passes].iter_mut().enumerate() {
+            c[digit(it.0, pass)] += 1;
         }
     }
     buffer.clear();
     buffer.resize(items.len(), (0, 0));
-    for (b, count) in counts.iter().enumerate() {
-        if count.contains(&items.len()) {
+    for (pass, count) in counts[..passes].iter().enumerate() {
+        if count.iter().any(|&c| c as usize == items.len()) {
             continue;
         }
-        let mut offsets = [0usize; 256];
+        let mut offsets = [0u32; 1 << DIGIT_BITS];
         let mut sum = 0;
         for (o, &c) in offsets.iter_mut().zip(count) {
             (*o, sum) = (sum, sum + c);
         }
         for it in items.iter() {
-            let d = (it.0 >> (8 * b)) as usize & 0xff;
-            buffer[offsets[d]] = *it;
+            let d = digit(it.0, pass);
+            buffer[offsets[d] as usize] = *it;
             offsets[d] += 1;
         }
         std::mem::swap(items, buffer);
