@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use exoplan::config::Config;
 use exoplan::pipeline::{self, GaitState, Step};
-use lcm_transport::official::{Peer, Toolkit, assert_in_netns, run_inner_test};
+use lcm_transport::official::{INNER_TEST_TIMEOUT, Peer, Toolkit, assert_in_netns, run_inner_test_within};
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::Message;
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT};
@@ -39,10 +39,23 @@ fn toolkit() -> &'static Toolkit {
 
 /// One end-to-end test at a time: each runs three processes and a 30 Hz, 5 MB camera.
 fn outer(inner: &str) {
+    outer_within(inner, INNER_TEST_TIMEOUT);
+}
+
+/// [`outer`], the inner test killed after `timeout`.
+fn outer_within(inner: &str, timeout: Duration) {
     static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _one = ONE.lock().unwrap_or_else(|p| p.into_inner());
     let env: Vec<(&str, PathBuf)> = toolkit().env().into_iter().collect();
-    run_inner_test(inner, &env);
+    run_inner_test_within(inner, &env, timeout);
+}
+
+/// The soak's length (s): `EXO_SOAK_S`, 600 by default.
+fn soak_s() -> u64 {
+    std::env::var("EXO_SOAK_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(600)
 }
 
 fn scenario_path(name: &str) -> String {
@@ -726,39 +739,31 @@ fn rss_kb(p: &Peer) -> u64 {
 #[test]
 #[ignore = "a 10-minute soak; run by hand"]
 fn soak() {
-    outer("inner_soak");
+    // Its length plus the processes' start and the figures.
+    outer_within("inner_soak", Duration::from_secs(soak_s() + 120));
 }
 
 #[test]
 #[ignore = "runs inside the network namespace made by soak"]
 fn inner_soak() {
     assert_in_netns();
-    let secs: u64 = std::env::var("EXO_SOAK_S")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(600);
+    let secs = soak_s();
     let lcm = Lcm::new(URL).unwrap();
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
-    // glibc raises its mmap threshold after the first 5 MB frame is freed and then keeps
-    // such buffers in its heaps, so RSS wanders with fragmentation (35–58 MB for the node
-    // in 10 minutes). With the threshold fixed, large buffers go back to the system when
-    // freed and RSS follows live memory: a leak would show, allocator noise would not.
-    let malloc = [("MALLOC_MMAP_THRESHOLD_", "1048576")];
-    let pid = exoplan_env(&["pid"], &malloc);
-    let node = exoplan_env(&["node"], &malloc);
-    let camera = exoplan_env(
-        &[
-            "camera",
-            "--scenario",
-            &scenario_path("thesis-a"),
-            "--gait",
-            "--rate-hz",
-            "30",
-        ],
-        &malloc,
-    );
+    // glibc's defaults, no allocator settings: the node's per-frame buffers are reused
+    // (the voxel grid's) or small, so RSS follows live memory once warm.
+    let pid = exoplan(&["pid"]);
+    let node = exoplan(&["node"]);
+    let camera = exoplan(&[
+        "camera",
+        "--scenario",
+        &scenario_path("thesis-a"),
+        "--gait",
+        "--rate-hz",
+        "30",
+    ]);
     let start = Instant::now();
     let mut samples = Vec::new();
     let (mut traj_msgs, mut steps, mut statuses) = (0u64, std::collections::BTreeSet::new(), 0u64);

@@ -270,6 +270,16 @@ pub fn assert_in_netns() {
 /// Runs `program args` inside a new network namespace (`unshare -n`) whose loopback
 /// carries multicast; no packet can leave it. It is killed after [`INNER_TEST_TIMEOUT`].
 pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::io::Result<Output> {
+    in_netns_within(program, args, env, INNER_TEST_TIMEOUT)
+}
+
+/// [`in_netns`], killed after `timeout`.
+pub fn in_netns_within(
+    program: &Path,
+    args: &[&str],
+    env: &[(&str, PathBuf)],
+    timeout: Duration,
+) -> std::io::Result<Output> {
     let quoted: Vec<String> = std::iter::once(program.display().to_string())
         .chain(args.iter().map(|a| (*a).to_owned()))
         .map(|a| format!("'{}'", a.replace('\'', r"'\''")))
@@ -282,14 +292,19 @@ pub fn in_netns(program: &Path, args: &[&str], env: &[(&str, PathBuf)]) -> std::
     for (k, v) in env {
         cmd.env(k, v);
     }
-    output_within(&mut cmd, INNER_TEST_TIMEOUT)
+    output_within(&mut cmd, timeout)
 }
 
 /// Runs the ignored test `inner` of the current test binary inside a network namespace
-/// and panics with its output unless it passed.
+/// and panics with its output unless it passed (killed after [`INNER_TEST_TIMEOUT`]).
 pub fn run_inner_test(inner: &str, env: &[(&str, PathBuf)]) {
+    run_inner_test_within(inner, env, INNER_TEST_TIMEOUT);
+}
+
+/// [`run_inner_test`], killed after `timeout`: for a test that runs longer by design.
+pub fn run_inner_test_within(inner: &str, env: &[(&str, PathBuf)], timeout: Duration) {
     let exe = std::env::current_exe().unwrap_or_default();
-    let out = in_netns(
+    let out = in_netns_within(
         &exe,
         &[
             "--exact",
@@ -300,6 +315,7 @@ pub fn run_inner_test(inner: &str, env: &[(&str, PathBuf)]) {
             "1",
         ],
         env,
+        timeout,
     );
     let (ok, text) = match out {
         Ok(o) => (

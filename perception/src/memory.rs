@@ -177,10 +177,10 @@ pub struct TerrainMap {
     /// Scratch of one frame's observations, in the ring's layout.
     seen: Vec<Seen>,
     touched: Vec<usize>,
-    /// The pelvis's world y, the heading (rad, about z from the world's y) and the time of
-    /// the last fused frame.
+    /// The pelvis's world y, the heading's sine and cosine (about z from the world's y)
+    /// and the time of the last fused frame.
     pelvis_y_m: f64,
-    yaw_rad: f64,
+    heading: (f64, f64),
     last_s: f64,
 }
 
@@ -209,7 +209,7 @@ impl TerrainMap {
             seen: vec![Seen::default(); nx * ny],
             touched: Vec::new(),
             pelvis_y_m: 0.0,
-            yaw_rad: 0.0,
+            heading: (0.0, 1.0),
             last_s: f64::NEG_INFINITY,
         })
     }
@@ -264,13 +264,13 @@ impl TerrainMap {
 
     /// A robot-frame floor position `(x, y)` in the world, by the last odometry.
     fn to_world(&self, x: f64, y: f64) -> (f64, f64) {
-        let (sin, cos) = self.yaw_rad.sin_cos();
+        let (sin, cos) = self.heading;
         (cos * x - sin * y, sin * x + cos * y + self.pelvis_y_m)
     }
 
     /// A world floor position in the robot frame, by the last odometry.
     fn to_robot(&self, x: f64, y: f64) -> (f64, f64) {
-        let (sin, cos) = self.yaw_rad.sin_cos();
+        let (sin, cos) = self.heading;
         let dy = y - self.pelvis_y_m;
         (cos * x + sin * dy, -sin * x + cos * dy)
     }
@@ -278,7 +278,7 @@ impl TerrainMap {
     /// Fuses one frame's analysis, taken at `at`.
     pub fn fuse(&mut self, analysis: &FootholdAnalysis, at: Odometry) {
         self.pelvis_y_m = at.pelvis_y_m;
-        self.yaw_rad = at.yaw_rad;
+        self.heading = at.yaw_rad.sin_cos();
         self.last_s = at.t_s;
         for p in &analysis.floor_robot {
             let (x, y) = self.to_world(p.x, p.y);

@@ -243,7 +243,7 @@ fn missing_floor(
         .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= to_y)
         .map(|p| p.y)
         .collect();
-    ys.sort_by(f64::total_cmp);
+    ys.sort_unstable_by(f64::total_cmp);
     ys.windows(2)
         .find(|w| {
             let occluded = {
@@ -292,7 +292,7 @@ pub fn evaluate(
             }
             blocking = blocking.max(o.height_m.min(near_top));
             if !ys.is_empty() {
-                ys.sort_by(f64::total_cmp);
+                ys.sort_unstable_by(f64::total_cmp);
                 let h = o.height_m.min(top);
                 clusters.push(TrackCluster {
                     index,
@@ -331,7 +331,7 @@ pub fn evaluate(
         };
         let obstacle_y = {
             let mut ys: Vec<f64> = points.iter().map(|p| p.0).collect();
-            ys.sort_by(f64::total_cmp);
+            ys.sort_unstable_by(f64::total_cmp);
             ys
         };
         let reach_y = geometry.max_step_m + params.foot_length_m;
