@@ -329,9 +329,11 @@ pub fn evaluate(
             clusters: Vec::new(),
             drop_y_m: None,
         };
+        // The clusters' sorted ys together are every point's y: a stable sort merges
+        // their runs.
         let obstacle_y = {
-            let mut ys: Vec<f64> = points.iter().map(|p| p.0).collect();
-            ys.sort_unstable_by(f64::total_cmp);
+            let mut ys: Vec<f64> = clusters.iter().flat_map(|c| c.sorted_y.iter().copied()).collect();
+            ys.sort_by(f64::total_cmp);
             ys
         };
         let reach_y = geometry.max_step_m + params.foot_length_m;
