@@ -44,6 +44,7 @@ use qp::Solved;
 pub struct QpPlanner {
     config: Config,
     basis: Basis,
+    bounds: qp::Bounds,
     name: String,
 }
 
@@ -51,8 +52,10 @@ impl QpPlanner {
     /// A planner with validated settings; the objective's matrices are built here, once.
     pub fn new(config: Config) -> Result<Self, ConfigError> {
         config.validate()?;
+        let basis = Basis::new(&config);
         Ok(Self {
-            basis: Basis::new(&config),
+            bounds: qp::Bounds::new(&basis, &config),
+            basis,
             config,
             name: "qp".to_owned(),
         })
@@ -71,7 +74,12 @@ impl QpPlanner {
     }
 
     fn solve_at(&self, problem: &SwingProblem, delay: f64) -> Result<Solved, PlanError> {
-        qp::solve(&self.basis, &self.config, &problem.with_lift_off_delay(delay)?)
+        qp::solve(
+            &self.basis,
+            &self.bounds,
+            &self.config,
+            &problem.with_lift_off_delay(delay)?,
+        )
     }
 
     /// The delay with the lowest objective, by golden-section search.

@@ -103,41 +103,110 @@ fn merged(intervals: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
     out
 }
 
-/// Column-major CSC from dense rows.
-fn csc(rows: &[Vec<f64>], ncols: usize) -> CscMatrix<f64> {
-    let mut colptr = Vec::with_capacity(ncols + 1);
+/// The floor and peak bounds' sub-intervals and their restricted control points, which
+/// depend only on the basis and the settings: built once per planner.
+#[derive(Debug, Clone)]
+pub struct Bounds {
+    /// Per sub-interval `(a, b)` of the bound split: its rows over the variables.
+    blocks: Vec<((f64, f64), Vec<Vec<f64>>)>,
+    /// The basis's pieces' boundaries.
+    breaks: Vec<f64>,
+}
+
+impl Bounds {
+    /// The bounds of `basis` under `config`.
+    pub fn new(basis: &Basis, config: &Config) -> Self {
+        let breaks = basis.breaks();
+        let blocks = uniform_split(config.bound_subintervals, &breaks)
+            .into_iter()
+            .map(|(a, b)| ((a, b), basis.restricted_rows(a, b)))
+            .collect();
+        Self { blocks, breaks }
+    }
+}
+
+/// The constraint rows `A·[x; p] ≤ b` (and `= 0`), dense and row-major.
+struct Rows {
+    /// Columns: the basis's variables and `p`.
+    n: usize,
+    a: Vec<f64>,
+    rhs: Vec<f64>,
+}
+
+impl Rows {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            a: Vec::with_capacity(256 * n),
+            rhs: Vec::with_capacity(256),
+        }
+    }
+
+    /// The row `sign · coef + p_coef · p`, bounded by `rhs`.
+    fn push(&mut self, coef: &[f64], sign: f64, p_coef: f64, rhs: f64) {
+        self.a.extend(coef.iter().map(|v| sign * v));
+        self.a.push(p_coef);
+        self.rhs.push(rhs);
+    }
+
+    fn len(&self) -> usize {
+        self.rhs.len()
+    }
+
+    /// Column-major CSC (the zeros left out).
+    fn csc(&self) -> CscMatrix<f64> {
+        let (n, rows) = (self.n, self.len());
+        let mut colptr = Vec::with_capacity(n + 1);
+        let (mut rowval, mut nzval) = (Vec::with_capacity(rows * n), Vec::with_capacity(rows * n));
+        colptr.push(0);
+        for j in 0..n {
+            for i in 0..rows {
+                let v = self.a[i * n + j];
+                if v != 0.0 {
+                    rowval.push(i);
+                    nzval.push(v);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        CscMatrix::new(rows, n, colptr, rowval, nzval)
+    }
+}
+
+/// The upper triangle of `scale · hessian` (over the first `m` of `n` variables) in CSC.
+fn upper_csc(hessian: &[Vec<f64>], scale: f64, n: usize) -> CscMatrix<f64> {
+    let mut colptr = Vec::with_capacity(n + 1);
     let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
     colptr.push(0);
-    for j in 0..ncols {
-        for (i, row) in rows.iter().enumerate() {
-            if row[j] != 0.0 {
+    for j in 0..n {
+        for (i, row) in hessian.iter().enumerate().take(j + 1) {
+            let v = row.get(j).map_or(0.0, |h| scale * h);
+            if v != 0.0 {
                 rowval.push(i);
-                nzval.push(row[j]);
+                nzval.push(v);
             }
         }
         colptr.push(rowval.len());
     }
-    CscMatrix::new(rows.len(), ncols, colptr, rowval, nzval)
+    CscMatrix::new(n, n, colptr, rowval, nzval)
 }
 
 /// Builds and solves the QP of `problem` (whose timing carries the delay to use).
-pub fn solve(basis: &Basis, config: &Config, problem: &SwingProblem) -> Result<Solved, PlanError> {
-    let breaks = basis.breaks();
-    let intervals = clearance_intervals(problem, config, &breaks)?;
+pub fn solve(
+    basis: &Basis,
+    bounds: &Bounds,
+    config: &Config,
+    problem: &SwingProblem,
+) -> Result<Solved, PlanError> {
+    let breaks = &bounds.breaks;
+    let intervals = clearance_intervals(problem, config, breaks)?;
     let m = basis.vars();
     let n = m + 1;
-    let with_p = |mut row: Vec<f64>, p: f64| {
-        row.push(p);
-        row
-    };
-    let negated = |row: &[f64]| row.iter().map(|v| -v).collect::<Vec<f64>>();
+    let mut rows = Rows::new(n);
     // Equalities first: Clarabel's zero cone, then the inequalities' nonnegative cone.
-    let mut rows: Vec<Vec<f64>> = basis
-        .equalities()
-        .iter()
-        .map(|e| with_p(e.clone(), 0.0))
-        .collect();
-    let mut rhs: Vec<f64> = vec![0.0; rows.len()];
+    for e in basis.equalities() {
+        rows.push(e, 1.0, 0.0, 0.0);
+    }
     let equalities = rows.len();
     let mut prev: Option<(f64, f64)> = None;
     for &(a, b, h) in &intervals {
@@ -147,59 +216,35 @@ pub fn solve(basis: &Basis, config: &Config, problem: &SwingProblem) -> Result<S
             if j == 0 && prev.is_some_and(|(pb, ph)| (pb - a).abs() < 1e-12 && ph >= h) {
                 continue;
             }
-            rows.push(with_p(negated(r), 0.0));
-            rhs.push(-need);
+            rows.push(r, -1.0, 0.0, -need);
         }
         prev = Some((b, h));
     }
     // Floor and peak, certified on the hulls of `bound_subintervals` restrictions; the
     // floor rows are redundant where clearance rows already hold the curve up.
     let covered = merged(&intervals);
-    for (k, (a, b)) in uniform_split(config.bound_subintervals, &breaks)
-        .into_iter()
-        .enumerate()
-    {
+    for (k, &((a, b), ref block)) in bounds.blocks.iter().enumerate() {
         let floor_needed = !covered.iter().any(|&(lo, hi)| lo <= a + 1e-12 && hi >= b - 1e-12);
-        for (j, coef) in basis.restricted_rows(a, b).into_iter().enumerate() {
+        for (j, coef) in block.iter().enumerate() {
             if (j == 0 && k > 0) || coef.iter().all(|&v| v == 0.0) {
                 continue;
             }
             if floor_needed {
-                rows.push(with_p(negated(&coef), 0.0));
-                rhs.push(-SLACK_M);
+                rows.push(coef, -1.0, 0.0, -SLACK_M);
             }
-            rows.push(with_p(coef, -1.0));
-            rhs.push(0.0);
+            rows.push(coef, 1.0, -1.0, 0.0);
         }
     }
     // Lift at mid-swing.
-    rows.push(with_p(negated(&basis.value_row(0.5)), 0.0));
-    rhs.push(-config.min_mid_swing_height_m);
-    let mut cap = vec![0.0; n];
-    cap[m] = 1.0;
-    rows.push(cap);
-    rhs.push(problem.max_step_height_m() - SLACK_M);
+    rows.push(&basis.value_row(0.5), -1.0, 0.0, -config.min_mid_swing_height_m);
+    rows.push(&vec![0.0; m], 1.0, 1.0, problem.max_step_height_m() - SLACK_M);
 
     let duration = problem.timing().duration_s;
     let scale = 2.0 * duration.powi(1 - 2 * basis.order() as i32);
-    let hessian = basis.hessian();
-    let p_rows: Vec<Vec<f64>> = (0..n)
-        .map(|i| {
-            (0..n)
-                .map(|j| {
-                    if i < m && j < m && i <= j {
-                        scale * hessian[i][j]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    let p = csc(&p_rows, n);
+    let p = upper_csc(basis.hessian(), scale, n);
     let mut q = vec![0.0; n];
     q[m] = config.peak_weight;
-    let a = csc(&rows, n);
+    let a = rows.csc();
     let mut cones = Vec::with_capacity(2);
     if equalities > 0 {
         cones.push(SupportedConeT::ZeroConeT(equalities));
@@ -213,8 +258,8 @@ pub fn solve(basis: &Basis, config: &Config, problem: &SwingProblem) -> Result<S
         .direct_solve_method(config.linear_solver.clarabel_name().to_owned())
         .build()
         .map_err(|e| failed(format!("settings: {e}")))?;
-    let mut solver =
-        DefaultSolver::new(&p, &q, &a, &rhs, &cones, settings).map_err(|e| failed(format!("setup: {e}")))?;
+    let mut solver = DefaultSolver::new(&p, &q, &a, &rows.rhs, &cones, settings)
+        .map_err(|e| failed(format!("setup: {e}")))?;
     solver.solve();
     let sol = &solver.solution;
     Ok(Solved {
