@@ -103,12 +103,16 @@ fn merged(intervals: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
     out
 }
 
+/// One sub-interval `(a, b)` of τ and the curve's control points restricted to it, as
+/// rows over the variables.
+type Block = ((f64, f64), Vec<Vec<f64>>);
+
 /// The floor and peak bounds' sub-intervals and their restricted control points, which
 /// depend only on the basis and the settings: built once per planner.
 #[derive(Debug, Clone)]
 pub struct Bounds {
     /// Per sub-interval `(a, b)` of the bound split: its rows over the variables.
-    blocks: Vec<((f64, f64), Vec<Vec<f64>>)>,
+    blocks: Vec<Block>,
     /// The basis's pieces' boundaries.
     breaks: Vec<f64>,
 }
