@@ -45,6 +45,7 @@ pub struct QpPlanner {
     config: Config,
     basis: Basis,
     bounds: qp::Bounds,
+    cache: qp::SolverCache,
     name: String,
 }
 
@@ -55,6 +56,7 @@ impl QpPlanner {
         let basis = Basis::new(&config);
         Ok(Self {
             bounds: qp::Bounds::new(&basis, &config),
+            cache: qp::SolverCache::default(),
             basis,
             config,
             name: "qp".to_owned(),
@@ -77,6 +79,7 @@ impl QpPlanner {
         qp::solve(
             &self.basis,
             &self.bounds,
+            &self.cache,
             &self.config,
             &problem.with_lift_off_delay(delay)?,
         )
@@ -150,6 +153,7 @@ impl SwingPlanner for QpPlanner {
                     solved.certified_intervals as f64,
                 ),
                 ("delay_search_iterations".to_owned(), searches as f64),
+                ("setup_reused".to_owned(), f64::from(u8::from(solved.reused))),
             ]),
         };
         SwingPlan::judged(&self.name, status, Arc::new(curve), problem, params, stats)

@@ -18,6 +18,8 @@
 //! Constraints are tightened by [`SLACK_M`] so that an interior-point solution within its
 //! tolerance still satisfies them exactly.
 
+use std::sync::Mutex;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use planner_api::{PlanError, SwingProblem};
@@ -43,6 +45,9 @@ pub struct Solved {
     pub rows: usize,
     /// Sub-intervals with a clearance certificate.
     pub certified_intervals: usize,
+    /// Whether the last problem's solver was updated with this one's data (same shape)
+    /// instead of set up afresh.
+    pub reused: bool,
 }
 
 /// Sub-intervals `(a, b, f2_max)` of τ whose y range meets f2, refined at f2's edges.
@@ -195,10 +200,54 @@ fn upper_csc(hessian: &[Vec<f64>], scale: f64, n: usize) -> CscMatrix<f64> {
     CscMatrix::new(n, n, colptr, rowval, nzval)
 }
 
-/// Builds and solves the QP of `problem` (whose timing carries the delay to use).
+/// The last solver and its problem's shape, for the next problem of the same shape: a
+/// node plans nearly the same step frame after frame, and Clarabel's data update skips
+/// the setup (the KKT system's ordering and symbolic factorisation). A clone starts empty.
+#[derive(Default)]
+pub struct SolverCache(Mutex<Option<Kept>>);
+
+impl std::fmt::Debug for SolverCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SolverCache")
+    }
+}
+
+impl Clone for SolverCache {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+/// A solver and the shape of its problem.
+pub struct Kept {
+    solver: DefaultSolver<f64>,
+    shape: Pattern,
+}
+
+/// The sparsity of `P` and `A` and the cones: what a data update must keep.
+#[derive(PartialEq)]
+struct Pattern {
+    p: (Vec<usize>, Vec<usize>),
+    a: (Vec<usize>, Vec<usize>),
+    equalities: usize,
+}
+
+impl Pattern {
+    fn of(p: &CscMatrix<f64>, a: &CscMatrix<f64>, equalities: usize) -> Self {
+        Self {
+            p: (p.colptr.clone(), p.rowval.clone()),
+            a: (a.colptr.clone(), a.rowval.clone()),
+            equalities,
+        }
+    }
+}
+
+/// Builds and solves the QP of `problem` (whose timing carries the delay to use), with
+/// the cached solver when the problem has its shape.
 pub fn solve(
     basis: &Basis,
     bounds: &Bounds,
+    cache: &SolverCache,
     config: &Config,
     problem: &SwingProblem,
 ) -> Result<Solved, PlanError> {
@@ -256,29 +305,110 @@ pub fn solve(
     cones.push(SupportedConeT::NonnegativeConeT(rows.len() - equalities));
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
+        // No row is removed, so that the data can be updated.
+        .presolve_enable(false)
         .iterative_refinement_enable(config.iterative_refinement)
         .equilibrate_enable(config.equilibrate)
         .max_iter(config.max_iterations)
         .direct_solve_method(config.linear_solver.clarabel_name().to_owned())
         .build()
         .map_err(|e| failed(format!("settings: {e}")))?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &rows.rhs, &cones, settings)
-        .map_err(|e| failed(format!("setup: {e}")))?;
-    solver.solve();
-    let sol = &solver.solution;
-    Ok(Solved {
+    let shape = Pattern::of(&p, &a, equalities);
+    // A planner used by several threads at once solves afresh rather than waiting.
+    let mut slot = cache.0.try_lock().ok();
+    let reused = slot.as_mut().and_then(|s| s.take()).and_then(|mut k| {
+        let fits = k.shape == shape && k.solver.update_data(&p, &q, &a, &rows.rhs).is_ok();
+        fits.then_some(k)
+    });
+    let was_reused = reused.is_some();
+    let mut kept = match reused {
+        Some(k) => k,
+        None => Kept {
+            solver: DefaultSolver::new(&p, &q, &a, &rows.rhs, &cones, settings)
+                .map_err(|e| failed(format!("setup: {e}")))?,
+            shape,
+        },
+    };
+    kept.solver.solve();
+    let sol = &kept.solver.solution;
+    let solved = Solved {
         pieces: basis.control_points(&sol.x[..m]),
         status: sol.status,
         objective: sol.obj_val,
         iterations: sol.iterations,
         rows: rows.len(),
         certified_intervals: intervals.len(),
-    })
+        reused: was_reused,
+    };
+    if let Some(slot) = slot.as_mut() {
+        **slot = Some(kept);
+    }
+    Ok(solved)
 }
 
 fn failed(status: String) -> PlanError {
     PlanError::SolverFailed {
         solver: "clarabel".to_owned(),
         status,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner_api::ExoParams;
+    use planner_api::testing::thesis_experiments;
+
+    /// Solves with a planner's pieces, through `cache`.
+    fn solve_with(cache: &SolverCache, problem: &SwingProblem) -> Solved {
+        let config = Config::default();
+        let basis = Basis::new(&config);
+        let bounds = Bounds::new(&basis, &config);
+        solve(&basis, &bounds, cache, &config, problem).expect("solves")
+    }
+
+    #[test]
+    fn a_reused_solver_solves_as_a_fresh_one() {
+        let params = ExoParams::default();
+        let mut changed = 0;
+        for e in thesis_experiments() {
+            // The same scene with its obstacles 5 mm taller: the same rows, other bounds.
+            let mut taller = e.clone();
+            taller.boxes.iter_mut().for_each(|b| b.2 += 0.005);
+            let (first, second) = (e.problem(&params), taller.problem(&params));
+            let cache = SolverCache::default();
+            let before = solve_with(&cache, &first);
+            let again = solve_with(&cache, &second);
+            let fresh = solve_with(&SolverCache::default(), &second);
+            assert!(!before.reused && !fresh.reused, "{}", e.name);
+            assert!(again.reused, "{}: the shape changed", e.name);
+            assert_eq!(again.status, fresh.status, "{}", e.name);
+            changed += usize::from(before.pieces != fresh.pieces);
+            assert_eq!(again.pieces, fresh.pieces, "{}", e.name);
+            assert_eq!(again.iterations, fresh.iterations, "{}", e.name);
+        }
+        // Where the obstacle holds the curve up, the taller one moved it.
+        assert!(changed >= 4, "{changed} of 6 moved");
+    }
+
+    #[test]
+    fn another_shape_sets_up_afresh() {
+        let params = ExoParams::default();
+        let experiments = thesis_experiments();
+        let cache = SolverCache::default();
+        let mut last_rows = None;
+        for e in &experiments {
+            let solved = solve_with(&cache, &e.problem(&params));
+            let fresh = solve_with(&SolverCache::default(), &e.problem(&params));
+            assert_eq!(solved.pieces, fresh.pieces, "{}", e.name);
+            if last_rows.is_some_and(|r| r != solved.rows) {
+                assert!(
+                    !solved.reused,
+                    "{}: {} rows after {last_rows:?}",
+                    e.name, solved.rows
+                );
+            }
+            last_rows = Some(solved.rows);
+        }
     }
 }
