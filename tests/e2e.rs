@@ -752,8 +752,10 @@ fn inner_soak() {
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
-    // glibc's defaults, no allocator settings: the node's per-frame buffers are reused
-    // (the voxel grid's) or small, so RSS follows live memory once warm.
+    // glibc's defaults, no allocator settings. Perception keeps its big buffers (the
+    // voxel grid's), and what a frame still allocates anew (the received and decoded
+    // message, the cloud) has the same sizes frame after frame, which glibc's heaps reuse
+    // once warm: RSS settles in the first minute.
     let pid = exoplan(&["pid"]);
     let node = exoplan(&["node"]);
     let camera = exoplan(&[
