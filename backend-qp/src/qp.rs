@@ -225,18 +225,28 @@ pub struct Kept {
 }
 
 /// The sparsity of `P` and `A` and the cones: what a data update must keep.
-#[derive(PartialEq)]
 struct Pattern {
     p: (Vec<usize>, Vec<usize>),
     a: (Vec<usize>, Vec<usize>),
+    /// Rows of `A` (an empty last row leaves no trace in the sparsity).
+    rows: usize,
     equalities: usize,
 }
 
 impl Pattern {
+    /// Whether `p`, `a` and the equalities have this shape (compared without a copy).
+    fn holds(&self, p: &CscMatrix<f64>, a: &CscMatrix<f64>, equalities: usize) -> bool {
+        self.equalities == equalities
+            && self.rows == a.m
+            && (self.p.0 == p.colptr && self.p.1 == p.rowval)
+            && (self.a.0 == a.colptr && self.a.1 == a.rowval)
+    }
+
     fn of(p: &CscMatrix<f64>, a: &CscMatrix<f64>, equalities: usize) -> Self {
         Self {
             p: (p.colptr.clone(), p.rowval.clone()),
             a: (a.colptr.clone(), a.rowval.clone()),
+            rows: a.m,
             equalities,
         }
     }
@@ -313,11 +323,10 @@ pub fn solve(
         .direct_solve_method(config.linear_solver.clarabel_name().to_owned())
         .build()
         .map_err(|e| failed(format!("settings: {e}")))?;
-    let shape = Pattern::of(&p, &a, equalities);
     // A planner used by several threads at once solves afresh rather than waiting.
     let mut slot = cache.0.try_lock().ok();
     let reused = slot.as_mut().and_then(|s| s.take()).and_then(|mut k| {
-        let fits = k.shape == shape && k.solver.update_data(&p, &q, &a, &rows.rhs).is_ok();
+        let fits = k.shape.holds(&p, &a, equalities) && k.solver.update_data(&p, &q, &a, &rows.rhs).is_ok();
         fits.then_some(k)
     });
     let was_reused = reused.is_some();
@@ -326,7 +335,7 @@ pub fn solve(
         None => Kept {
             solver: DefaultSolver::new(&p, &q, &a, &rows.rhs, &cones, settings)
                 .map_err(|e| failed(format!("setup: {e}")))?,
-            shape,
+            shape: Pattern::of(&p, &a, equalities),
         },
     };
     kept.solver.solve();

@@ -730,7 +730,8 @@ mod tests {
 
     #[test]
     fn a_huge_extent_does_not_overflow() {
-        // 8e7 cells per axis: the 32-bit index overflows, the hash path takes over.
+        // 4e7 cells from the origin (PCL's 32-bit index would overflow): beyond the packed
+        // keys' ±2²⁰ cells, the hash path takes over.
         let cloud = PointCloud::new(vec![
             [-1e6, -1e6, -1e6],
             [1e6, 1e6, 1e6],
@@ -738,6 +739,7 @@ mod tests {
             [0.01, 0.0, 0.0],
         ]);
         let g = VoxelGrid::new(&cloud, 0.025);
+        assert!(!g.scratch.keys.is_empty(), "the hash path");
         assert_eq!(g.len(), 3);
         assert_eq!(g.voxels[2].count, 2);
         assert_eq!(g.point_voxels(), vec![0, 2, 2, 1]);
