@@ -182,7 +182,8 @@ impl Rows {
     }
 }
 
-/// The upper triangle of `scale · hessian` (over the first `m` of `n` variables) in CSC.
+/// The upper triangle of `scale · hessian` in CSC, over `n` variables (the Hessian's
+/// and zero columns after them).
 fn upper_csc(hessian: &[Vec<f64>], scale: f64, n: usize) -> CscMatrix<f64> {
     let mut colptr = Vec::with_capacity(n + 1);
     let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
@@ -200,11 +201,14 @@ fn upper_csc(hessian: &[Vec<f64>], scale: f64, n: usize) -> CscMatrix<f64> {
     CscMatrix::new(n, n, colptr, rowval, nzval)
 }
 
-/// The last solver and its problem's shape, for the next problem of the same shape: a
-/// node plans nearly the same step frame after frame, and Clarabel's data update skips
-/// the setup (the KKT system's ordering and symbolic factorisation). A clone starts empty.
+/// The last solver, for the next problem of the same shape (the sparsity of `P` and `A`,
+/// which Clarabel's data update checks; the cones follow from `A`'s rows and the basis's
+/// equalities): a node plans nearly the same step frame after frame, and the update skips
+/// the setup (the KKT system's ordering and symbolic factorisation). Not used with
+/// equilibration, whose scaling an update keeps from the first problem. A clone starts
+/// empty.
 #[derive(Default)]
-pub struct SolverCache(Mutex<Option<Kept>>);
+pub struct SolverCache(Mutex<Option<DefaultSolver<f64>>>);
 
 impl std::fmt::Debug for SolverCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -215,40 +219,6 @@ impl std::fmt::Debug for SolverCache {
 impl Clone for SolverCache {
     fn clone(&self) -> Self {
         Self::default()
-    }
-}
-
-/// A solver and the shape of its problem.
-pub struct Kept {
-    solver: DefaultSolver<f64>,
-    shape: Pattern,
-}
-
-/// The sparsity of `P` and `A` and the cones: what a data update must keep.
-struct Pattern {
-    p: (Vec<usize>, Vec<usize>),
-    a: (Vec<usize>, Vec<usize>),
-    /// Rows of `A` (an empty last row leaves no trace in the sparsity).
-    rows: usize,
-    equalities: usize,
-}
-
-impl Pattern {
-    /// Whether `p`, `a` and the equalities have this shape (compared without a copy).
-    fn holds(&self, p: &CscMatrix<f64>, a: &CscMatrix<f64>, equalities: usize) -> bool {
-        self.equalities == equalities
-            && self.rows == a.m
-            && (self.p.0 == p.colptr && self.p.1 == p.rowval)
-            && (self.a.0 == a.colptr && self.a.1 == a.rowval)
-    }
-
-    fn of(p: &CscMatrix<f64>, a: &CscMatrix<f64>, equalities: usize) -> Self {
-        Self {
-            p: (p.colptr.clone(), p.rowval.clone()),
-            a: (a.colptr.clone(), a.rowval.clone()),
-            rows: a.m,
-            equalities,
-        }
     }
 }
 
@@ -308,38 +278,37 @@ pub fn solve(
     let mut q = vec![0.0; n];
     q[m] = config.peak_weight;
     let a = rows.csc();
-    let mut cones = Vec::with_capacity(2);
-    if equalities > 0 {
-        cones.push(SupportedConeT::ZeroConeT(equalities));
-    }
-    cones.push(SupportedConeT::NonnegativeConeT(rows.len() - equalities));
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        // No row is removed, so that the data can be updated.
-        .presolve_enable(false)
-        .iterative_refinement_enable(config.iterative_refinement)
-        .equilibrate_enable(config.equilibrate)
-        .max_iter(config.max_iterations)
-        .direct_solve_method(config.linear_solver.clarabel_name().to_owned())
-        .build()
-        .map_err(|e| failed(format!("settings: {e}")))?;
     // A planner used by several threads at once solves afresh rather than waiting.
-    let mut slot = cache.0.try_lock().ok();
-    let reused = slot.as_mut().and_then(|s| s.take()).and_then(|mut k| {
-        let fits = k.shape.holds(&p, &a, equalities) && k.solver.update_data(&p, &q, &a, &rows.rhs).is_ok();
-        fits.then_some(k)
+    let mut slot = (!config.equilibrate).then(|| cache.0.try_lock().ok()).flatten();
+    let reused = slot.as_mut().and_then(|s| s.take()).and_then(|mut solver| {
+        let fits = solver.update_data(&p, &q, &a, &rows.rhs).is_ok();
+        fits.then_some(solver)
     });
     let was_reused = reused.is_some();
-    let mut kept = match reused {
-        Some(k) => k,
-        None => Kept {
-            solver: DefaultSolver::new(&p, &q, &a, &rows.rhs, &cones, settings)
-                .map_err(|e| failed(format!("setup: {e}")))?,
-            shape: Pattern::of(&p, &a, equalities),
-        },
+    let mut solver = match reused {
+        Some(solver) => solver,
+        None => {
+            let mut cones = Vec::with_capacity(2);
+            if equalities > 0 {
+                cones.push(SupportedConeT::ZeroConeT(equalities));
+            }
+            cones.push(SupportedConeT::NonnegativeConeT(rows.len() - equalities));
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                // No row is removed, so that the data can be updated.
+                .presolve_enable(false)
+                .iterative_refinement_enable(config.iterative_refinement)
+                .equilibrate_enable(config.equilibrate)
+                .max_iter(config.max_iterations)
+                .direct_solve_method(config.linear_solver.clarabel_name().to_owned())
+                .build()
+                .map_err(|e| failed(format!("settings: {e}")))?;
+            DefaultSolver::new(&p, &q, &a, &rows.rhs, &cones, settings)
+                .map_err(|e| failed(format!("setup: {e}")))?
+        }
     };
-    kept.solver.solve();
-    let sol = &kept.solver.solution;
+    solver.solve();
+    let sol = &solver.solution;
     let solved = Solved {
         pieces: basis.control_points(&sol.x[..m]),
         status: sol.status,
@@ -350,7 +319,7 @@ pub fn solve(
         reused: was_reused,
     };
     if let Some(slot) = slot.as_mut() {
-        **slot = Some(kept);
+        **slot = Some(solver);
     }
     Ok(solved)
 }
@@ -370,7 +339,12 @@ mod tests {
 
     /// Solves with a planner's pieces, through `cache`.
     fn solve_with(cache: &SolverCache, problem: &SwingProblem) -> Solved {
-        let config = Config::default();
+        solve_under(&Config::default(), cache, problem)
+    }
+
+    /// Solves under `config`, through `cache`.
+    fn solve_under(config: &Config, cache: &SolverCache, problem: &SwingProblem) -> Solved {
+        let config = config.clone();
         let basis = Basis::new(&config);
         let bounds = Bounds::new(&basis, &config);
         solve(&basis, &bounds, cache, &config, problem).expect("solves")
@@ -398,6 +372,21 @@ mod tests {
         }
         // Where the obstacle holds the curve up, the taller one moved it.
         assert!(changed >= 4, "{changed} of 6 moved");
+    }
+
+    #[test]
+    fn equilibration_sets_up_afresh() {
+        // An update keeps the first problem's scaling: with equilibration, never reused.
+        let config = Config {
+            equilibrate: true,
+            ..Config::default()
+        };
+        let problem = thesis_experiments()[0].problem(&ExoParams::default());
+        let cache = SolverCache::default();
+        let first = solve_under(&config, &cache, &problem);
+        let again = solve_under(&config, &cache, &problem);
+        assert!(!first.reused && !again.reused);
+        assert_eq!(first.pieces, again.pieces);
     }
 
     #[test]
