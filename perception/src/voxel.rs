@@ -132,7 +132,8 @@ impl RangeFilter {
 /// robot frame), and some cells beside it (those whose centre lies within a cell's half
 /// diagonal of the box). A cell is kept or left out whole, so every voxel kept is exactly
 /// the full cloud's. (The test runs in `f32` with 1 mm to spare: exact within about 4 km
-/// of the input frame's origin.)
+/// of the input frame's origin. Farther out, `f32` rounding may keep or leave out a cell
+/// at the box's edge; both of the grid's paths test alike.)
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CellCrop {
     /// Rows of the rotation from the input frame into the box's frame.
@@ -310,8 +311,7 @@ impl<'a> RunBuilder<'a> {
 
 /// Into `runs`: the [`pack`]ed cell of every point `select` takes in a cell the crop
 /// keeps; [`EXCLUDED`] or [`CROPPED`] for the others. False (and the keys garbage) when a
-/// point taken lies beyond the cells that pack. (One pass, with no lattice to find first;
-/// four points at a time in independent lanes, so that the floors and the tests vectorise
+/// point taken lies beyond the cells that pack. (Four points at a time in independent lanes, so that the floors and the tests vectorise
 /// without spilling; the range test in `f32`, exact only for a chunk with a point near one
 /// of its spheres.)
 fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> bool {
@@ -497,42 +497,45 @@ impl VoxelGrid {
         self.runs.clear();
         self.first_run.clear();
         let select = Select::new(range, crop, leaf_m);
-        let Scratch {
-            keys,
-            run_keys,
-            run_ends,
-            ..
-        } = &mut self.scratch;
-        keys.clear();
-        let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
-        if !hashed && cell_keys(points, &select, &mut runs) {
-            let count = runs.count();
-            self.keep_runs(count);
-            let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
-            self.sum_voxels(points, |key| {
-                let (k, rest) = (key / dxy, key % dxy);
-                let cell = [rest % dx, rest / dx, k];
-                std::array::from_fn(|a| (lo[a] + cell[a]) as i64 - NEAR as i64)
-            });
-        } else {
-            self.hash_keys(points, &select);
+        if !hashed {
             let Scratch {
                 keys,
                 run_keys,
                 run_ends,
                 ..
             } = &mut self.scratch;
+            // The hash path's keys stay empty on this path (tests read which one ran).
+            keys.clear();
             let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
-            for (i, &k) in keys.iter().enumerate() {
-                runs.push(i, k);
+            if cell_keys(points, &select, &mut runs) {
+                let count = runs.count();
+                self.keep_runs(count);
+                let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
+                self.sum_voxels(points, |key| {
+                    let (k, rest) = (key / dxy, key % dxy);
+                    let cell = [rest % dx, rest / dx, k];
+                    std::array::from_fn(|a| (lo[a] + cell[a]) as i64 - NEAR as i64)
+                });
+                return;
             }
-            let count = runs.count();
-            self.keep_runs(count);
-            let cells = std::mem::take(&mut self.scratch.cells);
-            let order = std::mem::take(&mut self.scratch.order);
-            self.sum_voxels(points, |rank| cells[order[rank as usize] as usize]);
-            (self.scratch.cells, self.scratch.order) = (cells, order);
         }
+        self.hash_keys(points, &select);
+        let Scratch {
+            keys,
+            run_keys,
+            run_ends,
+            ..
+        } = &mut self.scratch;
+        let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
+        for (i, &k) in keys.iter().enumerate() {
+            runs.push(i, k);
+        }
+        let count = runs.count();
+        self.keep_runs(count);
+        let cells = std::mem::take(&mut self.scratch.cells);
+        let order = std::mem::take(&mut self.scratch.order);
+        self.sum_voxels(points, |rank| cells[order[rank as usize] as usize]);
+        (self.scratch.cells, self.scratch.order) = (cells, order);
     }
 
     /// The hash path's keys: each taken point's cell's rank in PCL's order.
