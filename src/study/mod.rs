@@ -111,12 +111,6 @@ fn solve_time(step: &Step) -> Option<f64> {
     }
 }
 
-/// The median of `v` (the upper one of an even count), `None` for none.
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied()
-}
-
 fn evaluate(
     name: &str,
     scenario: &Scenario,
@@ -149,8 +143,9 @@ fn evaluate(
                 solve_times.push(solve_time(&again));
                 step_times.push(t.total_s);
             }
-            let solve_time_s = median(solve_times.into_iter().flatten().collect());
-            let step_time_s = median(step_times).unwrap_or(timings.total_s);
+            let solve_times: Vec<f64> = solve_times.into_iter().flatten().collect();
+            let solve_time_s = output::quantile(&solve_times, 0.5);
+            let step_time_s = output::quantile(&step_times, 0.5).unwrap_or(timings.total_s);
             Ok(match &step {
                 Step::Blocked { verdict } => Row::empty(name, b, verdict.as_str()),
                 Step::Infeasible { error, .. } => Row {
