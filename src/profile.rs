@@ -136,13 +136,15 @@ pub fn run(
         let t2 = Instant::now();
         let chosen = choose_step(&analysis, &stance, config, planner, options);
         let t3 = Instant::now();
+        let (s, frame_cropped) = (frame.timings, frame.cropped);
+        // As the node does: the analysis's buffers hold the next frame's.
+        stream.recycle(frame);
         if k == 0 {
             continue;
         }
         planned += usize::from(chosen.step.is_ok());
         refusal = chosen.step.err().map(|e| format!("{}: {}", e.status, e.reason));
-        cropped += usize::from(frame.cropped);
-        let s = &frame.timings;
+        cropped += usize::from(frame_cropped);
         let row = [
             s.voxel_s,
             s.ground_s,

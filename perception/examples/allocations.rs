@@ -1,6 +1,7 @@
 //! Heap allocations of perception per frame in the steady state (dhat's counting
-//! allocator): a [`perception::FrameStream`] analyses the same cloud warm, and the
-//! allocations and bytes of each frame after the first few are printed.
+//! allocator): a [`perception::FrameStream`] analyses the same cloud warm, each analysis
+//! handed back (`recycle`) as the node does, and the allocations and bytes of each frame
+//! after the first few are printed.
 //!
 //! `cargo run --release -p perception --example allocations -- FILE.pcd|room:SEED [FRAMES]`
 
@@ -33,11 +34,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (exo, settings) = (ExoParams::default(), PerceptionSettings::default());
     let _profiler = dhat::Profiler::builder().testing().build();
     let mut stream = FrameStream::new();
-    let mut per_frame = Vec::new();
+    let mut per_frame = Vec::with_capacity(frames);
     for k in 0..frames + 3 {
         let (a0, b0) = counts();
         let analysis = stream.analyze(&cloud, &exo, &settings)?;
-        drop(analysis);
+        stream.recycle(analysis);
         let (a1, b1) = counts();
         if k >= 3 {
             per_frame.push((a1 - a0, b1 - b0));
@@ -45,10 +46,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     per_frame.sort_unstable();
     let (a, b) = per_frame[per_frame.len() / 2];
+    let (most, most_b) = per_frame.iter().copied().max().unwrap_or_default();
     println!(
-        "{} points: per frame in the steady state (median of {frames}) {a} allocations, {:.2} MB",
+        "{} points: per frame in the steady state, of {frames} frames: median {a} allocations ({:.2} MB), most {most} ({:.2} MB)",
         cloud.len(),
-        b as f64 / 1e6
+        b as f64 / 1e6,
+        most_b as f64 / 1e6
     );
     Ok(())
 }

@@ -6,10 +6,11 @@ use nalgebra::Vector3;
 use planner_api::ExoParams;
 use serde::{Deserialize, Serialize};
 
+use crate::ground::fit_standing_floor_in;
 use crate::tracks::{self, MinDistance, ScoreSettings, Track, TrackGeometry};
 use crate::{
-    FrameConvention, GroundPlane, GroundSettings, Obstacle, PerceptionError, PointCloud, RobotFrame,
-    VoxelGrid, fit_standing_floor_from, obstacles,
+    FrameConvention, GroundPlane, GroundSettings, Obstacle, PerceptionError, PointCloud, RobotFrame, Split,
+    VoxelGrid, obstacles,
 };
 
 /// The density test's default share: a quarter of a facing surface's density. On the
@@ -319,11 +320,42 @@ pub fn analyze(
 /// that floor's frame ([`PerceptionSettings::crop_margin_m`]); a frame perception
 /// refuses forgets it. A frame whose floor moved beyond the crop's margin is analysed
 /// whole; its prior then holds the crop's floor share, so RANSAC usually searches again.
+///
+/// A stream keeps the buffers of a frame's analysis; an analysis handed back with
+/// [`FrameStream::recycle`] lends its own to the next frame. A stream whose analyses are
+/// handed back allocates nothing per frame once its buffers have grown to the frames'
+/// size (a view searched for a nearer level, and a frame analysed whole after its crop
+/// was refused, aside).
 #[derive(Debug, Clone, Default)]
 pub struct FrameStream {
     prior: Option<crate::PlanePrior>,
     /// The voxel grid, its buffers kept from frame to frame.
     grid: VoxelGrid,
+    work: Workspace,
+}
+
+/// The buffers of the stages after the voxel grid, kept from frame to frame.
+#[derive(Debug, Clone, Default)]
+struct Workspace {
+    ground: crate::ground::GroundScratch,
+    inlier: Vec<bool>,
+    split: Split,
+    obstacles: obstacles::ObstacleScratch,
+    /// The next frame's obstacle list.
+    obstacle_list: Vec<Obstacle>,
+    tracks: tracks::TrackScratch,
+}
+
+impl Workspace {
+    /// Keeps `a`'s buffers for the next frame.
+    fn recycle(&mut self, a: FootholdAnalysis) {
+        self.ground.recycle(a.ground);
+        self.split.floor = a.floor_robot;
+        self.split.drops = a.drops_robot;
+        self.obstacle_list = a.obstacles;
+        self.obstacles.recycle(&mut self.obstacle_list);
+        self.tracks.recycle(a.tracks);
+    }
 }
 
 impl FrameStream {
@@ -339,7 +371,14 @@ impl FrameStream {
         params: &ExoParams,
         settings: &PerceptionSettings,
     ) -> Result<FootholdAnalysis, PerceptionError> {
-        let a = analyze_in(cloud, params, settings, self.prior.as_ref(), &mut self.grid);
+        let a = analyze_in(
+            cloud,
+            params,
+            settings,
+            self.prior.as_ref(),
+            &mut self.grid,
+            &mut self.work,
+        );
         self.prior = a.as_ref().ok().map(|a| {
             let prior = crate::PlanePrior::of(&a.ground, a.voxels);
             // The next frame is cropped around this floor: after a whole frame, its share
@@ -354,6 +393,12 @@ impl FrameStream {
             }
         });
         a
+    }
+
+    /// Hands `analysis` (one of this stream's) back: the next frame fills its buffers
+    /// instead of allocating its own.
+    pub fn recycle(&mut self, analysis: FootholdAnalysis) {
+        self.work.recycle(analysis);
     }
 
     /// The floor the next frame tries first.
@@ -373,7 +418,14 @@ pub fn analyze_from(
     settings: &PerceptionSettings,
     prior: Option<&crate::PlanePrior>,
 ) -> Result<FootholdAnalysis, PerceptionError> {
-    analyze_in(cloud, params, settings, prior, &mut VoxelGrid::default())
+    analyze_in(
+        cloud,
+        params,
+        settings,
+        prior,
+        &mut VoxelGrid::default(),
+        &mut Workspace::default(),
+    )
 }
 
 /// [`analyze_from`] into `grid`'s buffers.
@@ -383,6 +435,7 @@ fn analyze_in(
     settings: &PerceptionSettings,
     prior: Option<&crate::PlanePrior>,
     grid: &mut VoxelGrid,
+    work: &mut Workspace,
 ) -> Result<FootholdAnalysis, PerceptionError> {
     settings.validate()?;
     params.validate()?;
@@ -397,13 +450,15 @@ fn analyze_in(
     let range = crate::RangeFilter::between(settings.min_range_m, settings.max_range_m);
     if let Some(crop) = prior.and_then(|p| Crop::of(p, params, settings)) {
         grid.rebuild(cloud, settings.leaf_m, range, Some(&crop.cells));
-        if let Ok(Some(a)) = analyze_grid(cloud, params, settings, prior, grid, t0, Some(&crop)) {
+        if let Ok(Some(a)) = analyze_grid(cloud, params, settings, prior, grid, work, t0, Some(&crop)) {
             return Ok(a);
         }
     }
     grid.rebuild(cloud, settings.leaf_m, range, None);
-    analyze_grid(cloud, params, settings, prior, grid, t0, None)?.ok_or_else(|| PerceptionError::NoPlane {
-        reason: "no crop was asked for, yet the frame was refused as one".into(),
+    analyze_grid(cloud, params, settings, prior, grid, work, t0, None)?.ok_or_else(|| {
+        PerceptionError::NoPlane {
+            reason: "no crop was asked for, yet the frame was refused as one".into(),
+        }
     })
 }
 
@@ -473,12 +528,14 @@ impl Crop {
 
 /// The rest of [`analyze_in`] on the voxelised `grid`; `t0` is when the frame began.
 /// `None` when `crop` (the grid's) does not hold for the floor found.
+#[allow(clippy::too_many_arguments)]
 fn analyze_grid(
     cloud: &PointCloud,
     params: &ExoParams,
     settings: &PerceptionSettings,
     prior: Option<&crate::PlanePrior>,
     grid: &VoxelGrid,
+    work: &mut Workspace,
     t0: Instant,
     crop: Option<&Crop>,
 ) -> Result<Option<FootholdAnalysis>, PerceptionError> {
@@ -492,38 +549,52 @@ fn analyze_grid(
     }
     let centroids = grid.centroids();
     let t1 = Instant::now();
-    let ground = fit_standing_floor_from(centroids, &settings.ground, settings.max_drop_m, prior)?;
+    let ground = fit_standing_floor_in(
+        centroids,
+        &settings.ground,
+        settings.max_drop_m,
+        prior,
+        &mut work.ground,
+    )?;
     let t2 = Instant::now();
     let frame = RobotFrame::from_plane(&ground, settings.frame)?;
     if crop.is_some_and(|c| !c.holds(&frame, settings)) {
+        work.ground.recycle(ground);
         return Ok(None);
     }
-    let split = frame.split(
+    frame.split_into(
         centroids,
         &ground,
         settings.obstacle_min_height_m,
         settings.max_drop_m,
+        &mut work.inlier,
+        &mut work.split,
     );
-    let (floor_robot, obstacle_voxels, drops_robot) = (split.floor, split.obstacle_voxels, split.drops);
+    let floor_robot = std::mem::take(&mut work.split.floor);
+    let drops_robot = std::mem::take(&mut work.split.drops);
     let t3 = Instant::now();
     let geometry = TrackGeometry::new(params);
-    let obstacles = obstacles::cluster(
+    let mut obstacles = std::mem::take(&mut work.obstacle_list);
+    obstacles::cluster_in(
         grid,
         cloud,
         &frame,
-        &obstacle_voxels,
+        &work.split.obstacle_voxels,
         settings.obstacle_min_height_m,
         &settings.cluster_limits(cloud, params),
         &geometry,
+        &mut work.obstacles,
+        &mut obstacles,
     );
     let t4 = Instant::now();
-    let tracks = tracks::evaluate(
+    let tracks = tracks::evaluate_in(
         params,
         &geometry,
         &settings.score(),
         &obstacles,
         &floor_robot,
         &drops_robot,
+        &mut work.tracks,
     )?;
     let t5 = Instant::now();
     let s = |a: Instant, b: Instant| (b - a).as_secs_f64();

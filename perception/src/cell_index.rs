@@ -9,7 +9,7 @@
 const MAX_TABLE: usize = 1 << 22;
 
 /// The cells of a set, indexed for neighbour queries.
-#[derive(Debug)]
+#[derive(Debug, Clone, Default)]
 pub struct CellIndex {
     /// The cells, sorted by `(z, y, x)`.
     cells: Vec<[i64; 3]>,
@@ -27,25 +27,35 @@ pub struct CellIndex {
 
 impl CellIndex {
     /// Indexes `cells` (distinct; any order).
+    #[cfg(test)]
     pub fn new(cells: &[[i64; 3]]) -> Self {
-        let mut order: Vec<usize> = (0..cells.len()).collect();
+        let mut index = Self::default();
+        index.rebuild(cells);
+        index
+    }
+
+    /// Indexes `cells` (distinct; any order) into this index's buffers.
+    pub fn rebuild(&mut self, cells: &[[i64; 3]]) {
         let key = |c: &[i64; 3]| (c[2], c[1], c[0]);
+        self.order.clear();
+        self.order.extend(0..cells.len());
         if !cells.is_sorted_by_key(key) {
-            order.sort_unstable_by_key(|&i| key(&cells[i]));
+            self.order.sort_unstable_by_key(|&i| key(&cells[i]));
         }
-        let sorted: Vec<[i64; 3]> = order.iter().map(|&i| cells[i]).collect();
-        let mut rows: Vec<(i64, i64, usize, usize)> = Vec::new();
-        for (k, c) in sorted.iter().enumerate() {
-            match rows.last_mut() {
+        self.cells.clear();
+        self.cells.extend(self.order.iter().map(|&i| cells[i]));
+        self.rows.clear();
+        for (k, c) in self.cells.iter().enumerate() {
+            match self.rows.last_mut() {
                 Some(r) if r.0 == c[2] && r.1 == c[1] => r.3 = k + 1,
-                _ => rows.push((c[2], c[1], k, k + 1)),
+                _ => self.rows.push((c[2], c[1], k, k + 1)),
             }
         }
         let (mut z0, mut z1, mut y0, mut y1) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
-        for r in &rows {
+        for r in &self.rows {
             (z0, z1, y0, y1) = (z0.min(r.0), z1.max(r.0), y0.min(r.1), y1.max(r.1));
         }
-        let (nz, ny) = if rows.is_empty() {
+        let (nz, ny) = if self.rows.is_empty() {
             (0, 0)
         } else {
             (z1 - z0 + 1, y1 - y0 + 1)
@@ -53,27 +63,15 @@ impl CellIndex {
         let dense = nz
             .checked_mul(ny)
             .and_then(|n| usize::try_from(n).ok())
-            .filter(|&n| n <= MAX_TABLE && rows.len() < u32::MAX as usize);
-        let table = match dense {
-            Some(n) => {
-                let mut t = vec![0u32; n];
-                for (i, r) in rows.iter().enumerate() {
-                    t[((r.0 - z0) * ny + (r.1 - y0)) as usize] = i as u32 + 1;
-                }
-                t
+            .filter(|&n| n <= MAX_TABLE && self.rows.len() < u32::MAX as usize);
+        self.table.clear();
+        if let Some(n) = dense {
+            self.table.resize(n, 0);
+            for (i, r) in self.rows.iter().enumerate() {
+                self.table[((r.0 - z0) * ny + (r.1 - y0)) as usize] = i as u32 + 1;
             }
-            None => Vec::new(),
-        };
-        Self {
-            cells: sorted,
-            order,
-            rows,
-            table,
-            z0,
-            y0,
-            ny,
-            nz,
         }
+        (self.z0, self.y0, self.ny, self.nz) = (z0, y0, ny, nz);
     }
 
     /// The row `(z, y)` as a range into the sorted cells.
@@ -121,48 +119,111 @@ impl CellIndex {
 /// compared, cell by cell until one pair is within reach: about a ninth of the row lookups
 /// of a neighbourhood query per cell.
 pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
+    let mut labels = Vec::new();
+    clusters_in(cells, reach, &mut ClusterScratch::default(), &mut labels);
+    labels
+}
+
+/// The working buffers of [`clusters_in`], kept from call to call.
+#[derive(Debug, Clone, Default)]
+pub struct ClusterScratch {
+    /// Per cell: its block's packed key (or its place in the blocks' order) and index.
+    keyed: Vec<(u64, u32)>,
+    /// The radix sort's other buffer.
+    sort: Vec<(u64, u32)>,
+    /// Per cell: its block `(z, y, x)`, for blocks that do not pack.
+    wide: Vec<((i64, i64, i64), usize)>,
+    /// The cells in block order.
+    order: Vec<usize>,
+    /// The blocks `[x, y, z]` and their members (ranges of `order`).
+    blocks: Vec<[i64; 3]>,
+    members: Vec<(usize, usize)>,
+    parent: Vec<usize>,
+    root_label: Vec<usize>,
+    index: CellIndex,
+}
+
+/// [`clusters`] into `labels`, with `scratch`'s buffers: nothing is allocated once they
+/// have grown to the largest set yet.
+pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch, labels: &mut Vec<usize>) {
     let size = reach.max(1);
     let block_of = |c: &[i64; 3]| c.map(|v| v.div_euclid(size));
-    // Block keys once, (z, y, x) first for the index's row order; packed into 64 bits
-    // and radix-sorted when the blocks span less than 2²¹ per axis (52 km of 2.5 cm cells).
-    let mut keyed: Vec<((i64, i64, i64), usize)> = cells
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
+    let ClusterScratch {
+        keyed,
+        sort,
+        wide,
+        order,
+        blocks,
+        members,
+        parent,
+        root_label,
+        index,
+    } = scratch;
+    // Block keys (z, y, x) first for the index's row order; packed into 64 bits and
+    // radix-sorted when the blocks span less than 2²¹ per axis (52 km of 2.5 cm cells).
+    let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+    for c in cells {
+        let b = block_of(c);
+        for a in 0..3 {
+            (lo[a], hi[a]) = (lo[a].min(b[2 - a]), hi[a].max(b[2 - a]));
+        }
+    }
+    const BITS: u32 = 21;
+    order.clear();
+    blocks.clear();
+    members.clear();
+    let packs = cells.len() < u32::MAX as usize
+        && (0..3).all(|a| hi[a].checked_sub(lo[a]).is_some_and(|span| span < 1 << BITS));
+    if packs {
+        keyed.clear();
+        keyed.extend(cells.iter().enumerate().map(|(i, c)| {
+            let b = block_of(c);
+            let (z, y, x) = (
+                (b[2] - lo[0]) as u64,
+                (b[1] - lo[1]) as u64,
+                (b[0] - lo[2]) as u64,
+            );
+            ((z << (2 * BITS)) | (y << BITS) | x, i as u32)
+        }));
+        crate::voxel::radix_sort(keyed, sort);
+        let unpack = |k: u64| {
+            let field = |s: u32| ((k >> s) & ((1 << BITS) - 1)) as i64;
+            [field(0) + lo[2], field(BITS) + lo[1], field(2 * BITS) + lo[0]]
+        };
+        let mut last = None;
+        for (k, &(key, i)) in keyed.iter().enumerate() {
+            order.push(i as usize);
+            if last == Some(key) {
+                if let Some(m) = members.last_mut() {
+                    m.1 = k + 1;
+                }
+            } else {
+                blocks.push(unpack(key));
+                members.push((k, k + 1));
+                last = Some(key);
+            }
+        }
+    } else {
+        wide.clear();
+        wide.extend(cells.iter().enumerate().map(|(i, c)| {
             let b = block_of(c);
             ((b[2], b[1], b[0]), i)
-        })
-        .collect();
-    let lo = keyed.iter().fold([i64::MAX; 3], |m, ((z, y, x), _)| {
-        [m[0].min(*z), m[1].min(*y), m[2].min(*x)]
-    });
-    let hi = keyed.iter().fold([i64::MIN; 3], |m, ((z, y, x), _)| {
-        [m[0].max(*z), m[1].max(*y), m[2].max(*x)]
-    });
-    const BITS: u32 = 21;
-    if (0..3).all(|a| hi[a].checked_sub(lo[a]).is_some_and(|span| span < 1 << BITS)) {
-        let pack = |&((z, y, x), _): &((i64, i64, i64), usize)| {
-            (((z - lo[0]) as u64) << (2 * BITS)) | (((y - lo[1]) as u64) << BITS) | (x - lo[2]) as u64
-        };
-        radsort::sort_by_key(&mut keyed, pack);
-    } else {
-        keyed.sort_unstable();
-    }
-    let order: Vec<usize> = keyed.iter().map(|&(_, i)| i).collect();
-    // Blocks and their members (ranges of `order`).
-    let mut blocks: Vec<[i64; 3]> = Vec::new();
-    let mut members: Vec<(usize, usize)> = Vec::new();
-    for (k, &((z, y, x), _)) in keyed.iter().enumerate() {
-        let b = [x, y, z];
-        match (blocks.last(), members.last_mut()) {
-            (Some(last), Some(m)) if *last == b => m.1 = k + 1,
-            _ => {
-                blocks.push(b);
-                members.push((k, k + 1));
+        }));
+        wide.sort_unstable();
+        for (k, &((z, y, x), i)) in wide.iter().enumerate() {
+            order.push(i);
+            let b = [x, y, z];
+            match (blocks.last(), members.last_mut()) {
+                (Some(last), Some(m)) if *last == b => m.1 = k + 1,
+                _ => {
+                    blocks.push(b);
+                    members.push((k, k + 1));
+                }
             }
         }
     }
-    let mut parent: Vec<usize> = (0..cells.len()).collect();
+    parent.clear();
+    parent.extend(0..cells.len());
     fn find(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
             parent[i] = parent[parent[i]];
@@ -176,13 +237,13 @@ pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
             parent[ra.max(rb)] = ra.min(rb);
         }
     };
-    for &(start, end) in &members {
+    for &(start, end) in members.iter() {
         for k in start + 1..end {
-            union(&mut parent, order[start], order[k]);
+            union(parent, order[start], order[k]);
         }
     }
     let within = |a: &[i64; 3], b: &[i64; 3]| (0..3).all(|x| (a[x] - b[x]).abs() <= reach);
-    let index = CellIndex::new(&blocks);
+    index.rebuild(blocks);
     for (i, block) in blocks.iter().enumerate() {
         let (s0, e0) = members[i];
         index.for_each_within(*block, 1, |j| {
@@ -191,29 +252,29 @@ pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
             }
             let (s1, e1) = members[j];
             // Already one cluster (through other blocks): nothing to compare.
-            if find(&mut parent, order[s0]) == find(&mut parent, order[s1]) {
+            if find(parent, order[s0]) == find(parent, order[s1]) {
                 return;
             }
             let touching = order[s0..e0]
                 .iter()
                 .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])));
             if touching {
-                union(&mut parent, order[s0], order[s1]);
+                union(parent, order[s0], order[s1]);
             }
         });
     }
-    let mut label = vec![usize::MAX; cells.len()];
-    let mut root_label = vec![usize::MAX; cells.len()];
+    labels.clear();
+    root_label.clear();
+    root_label.resize(cells.len(), usize::MAX);
     let mut next = 0;
-    for (i, l) in label.iter_mut().enumerate() {
-        let r = find(&mut parent, i);
+    for i in 0..cells.len() {
+        let r = find(parent, i);
         if root_label[r] == usize::MAX {
             root_label[r] = next;
             next += 1;
         }
-        *l = root_label[r];
+        labels.push(root_label[r]);
     }
-    label
 }
 
 #[cfg(test)]

@@ -71,14 +71,37 @@ impl RobotFrame {
         min_height_m: f64,
         max_drop_m: f64,
     ) -> Split {
-        let mut inlier = vec![false; centroids.len()];
+        let mut out = Split::default();
+        self.split_into(
+            centroids,
+            plane,
+            min_height_m,
+            max_drop_m,
+            &mut Vec::new(),
+            &mut out,
+        );
+        out
+    }
+
+    /// [`Self::split`] into `out`'s buffers (cleared first), `inlier` a buffer.
+    pub(crate) fn split_into(
+        &self,
+        centroids: &[[f64; 3]],
+        plane: &GroundPlane,
+        min_height_m: f64,
+        max_drop_m: f64,
+        inlier: &mut Vec<bool>,
+        out: &mut Split,
+    ) {
+        inlier.clear();
+        inlier.resize(centroids.len(), false);
         for &i in &plane.inliers {
             inlier[i] = true;
         }
-        let mut out = Split {
-            floor: Vec::with_capacity(plane.inliers.len()),
-            ..Split::default()
-        };
+        out.floor.clear();
+        out.floor.reserve(plane.inliers.len());
+        out.obstacle_voxels.clear();
+        out.drops.clear();
         for (i, c) in centroids.iter().enumerate() {
             let r = self.to_robot(c);
             if inlier[i] {
@@ -89,7 +112,6 @@ impl RobotFrame {
                 out.drops.push(r);
             }
         }
-        out
     }
 }
 

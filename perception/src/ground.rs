@@ -105,6 +105,7 @@ fn plane_from(a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> Option<(Vector3<f64>,
 
 /// The points as `f32` columns: the candidate test is a vectorisable loop. (Final
 /// inliers and the refit use the `f64` points.)
+#[derive(Debug, Clone, Default)]
 struct Columns {
     x: Vec<f32>,
     y: Vec<f32>,
@@ -112,11 +113,11 @@ struct Columns {
 }
 
 impl Columns {
-    fn new(points: &[[f64; 3]]) -> Self {
-        Self {
-            x: points.iter().map(|p| p[0] as f32).collect(),
-            y: points.iter().map(|p| p[1] as f32).collect(),
-            z: points.iter().map(|p| p[2] as f32).collect(),
+    /// The columns of `points`, in these buffers.
+    fn fill(&mut self, points: &[[f64; 3]]) {
+        for (k, column) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
+            column.clear();
+            column.extend(points.iter().map(|p| p[k] as f32));
         }
     }
 
@@ -189,6 +190,35 @@ pub fn fit_ground_from(
     s: &GroundSettings,
     previous: Option<&PlanePrior>,
 ) -> Result<GroundPlane, PerceptionError> {
+    fit_ground_in(points, s, previous, &mut GroundScratch::default())
+}
+
+/// The working buffers of the plane fit, and the inliers of an earlier frame's plane
+/// handed back: kept from frame to frame, so that a fit allocates nothing once they have
+/// grown to a frame's size (the search for a nearer level aside).
+#[derive(Debug, Clone, Default)]
+pub struct GroundScratch {
+    columns: Columns,
+    /// The next plane's inliers.
+    inliers: Vec<usize>,
+    /// Points above the floor nearer than it begins.
+    above: Vec<usize>,
+}
+
+impl GroundScratch {
+    /// Keeps `plane`'s buffer for the next frame.
+    pub fn recycle(&mut self, plane: GroundPlane) {
+        self.inliers = plane.inliers;
+    }
+}
+
+/// [`fit_ground_from`] with `scratch`'s buffers.
+fn fit_ground_in(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    previous: Option<&PlanePrior>,
+    scratch: &mut GroundScratch,
+) -> Result<GroundPlane, PerceptionError> {
     let n = points.len();
     if n < 3 {
         return Err(PerceptionError::TooFewPoints {
@@ -212,7 +242,8 @@ pub fn fit_ground_from(
     let mount_allows = |n: &Vector3<f64>, d: f64| {
         (min_h..=max_h).contains(&d.abs()) && prior.is_none_or(|e| e.dot(n).abs() >= min_cos)
     };
-    let columns = Columns::new(points);
+    scratch.columns.fill(points);
+    let columns = &scratch.columns;
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let mut best: Option<(Vector3<f64>, f64, usize)> = None;
     if let Some(p) = previous.filter(|p| p.normal.iter().chain([&p.offset_m]).all(|v| v.is_finite()))
@@ -276,14 +307,14 @@ pub fn fit_ground_from(
     // lowest voxels) that would tilt the plane towards them where little floor is seen;
     // the inliers are then those of the final plane at the threshold.
     let (mut normal, mut d) = (normal, d);
-    let inliers = if s.refits <= 1 {
+    let inliers = &mut scratch.inliers;
+    if s.refits <= 1 {
         // PCL's method: one refit at the threshold, its inliers those of the refit plane.
-        let (mut inliers, fit) = select_and_fit(points, &normal, d, s.threshold_m);
+        let fit = select_and_fit(points, &normal, d, s.threshold_m, inliers);
         if let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) {
             (normal, d) = plane;
-            inliers = select_and_fit(points, &normal, d, s.threshold_m).0;
+            select_and_fit(points, &normal, d, s.threshold_m, inliers);
         }
-        inliers
     } else {
         for threshold in [s.threshold_m, s.threshold_m * TIGHT_REFIT] {
             let (mut current, mut fit) = signature_and_fit(points, &normal, d, threshold);
@@ -302,8 +333,8 @@ pub fn fit_ground_from(
                 }
             }
         }
-        select_and_fit(points, &normal, d, s.threshold_m).0
-    };
+        select_and_fit(points, &normal, d, s.threshold_m, inliers);
+    }
     if (inliers.len() as f64) < s.min_inlier_fraction * n as f64 {
         return Err(PerceptionError::NoPlane {
             reason: format!(
@@ -317,7 +348,7 @@ pub fn fit_ground_from(
     Ok(GroundPlane {
         normal: Unit::new_unchecked(normal),
         offset_m: d,
-        inliers,
+        inliers: std::mem::take(inliers),
         inliers_before_refit: before,
         iterations,
     })
@@ -361,7 +392,18 @@ pub fn fit_standing_floor_from(
     max_drop_m: f64,
     prior: Option<&PlanePrior>,
 ) -> Result<GroundPlane, PerceptionError> {
-    let plane = fit_ground_from(points, s, prior)?;
+    fit_standing_floor_in(points, s, max_drop_m, prior, &mut GroundScratch::default())
+}
+
+/// [`fit_standing_floor_from`] with `scratch`'s buffers.
+pub(crate) fn fit_standing_floor_in(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    max_drop_m: f64,
+    prior: Option<&PlanePrior>,
+    scratch: &mut GroundScratch,
+) -> Result<GroundPlane, PerceptionError> {
+    let plane = fit_ground_in(points, s, prior, scratch)?;
     // Only points nearer the camera than the plane's floor begins can start a nearer
     // level: the search costs nothing where none are (the usual frame).
     let n = plane.normal.into_inner();
@@ -370,14 +412,14 @@ pub fn fit_standing_floor_from(
         (p - n * n.dot(&p)).norm()
     };
     let floor_begins = nearest_inlier(points, &plane, &plane.inliers);
-    let above: Vec<usize> = (0..points.len())
-        .filter(|&i| {
-            let h = plane.distance(&points[i]);
-            h > max_drop_m
-                && h < plane.offset_m - s.camera_height_range_m[0]
-                && horizontal(&points[i]) + LEVEL_NEARER_M < floor_begins
-        })
-        .collect();
+    let above = &mut scratch.above;
+    above.clear();
+    above.extend((0..points.len()).filter(|&i| {
+        let h = plane.distance(&points[i]);
+        h > max_drop_m
+            && h < plane.offset_m - s.camera_height_range_m[0]
+            && horizontal(&points[i]) + LEVEL_NEARER_M < floor_begins
+    }));
     if above.len() < LEVEL_MIN_NEAR_POINTS {
         return Ok(plane);
     }
@@ -394,13 +436,15 @@ pub fn fit_standing_floor_from(
     };
     // The level's floor over the whole frame, not only its near part: refit on it.
     let (mut normal, mut offset) = (level.normal.into_inner(), level.offset_m);
-    let (mut inliers, mut fit) = select_and_fit(points, &normal, offset, s.threshold_m);
+    let mut inliers = Vec::new();
+    let mut fit = select_and_fit(points, &normal, offset, s.threshold_m, &mut inliers);
     for _ in 0..s.refits.max(1) {
         let Some((n, d)) = fit.filter(|(n, _)| n.dot(&plane.normal).abs() > 5f64.to_radians().cos()) else {
             break;
         };
         (normal, offset) = (n, d);
-        let (next, next_fit) = select_and_fit(points, &normal, offset, s.threshold_m);
+        let mut next = Vec::new();
+        let next_fit = select_and_fit(points, &normal, offset, s.threshold_m, &mut next);
         let same = next == inliers;
         (inliers, fit) = (next, next_fit);
         if same {
@@ -421,17 +465,18 @@ pub fn fit_standing_floor_from(
     Ok(level)
 }
 
-/// The inliers of the plane `n · p + d = 0` and, in the same pass, the least-squares plane
-/// through them (normal = smallest eigenvector of their covariance), if they span one.
+/// Into `inliers` (cleared first): the inliers of the plane `n · p + d = 0`; and, from the
+/// same pass, the least-squares plane through them (normal = smallest eigenvector of their
+/// covariance), if they span one.
 fn select_and_fit(
     points: &[[f64; 3]],
     n: &Vector3<f64>,
     d: f64,
     threshold: f64,
-) -> (Vec<usize>, Option<(Vector3<f64>, f64)>) {
-    let mut inliers = Vec::new();
-    let fit = scan(points, n, d, threshold, |i| inliers.push(i));
-    (inliers, fit)
+    inliers: &mut Vec<usize>,
+) -> Option<(Vector3<f64>, f64)> {
+    inliers.clear();
+    scan(points, n, d, threshold, |i| inliers.push(i))
 }
 
 /// What identifies an inlier set without storing it: its size and a hash of its indices

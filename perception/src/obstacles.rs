@@ -98,15 +98,115 @@ pub fn select(
     obstacle_voxels: &[usize],
     limits: &ClusterLimits,
 ) -> Vec<usize> {
-    obstacle_voxels
-        .iter()
-        .copied()
-        .filter(|&v| {
-            let voxel = &grid.voxels[v];
-            limits.region.contains(&frame.to_robot(&voxel.centroid))
-                && limits.density.is_none_or(|d| d.holds(voxel, grid.leaf_m))
-        })
-        .collect()
+    let mut out = Vec::new();
+    select_into(grid, frame, obstacle_voxels, limits, &mut out);
+    out
+}
+
+/// [`select`] into `out`.
+fn select_into(
+    grid: &VoxelGrid,
+    frame: &RobotFrame,
+    obstacle_voxels: &[usize],
+    limits: &ClusterLimits,
+    out: &mut Vec<usize>,
+) {
+    out.clear();
+    out.extend(obstacle_voxels.iter().copied().filter(|&v| {
+        let voxel = &grid.voxels[v];
+        limits.region.contains(&frame.to_robot(&voxel.centroid))
+            && limits.density.is_none_or(|d| d.holds(voxel, grid.leaf_m))
+    }));
+}
+
+/// The working buffers of [`cluster_in`], and the obstacles of earlier frames handed back
+/// to it: kept from frame to frame, so that clustering allocates nothing once they have
+/// grown to a frame's size.
+#[derive(Debug, Clone, Default)]
+pub struct ObstacleScratch {
+    selected: Vec<usize>,
+    cells: Vec<[i64; 3]>,
+    labels: Vec<usize>,
+    clustering: crate::cell_index::ClusterScratch,
+    /// Per cluster: its voxels, its raw points, and its obstacle's place (`usize::MAX`
+    /// for a cluster dropped).
+    group_voxels: Vec<usize>,
+    group_points: Vec<usize>,
+    group_obstacle: Vec<usize>,
+    /// The kept clusters `(raw points, obstacle's place)`, largest first.
+    slots: Vec<(usize, usize)>,
+    /// The clustered voxels' runs of points, with their cluster.
+    spans: Vec<(std::ops::Range<usize>, usize)>,
+    /// The raw points above the floor (robot frame), with their cluster, in the cloud's
+    /// order.
+    tagged: Vec<(usize, Vector3<f64>)>,
+    heights: Vec<f64>,
+    merge: MergeScratch,
+    /// Obstacles handed back: their buffers hold the next frame's.
+    spare: Vec<Obstacle>,
+}
+
+impl ObstacleScratch {
+    /// Keeps the buffers of `obstacles` (left empty) for the next frame.
+    pub fn recycle(&mut self, obstacles: &mut Vec<Obstacle>) {
+        self.spare.append(obstacles);
+    }
+
+    /// Into `out` (empty): `count` obstacles to fill, their points and tracks empty, for
+    /// the clusters kept (`group_obstacle`, `group_points`). They are the spares where
+    /// there are some, the largest buffers for the largest clusters, so that a frame like
+    /// the last grows none.
+    fn fill_shells(&mut self, count: usize, out: &mut Vec<Obstacle>) {
+        out.resize_with(count, empty_obstacle);
+        let Self {
+            group_points,
+            group_obstacle,
+            spare,
+            slots,
+            ..
+        } = self;
+        slots.clear();
+        slots.extend(
+            group_obstacle
+                .iter()
+                .zip(group_points.iter())
+                .filter(|(o, _)| **o != usize::MAX)
+                .map(|(&o, &n)| (n, o)),
+        );
+        slots.sort_unstable_by(|a, b| b.cmp(a));
+        spare.sort_unstable_by_key(|o| o.points_robot.capacity());
+        for &(points, slot) in slots.iter() {
+            if let Some(o) = spare.pop() {
+                out[slot] = o;
+            }
+            out[slot].points_robot.clear();
+            out[slot].points_robot.reserve(points);
+            out[slot].tracks.clear();
+        }
+    }
+}
+
+/// An obstacle with nothing in it yet.
+fn empty_obstacle() -> Obstacle {
+    Obstacle {
+        distance_m: 0.0,
+        length_m: 0.0,
+        width_m: 0.0,
+        height_m: 0.0,
+        x_range_m: (0.0, 0.0),
+        tracks: Vec::new(),
+        points_robot: Vec::new(),
+    }
+}
+
+/// The buffers of [`merge_contained`].
+#[derive(Debug, Clone, Default)]
+struct MergeScratch {
+    by_area: Vec<usize>,
+    kept: Vec<usize>,
+    absorbed: Vec<bool>,
+    cells: FxHashSet<(i64, i64)>,
+    covered: FxHashSet<(i64, i64)>,
 }
 
 /// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
@@ -119,43 +219,110 @@ pub fn cluster(
     limits: &ClusterLimits,
     tracks: &TrackGeometry,
 ) -> Vec<Obstacle> {
-    let obstacle_voxels = &select(grid, frame, obstacle_voxels, limits)[..];
+    let mut out = Vec::new();
+    let mut scratch = ObstacleScratch::default();
+    cluster_in(
+        grid,
+        cloud,
+        frame,
+        obstacle_voxels,
+        min_height_m,
+        limits,
+        tracks,
+        &mut scratch,
+        &mut out,
+    );
+    out
+}
+
+/// [`cluster`] into `out` (cleared first, its obstacles kept as spares), with `scratch`'s
+/// buffers.
+#[allow(clippy::too_many_arguments)]
+pub fn cluster_in(
+    grid: &VoxelGrid,
+    cloud: &PointCloud,
+    frame: &RobotFrame,
+    obstacle_voxels: &[usize],
+    min_height_m: f64,
+    limits: &ClusterLimits,
+    tracks: &TrackGeometry,
+    scratch: &mut ObstacleScratch,
+    out: &mut Vec<Obstacle>,
+) {
+    scratch.spare.append(out);
+    select_into(grid, frame, obstacle_voxels, limits, &mut scratch.selected);
     let (min_voxels, min_points) = (limits.min_voxels, limits.min_points);
-    let cells: Vec<[i64; 3]> = obstacle_voxels.iter().map(|&v| grid.voxels[v].cell).collect();
-    let label = crate::cell_index::clusters(&cells, limits.reach);
-    let mut group_voxels = vec![0usize; label.iter().max().map_or(0, |m| m + 1)];
-    for &l in &label {
+    let ObstacleScratch {
+        selected,
+        cells,
+        labels,
+        clustering,
+        group_voxels,
+        group_points,
+        group_obstacle,
+        spans,
+        tagged,
+        ..
+    } = scratch;
+    cells.clear();
+    cells.extend(selected.iter().map(|&v| grid.voxels[v].cell));
+    crate::cell_index::clusters_in(cells, limits.reach, clustering, labels);
+    let groups = labels.iter().max().map_or(0, |m| m + 1);
+    group_voxels.clear();
+    group_voxels.resize(groups, 0);
+    for &l in labels.iter() {
         group_voxels[l] += 1;
     }
-    // Raw points of each cluster, in the robot frame.
-    let mut raw: Vec<Vec<Vector3<f64>>> = vec![Vec::new(); group_voxels.len()];
     // The clustered voxels' points, taken in the cloud's order.
-    let mut spans: Vec<(std::ops::Range<usize>, usize)> = obstacle_voxels
-        .iter()
-        .zip(&label)
-        .flat_map(|(&v, &g)| grid.points_of(v).map(move |r| (r, g)))
-        .collect();
+    spans.clear();
+    for (&v, &g) in selected.iter().zip(labels.iter()) {
+        spans.extend(grid.points_of(v).map(|r| (r, g)));
+    }
     spans.sort_unstable_by_key(|s| s.0.start);
-    for (range, g) in spans {
-        for p in &cloud.points[range] {
+    tagged.clear();
+    group_points.clear();
+    group_points.resize(groups, 0);
+    for (range, g) in spans.iter() {
+        for p in &cloud.points[range.clone()] {
             let r = frame.to_robot(&[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]);
             if r.z > min_height_m {
-                raw[g].push(r);
+                tagged.push((*g, r));
+                group_points[*g] += 1;
             }
         }
     }
-    let mut measured: Vec<Obstacle> = group_voxels
-        .iter()
-        .zip(raw)
-        .filter(|&(&voxels, ref pts)| voxels >= min_voxels && pts.len() >= min_points.max(1))
-        .map(|(_, pts)| measure(pts, tracks))
-        .collect();
-    merge_contained(&mut measured, tracks);
-    measured
+    group_obstacle.clear();
+    group_obstacle.resize(groups, usize::MAX);
+    let mut kept = 0;
+    for g in 0..groups {
+        if group_voxels[g] >= min_voxels && group_points[g] >= min_points.max(1) {
+            group_obstacle[g] = kept;
+            kept += 1;
+        }
+    }
+    scratch.fill_shells(kept, out);
+    for (g, r) in &scratch.tagged {
+        if let Some(o) = out.get_mut(scratch.group_obstacle[*g]) {
+            o.points_robot.push(*r);
+        }
+    }
+    for o in out.iter_mut() {
+        measure_into(o, tracks, &mut scratch.heights);
+    }
+    merge_contained(out, tracks, scratch);
 }
 
 /// Measures one cluster from its raw points (not empty) in the robot frame.
 pub(crate) fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacle {
+    let mut o = empty_obstacle();
+    o.points_robot = pts;
+    measure_into(&mut o, tracks, &mut Vec::new());
+    o
+}
+
+/// Measures `o` from its raw points (not empty) in the robot frame, `heights` a buffer.
+fn measure_into(o: &mut Obstacle, tracks: &TrackGeometry, heights: &mut Vec<f64>) {
+    let pts = &o.points_robot;
     let fold = |f: fn(&Vector3<f64>) -> f64| {
         pts.iter()
             .map(f)
@@ -165,21 +332,24 @@ pub(crate) fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacl
     };
     let (y0, y1) = fold(|p| p.y);
     let (x0, x1) = fold(|p| p.x);
-    let height = percentile_98(pts.iter().map(|p| p.z).collect());
-    Obstacle {
-        distance_m: y0,
-        length_m: y1 - y0,
-        width_m: x1 - x0,
-        height_m: height,
-        x_range_m: (x0, x1),
-        tracks: tracks.touched(x0, x1),
-        points_robot: pts,
-    }
+    heights.clear();
+    heights.extend(pts.iter().map(|p| p.z));
+    o.distance_m = y0;
+    o.length_m = y1 - y0;
+    o.width_m = x1 - x0;
+    o.height_m = percentile_98_of(heights);
+    o.x_range_m = (x0, x1);
+    tracks.touched_into(x0, x1, &mut o.tracks);
 }
 
 /// The 98th percentile of `values` (0 when empty): robust to depth noise and flying
 /// pixels.
 pub fn percentile_98(mut values: Vec<f64>) -> f64 {
+    percentile_98_of(&mut values)
+}
+
+/// [`percentile_98`] in place (`values` reordered).
+fn percentile_98_of(values: &mut [f64]) -> f64 {
     if values.is_empty() {
         return 0.0;
     }
@@ -198,10 +368,17 @@ fn floor_cell(p: &Vector3<f64>) -> (i64, i64) {
 
 /// Whether every floor cell `small` stands on is next to (or is) one `big` stands on. Only
 /// `big`'s points near `small`'s extent are looked at: no set of `big`'s cells is built,
-/// so a wall of 40 k points costs one pass of comparisons.
-fn on_cells(small: &Obstacle, big: &Obstacle) -> bool {
-    let cells: FxHashSet<(i64, i64)> = small.points_robot.iter().map(floor_cell).collect();
-    let mut covered: FxHashSet<(i64, i64)> = FxHashSet::default();
+/// so a wall of 40 k points costs one pass of comparisons. `cells` and `covered` are
+/// buffers.
+fn on_cells(
+    small: &Obstacle,
+    big: &Obstacle,
+    cells: &mut FxHashSet<(i64, i64)>,
+    covered: &mut FxHashSet<(i64, i64)>,
+) -> bool {
+    cells.clear();
+    cells.extend(small.points_robot.iter().map(floor_cell));
+    covered.clear();
     let reach = FOOTPRINT_CELL_M * 2.0;
     let (x0, x1) = (small.x_range_m.0 - reach, small.x_range_m.1 + reach);
     let (y0, y1) = (
@@ -234,8 +411,9 @@ fn on_cells(small: &Obstacle, big: &Obstacle) -> bool {
 /// within the other's extent and on its occupied floor cells (each of the smaller one's
 /// cells next to one of them): a box standing between two walls lies within the walls'
 /// extent but not on their cells. It joins the larger cluster (largest footprint first),
-/// which is measured again and keeps the greater of the two heights.
-fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
+/// which is measured again and keeps the greater of the two heights. The obstacles merged
+/// away go to `scratch`'s spares.
+fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry, scratch: &mut ObstacleScratch) {
     let area = |o: &Obstacle| o.length_m * o.width_m;
     let within = |small: &Obstacle, big: &Obstacle| {
         small.x_range_m.0 >= big.x_range_m.0
@@ -243,26 +421,52 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry) {
             && small.distance_m >= big.distance_m
             && small.distance_m + small.length_m <= big.distance_m + big.length_m
     };
-    // Largest first; the survivors keep the clustering's order.
-    let mut by_area: Vec<(usize, Obstacle)> = obstacles.drain(..).enumerate().collect();
-    by_area.sort_by(|a, b| area(&b.1).total_cmp(&area(&a.1)));
-    let mut kept: Vec<(usize, Obstacle)> = Vec::with_capacity(by_area.len());
-    for (order, o) in by_area {
-        match kept.iter().position(|(_, k)| within(&o, k) && on_cells(&o, k)) {
-            Some(i) => {
-                let mut pts = std::mem::take(&mut kept[i].1.points_robot);
-                pts.extend(o.points_robot);
+    let MergeScratch {
+        by_area,
+        kept,
+        absorbed,
+        cells,
+        covered,
+    } = &mut scratch.merge;
+    // Largest first (ties in the clustering's order).
+    by_area.clear();
+    by_area.extend(0..obstacles.len());
+    by_area.sort_unstable_by(|&a, &b| {
+        area(&obstacles[b])
+            .total_cmp(&area(&obstacles[a]))
+            .then(a.cmp(&b))
+    });
+    kept.clear();
+    absorbed.clear();
+    absorbed.resize(obstacles.len(), false);
+    for &o in by_area.iter() {
+        let into = kept.iter().copied().find(|&k| {
+            within(&obstacles[o], &obstacles[k]) && on_cells(&obstacles[o], &obstacles[k], cells, covered)
+        });
+        match into {
+            Some(k) => {
+                let pts = std::mem::take(&mut obstacles[o].points_robot);
+                obstacles[k].points_robot.extend_from_slice(&pts);
+                obstacles[o].points_robot = pts;
                 // Never lower than either part: a small tall part (a post inside a wide low
                 // box's footprint) keeps its height, which decides blocking.
-                let height_m = kept[i].1.height_m.max(o.height_m);
-                kept[i].1 = measure(pts, tracks);
-                kept[i].1.height_m = kept[i].1.height_m.max(height_m);
+                let height_m = obstacles[k].height_m.max(obstacles[o].height_m);
+                measure_into(&mut obstacles[k], tracks, &mut scratch.heights);
+                obstacles[k].height_m = obstacles[k].height_m.max(height_m);
+                absorbed[o] = true;
             }
-            None => kept.push((order, o)),
+            None => kept.push(o),
         }
     }
-    kept.sort_by_key(|(order, _)| *order);
-    obstacles.extend(kept.into_iter().map(|(_, o)| o));
+    // The survivors keep the clustering's order.
+    let mut w = 0;
+    for (r, &gone) in absorbed.iter().enumerate() {
+        if !gone {
+            obstacles.swap(w, r);
+            w += 1;
+        }
+    }
+    scratch.spare.extend(obstacles.drain(w..));
 }
 
 #[cfg(test)]
@@ -289,7 +493,7 @@ mod tests {
         let post = slab((0.1, 0.12), (0.6, 0.62), 0.25, 10, &tracks);
         let beside = slab((-0.4, -0.2), (0.5, 0.7), 0.1, 50, &tracks);
         let mut all = vec![post, beside.clone(), low];
-        merge_contained(&mut all, &tracks);
+        merge_contained(&mut all, &tracks, &mut ObstacleScratch::default());
         assert_eq!(all.len(), 2);
         // The clustering's order is kept among the survivors: the box beside, then the low
         // box with the post in it.

@@ -63,15 +63,21 @@ impl TrackGeometry {
 
     /// The tracks an x extent overlaps, left first.
     pub fn touched(&self, x0: f64, x1: f64) -> Vec<Side> {
-        let (inner, outer) = (self.gap_m / 2.0, self.gap_m / 2.0 + self.width_m);
         let mut out = Vec::new();
+        self.touched_into(x0, x1, &mut out);
+        out
+    }
+
+    /// [`Self::touched`] into `out` (cleared first).
+    pub fn touched_into(&self, x0: f64, x1: f64, out: &mut Vec<Side>) {
+        let (inner, outer) = (self.gap_m / 2.0, self.gap_m / 2.0 + self.width_m);
+        out.clear();
         if x0 < -inner && x1 > -outer {
             out.push(Side::Left);
         }
         if x1 > inner && x0 < outer {
             out.push(Side::Right);
         }
-        out
     }
 }
 
@@ -237,12 +243,15 @@ fn missing_floor(
     obstacle_y: &[f64],
     side: Side,
     to_y: f64,
+    ys: &mut Vec<f64>,
 ) -> Option<f64> {
-    let mut ys: Vec<f64> = floor
-        .iter()
-        .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= to_y)
-        .map(|p| p.y)
-        .collect();
+    ys.clear();
+    ys.extend(
+        floor
+            .iter()
+            .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= to_y)
+            .map(|p| p.y),
+    );
     ys.sort_unstable_by(f64::total_cmp);
     ys.windows(2)
         .find(|w| {
@@ -265,148 +274,241 @@ pub fn evaluate(
     floor: &[Vector3<f64>],
     drops: &[Vector3<f64>],
 ) -> Result<[Track; 2], PlanError> {
+    evaluate_in(
+        params,
+        geometry,
+        settings,
+        obstacles,
+        floor,
+        drops,
+        &mut TrackScratch::default(),
+    )
+}
+
+/// The working buffers of [`evaluate_in`], and the tracks of earlier frames handed back to
+/// it: kept from frame to frame, so that scoring allocates nothing once they have grown to
+/// a frame's size.
+#[derive(Debug, Clone, Default)]
+pub struct TrackScratch {
+    /// A track's obstacle points `(y, z)`.
+    points: Vec<(f64, f64)>,
+    /// Every obstacle point's y in a track, sorted.
+    obstacle_y: Vec<f64>,
+    /// Floor ys of a track, sorted.
+    floor_y: Vec<f64>,
+    /// Tracks handed back, and clusters of theirs.
+    spare: Vec<Track>,
+    clusters: Vec<TrackCluster>,
+}
+
+impl TrackScratch {
+    /// Keeps `tracks`' buffers for the next frame.
+    pub fn recycle(&mut self, tracks: [Track; 2]) {
+        self.spare.extend(tracks);
+    }
+
+    /// A blocked track of `side` with nothing in it, from the spares when there is one.
+    fn track(&mut self, side: Side) -> Result<Track, PlanError> {
+        let Some(mut t) = self.spare.pop() else {
+            return Ok(Track {
+                side,
+                max_height_m: None,
+                min_dist_m: None,
+                cluster_min_dist_m: Vec::new(),
+                foothold_y_m: None,
+                score: 0.0,
+                verdict: Verdict::Blocked,
+                profile: HeightProfile::empty(planner_api::DEFAULT_BIN_M)?,
+                scored: Vec::new(),
+                clusters: Vec::new(),
+                drop_y_m: None,
+            });
+        };
+        t.side = side;
+        (t.max_height_m, t.min_dist_m, t.foothold_y_m, t.drop_y_m) = (None, None, None, None);
+        t.score = 0.0;
+        t.verdict = Verdict::Blocked;
+        t.cluster_min_dist_m.clear();
+        t.scored.clear();
+        self.clusters.append(&mut t.clusters);
+        Ok(t)
+    }
+
+    /// A cluster with no points, from the spares when there is one.
+    fn cluster(&mut self) -> TrackCluster {
+        let mut c = self.clusters.pop().unwrap_or_else(|| TrackCluster {
+            index: 0,
+            sorted_y: Vec::new(),
+            height_m: 0.0,
+            min_dist_m: 0.0,
+        });
+        c.sorted_y.clear();
+        c
+    }
+}
+
+/// [`evaluate`] with `scratch`'s buffers.
+pub fn evaluate_in(
+    params: &ExoParams,
+    geometry: &TrackGeometry,
+    settings: &ScoreSettings,
+    obstacles: &[Obstacle],
+    floor: &[Vector3<f64>],
+    drops: &[Vector3<f64>],
+    scratch: &mut TrackScratch,
+) -> Result<[Track; 2], PlanError> {
+    let [left, right] = Side::BOTH;
+    let left = evaluate_track(params, geometry, settings, obstacles, floor, drops, left, scratch)?;
+    let right = evaluate_track(
+        params, geometry, settings, obstacles, floor, drops, right, scratch,
+    )?;
+    Ok([left, right])
+}
+
+/// One track of [`evaluate_in`].
+#[allow(clippy::too_many_arguments)]
+fn evaluate_track(
+    params: &ExoParams,
+    geometry: &TrackGeometry,
+    settings: &ScoreSettings,
+    obstacles: &[Obstacle],
+    floor: &[Vector3<f64>],
+    drops: &[Vector3<f64>],
+    side: Side,
+    scratch: &mut TrackScratch,
+) -> Result<Track, PlanError> {
     // Obstacles beyond the longest step still constrain the windows near its end: keep
     // every point that could be within a minimum distance of one. Blocking, as the
     // thesis's insideTracks, looks only up to the longest step.
     let reach = geometry.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
-    // Per track, only the points inside it count: a cluster's height there is the lower
-    // of its own (robust) height and its highest point inside the track, so a low fringe
-    // of a tall cluster beside the track is low, while a post merged into a low box's
-    // cluster keeps its height where it stands.
-    let tracks = Side::BOTH.map(|side| {
-        let mut points: Vec<(f64, f64)> = Vec::new();
-        let mut clusters = Vec::new();
-        let mut blocking = f64::NEG_INFINITY;
-        for (index, o) in obstacles.iter().enumerate() {
-            let mut ys = Vec::new();
-            let (mut top, mut near_top) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-            for p in &o.points_robot {
-                if geometry.side_of(p.x) == Some(side) && p.y < reach {
-                    ys.push(p.y);
-                    points.push((p.y, p.z));
-                    top = top.max(p.z);
-                    if p.y < geometry.max_step_m {
-                        near_top = near_top.max(p.z);
-                    }
+    let mut track = scratch.track(side)?;
+    // Only the points inside the track count: a cluster's height there is the lower of
+    // its own (robust) height and its highest point inside the track, so a low fringe of
+    // a tall cluster beside the track is low, while a post merged into a low box's cluster
+    // keeps its height where it stands.
+    scratch.points.clear();
+    let mut blocking = f64::NEG_INFINITY;
+    for (index, o) in obstacles.iter().enumerate() {
+        let mut cluster = scratch.cluster();
+        let (mut top, mut near_top) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in &o.points_robot {
+            if geometry.side_of(p.x) == Some(side) && p.y < reach {
+                cluster.sorted_y.push(p.y);
+                scratch.points.push((p.y, p.z));
+                top = top.max(p.z);
+                if p.y < geometry.max_step_m {
+                    near_top = near_top.max(p.z);
                 }
             }
-            blocking = blocking.max(o.height_m.min(near_top));
-            if !ys.is_empty() {
-                ys.sort_unstable_by(f64::total_cmp);
-                let h = o.height_m.min(top);
-                clusters.push(TrackCluster {
-                    index,
-                    sorted_y: ys,
-                    height_m: h,
-                    min_dist_m: (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0),
-                });
-            }
         }
-        (points, clusters, blocking)
-    });
-    let mut out = Vec::with_capacity(2);
-    for (side, (points, mut clusters, blocking)) in Side::BOTH.into_iter().zip(tracks) {
-        let profile = HeightProfile::from_points(points.iter().copied(), planner_api::DEFAULT_BIN_M)?;
-        let max_height = clusters.iter().map(|c| c.height_m).reduce(f64::max);
-        let track_min = max_height.map(|h| (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0));
-        let cluster_min_dist_m = clusters.iter().map(|c| (c.index, c.min_dist_m)).collect();
-        if settings.min_distance == MinDistance::PerTrack
-            && let Some(m) = track_min
-        {
-            clusters.iter_mut().for_each(|c| c.min_dist_m = m);
+        blocking = blocking.max(o.height_m.min(near_top));
+        if cluster.sorted_y.is_empty() {
+            scratch.clusters.push(cluster);
+            continue;
         }
-        let blocked = blocking >= params.max_obstacle_height_m;
-        let mut track = Track {
+        cluster.sorted_y.sort_unstable_by(f64::total_cmp);
+        let h = o.height_m.min(top);
+        cluster.index = index;
+        cluster.height_m = h;
+        cluster.min_dist_m = (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0);
+        track.clusters.push(cluster);
+    }
+    track
+        .profile
+        .set_from_points(&scratch.points, planner_api::DEFAULT_BIN_M)?;
+    let max_height = track.clusters.iter().map(|c| c.height_m).reduce(f64::max);
+    let track_min = max_height.map(|h| (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0));
+    track
+        .cluster_min_dist_m
+        .extend(track.clusters.iter().map(|c| (c.index, c.min_dist_m)));
+    if settings.min_distance == MinDistance::PerTrack
+        && let Some(m) = track_min
+    {
+        track.clusters.iter_mut().for_each(|c| c.min_dist_m = m);
+    }
+    let blocked = blocking >= params.max_obstacle_height_m;
+    (track.max_height_m, track.min_dist_m) = (max_height, track_min);
+    // The clusters' sorted ys together are every point's y.
+    let obstacle_y = &mut scratch.obstacle_y;
+    obstacle_y.clear();
+    obstacle_y.extend(track.clusters.iter().flat_map(|c| c.sorted_y.iter().copied()));
+    obstacle_y.sort_unstable_by(f64::total_cmp);
+    let reach_y = geometry.max_step_m + params.foot_length_m;
+    track.drop_y_m = [
+        drop_edge(geometry, floor, drops, side),
+        missing_floor(geometry, floor, obstacle_y, side, reach_y, &mut scratch.floor_y),
+    ]
+    .into_iter()
+    .flatten()
+    .reduce(f64::min);
+    if !blocked {
+        score_points(
+            geometry,
+            settings,
+            &track.clusters,
+            floor,
             side,
-            max_height_m: max_height,
-            min_dist_m: track_min,
-            cluster_min_dist_m,
-            foothold_y_m: None,
-            score: 0.0,
-            verdict: Verdict::Blocked,
-            profile,
-            scored: Vec::new(),
-            clusters: Vec::new(),
-            drop_y_m: None,
-        };
-        // The clusters' sorted ys together are every point's y: a stable sort merges
-        // their runs.
-        let obstacle_y = {
-            let mut ys: Vec<f64> = clusters.iter().flat_map(|c| c.sorted_y.iter().copied()).collect();
-            ys.sort_by(f64::total_cmp);
-            ys
-        };
-        let reach_y = geometry.max_step_m + params.foot_length_m;
-        track.drop_y_m = [
-            drop_edge(geometry, floor, drops, side),
-            missing_floor(geometry, floor, &obstacle_y, side, reach_y),
-        ]
-        .into_iter()
-        .flatten()
-        .reduce(f64::min);
-        if !blocked {
-            track.scored = score_points(geometry, settings, &clusters, floor, side);
-            // The foot's toe keeps the safe distance from a drop's edge.
-            let limit = track.drop_y_m.map(|y| y - params.safe_dist_m);
-            match best_window(params, geometry, settings, &clusters, &track.scored, limit) {
-                Some((y, s)) => {
-                    track.foothold_y_m = Some(y);
-                    track.score = s;
-                    track.verdict = if clusters.is_empty() {
-                        Verdict::Free
-                    } else {
-                        Verdict::Obstacle
-                    };
-                }
-                // A drop within the windows' reach is what left none.
-                None if limit.is_some_and(|l| l < geometry.max_step_m) => track.verdict = Verdict::Drop,
-                None => track.verdict = Verdict::NoValidWindow,
+            &mut track.scored,
+        );
+        // The foot's toe keeps the safe distance from a drop's edge.
+        let limit = track.drop_y_m.map(|y| y - params.safe_dist_m);
+        match best_window(params, geometry, settings, &track.clusters, &track.scored, limit) {
+            Some((y, s)) => {
+                track.foothold_y_m = Some(y);
+                track.score = s;
+                track.verdict = if track.clusters.is_empty() {
+                    Verdict::Free
+                } else {
+                    Verdict::Obstacle
+                };
             }
+            // A drop within the windows' reach is what left none.
+            None if limit.is_some_and(|l| l < geometry.max_step_m) => track.verdict = Verdict::Drop,
+            None => track.verdict = Verdict::NoValidWindow,
         }
-        track.clusters = clusters;
-        out.push(track);
     }
-    let right = out.pop();
-    let left = out.pop();
-    match (left, right) {
-        (Some(l), Some(r)) => Ok([l, r]),
-        _ => Err(PlanError::Infeasible {
-            reason: "internal: two tracks expected".into(),
-        }),
-    }
+    Ok(track)
 }
 
+/// Into `scored` (cleared first): the track's floor points within the longest step with
+/// their scores `(x, y, score)`, sorted by y (then x).
 fn score_points(
     geometry: &TrackGeometry,
     settings: &ScoreSettings,
     clusters: &[TrackCluster],
     floor: &[Vector3<f64>],
     side: Side,
-) -> Vec<(f64, f64, f64)> {
+    scored: &mut Vec<(f64, f64, f64)>,
+) {
     let mean = geometry.max_step_m / 2.0;
-    let mut scored: Vec<(f64, f64, f64)> = floor
-        .iter()
-        .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= geometry.max_step_m)
-        .map(|p| {
-            let ramp = clusters
-                .iter()
-                .map(|c| {
-                    let d = c.nearest(p.y);
-                    let max = c.min_dist_m + settings.ramp_m;
-                    if d < c.min_dist_m {
-                        0.0
-                    } else if d > max {
-                        1.0
-                    } else {
-                        d / max
-                    }
-                })
-                .fold(1.0, f64::min);
-            (p.x, p.y, ramp * gaussian(p.y, mean, settings.sigma_m))
-        })
-        .collect();
-    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
-    scored
+    scored.clear();
+    scored.extend(
+        floor
+            .iter()
+            .filter(|p| geometry.side_of(p.x) == Some(side) && p.y >= 0.0 && p.y <= geometry.max_step_m)
+            .map(|p| {
+                let ramp = clusters
+                    .iter()
+                    .map(|c| {
+                        let d = c.nearest(p.y);
+                        let max = c.min_dist_m + settings.ramp_m;
+                        if d < c.min_dist_m {
+                            0.0
+                        } else if d > max {
+                            1.0
+                        } else {
+                            d / max
+                        }
+                    })
+                    .fold(1.0, f64::min);
+                (p.x, p.y, ramp * gaussian(p.y, mean, settings.sigma_m))
+            }),
+    );
+    scored.sort_unstable_by(|a, b| {
+        a.1.total_cmp(&b.1)
+            .then(a.0.total_cmp(&b.0))
+            .then(a.2.total_cmp(&b.2))
+    });
 }
 
 /// Algorithm 9: the best valid window `(centroid y, mean score)`, ending before `limit_y`

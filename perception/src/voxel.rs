@@ -420,7 +420,7 @@ const DIGIT_BITS: u32 = 11;
 /// bits need, with digits of up to [`DIGIT_BITS`] (the histograms counted in one pass
 /// first), skipping the digits all keys share; `buffer` is the other half of the double
 /// buffer.
-fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32)>) {
+pub(crate) fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32)>) {
     let bits = 64 - items.iter().fold(0, |acc, it| acc | it.0).leading_zeros();
     let passes = bits.div_ceil(DIGIT_BITS) as usize;
     if passes == 0 {

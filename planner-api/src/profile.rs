@@ -39,28 +39,41 @@ impl HeightProfile {
 
     /// The max z of the points in each y bin. Points are `(y, z)` in metres.
     pub fn from_points(points: impl IntoIterator<Item = (f64, f64)>, bin_m: f64) -> Result<Self> {
+        let points: Vec<(f64, f64)> = points.into_iter().collect();
+        let mut profile = Self::empty(bin_m)?;
+        profile.set_from_points(&points, bin_m)?;
+        Ok(profile)
+    }
+
+    /// Makes this the profile [`Self::from_points`] gives, in this profile's buffer
+    /// (nothing allocated once it holds as many bins); unchanged on an error.
+    pub fn set_from_points(&mut self, points: &[(f64, f64)], bin_m: f64) -> Result<()> {
         check_bin(bin_m)?;
-        let mut cells: Vec<(i64, f64)> = Vec::new();
-        for (y, z) in points {
+        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+        for &(y, z) in points {
             if !y.is_finite() {
                 return Err(PlanError::problem("profile point y", y, "not finite"));
             }
             if !z.is_finite() {
                 return Err(PlanError::problem("profile point z", z, "not finite"));
             }
-            cells.push(((y / bin_m).floor() as i64, z));
+            let cell = (y / bin_m).floor() as i64;
+            (lo, hi) = (lo.min(cell), hi.max(cell));
         }
-        let mut profile = Self::empty(bin_m)?;
-        let (Some(lo), Some(hi)) = (cells.iter().map(|c| c.0).min(), cells.iter().map(|c| c.0).max()) else {
-            return Ok(profile);
+        let bins = if points.is_empty() {
+            0
+        } else {
+            span(lo, hi, bin_m)?
         };
-        profile.first = lo;
-        profile.heights_m = vec![None; span(lo, hi, bin_m)?];
-        for (cell, z) in cells {
-            let slot = &mut profile.heights_m[(cell - lo) as usize];
+        self.bin_m = bin_m;
+        self.first = if points.is_empty() { 0 } else { lo };
+        self.heights_m.clear();
+        self.heights_m.resize(bins, None);
+        for &(y, z) in points {
+            let slot = &mut self.heights_m[((y / bin_m).floor() as i64 - lo) as usize];
             *slot = Some(slot.map_or(z, |h| h.max(z)));
         }
-        Ok(profile)
+        Ok(())
     }
 
     /// A profile of axis-aligned boxes `(near_y_m, far_y_m, height_m)`: every bin that

@@ -253,13 +253,14 @@ impl Node<'_> {
                 },
             );
         }
-        if now < self.step_end_utime {
-            return;
+        if now >= self.step_end_utime {
+            match c.gait.source {
+                GaitSource::Internal => self.step_internal(&frame, &shadow, utime, now),
+                GaitSource::Lcm => self.step_lcm(&frame, utime, now),
+            }
         }
-        match c.gait.source {
-            GaitSource::Internal => self.step_internal(&frame, &shadow, utime, now),
-            GaitSource::Lcm => self.step_lcm(&frame, utime, now),
-        }
+        // Its buffers hold the next frame's analysis.
+        self.stream.recycle(frame);
     }
 
     /// The internal gait's next step, once the stance is known and double support is over.
