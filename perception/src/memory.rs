@@ -311,7 +311,8 @@ impl TerrainMap {
                 }
             }
         }
-        for k in std::mem::take(&mut self.touched) {
+        for i in 0..self.touched.len() {
+            let k = self.touched[i];
             let s = std::mem::take(&mut self.seen[k]);
             let c = &mut self.ring[k];
             match (s.top, s.bottom) {
@@ -331,6 +332,7 @@ impl TerrainMap {
             }
             c.seen_s = at.t_s;
         }
+        self.touched.clear();
     }
 
     /// The remembered cells in the window around the pelvis, not observed by the last

@@ -1,10 +1,12 @@
-//! A [`perception::FrameStream`] whose analyses are handed back allocates nothing per
-//! frame in the steady state (dhat's counting allocator): on the shared synthetic 848×480
-//! frame, a real office cloud and a synthetic room with obstacles, each analysed warm.
+//! A [`perception::FrameStream`] whose analyses are handed back, each fused into the
+//! terrain memory first, allocates nothing per frame in the steady state (dhat's counting
+//! allocator): on the shared synthetic 848×480 frame, a real office cloud and a synthetic
+//! room with obstacles, each analysed warm as the walker moves on.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
 use perception::io::load_cloud;
+use perception::memory::{MemorySettings, Odometry, TerrainMap};
 use perception::synth::{render, rooms};
 use perception::{FrameStream, PerceptionSettings, PointCloud};
 use planner_api::ExoParams;
@@ -37,12 +39,20 @@ fn the_steady_state_allocates_nothing() {
     let _profiler = dhat::Profiler::builder().testing().build();
     for (what, cloud) in &clouds {
         let mut stream = FrameStream::new();
+        let mut map = TerrainMap::new(&MemorySettings::default()).unwrap();
         let mut per_frame = [0u64; COUNTED_FRAMES];
         let mut obstacles = 0;
         for k in 0..WARM_FRAMES + COUNTED_FRAMES {
             let before = dhat::HeapStats::get().total_blocks;
             let analysis = stream.analyze(cloud, &exo, &settings).unwrap();
             obstacles = analysis.obstacles.len();
+            // 2 cm of walking a frame: the map's window moves over its ring.
+            let odometry = Odometry {
+                pelvis_y_m: 0.02 * k as f64,
+                yaw_rad: 0.0,
+                t_s: 0.01 * k as f64,
+            };
+            map.fuse(&analysis, odometry);
             stream.recycle(analysis);
             let after = dhat::HeapStats::get().total_blocks;
             if let Some(n) = k.checked_sub(WARM_FRAMES) {
