@@ -752,10 +752,10 @@ fn inner_soak() {
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
-    // glibc's defaults, no allocator settings. Perception keeps its big buffers (the
-    // voxel grid's), and what a frame still allocates anew (the received and decoded
-    // message, the cloud) has the same sizes frame after frame, which glibc's heaps reuse
-    // once warm: RSS settles in the first minute.
+    // glibc's defaults, no allocator settings. Perception keeps every buffer of a frame
+    // (the node hands each analysis back), and what a frame still allocates anew (the
+    // received and decoded message, the cloud, the messages sent) has the same sizes frame
+    // after frame, which glibc's heaps reuse once warm: RSS settles in the first minute.
     let pid = exoplan(&["pid"]);
     let node = exoplan(&["node"]);
     let camera = exoplan(&[

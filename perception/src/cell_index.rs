@@ -143,6 +143,26 @@ pub struct ClusterScratch {
     index: CellIndex,
 }
 
+/// The cells in block order, `(block [x, y, z], cell)`, into `order`, and the blocks with
+/// their members (ranges of `order`).
+fn group(
+    sorted: impl Iterator<Item = ([i64; 3], usize)>,
+    order: &mut Vec<usize>,
+    blocks: &mut Vec<[i64; 3]>,
+    members: &mut Vec<(usize, usize)>,
+) {
+    for (k, (b, i)) in sorted.enumerate() {
+        order.push(i);
+        match (blocks.last(), members.last_mut()) {
+            (Some(last), Some(m)) if *last == b => m.1 = k + 1,
+            _ => {
+                blocks.push(b);
+                members.push((k, k + 1));
+            }
+        }
+    }
+}
+
 /// [`clusters`] into `labels`, with `scratch`'s buffers: nothing is allocated once they
 /// have grown to the largest set yet.
 pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch, labels: &mut Vec<usize>) {
@@ -190,19 +210,12 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
             let field = |s: u32| ((k >> s) & ((1 << BITS) - 1)) as i64;
             [field(0) + lo[2], field(BITS) + lo[1], field(2 * BITS) + lo[0]]
         };
-        let mut last = None;
-        for (k, &(key, i)) in keyed.iter().enumerate() {
-            order.push(i as usize);
-            if last == Some(key) {
-                if let Some(m) = members.last_mut() {
-                    m.1 = k + 1;
-                }
-            } else {
-                blocks.push(unpack(key));
-                members.push((k, k + 1));
-                last = Some(key);
-            }
-        }
+        group(
+            keyed.iter().map(|&(key, i)| (unpack(key), i as usize)),
+            order,
+            blocks,
+            members,
+        );
     } else {
         wide.clear();
         wide.extend(cells.iter().enumerate().map(|(i, c)| {
@@ -210,17 +223,12 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
             ((b[2], b[1], b[0]), i)
         }));
         wide.sort_unstable();
-        for (k, &((z, y, x), i)) in wide.iter().enumerate() {
-            order.push(i);
-            let b = [x, y, z];
-            match (blocks.last(), members.last_mut()) {
-                (Some(last), Some(m)) if *last == b => m.1 = k + 1,
-                _ => {
-                    blocks.push(b);
-                    members.push((k, k + 1));
-                }
-            }
-        }
+        group(
+            wide.iter().map(|&((z, y, x), i)| ([x, y, z], i)),
+            order,
+            blocks,
+            members,
+        );
     }
     parent.clear();
     parent.extend(0..cells.len());

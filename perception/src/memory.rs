@@ -106,6 +106,13 @@ impl MemorySettings {
     }
 }
 
+/// `v.floor() as i32` (saturating, 0 for NaN) without a libm call: a baseline x86-64
+/// build has no rounding instruction, and fusion floors every point twice.
+fn floor_i32(v: f64) -> i32 {
+    let t = v as i32;
+    t.saturating_sub(i32::from(f64::from(t) > v))
+}
+
 /// Most cells a map may hold.
 const MAX_CELLS: usize = 1 << 22;
 
@@ -226,7 +233,7 @@ impl TerrainMap {
 
     fn cell_of(&self, x: f64, y: f64) -> (i32, i32) {
         let c = self.settings.cell_m;
-        ((x / c).floor() as i32, (y / c).floor() as i32)
+        (floor_i32(x / c), floor_i32(y / c))
     }
 
     /// The ring slot of a world cell inside the window around the pelvis.
@@ -245,9 +252,18 @@ impl TerrainMap {
     }
 
     /// The scratch slot of the world point `(x, y)` this frame, `None` outside the window.
-    fn observe(&mut self, x: f64, y: f64) -> Option<usize> {
+    /// `last` is the previous point's cell and slot: points in a row mostly share a cell,
+    /// which is then looked up once.
+    fn observe(&mut self, x: f64, y: f64, last: &mut Option<((i32, i32), Option<usize>)>) -> Option<usize> {
         let cell = self.cell_of(x, y);
-        let k = self.slot(cell)?;
+        if let Some((c, k)) = *last
+            && c == cell
+        {
+            return k;
+        }
+        let k = self.slot(cell);
+        *last = Some((cell, k));
+        let k = k?;
         let s = &self.seen[k];
         if !s.floor && s.top.is_none() && s.bottom.is_none() {
             self.touched.push(k);
@@ -280,15 +296,16 @@ impl TerrainMap {
         self.pelvis_y_m = at.pelvis_y_m;
         self.heading = at.yaw_rad.sin_cos();
         self.last_s = at.t_s;
+        let mut last = None;
         for p in &analysis.floor_robot {
             let (x, y) = self.to_world(p.x, p.y);
-            if let Some(k) = self.observe(x, y) {
+            if let Some(k) = self.observe(x, y, &mut last) {
                 self.seen[k].floor = true;
             }
         }
         for p in &analysis.drops_robot {
             let (x, y) = self.to_world(p.x, p.y);
-            if let Some(k) = self.observe(x, y) {
+            if let Some(k) = self.observe(x, y, &mut last) {
                 let z = p.z as f32;
                 let s = &mut self.seen[k];
                 s.bottom = Some(s.bottom.map_or(z, |b| b.min(z)));
@@ -298,7 +315,7 @@ impl TerrainMap {
             let cap = o.height_m as f32;
             for p in &o.points_robot {
                 let (x, y) = self.to_world(p.x, p.y);
-                if let Some(k) = self.observe(x, y) {
+                if let Some(k) = self.observe(x, y, &mut last) {
                     let (x, y, z) = (x as f32, y as f32, (p.z as f32).min(cap));
                     let s = &mut self.seen[k];
                     s.top = Some(s.top.map_or(z, |t| t.max(z)));

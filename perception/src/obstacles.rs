@@ -183,8 +183,13 @@ impl ObstacleScratch {
             out[slot].points_robot.reserve(points);
             out[slot].tracks.clear();
         }
+        // One frame with many clusters does not hold its buffers for ever.
+        spare.truncate(SPARE_OBSTACLES);
     }
 }
+
+/// Spare obstacles kept beyond a frame's own (the largest of those left over go).
+const SPARE_OBSTACLES: usize = 64;
 
 /// An obstacle with nothing in it yet.
 fn empty_obstacle() -> Obstacle {
@@ -505,5 +510,26 @@ mod tests {
             m.height_m
         );
         assert!((m.width_m - 0.4).abs() < 1e-12 && (m.length_m - 0.4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_used_scratch_merges_as_a_fresh_one() {
+        let tracks = TrackGeometry::new(&ExoParams::default());
+        let low = slab((0.0, 0.4), (0.5, 0.9), 0.05, 990, &tracks);
+        let post = slab((0.1, 0.12), (0.6, 0.62), 0.25, 10, &tracks);
+        let beside = slab((-0.4, -0.2), (0.5, 0.7), 0.1, 50, &tracks);
+        // A frame where the post and the box beside are merged into a wide slab, then one
+        // where nothing merges: nothing of the first may decide the second.
+        let wide = slab((-0.5, 0.5), (0.4, 1.0), 0.05, 2000, &tracks);
+        let first = vec![post.clone(), beside.clone(), low.clone(), wide];
+        let second = vec![beside.clone(), post, low];
+        let mut used = ObstacleScratch::default();
+        let mut merged = first;
+        merge_contained(&mut merged, &tracks, &mut used);
+        assert!(merged.len() < 4, "the first frame merges");
+        let (mut a, mut b) = (second.clone(), second);
+        merge_contained(&mut a, &tracks, &mut used);
+        merge_contained(&mut b, &tracks, &mut ObstacleScratch::default());
+        assert_eq!(a, b);
     }
 }

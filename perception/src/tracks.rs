@@ -175,11 +175,16 @@ impl TrackCluster {
 
     /// Distance from the interval [a, b] to the cluster's points along y.
     pub fn interval_distance(&self, a: f64, b: f64) -> f64 {
-        let i = self.sorted_y.partition_point(|&v| v < a);
-        if self.sorted_y.get(i).is_some_and(|&v| v <= b) {
+        if self.any_within(a, b) {
             return 0.0;
         }
         self.nearest(a).min(self.nearest(b))
+    }
+
+    /// Whether a point's y lies in [a, b].
+    pub fn any_within(&self, a: f64, b: f64) -> bool {
+        let i = self.sorted_y.partition_point(|&v| v < a);
+        self.sorted_y.get(i).is_some_and(|&v| v <= b)
     }
 }
 
@@ -235,12 +240,12 @@ pub const MAX_FLOOR_GAP_M: f64 = 0.1;
 
 /// Where the floor goes missing in the `side` track within `to_y` (a hole too deep or dark
 /// to return depth): the last floor point before a stretch of more than
-/// [`MAX_FLOOR_GAP_M`] without floor, unless obstacle points (`obstacle_y`, sorted) lie
+/// [`MAX_FLOOR_GAP_M`] without floor, unless points of one of the track's `clusters` lie
 /// under or just before it — the obstacle's footprint or its shadow.
 fn missing_floor(
     geometry: &TrackGeometry,
     floor: &[Vector3<f64>],
-    obstacle_y: &[f64],
+    clusters: &[TrackCluster],
     side: Side,
     to_y: f64,
     ys: &mut Vec<f64>,
@@ -254,13 +259,7 @@ fn missing_floor(
     );
     ys.sort_unstable_by(f64::total_cmp);
     ys.windows(2)
-        .find(|w| {
-            let occluded = {
-                let i = obstacle_y.partition_point(|&y| y < w[0] - 0.05);
-                obstacle_y.get(i).is_some_and(|&y| y <= w[1])
-            };
-            w[1] - w[0] > MAX_FLOOR_GAP_M && !occluded
-        })
+        .find(|w| w[1] - w[0] > MAX_FLOOR_GAP_M && !clusters.iter().any(|c| c.any_within(w[0] - 0.05, w[1])))
         .map(|w| w[0])
 }
 
@@ -292,8 +291,6 @@ pub fn evaluate(
 pub struct TrackScratch {
     /// A track's obstacle points `(y, z)`.
     points: Vec<(f64, f64)>,
-    /// Every obstacle point's y in a track, sorted.
-    obstacle_y: Vec<f64>,
     /// Floor ys of a track, sorted.
     floor_y: Vec<f64>,
     /// Tracks handed back, and clusters of theirs.
@@ -305,6 +302,8 @@ impl TrackScratch {
     /// Keeps `tracks`' buffers for the next frame.
     pub fn recycle(&mut self, tracks: [Track; 2]) {
         self.spare.extend(tracks);
+        // A frame takes two: more handed back than taken are not kept.
+        self.spare.truncate(2);
     }
 
     /// A blocked track of `side` with nothing in it, from the spares when there is one.
@@ -428,15 +427,17 @@ fn evaluate_track(
     }
     let blocked = blocking >= params.max_obstacle_height_m;
     (track.max_height_m, track.min_dist_m) = (max_height, track_min);
-    // The clusters' sorted ys together are every point's y.
-    let obstacle_y = &mut scratch.obstacle_y;
-    obstacle_y.clear();
-    obstacle_y.extend(track.clusters.iter().flat_map(|c| c.sorted_y.iter().copied()));
-    obstacle_y.sort_unstable_by(f64::total_cmp);
     let reach_y = geometry.max_step_m + params.foot_length_m;
     track.drop_y_m = [
         drop_edge(geometry, floor, drops, side),
-        missing_floor(geometry, floor, obstacle_y, side, reach_y, &mut scratch.floor_y),
+        missing_floor(
+            geometry,
+            floor,
+            &track.clusters,
+            side,
+            reach_y,
+            &mut scratch.floor_y,
+        ),
     ]
     .into_iter()
     .flatten()
@@ -471,7 +472,8 @@ fn evaluate_track(
 }
 
 /// Into `scored` (cleared first): the track's floor points within the longest step with
-/// their scores `(x, y, score)`, sorted by y (then x).
+/// their scores `(x, y, score)`, sorted by y (then x, then score: a total order, so the
+/// windows' sums do not depend on the floor's order).
 fn score_points(
     geometry: &TrackGeometry,
     settings: &ScoreSettings,

@@ -1,13 +1,14 @@
 //! A [`perception::FrameStream`] whose analyses are handed back ([`FrameStream::recycle`])
 //! refills their buffers: over a stream of unlike frames (rooms with more and fewer
-//! obstacles, the shared synthetic and real clouds, cropped and whole) every analysis is
-//! exactly the one a stream that allocates afresh gives.
+//! obstacles, the shared synthetic and real clouds, cropped and whole, an empty cloud
+//! between them) every analysis is exactly the one [`perception::analyze_from`] gives with
+//! the stream's prior and buffers of its own.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
 use perception::io::load_cloud;
 use perception::synth::{render, rooms};
-use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PointCloud};
+use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PointCloud, Scenario, analyze_from};
 use planner_api::ExoParams;
 
 /// Everything but the timings.
@@ -22,9 +23,7 @@ fn assert_same(a: &FootholdAnalysis, b: &FootholdAnalysis, what: &str) {
         (b.cropped, b.cropped_points),
         "{what}: crop"
     );
-    assert_eq!(a.ground.normal, b.ground.normal, "{what}: floor normal");
-    assert_eq!(a.ground.offset_m, b.ground.offset_m, "{what}: floor offset");
-    assert_eq!(a.ground.inliers, b.ground.inliers, "{what}: floor inliers");
+    assert_eq!(a.ground, b.ground, "{what}: floor");
     assert_eq!(a.frame, b.frame, "{what}: robot frame");
     assert_eq!(a.obstacles, b.obstacles, "{what}: obstacles");
     assert_eq!(a.tracks, b.tracks, "{what}: tracks");
@@ -34,6 +33,14 @@ fn assert_same(a: &FootholdAnalysis, b: &FootholdAnalysis, what: &str) {
 
 fn shared(path: &str) -> PointCloud {
     load_cloud(format!("{}/../../shared/data/{path}", env!("CARGO_MANIFEST_DIR")).as_ref()).unwrap()
+}
+
+/// A thesis experiment's scene, flying pixels at half the depth edges.
+fn thesis(name: &str) -> PointCloud {
+    let path = format!("{}/../scenarios/thesis-{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut s = Scenario::load(path.as_ref()).unwrap();
+    s.camera.flying_pixel_share = Some(0.5);
+    s.render().cloud
 }
 
 #[test]
@@ -47,6 +54,7 @@ fn a_recycled_stream_analyses_as_a_fresh_one() {
         ("room 1 again".to_string(), room(1)),
         ("room 4".to_string(), room(4)),
         ("room 4 again".to_string(), room(4)),
+        ("an empty cloud".to_string(), PointCloud::default()),
         ("room 2".to_string(), room(2)),
         (
             "shared 848×480".to_string(),
@@ -61,31 +69,38 @@ fn a_recycled_stream_analyses_as_a_fresh_one() {
             shared("real/pcl_office_floor_chair/region_growing_rgb_tutorial.pcd"),
         ),
         ("room 6".to_string(), room(6)),
+        ("thesis a".to_string(), thesis("a")),
+        ("thesis b".to_string(), thesis("b")),
+        ("thesis c".to_string(), thesis("c")),
+        ("thesis d".to_string(), thesis("d")),
+        ("thesis e".to_string(), thesis("e")),
+        ("thesis f".to_string(), thesis("f")),
         ("room 6 again".to_string(), room(6)),
     ]
     .into();
     let (exo, settings) = (ExoParams::default(), PerceptionSettings::default());
-    let (mut recycled, mut fresh) = (FrameStream::new(), FrameStream::new());
-    let (mut cropped, mut obstacle_counts) = (0, Vec::new());
+    let mut recycled = FrameStream::new();
+    let (mut cropped, mut obstacle_counts, mut refused) = (0, Vec::new(), 0);
     for (what, cloud) in &clouds {
-        let (a, b) = (
-            recycled.analyze(cloud, &exo, &settings),
-            fresh.analyze(cloud, &exo, &settings),
-        );
-        match (a, b) {
+        let fresh = analyze_from(cloud, &exo, &settings, recycled.prior());
+        match (recycled.analyze(cloud, &exo, &settings), fresh) {
             (Ok(a), Ok(b)) => {
                 assert_same(&a, &b, what);
                 cropped += usize::from(a.cropped);
                 obstacle_counts.push(a.obstacles.len());
                 recycled.recycle(a);
             }
-            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what}"),
+            (Err(a), Err(b)) => {
+                assert_eq!(a.to_string(), b.to_string(), "{what}");
+                refused += 1;
+            }
             (a, b) => panic!("{what}: {:?} vs {:?}", a.err(), b.err()),
         }
     }
     // The stream met frames that crop, and frames with more and fewer obstacles than the
     // last: buffers were refilled both larger and smaller.
     assert!(cropped >= 3, "{cropped} cropped frames");
+    assert_eq!(refused, 1, "only the empty cloud is refused");
     assert!(
         obstacle_counts.windows(2).any(|w| w[1] > w[0]) && obstacle_counts.windows(2).any(|w| w[1] < w[0]),
         "obstacle counts {obstacle_counts:?}"

@@ -144,3 +144,32 @@ fn bad_settings_are_named() {
     .unwrap_err();
     assert!(e.to_string().contains("max_age_s"), "{e}");
 }
+
+#[test]
+fn the_fast_floor_is_floor() {
+    let mut values = vec![
+        0.0,
+        -0.0,
+        0.5,
+        -0.5,
+        1.0,
+        -1.0,
+        2.999_999_999,
+        -2.000_000_001,
+        1e-300,
+        -1e-300,
+        f64::from(i32::MAX),
+        f64::from(i32::MAX) + 0.5,
+        f64::from(i32::MIN),
+        f64::from(i32::MIN) - 0.5,
+        1e20,
+        -1e20,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+    ];
+    values.extend((-300..300).map(|k| f64::from(k) * 0.025 / 0.025 + f64::from(k) * 1e-3));
+    for v in values {
+        assert_eq!(super::floor_i32(v), v.floor() as i32, "{v}");
+    }
+}
