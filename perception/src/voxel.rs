@@ -309,11 +309,11 @@ impl<'a> RunBuilder<'a> {
     }
 }
 
-/// Into `runs`: the [`pack`]ed cell of every point `select` takes in a cell the crop
-/// keeps; [`EXCLUDED`] or [`CROPPED`] for the others. False (and the keys garbage) when a
-/// point taken lies beyond the cells that pack. (Four points at a time in independent lanes, so that the floors and the tests vectorise
-/// without spilling; the range test in `f32`, exact only for a chunk with a point near one
-/// of its spheres.)
+/// Into `runs`: the [`pack`]ed cell of every point in `select`'s range, [`EXCLUDED`] for
+/// the others (the crop is left to [`VoxelGrid::keep_runs`], once per run). False (and the
+/// keys garbage) when a point taken lies beyond the cells that pack. (Four points at a
+/// time in independent lanes, so that the floors and the tests vectorise without spilling;
+/// the range test in `f32`, exact only for a chunk with a point near one of its spheres.)
 fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> bool {
     const POINTS: usize = 4;
     let inv = select.inv;
@@ -327,13 +327,7 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> boo
         if !s.iter().all(|&v| near(v)) {
             return (EXCLUDED, false);
         }
-        let f = s.map(floor_small);
-        let key = if select.keeps(f.map(|v| v as f32)) {
-            pack(f)
-        } else {
-            CROPPED
-        };
-        (key, true)
+        (pack(s.map(floor_small)), true)
     };
     // Certain answers of the `f32` range test: inside above `inner_lo` and below
     // `inner_hi`, outside below `outer_lo` or above `outer_hi`.
@@ -353,14 +347,6 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> boo
         let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k] * inv) };
         let (sx, sy, sz) = (axis(0), axis(1), axis(2));
         let (fx, fy, fz) = (sx.map(floor_small), sy.map(floor_small), sz.map(floor_small));
-        let (cx, cy, cz) = (fx.map(|v| v as f32), fy.map(|v| v as f32), fz.map(|v| v as f32));
-        let mut kept = [u64::MAX; POINTS];
-        for s in select.slabs() {
-            for q in 0..POINTS {
-                let v = s.a[0] * cx[q] + s.a[1] * cy[q] + s.a[2] * cz[q] + s.b;
-                kept[q] &= mask(s.lo <= v) & mask(v <= s.hi);
-            }
-        }
         let mut uncertain = false;
         for q in 0..POINTS {
             let p = c[q];
@@ -370,8 +356,7 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> boo
             uncertain |= (within & !inside) != 0;
             far |= inside & !mask(near(sx[q]) & near(sy[q]) & near(sz[q]));
             let k = pack([fx[q], fy[q], fz[q]]);
-            let taken = (k & kept[q]) | (CROPPED & !kept[q]);
-            out[q] = (taken & inside) | (EXCLUDED & !inside);
+            out[q] = (k & inside) | (EXCLUDED & !inside);
         }
         if uncertain {
             for q in 0..POINTS {
@@ -509,7 +494,7 @@ impl VoxelGrid {
             let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
             if cell_keys(points, &select, &mut runs) {
                 let count = runs.count();
-                self.keep_runs(count);
+                self.keep_runs(count, Some(&select));
                 let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
                 self.sum_voxels(points, |key| {
                     let (k, rest) = (key / dxy, key % dxy);
@@ -531,7 +516,7 @@ impl VoxelGrid {
             runs.push(i, k);
         }
         let count = runs.count();
-        self.keep_runs(count);
+        self.keep_runs(count, None);
         let cells = std::mem::take(&mut self.scratch.cells);
         let order = std::mem::take(&mut self.scratch.order);
         self.sum_voxels(points, |rank| cells[order[rank as usize] as usize]);
@@ -590,8 +575,9 @@ impl VoxelGrid {
     }
 
     /// Into `scratch.kept`: of the first `run_count` runs, those in range and kept by the
-    /// crop; the others are counted and dropped.
-    fn keep_runs(&mut self, run_count: usize) {
+    /// crop; the others are counted and dropped. With `packed` the keys are [`pack`]ed
+    /// cells, and its crop is tested here; otherwise the keys say [`CROPPED`] already.
+    fn keep_runs(&mut self, run_count: usize, packed: Option<&Select>) {
         let Scratch {
             run_keys,
             kept,
@@ -603,9 +589,16 @@ impl VoxelGrid {
         for &(key, r) in &run_keys[..run_count] {
             let start = if r == 0 { 0 } else { run_ends[r as usize - 1] };
             let points = (run_ends[r as usize] - start) as usize;
+            let cropped = |key| {
+                packed.is_some_and(|select| {
+                    let cell = unpack(key).map(|v| (v as i64 - NEAR as i64) as f32);
+                    !select.keeps(cell)
+                })
+            };
             match key {
                 EXCLUDED => self.excluded += points,
                 CROPPED => self.cropped += points,
+                _ if cropped(key) => self.cropped += points,
                 _ => kept.push((key, r)),
             }
         }
