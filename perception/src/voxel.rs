@@ -61,15 +61,13 @@ struct Scratch {
     /// The hash path's keys per point: the cell's rank ([`EXCLUDED`] or [`CROPPED`] for a
     /// point left out).
     keys: Vec<u64>,
-    /// Per run: its key and its index (as long as the most points yet: written by
-    /// index).
+    /// Per run: its key and the end of its points, exclusive (as long as the most points
+    /// yet: written by index).
     run_keys: Vec<(u64, u32)>,
     /// The runs in range and kept by the crop, sorted by key.
     kept: Vec<(u64, u32)>,
     /// The radix sort's other buffer.
     sort: Vec<(u64, u32)>,
-    /// Per run: the end of its points (exclusive), as long as `run_keys`.
-    run_ends: Vec<u32>,
     /// The hash path's cells: slot per cell, cell and rank per slot.
     map: FxHashMap<[i64; 3], u32>,
     cells: Vec<[i64; 3]>,
@@ -268,10 +266,8 @@ fn unpack(key: u64) -> [u64; 3] {
 /// The runs of consecutive points of one key, built point by point without a branch: a
 /// cloud in scan order changes cell every two or three points.
 struct RunBuilder<'a> {
-    /// Per run: its key and index.
+    /// Per run: its key and the end of its points (exclusive).
     runs: &'a mut Vec<(u64, u32)>,
-    /// Per run: the end of its points (exclusive).
-    ends: &'a mut Vec<u32>,
     /// The current run (`usize::MAX` before the first point).
     run: usize,
     prev: u64,
@@ -279,16 +275,12 @@ struct RunBuilder<'a> {
 
 impl<'a> RunBuilder<'a> {
     /// A builder for `points` points over the buffers (grown, never shrunk or cleared).
-    fn new(runs: &'a mut Vec<(u64, u32)>, ends: &'a mut Vec<u32>, points: usize) -> Self {
+    fn new(runs: &'a mut Vec<(u64, u32)>, points: usize) -> Self {
         if runs.len() < points {
             runs.resize(points, (0, 0));
         }
-        if ends.len() < points {
-            ends.resize(points, 0);
-        }
         Self {
             runs,
-            ends,
             run: usize::MAX,
             prev: 0,
         }
@@ -299,8 +291,7 @@ impl<'a> RunBuilder<'a> {
         let new = key != self.prev || i == 0;
         self.run = self.run.wrapping_add(usize::from(new));
         self.prev = key;
-        self.runs[self.run] = (key, self.run as u32);
-        self.ends[self.run] = i as u32 + 1;
+        self.runs[self.run] = (key, i as u32 + 1);
     }
 
     /// The runs so far.
@@ -483,15 +474,10 @@ impl VoxelGrid {
         self.first_run.clear();
         let select = Select::new(range, crop, leaf_m);
         if !hashed {
-            let Scratch {
-                keys,
-                run_keys,
-                run_ends,
-                ..
-            } = &mut self.scratch;
+            let Scratch { keys, run_keys, .. } = &mut self.scratch;
             // The hash path's keys stay empty on this path (tests read which one ran).
             keys.clear();
-            let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
+            let mut runs = RunBuilder::new(run_keys, points.len());
             if cell_keys(points, &select, &mut runs) {
                 let count = runs.count();
                 self.keep_runs(count, Some(&select));
@@ -505,13 +491,8 @@ impl VoxelGrid {
             }
         }
         self.hash_keys(points, &select);
-        let Scratch {
-            keys,
-            run_keys,
-            run_ends,
-            ..
-        } = &mut self.scratch;
-        let mut runs = RunBuilder::new(run_keys, run_ends, points.len());
+        let Scratch { keys, run_keys, .. } = &mut self.scratch;
+        let mut runs = RunBuilder::new(run_keys, points.len());
         for (i, &k) in keys.iter().enumerate() {
             runs.push(i, k);
         }
@@ -578,17 +559,13 @@ impl VoxelGrid {
     /// crop; the others are counted and dropped. With `packed` the keys are [`pack`]ed
     /// cells, and its crop is tested here; otherwise the keys say [`CROPPED`] already.
     fn keep_runs(&mut self, run_count: usize, packed: Option<&Select>) {
-        let Scratch {
-            run_keys,
-            kept,
-            run_ends,
-            ..
-        } = &mut self.scratch;
+        let Scratch { run_keys, kept, .. } = &mut self.scratch;
         (self.cropped, self.excluded) = (0, 0);
         kept.clear();
-        for &(key, r) in &run_keys[..run_count] {
-            let start = if r == 0 { 0 } else { run_ends[r as usize - 1] };
-            let points = (run_ends[r as usize] - start) as usize;
+        let mut start = 0;
+        for (r, &(key, end)) in run_keys[..run_count].iter().enumerate() {
+            let points = (end - start) as usize;
+            start = end;
             let cropped = |key| {
                 packed.is_some_and(|select| {
                     let cell = unpack(key).map(|v| (v as i64 - NEAR as i64) as f32);
@@ -599,7 +576,7 @@ impl VoxelGrid {
                 EXCLUDED => self.excluded += points,
                 CROPPED => self.cropped += points,
                 _ if cropped(key) => self.cropped += points,
-                _ => kept.push((key, r)),
+                _ => kept.push((key, r as u32)),
             }
         }
     }
@@ -610,10 +587,10 @@ impl VoxelGrid {
         let Scratch {
             kept: run_keys,
             sort,
-            run_ends,
+            run_keys: ends,
             ..
         } = &mut self.scratch;
-        let start = |r: usize| if r == 0 { 0 } else { run_ends[r - 1] };
+        let start = |r: usize| if r == 0 { 0 } else { ends[r - 1].1 };
         radix_sort(run_keys, sort);
         let mut at = 0;
         while at < run_keys.len() {
@@ -622,10 +599,10 @@ impl VoxelGrid {
             let (mut sum, mut count) = ([0.0f64; 3], 0u32);
             while at < run_keys.len() && run_keys[at].0 == key {
                 let r = run_keys[at].1 as usize;
-                let start = start(r);
-                self.runs.push((start, run_ends[r]));
-                count += run_ends[r] - start;
-                for p in &points[start as usize..run_ends[r] as usize] {
+                let (start, end) = (start(r), ends[r].1);
+                self.runs.push((start, end));
+                count += end - start;
+                for p in &points[start as usize..end as usize] {
                     sum = [
                         sum[0] + f64::from(p[0]),
                         sum[1] + f64::from(p[1]),
