@@ -68,6 +68,8 @@ struct Scratch {
     kept: Vec<(u64, u32)>,
     /// The radix sort's other buffer.
     sort: Vec<(u64, u32)>,
+    /// Blocks of points the key pass left out whole (the last frame's).
+    cropped_blocks: usize,
     /// The hash path's cells: slot per cell, cell and rank per slot.
     map: FxHashMap<[i64; 3], u32>,
     cells: Vec<[i64; 3]>,
@@ -166,13 +168,28 @@ struct Slab {
     b: f32,
     lo: f32,
     hi: f32,
+    /// The same axis on a point, `point · p + offset` (m), and bounds beyond which every
+    /// cell holding such a point is left out: `lo`, `hi` widened once more by a cell's half
+    /// diagonal and by [`BLOCK_MARGIN_M`] for the `f32` arithmetic.
+    point: [f32; 3],
+    offset: f32,
+    out_below: f32,
+    out_above: f32,
 }
+
+/// What the crop's test on whole blocks of points keeps in hand beyond a cell's half
+/// diagonal (m): far above the `f32` rounding of both tests within [`BLOCK_RANGE_M`].
+const BLOCK_MARGIN_M: f64 = 0.01;
+
+/// The farthest range (m) up to which the block test is used.
+const BLOCK_RANGE_M: f64 = 1000.0;
 
 /// What a grid takes: the points in range, in the cells the crop keeps.
 #[derive(Debug, Clone, Copy)]
 struct Select {
     range: RangeFilter,
-    /// The crop's bounded axes: `slabs[..slab_count]`.
+    /// The crop's bounded axes: `slabs[..slab_count]` (the others, with infinite
+    /// `out_below` and `out_above`, never leave out a block).
     slabs: [Slab; 3],
     slab_count: usize,
     /// `1 / leaf` in `f32`, as PCL.
@@ -184,9 +201,14 @@ impl Select {
         let inv = (1.0 / leaf_m) as f32;
         let leaf = f64::from(1.0 / inv);
         let widen = leaf * 3f64.sqrt() / 2.0 + 1e-3;
+        let unbounded = Slab {
+            out_below: f32::NEG_INFINITY,
+            out_above: f32::INFINITY,
+            ..Slab::default()
+        };
         let mut select = Self {
             range,
-            slabs: [Slab::default(); 3],
+            slabs: [unbounded; 3],
             slab_count: 0,
             inv,
         };
@@ -196,11 +218,16 @@ impl Select {
                     continue;
                 }
                 let r = c.rot[k];
+                let beyond = widen + leaf * 3f64.sqrt() / 2.0 + BLOCK_MARGIN_M;
                 select.slabs[select.slab_count] = Slab {
                     a: r.map(|v| (v * leaf) as f32),
                     b: (0.5 * leaf * (r[0] + r[1] + r[2]) + c.t[k]) as f32,
                     lo: (c.lo[k] - widen) as f32,
                     hi: (c.hi[k] + widen) as f32,
+                    point: r.map(|v| v as f32),
+                    offset: c.t[k] as f32,
+                    out_below: (c.lo[k] - beyond) as f32,
+                    out_above: (c.hi[k] + beyond) as f32,
                 };
                 select.slab_count += 1;
             }
@@ -219,6 +246,39 @@ impl Select {
             let v = s.a[0] * cell[0] + s.a[1] * cell[1] + s.a[2] * cell[2] + s.b;
             s.lo <= v && v <= s.hi
         })
+    }
+
+    /// True when the crop certainly leaves out the cell of every point of `block`, all of
+    /// them certainly in range (`r2` above `inner_lo` and below `inner_hi`, as
+    /// [`cell_keys`] tests them), within [`BLOCK_RANGE_M`]: one bounded axis has them all
+    /// beyond its bounds. (A block with a non-finite point is not.)
+    fn crops_block(&self, block: &[[f32; 3]; BLOCK], inner_lo: f32, inner_hi: f32) -> bool {
+        if self.slab_count == 0 || self.range.max_m2 > BLOCK_RANGE_M * BLOCK_RANGE_M {
+            return false;
+        }
+        // Four lanes of independent tests (a chain of comparisons would wait on each
+        // other): in range, and below or above each slab, the unbounded ones never.
+        const LANES: usize = 4;
+        let mask = |b: bool| u32::from(b).wrapping_neg();
+        let mut inside = [u32::MAX; LANES];
+        let mut beyond = [[u32::MAX; LANES]; 6];
+        for c in block.as_chunks::<LANES>().0 {
+            let axis = |k: usize| -> [f32; LANES] { std::array::from_fn(|q| c[q][k]) };
+            let (x, y, z) = (axis(0), axis(1), axis(2));
+            for q in 0..LANES {
+                let r2 = x[q] * x[q] + y[q] * y[q] + z[q] * z[q];
+                inside[q] &= mask(inner_lo < r2) & mask(r2 < inner_hi);
+            }
+            for (s, b) in self.slabs.iter().zip(beyond.as_chunks_mut::<2>().0) {
+                for q in 0..LANES {
+                    let v = s.point[0] * x[q] + s.point[1] * y[q] + s.point[2] * z[q] + s.offset;
+                    b[0][q] &= mask(v < s.out_below);
+                    b[1][q] &= mask(v > s.out_above);
+                }
+            }
+        }
+        let all = |lanes: &[u32; LANES]| lanes.iter().fold(u32::MAX, |a, &l| a & l) != 0;
+        all(&inside) && beyond.iter().any(all)
     }
 
     /// True when the crop leaves out the cell of `p` (a point in range).
@@ -288,10 +348,15 @@ impl<'a> RunBuilder<'a> {
 
     /// Point `i` (in order from 0) has `key`.
     fn push(&mut self, i: usize, key: u64) {
-        let new = key != self.prev || i == 0;
+        self.push_to(i + 1, key);
+    }
+
+    /// The points from the last pushed up to `end` (exclusive) have `key`.
+    fn push_to(&mut self, end: usize, key: u64) {
+        let new = key != self.prev || self.run == usize::MAX;
         self.run = self.run.wrapping_add(usize::from(new));
         self.prev = key;
-        self.runs[self.run] = (key, i as u32 + 1);
+        self.runs[self.run] = (key, end as u32);
     }
 
     /// The runs so far.
@@ -300,26 +365,27 @@ impl<'a> RunBuilder<'a> {
     }
 }
 
+/// Points in a block the crop may leave out whole.
+const BLOCK: usize = 16;
+
+/// After a block not left out whole, how many go by before the next is tested: a sensor
+/// cloud's points left out come in long stretches (rows beyond the box, its sides).
+const BLOCK_RETRY: usize = 4;
+
 /// Into `runs`: the [`pack`]ed cell of every point in `select`'s range, [`EXCLUDED`] for
-/// the others (the crop is left to [`VoxelGrid::keep_runs`], once per run). False (and the
-/// keys garbage) when a point taken lies beyond the cells that pack. (Four points at a
-/// time in independent lanes, so that the floors and the tests vectorise without spilling;
-/// the range test in `f32`, exact only for a chunk with a point near one of its spheres.)
-fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> bool {
+/// the others, [`CROPPED`] for the points of a block of [`BLOCK`] all in range and all
+/// certainly in cells the crop leaves out (the other cells' crop is left to
+/// [`VoxelGrid::keep_runs`], once per run). False (and the keys garbage) when a point taken
+/// lies beyond the cells that pack. (Four points at a time in independent lanes, so that
+/// the floors and the tests vectorise without spilling; the range test in `f32`, exact
+/// only for a chunk with a point near one of its spheres.)
+fn cell_keys(
+    points: &[[f32; 3]],
+    select: &Select,
+    runs: &mut RunBuilder,
+    cropped_blocks: &mut usize,
+) -> bool {
     const POINTS: usize = 4;
-    let inv = select.inv;
-    let near = |s: f32| (-NEAR..NEAR).contains(&s);
-    // The key of one point, and false for a point taken beyond the cells that pack.
-    let pick = |p: &[f32; 3]| {
-        if !select.range.takes(p) {
-            return (EXCLUDED, true);
-        }
-        let s = p.map(|v| v * inv);
-        if !s.iter().all(|&v| near(v)) {
-            return (EXCLUDED, false);
-        }
-        (pack(s.map(floor_small)), true)
-    };
     // Certain answers of the `f32` range test: inside above `inner_lo` and below
     // `inner_hi`, outside below `outer_lo` or above `outer_hi`.
     let [inner_lo, inner_hi, outer_lo, outer_hi] = [
@@ -329,44 +395,98 @@ fn cell_keys(points: &[[f32; 3]], select: &Select, runs: &mut RunBuilder) -> boo
         select.range.max_m2 * (1.0 + 1e-5),
     ]
     .map(|v| v as f32);
-    let mut chunks = points.chunks_exact(POINTS);
     // All-ones when `b`: selects without a branch.
     let mask = |b: bool| u64::from(b).wrapping_neg();
     let mut far = 0;
+    *cropped_blocks = 0;
+    let (blocks, rest) = points.as_chunks::<BLOCK>();
+    let mut wait = 0;
+    for (b, block) in blocks.iter().enumerate() {
+        if wait == 0 && select.crops_block(block, inner_lo, inner_hi) {
+            runs.push_to(BLOCK * (b + 1), CROPPED);
+            *cropped_blocks += 1;
+            continue;
+        }
+        wait = if wait == 0 { BLOCK_RETRY } else { wait - 1 };
+        for (n, c) in block.chunks_exact(POINTS).enumerate() {
+            far |= chunk_keys(
+                c,
+                select,
+                [inner_lo, inner_hi, outer_lo, outer_hi],
+                BLOCK * b + POINTS * n,
+                runs,
+            );
+        }
+    }
+    let rest_at = points.len() - rest.len();
+    let mut chunks = rest.chunks_exact(POINTS);
     for (n, c) in (&mut chunks).enumerate() {
-        let mut out = [0u64; POINTS];
-        let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k] * inv) };
-        let (sx, sy, sz) = (axis(0), axis(1), axis(2));
-        let (fx, fy, fz) = (sx.map(floor_small), sy.map(floor_small), sz.map(floor_small));
-        let mut uncertain = false;
-        for q in 0..POINTS {
-            let p = c[q];
-            let r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
-            let inside = mask(inner_lo < r2) & mask(r2 < inner_hi);
-            let within = mask(outer_lo <= r2) & mask(r2 <= outer_hi);
-            uncertain |= (within & !inside) != 0;
-            far |= inside & !mask(near(sx[q]) & near(sy[q]) & near(sz[q]));
-            let k = pack([fx[q], fy[q], fz[q]]);
-            out[q] = (k & inside) | (EXCLUDED & !inside);
-        }
-        if uncertain {
-            for q in 0..POINTS {
-                let (key, packs) = pick(&c[q]);
-                out[q] = key;
-                far |= mask(!packs);
-            }
-        }
-        for (q, &k) in out.iter().enumerate() {
-            runs.push(POINTS * n + q, k);
-        }
+        far |= chunk_keys(
+            c,
+            select,
+            [inner_lo, inner_hi, outer_lo, outer_hi],
+            rest_at + POINTS * n,
+            runs,
+        );
     }
     let done = points.len() - chunks.remainder().len();
     for (q, p) in chunks.remainder().iter().enumerate() {
-        let (key, packs) = pick(p);
+        let (key, packs) = pick(select, p);
         far |= mask(!packs);
         runs.push(done + q, key);
     }
     far == 0
+}
+
+/// The key of one point, and false for a point taken beyond the cells that pack.
+fn pick(select: &Select, p: &[f32; 3]) -> (u64, bool) {
+    if !select.range.takes(p) {
+        return (EXCLUDED, true);
+    }
+    let s = p.map(|v| v * select.inv);
+    if !s.iter().all(|&v| (-NEAR..NEAR).contains(&v)) {
+        return (EXCLUDED, false);
+    }
+    (pack(s.map(floor_small)), true)
+}
+
+/// [`cell_keys`] of the four points `c`, the first at `at`, under the certain answers of
+/// the range test `[inner_lo, inner_hi, outer_lo, outer_hi]`; nonzero when a point taken
+/// lies beyond the cells that pack.
+#[inline(always)]
+fn chunk_keys(c: &[[f32; 3]], select: &Select, certain: [f32; 4], at: usize, runs: &mut RunBuilder) -> u64 {
+    const POINTS: usize = 4;
+    let inv = select.inv;
+    let near = |s: f32| (-NEAR..NEAR).contains(&s);
+    let [inner_lo, inner_hi, outer_lo, outer_hi] = certain;
+    let mask = |b: bool| u64::from(b).wrapping_neg();
+    let mut far = 0;
+    let mut out = [0u64; POINTS];
+    let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k] * inv) };
+    let (sx, sy, sz) = (axis(0), axis(1), axis(2));
+    let (fx, fy, fz) = (sx.map(floor_small), sy.map(floor_small), sz.map(floor_small));
+    let mut uncertain = false;
+    for q in 0..POINTS {
+        let p = c[q];
+        let r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+        let inside = mask(inner_lo < r2) & mask(r2 < inner_hi);
+        let within = mask(outer_lo <= r2) & mask(r2 <= outer_hi);
+        uncertain |= (within & !inside) != 0;
+        far |= inside & !mask(near(sx[q]) & near(sy[q]) & near(sz[q]));
+        let k = pack([fx[q], fy[q], fz[q]]);
+        out[q] = (k & inside) | (EXCLUDED & !inside);
+    }
+    if uncertain {
+        for q in 0..POINTS {
+            let (key, packs) = pick(select, &c[q]);
+            out[q] = key;
+            far |= mask(!packs);
+        }
+    }
+    for (q, &k) in out.iter().enumerate() {
+        runs.push(at + q, k);
+    }
+    far
 }
 
 /// Replaces the [`pack`]ed keys of `kept` by PCL's linear cell index `i + j·dx + k·dx·dy`
@@ -474,11 +594,16 @@ impl VoxelGrid {
         self.first_run.clear();
         let select = Select::new(range, crop, leaf_m);
         if !hashed {
-            let Scratch { keys, run_keys, .. } = &mut self.scratch;
+            let Scratch {
+                keys,
+                run_keys,
+                cropped_blocks,
+                ..
+            } = &mut self.scratch;
             // The hash path's keys stay empty on this path (tests read which one ran).
             keys.clear();
             let mut runs = RunBuilder::new(run_keys, points.len());
-            if cell_keys(points, &select, &mut runs) {
+            if cell_keys(points, &select, &mut runs, cropped_blocks) {
                 let count = runs.count();
                 self.keep_runs(count, Some(&select));
                 let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
@@ -759,6 +884,46 @@ mod tests {
     }
 
     #[test]
+    fn a_scan_cropped_by_blocks_is_cropped_cell_by_cell() {
+        // The shared 848×480 frame in scan order, cropped around boxes seen from a camera
+        // 60° down: the key pass leaves out whole blocks of points, the hash path tests
+        // every point's cell; both give the same grid, and the same as the full grid's
+        // voxels in the cells kept.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../shared/data/synthetic/scene_r848x480_binary.pcd"
+        );
+        let cloud = crate::io::load_cloud(path.as_ref()).unwrap();
+        let range = RangeFilter::between(0.3, 6.0);
+        let full = VoxelGrid::within(&cloud, 0.025, range);
+        let mut blocks = 0;
+        for (pitch, half_width_m, ahead_m) in [(-1.05, 0.45, 1.5), (-0.6, 0.2, 2.0), (-0.9, 1.0, 3.0), (-1.2, 0.6, 4.0)] {
+            let box_from_input = Isometry3::new(
+                nalgebra::Vector3::new(0.0, 0.0, 1.0),
+                nalgebra::Vector3::new(pitch, 0.0, 0.0),
+            );
+            let crop = CellCrop::touching(
+                &box_from_input,
+                [-half_width_m, f64::NEG_INFINITY, f64::NEG_INFINITY],
+                [half_width_m, ahead_m, f64::INFINITY],
+            );
+            let mut packed = VoxelGrid::default();
+            packed.rebuild(&cloud, 0.025, range, Some(&crop));
+            blocks += packed.scratch.cropped_blocks;
+            let mut hashed = VoxelGrid::default();
+            hashed.build(&cloud, 0.025, range, Some(&crop), true);
+            assert!(packed.scratch.keys.is_empty() && !hashed.scratch.keys.is_empty());
+            assert_eq!(packed, hashed, "pitch {pitch}");
+            assert!(packed.cropped() > 0 && packed.len() > 1000, "pitch {pitch}");
+            let mut from = 0;
+            for voxel in &packed.voxels {
+                from += full.voxels[from..].iter().position(|f| f == voxel).unwrap() + 1;
+            }
+        }
+        assert!(blocks > 1000, "{blocks} blocks left out whole");
+    }
+
+    #[test]
     fn cells_at_the_edge_of_the_packed_keys() {
         // Points on both sides of ±2²⁰ cells on each axis, with a range that takes them
         // all: one cell beyond sends the frame to the hash path, those within pack; both
@@ -839,6 +1004,7 @@ mod tests {
             t in (-0.5f64..0.5, -0.5f64..0.5, 0.0f64..1.5),
             half_width_m in 0.1f64..1.5,
             ahead_m in 0.5f64..3.0,
+            sorted in proptest::bool::ANY,
         ) {
             let box_from_input = Isometry3::new(
                 nalgebra::Vector3::new(t.0, t.1, t.2),
@@ -849,21 +1015,25 @@ mod tests {
             // Every fifth point moved onto one of the range's spheres, where the key pass's
             // `f32` range test is uncertain and the exact one decides.
             let range = RangeFilter::between(0.5, 3.0);
-            let cloud = PointCloud::new(
-                points
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| {
-                        let p = [p.0, p.1, p.2];
-                        let r = p.iter().map(|v| v * v).sum::<f32>().sqrt();
-                        match i % 10 {
-                            0 => p.map(|v| v * (0.5 / r)),
-                            5 => p.map(|v| v * (3.0 / r)),
-                            _ => p,
-                        }
-                    })
-                    .collect(),
-            );
+            let mut points: Vec<[f32; 3]> = points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let p = [p.0, p.1, p.2];
+                    let r = p.iter().map(|v| v * v).sum::<f32>().sqrt();
+                    match i % 10 {
+                        0 => p.map(|v| v * (0.5 / r)),
+                        5 => p.map(|v| v * (3.0 / r)),
+                        _ => p,
+                    }
+                })
+                .collect();
+            // In order along x, as a scan's neighbours lie together: whole blocks beside
+            // the box, some of them with a point on a sphere.
+            if sorted {
+                points.sort_by(|a, b| a[0].total_cmp(&b[0]));
+            }
+            let cloud = PointCloud::new(points);
             let full = VoxelGrid::within(&cloud, 0.05, range);
             let mut cropped = VoxelGrid::default();
             cropped.rebuild(&cloud, 0.05, range, Some(&crop));
@@ -979,3 +1149,4 @@ mod tests {
         }
     }
 }
+
