@@ -106,11 +106,10 @@ impl MemorySettings {
     }
 }
 
-/// `v.floor() as i32` (saturating, 0 for NaN) without a libm call: a baseline x86-64
-/// build has no rounding instruction, and fusion floors every point twice.
+/// `v.floor() as i32` (saturating, 0 for NaN) without a libm call
+/// ([`planner_api::floor_i64`]): fusion floors every point twice.
 fn floor_i32(v: f64) -> i32 {
-    let t = v as i32;
-    t.saturating_sub(i32::from(f64::from(t) > v))
+    planner_api::floor_i64(v).clamp(i32::MIN.into(), i32::MAX.into()) as i32
 }
 
 /// Most cells a map may hold.

@@ -256,6 +256,16 @@ impl Select {
         if self.slab_count == 0 || self.range.max_m2 > BLOCK_RANGE_M * BLOCK_RANGE_M {
             return false;
         }
+        // A block whose last point lies beyond no slab is not left out: most blocks kept
+        // fail here, on one point.
+        let last = &block[BLOCK - 1];
+        let beyond_one = self.slabs.iter().fold(false, |any, s| {
+            let v = s.point[0] * last[0] + s.point[1] * last[1] + s.point[2] * last[2] + s.offset;
+            any | (v < s.out_below) | (v > s.out_above)
+        });
+        if !beyond_one {
+            return false;
+        }
         // Four lanes of independent tests (a chain of comparisons would wait on each
         // other): in range, and below or above each slab, the unbounded ones never.
         const LANES: usize = 4;
@@ -299,10 +309,9 @@ fn floor_small(v: f32) -> i32 {
     nearest.wrapping_sub(i32::from(m - ROUNDER > v))
 }
 
-/// `floor` for finite `f32` in the `i64` range, without a libm call.
+/// `floor` of an `f32` as `i64`, without a libm call ([`planner_api::floor_i64`]).
 fn floor_i64(v: f32) -> i64 {
-    let t = v as i64;
-    t.saturating_sub(i64::from((t as f32) > v))
+    planner_api::floor_i64(f64::from(v))
 }
 
 /// Cells per axis whose index packs into a 64-bit key: `-2²⁰ ≤ floor(p · (1/leaf)) < 2²⁰`.
@@ -368,10 +377,6 @@ impl<'a> RunBuilder<'a> {
 /// Points in a block the crop may leave out whole.
 const BLOCK: usize = 16;
 
-/// After a block not left out whole, how many go by before the next is tested: a sensor
-/// cloud's points left out come in long stretches (rows beyond the box, its sides).
-const BLOCK_RETRY: usize = 4;
-
 /// Into `runs`: the [`pack`]ed cell of every point in `select`'s range, [`EXCLUDED`] for
 /// the others, [`CROPPED`] for the points of a block of [`BLOCK`] all in range and all
 /// certainly in cells the crop leaves out (the other cells' crop is left to
@@ -400,14 +405,12 @@ fn cell_keys(
     let mut far = 0;
     *cropped_blocks = 0;
     let (blocks, rest) = points.as_chunks::<BLOCK>();
-    let mut wait = 0;
     for (b, block) in blocks.iter().enumerate() {
-        if wait == 0 && select.crops_block(block, inner_lo, inner_hi) {
+        if select.crops_block(block, inner_lo, inner_hi) {
             runs.push_to(BLOCK * (b + 1), CROPPED);
             *cropped_blocks += 1;
             continue;
         }
-        wait = if wait == 0 { BLOCK_RETRY } else { wait - 1 };
         for (n, c) in block.chunks_exact(POINTS).enumerate() {
             far |= chunk_keys(
                 c,
@@ -897,7 +900,12 @@ mod tests {
         let range = RangeFilter::between(0.3, 6.0);
         let full = VoxelGrid::within(&cloud, 0.025, range);
         let mut blocks = 0;
-        for (pitch, half_width_m, ahead_m) in [(-1.05, 0.45, 1.5), (-0.6, 0.2, 2.0), (-0.9, 1.0, 3.0), (-1.2, 0.6, 4.0)] {
+        for (pitch, half_width_m, ahead_m) in [
+            (-1.05, 0.45, 1.5),
+            (-0.6, 0.2, 2.0),
+            (-0.9, 1.0, 3.0),
+            (-1.2, 0.6, 4.0),
+        ] {
             let box_from_input = Isometry3::new(
                 nalgebra::Vector3::new(0.0, 0.0, 1.0),
                 nalgebra::Vector3::new(pitch, 0.0, 0.0),
@@ -1149,4 +1157,3 @@ mod tests {
         }
     }
 }
-

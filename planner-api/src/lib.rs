@@ -40,7 +40,7 @@ pub use limits::{JointLimits, LimitViolation, LimitsError};
 pub use params::{ExoParams, MAX_LIFT_OFF_DELAY, check_lift_off_delay};
 pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};
 pub use problem::{SwingProblem, SwingTiming};
-pub use profile::{DEFAULT_BIN_M, HeightProfile};
+pub use profile::{DEFAULT_BIN_M, HeightProfile, floor_i64};
 pub use traj::{SwingCurve, SwingState};
 
 /// Result with this crate's error.

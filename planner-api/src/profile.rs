@@ -4,6 +4,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::{PlanError, Result};
 
+/// `v.floor() as i64` (saturating, 0 for NaN) without a libm call: a baseline x86-64 build
+/// has no rounding instruction, and binning floors every point.
+pub fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_sub(i64::from((t as f64) > v))
+}
+
 /// Default bin width along y (1 cm).
 pub const DEFAULT_BIN_M: f64 = 0.01;
 
@@ -57,7 +64,7 @@ impl HeightProfile {
             if !z.is_finite() {
                 return Err(PlanError::problem("profile point z", z, "not finite"));
             }
-            let cell = (y / bin_m).floor() as i64;
+            let cell = floor_i64(y / bin_m);
             (lo, hi) = (lo.min(cell), hi.max(cell));
         }
         let bins = if points.is_empty() {
@@ -70,7 +77,7 @@ impl HeightProfile {
         self.heights_m.clear();
         self.heights_m.resize(bins, None);
         for &(y, z) in points {
-            let slot = &mut self.heights_m[((y / bin_m).floor() as i64 - lo) as usize];
+            let slot = &mut self.heights_m[(floor_i64(y / bin_m) - lo) as usize];
             *slot = Some(slot.map_or(z, |h| h.max(z)));
         }
         Ok(())
@@ -239,6 +246,38 @@ fn span(lo: i64, hi: i64, bin_m: f64) -> Result<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fast_floor_is_floor() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            -1.0,
+            2.999_999_999_999,
+            -2.000_000_000_001,
+            1e-300,
+            -1e-300,
+            9.007_199_254_740_993e15,
+            -4.503_599_627_370_495_5e15,
+            i64::MAX as f64,
+            i64::MIN as f64,
+            -9.3e18,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        // Bin edges of 1 cm, and either side of them.
+        values.extend((-500..500).flat_map(|k| {
+            let y = f64::from(k) * 0.01;
+            [y / 0.01, (y - 1e-12) / 0.01, (y + 1e-12) / 0.01]
+        }));
+        for v in values {
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
+    }
 
     #[test]
     fn points_take_the_max_per_bin() {

@@ -122,7 +122,7 @@ impl<'a> Lookahead<'a> {
                     top = top.max(p.z);
                 }
                 if !ys.is_empty() {
-                    ys.sort_by(f64::total_cmp);
+                    ys.sort_unstable_by(f64::total_cmp);
                     // The cluster's height inside the track, as perception's tracks judge it.
                     let h = o.height_m.min(top);
                     clusters.push((ys, (h + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0)));
@@ -141,7 +141,7 @@ impl<'a> Lookahead<'a> {
                 .filter(|p| geometry.side_of(p.x) == Some(side))
                 .map(|p| p.y)
                 .collect();
-            floor.sort_by(f64::total_cmp);
+            floor.sort_unstable_by(f64::total_cmp);
             if enlarged.is_none() {
                 floor.clear();
             }
