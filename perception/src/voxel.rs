@@ -411,7 +411,7 @@ fn cell_keys(
             *cropped_blocks += 1;
             continue;
         }
-        for (n, c) in block.chunks_exact(POINTS).enumerate() {
+        for (n, c) in block.as_chunks::<POINTS>().0.iter().enumerate() {
             far |= chunk_keys(
                 c,
                 select,
@@ -422,8 +422,8 @@ fn cell_keys(
         }
     }
     let rest_at = points.len() - rest.len();
-    let mut chunks = rest.chunks_exact(POINTS);
-    for (n, c) in (&mut chunks).enumerate() {
+    let (chunks, remainder) = rest.as_chunks::<POINTS>();
+    for (n, c) in chunks.iter().enumerate() {
         far |= chunk_keys(
             c,
             select,
@@ -432,8 +432,8 @@ fn cell_keys(
             runs,
         );
     }
-    let done = points.len() - chunks.remainder().len();
-    for (q, p) in chunks.remainder().iter().enumerate() {
+    let done = points.len() - remainder.len();
+    for (q, p) in remainder.iter().enumerate() {
         let (key, packs) = pick(select, p);
         far |= mask(!packs);
         runs.push(done + q, key);
@@ -457,7 +457,13 @@ fn pick(select: &Select, p: &[f32; 3]) -> (u64, bool) {
 /// the range test `[inner_lo, inner_hi, outer_lo, outer_hi]`; nonzero when a point taken
 /// lies beyond the cells that pack.
 #[inline(always)]
-fn chunk_keys(c: &[[f32; 3]], select: &Select, certain: [f32; 4], at: usize, runs: &mut RunBuilder) -> u64 {
+fn chunk_keys(
+    c: &[[f32; 3]; 4],
+    select: &Select,
+    certain: [f32; 4],
+    at: usize,
+    runs: &mut RunBuilder,
+) -> u64 {
     const POINTS: usize = 4;
     let inv = select.inv;
     let near = |s: f32| (-NEAR..NEAR).contains(&s);
@@ -465,7 +471,9 @@ fn chunk_keys(c: &[[f32; 3]], select: &Select, certain: [f32; 4], at: usize, run
     let mask = |b: bool| u64::from(b).wrapping_neg();
     let mut far = 0;
     let mut out = [0u64; POINTS];
-    let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| c[q][k] * inv) };
+    // The four points' coordinates, axis by axis (from three loads, shuffled).
+    let f = c.as_flattened();
+    let axis = |k: usize| -> [f32; POINTS] { std::array::from_fn(|q| f[3 * q + k] * inv) };
     let (sx, sy, sz) = (axis(0), axis(1), axis(2));
     let (fx, fy, fz) = (sx.map(floor_small), sy.map(floor_small), sz.map(floor_small));
     let mut uncertain = false;
