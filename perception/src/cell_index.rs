@@ -205,7 +205,7 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
             );
             ((z << (2 * BITS)) | (y << BITS) | x, i as u32)
         }));
-        crate::voxel::radix_sort(keyed, sort);
+        crate::voxel::radix_sort(keyed, sort, |it| it.0);
         let unpack = |k: u64| {
             let field = |s: u32| ((k >> s) & ((1 << BITS) - 1)) as i64;
             [field(0) + lo[2], field(BITS) + lo[1], field(2 * BITS) + lo[0]]

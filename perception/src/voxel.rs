@@ -68,6 +68,10 @@ struct Scratch {
     kept: Vec<(u64, u32)>,
     /// The radix sort's other buffer.
     sort: Vec<(u64, u32)>,
+    /// The kept runs as `key << 32 | run`, when every key is below 2³², and the sort's
+    /// other buffer.
+    packed: Vec<u64>,
+    packed_sort: Vec<u64>,
     /// Blocks of points the key pass left out whole (the last frame's).
     cropped_blocks: usize,
     /// The hash path's cells: slot per cell, cell and rank per slot.
@@ -273,7 +277,8 @@ impl Select {
         let mut inside = [u32::MAX; LANES];
         let mut beyond = [[u32::MAX; LANES]; 6];
         for c in block.as_chunks::<LANES>().0 {
-            let axis = |k: usize| -> [f32; LANES] { std::array::from_fn(|q| c[q][k]) };
+            let f = c.as_flattened();
+            let axis = |k: usize| -> [f32; LANES] { std::array::from_fn(|q| f[3 * q + k]) };
             let (x, y, z) = (axis(0), axis(1), axis(2));
             for q in 0..LANES {
                 let r2 = x[q] * x[q] + y[q] * y[q] + z[q] * z[q];
@@ -523,12 +528,15 @@ fn linear_keys(kept: &mut [(u64, u32)]) -> ([u64; 3], [u64; 2]) {
 /// Digits of at most this many bits per pass of [`radix_sort`].
 const DIGIT_BITS: u32 = 11;
 
-/// Stable LSD radix sort of `items` by their key: as few passes as the keys' significant
-/// bits need, with digits of up to [`DIGIT_BITS`] (the histograms counted in one pass
-/// first), skipping the digits all keys share; `buffer` is the other half of the double
-/// buffer.
-pub(crate) fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32)>) {
-    let bits = 64 - items.iter().fold(0, |acc, it| acc | it.0).leading_zeros();
+/// Stable LSD radix sort of `items` by `key`: as few passes as the keys' significant bits
+/// need, with digits of up to [`DIGIT_BITS`] (the histograms counted in one pass first),
+/// skipping the digits all keys share; `buffer` is the other half of the double buffer.
+pub(crate) fn radix_sort<T: Copy + Default>(
+    items: &mut Vec<T>,
+    buffer: &mut Vec<T>,
+    key: impl Fn(&T) -> u64,
+) {
+    let bits = 64 - items.iter().fold(0, |acc, it| acc | key(it)).leading_zeros();
     let passes = bits.div_ceil(DIGIT_BITS) as usize;
     if passes == 0 {
         return;
@@ -537,12 +545,13 @@ pub(crate) fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32
     let digit = |key: u64, pass: usize| (key >> (width as usize * pass)) as usize & ((1 << width) - 1);
     let mut counts = [[0u32; 1 << DIGIT_BITS]; 64usize.div_ceil(DIGIT_BITS as usize)];
     for it in items.iter() {
+        let k = key(it);
         for (pass, c) in counts[..passes].iter_mut().enumerate() {
-            c[digit(it.0, pass)] += 1;
+            c[digit(k, pass)] += 1;
         }
     }
     buffer.clear();
-    buffer.resize(items.len(), (0, 0));
+    buffer.resize(items.len(), T::default());
     for (pass, count) in counts[..passes].iter().enumerate() {
         if count.iter().any(|&c| c as usize == items.len()) {
             continue;
@@ -553,11 +562,60 @@ pub(crate) fn radix_sort(items: &mut Vec<(u64, u32)>, buffer: &mut Vec<(u64, u32
             (*o, sum) = (sum, sum + c);
         }
         for it in items.iter() {
-            let d = digit(it.0, pass);
+            let d = digit(key(it), pass);
             buffer[offsets[d] as usize] = *it;
             offsets[d] += 1;
         }
         std::mem::swap(items, buffer);
+    }
+}
+
+/// Where [`VoxelGrid::sum_voxels`] writes: the grid's voxels, their centroids and runs.
+struct Sums<'a> {
+    voxels: &'a mut Vec<Voxel>,
+    centroids: &'a mut Vec<[f64; 3]>,
+    runs: &'a mut Vec<(u32, u32)>,
+    first_run: &'a mut Vec<u32>,
+}
+
+impl Sums<'_> {
+    /// Each key's runs of `sorted` (`(key, run)`, grouped by key) make a voxel at
+    /// `cell_of(key)`; `ends` are the runs' `(key, end)`.
+    fn sum(
+        &mut self,
+        points: &[[f32; 3]],
+        ends: &[(u64, u32)],
+        sorted: impl Iterator<Item = (u64, u32)>,
+        cell_of: impl Fn(u64) -> [i64; 3],
+    ) {
+        let start = |r: usize| if r == 0 { 0 } else { ends[r - 1].1 };
+        let mut sorted = sorted.peekable();
+        while let Some(&(key, _)) = sorted.peek() {
+            self.first_run.push(self.runs.len() as u32);
+            let (mut sum, mut count) = ([0.0f64; 3], 0u32);
+            while let Some((_, r)) = sorted.next_if(|&(k, _)| k == key) {
+                let r = r as usize;
+                let (start, end) = (start(r), ends[r].1);
+                self.runs.push((start, end));
+                count += end - start;
+                for p in &points[start as usize..end as usize] {
+                    sum = [
+                        sum[0] + f64::from(p[0]),
+                        sum[1] + f64::from(p[1]),
+                        sum[2] + f64::from(p[2]),
+                    ];
+                }
+            }
+            let n = f64::from(count);
+            let centroid = sum.map(|v| v / n);
+            self.voxels.push(Voxel {
+                cell: cell_of(key),
+                centroid,
+                count,
+            });
+            self.centroids.push(centroid);
+        }
+        self.first_run.push(self.runs.len() as u32);
     }
 }
 
@@ -718,45 +776,38 @@ impl VoxelGrid {
     }
 
     /// The kept runs (in scratch) sorted by key; each key's runs make a voxel at
-    /// `cell_of(key)`, its points summed run by run.
+    /// `cell_of(key)`, its points summed run by run. Keys below 2³² are sorted packed with
+    /// their run in one `u64` (half the bytes through the sort), others as pairs.
     fn sum_voxels(&mut self, points: &[[f32; 3]], cell_of: impl Fn(u64) -> [i64; 3]) {
         let Scratch {
-            kept: run_keys,
+            kept,
             sort,
+            packed,
+            packed_sort,
             run_keys: ends,
             ..
         } = &mut self.scratch;
-        let start = |r: usize| if r == 0 { 0 } else { ends[r - 1].1 };
-        radix_sort(run_keys, sort);
-        let mut at = 0;
-        while at < run_keys.len() {
-            let key = run_keys[at].0;
-            self.first_run.push(self.runs.len() as u32);
-            let (mut sum, mut count) = ([0.0f64; 3], 0u32);
-            while at < run_keys.len() && run_keys[at].0 == key {
-                let r = run_keys[at].1 as usize;
-                let (start, end) = (start(r), ends[r].1);
-                self.runs.push((start, end));
-                count += end - start;
-                for p in &points[start as usize..end as usize] {
-                    sum = [
-                        sum[0] + f64::from(p[0]),
-                        sum[1] + f64::from(p[1]),
-                        sum[2] + f64::from(p[2]),
-                    ];
-                }
-                at += 1;
-            }
-            let n = f64::from(count);
-            let centroid = sum.map(|v| v / n);
-            self.voxels.push(Voxel {
-                cell: cell_of(key),
-                centroid,
-                count,
-            });
-            self.centroids.push(centroid);
+        let mut out = Sums {
+            voxels: &mut self.voxels,
+            centroids: &mut self.centroids,
+            runs: &mut self.runs,
+            first_run: &mut self.first_run,
+        };
+        if kept.iter().all(|&(key, _)| key >> 32 == 0) {
+            packed.clear();
+            packed.extend(kept.iter().map(|&(key, r)| (key << 32) | u64::from(r)));
+            // By the key alone: a key's runs stay in point order.
+            radix_sort(packed, packed_sort, |it| it >> 32);
+            out.sum(
+                points,
+                ends,
+                packed.iter().map(|&it| (it >> 32, it as u32)),
+                cell_of,
+            );
+        } else {
+            radix_sort(kept, sort, |it| it.0);
+            out.sum(points, ends, kept.iter().copied(), cell_of);
         }
-        self.first_run.push(self.runs.len() as u32);
     }
 
     /// Number of voxels.
