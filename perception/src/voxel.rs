@@ -192,8 +192,7 @@ const BLOCK_RANGE_M: f64 = 1000.0;
 #[derive(Debug, Clone, Copy)]
 struct Select {
     range: RangeFilter,
-    /// The crop's bounded axes: `slabs[..slab_count]` (the others, with infinite
-    /// `out_below` and `out_above`, never leave out a block).
+    /// The crop's bounded axes: `slabs[..slab_count]`.
     slabs: [Slab; 3],
     slab_count: usize,
     /// `1 / leaf` in `f32`, as PCL.
@@ -205,14 +204,9 @@ impl Select {
         let inv = (1.0 / leaf_m) as f32;
         let leaf = f64::from(1.0 / inv);
         let widen = leaf * 3f64.sqrt() / 2.0 + 1e-3;
-        let unbounded = Slab {
-            out_below: f32::NEG_INFINITY,
-            out_above: f32::INFINITY,
-            ..Slab::default()
-        };
         let mut select = Self {
             range,
-            slabs: [unbounded; 3],
+            slabs: [Slab::default(); 3],
             slab_count: 0,
             inv,
         };
@@ -254,46 +248,44 @@ impl Select {
 
     /// True when the crop certainly leaves out the cell of every point of `block`, all of
     /// them certainly in range (`r2` above `inner_lo` and below `inner_hi`, as
-    /// [`cell_keys`] tests them), within [`BLOCK_RANGE_M`]: one bounded axis has them all
-    /// beyond its bounds. (A block with a non-finite point is not.)
+    /// [`cell_keys`] tests them), within [`BLOCK_RANGE_M`], and all beyond the first side
+    /// of the box its last point lies beyond. (A block with a non-finite point is not.)
     fn crops_block(&self, block: &[[f32; 3]; BLOCK], inner_lo: f32, inner_hi: f32) -> bool {
         if self.slab_count == 0 || self.range.max_m2 > BLOCK_RANGE_M * BLOCK_RANGE_M {
             return false;
         }
-        // A block whose last point lies beyond no slab is not left out: most blocks kept
-        // fail here, on one point.
+        // The first side of the box the last point lies beyond, as `a · p + b < bound`
+        // (the side above negated, exactly): a block whose last point lies beyond none is
+        // not left out, and most blocks kept fail here, on one point.
         let last = &block[BLOCK - 1];
-        let beyond_one = self.slabs.iter().fold(false, |any, s| {
-            let v = s.point[0] * last[0] + s.point[1] * last[1] + s.point[2] * last[2] + s.offset;
-            any | (v < s.out_below) | (v > s.out_above)
-        });
-        if !beyond_one {
+        let value = |a: &[f32; 3], b: f32, p: &[f32; 3]| a[0] * p[0] + a[1] * p[1] + a[2] * p[2] + b;
+        let Some((a, b, bound)) = self.slabs().iter().find_map(|s| {
+            let v = value(&s.point, s.offset, last);
+            if v < s.out_below {
+                Some((s.point, s.offset, s.out_below))
+            } else if v > s.out_above {
+                Some((s.point.map(|x| -x), -s.offset, -s.out_above))
+            } else {
+                None
+            }
+        }) else {
             return false;
-        }
+        };
         // Four lanes of independent tests (a chain of comparisons would wait on each
-        // other): in range, and below or above each slab, the unbounded ones never.
+        // other): in range, and beyond that side.
         const LANES: usize = 4;
         let mask = |b: bool| u32::from(b).wrapping_neg();
-        let mut inside = [u32::MAX; LANES];
-        let mut beyond = [[u32::MAX; LANES]; 6];
+        let mut taken = [u32::MAX; LANES];
         for c in block.as_chunks::<LANES>().0 {
             let f = c.as_flattened();
-            let axis = |k: usize| -> [f32; LANES] { std::array::from_fn(|q| f[3 * q + k]) };
-            let (x, y, z) = (axis(0), axis(1), axis(2));
-            for q in 0..LANES {
-                let r2 = x[q] * x[q] + y[q] * y[q] + z[q] * z[q];
-                inside[q] &= mask(inner_lo < r2) & mask(r2 < inner_hi);
-            }
-            for (s, b) in self.slabs.iter().zip(beyond.as_chunks_mut::<2>().0) {
-                for q in 0..LANES {
-                    let v = s.point[0] * x[q] + s.point[1] * y[q] + s.point[2] * z[q] + s.offset;
-                    b[0][q] &= mask(v < s.out_below);
-                    b[1][q] &= mask(v > s.out_above);
-                }
+            let point = |q: usize| [f[3 * q], f[3 * q + 1], f[3 * q + 2]];
+            for (q, t) in taken.iter_mut().enumerate() {
+                let p = point(q);
+                let r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+                *t &= mask(inner_lo < r2) & mask(r2 < inner_hi) & mask(value(&a, b, &p) < bound);
             }
         }
-        let all = |lanes: &[u32; LANES]| lanes.iter().fold(u32::MAX, |a, &l| a & l) != 0;
-        all(&inside) && beyond.iter().any(all)
+        taken.iter().fold(u32::MAX, |all, &t| all & t) != 0
     }
 
     /// True when the crop leaves out the cell of `p` (a point in range).
