@@ -64,7 +64,8 @@ struct Scratch {
     /// Per run: its key and the end of its points, exclusive (as long as the most points
     /// yet: written by index).
     run_keys: Vec<(u64, u32)>,
-    /// The runs in range and kept by the crop, sorted by key.
+    /// The runs in range and kept by the crop: key (PCL's linear cell index once
+    /// re-keyed) and run index; sorted by key when the keys do not fit 32 bits.
     kept: Vec<(u64, u32)>,
     /// The radix sort's other buffer.
     sort: Vec<(u64, u32)>,
@@ -182,10 +183,13 @@ struct Slab {
 }
 
 /// What the crop's test on whole blocks of points keeps in hand beyond a cell's half
-/// diagonal (m): far above the `f32` rounding of both tests within [`BLOCK_RANGE_M`].
+/// diagonal (m): far above the `f32` rounding of both tests while the points, and the
+/// box's offset plus a leaf, lie within [`BLOCK_RANGE_M`] (every value below 2 km).
 const BLOCK_MARGIN_M: f64 = 0.01;
 
-/// The farthest range (m) up to which the block test is used.
+/// The farthest range (m) up to which the block test is used, and the farthest offset of
+/// the box's side plus a leaf (a side farther out never leaves out a block: the `f32`
+/// rounding there outgrows the margin).
 const BLOCK_RANGE_M: f64 = 1000.0;
 
 /// What a grid takes: the points in range, in the cells the crop keeps.
@@ -217,6 +221,7 @@ impl Select {
                 }
                 let r = c.rot[k];
                 let beyond = widen + leaf * 3f64.sqrt() / 2.0 + BLOCK_MARGIN_M;
+                let blocks = c.t[k].abs() + leaf <= BLOCK_RANGE_M;
                 select.slabs[select.slab_count] = Slab {
                     a: r.map(|v| (v * leaf) as f32),
                     b: (0.5 * leaf * (r[0] + r[1] + r[2]) + c.t[k]) as f32,
@@ -224,8 +229,16 @@ impl Select {
                     hi: (c.hi[k] + widen) as f32,
                     point: r.map(|v| v as f32),
                     offset: c.t[k] as f32,
-                    out_below: (c.lo[k] - beyond) as f32,
-                    out_above: (c.hi[k] + beyond) as f32,
+                    out_below: if blocks {
+                        (c.lo[k] - beyond) as f32
+                    } else {
+                        f32::NEG_INFINITY
+                    },
+                    out_above: if blocks {
+                        (c.hi[k] + beyond) as f32
+                    } else {
+                        f32::INFINITY
+                    },
                 };
                 select.slab_count += 1;
             }
@@ -340,7 +353,7 @@ struct RunBuilder<'a> {
 }
 
 impl<'a> RunBuilder<'a> {
-    /// A builder for `points` points over the buffers (grown, never shrunk or cleared).
+    /// A builder for `points` points over the buffer (grown, never shrunk or cleared).
     fn new(runs: &'a mut Vec<(u64, u32)>, points: usize) -> Self {
         if runs.len() < points {
             runs.resize(points, (0, 0));
@@ -378,7 +391,7 @@ const BLOCK: usize = 16;
 /// the others, [`CROPPED`] for the points of a block of [`BLOCK`] all in range and all
 /// certainly in cells the crop leaves out (the other cells' crop is left to
 /// [`VoxelGrid::keep_runs`], once per run). False (and the keys garbage) when a point taken
-/// lies beyond the cells that pack. (Four points at a time in independent lanes, so that
+/// lies beyond the cells that pack (a point in a block left out whole is not taken). (Four points at a time in independent lanes, so that
 /// the floors and the tests vectorise without spilling; the range test in `f32`, exact
 /// only for a chunk with a point near one of its spheres.)
 fn cell_keys(
@@ -653,6 +666,7 @@ impl VoxelGrid {
         self.centroids.clear();
         self.runs.clear();
         self.first_run.clear();
+        self.scratch.cropped_blocks = 0;
         let select = Select::new(range, crop, leaf_m);
         if !hashed {
             let Scratch {
@@ -666,7 +680,7 @@ impl VoxelGrid {
             let mut runs = RunBuilder::new(run_keys, points.len());
             if cell_keys(points, &select, &mut runs, cropped_blocks) {
                 let count = runs.count();
-                self.keep_runs(count, Some(&select));
+                self.keep_runs(count, Some(&select).filter(|s| s.slab_count > 0));
                 let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
                 self.sum_voxels(points, |key| {
                     let (k, rest) = (key / dxy, key % dxy);
@@ -743,7 +757,8 @@ impl VoxelGrid {
 
     /// Into `scratch.kept`: of the first `run_count` runs, those in range and kept by the
     /// crop; the others are counted and dropped. With `packed` the keys are [`pack`]ed
-    /// cells, and its crop is tested here; otherwise the keys say [`CROPPED`] already.
+    /// cells, and its crop is tested here; otherwise the keys say [`CROPPED`] already, or
+    /// nothing is cropped.
     fn keep_runs(&mut self, run_count: usize, packed: Option<&Select>) {
         let Scratch { run_keys, kept, .. } = &mut self.scratch;
         (self.cropped, self.excluded) = (0, 0);
@@ -768,8 +783,9 @@ impl VoxelGrid {
     }
 
     /// The kept runs (in scratch) sorted by key; each key's runs make a voxel at
-    /// `cell_of(key)`, its points summed run by run. Keys below 2³² are sorted packed with
-    /// their run in one `u64` (half the bytes through the sort), others as pairs.
+    /// `cell_of(key)`, its points summed run by run. When every key is below 2³², keys are
+    /// sorted packed with their run in one `u64` (half the bytes through the sort),
+    /// otherwise as pairs.
     fn sum_voxels(&mut self, points: &[[f32; 3]], cell_of: impl Fn(u64) -> [i64; 3]) {
         let Scratch {
             kept,
@@ -951,6 +967,12 @@ mod tests {
         let range = RangeFilter::between(0.3, 6.0);
         let full = VoxelGrid::within(&cloud, 0.025, range);
         let mut blocks = 0;
+        let runs_in_order = |grid: &VoxelGrid| {
+            (0..grid.len()).all(|v| {
+                let runs: Vec<Range<usize>> = grid.points_of(v).collect();
+                runs.iter().all(|r| r.start < r.end) && runs.windows(2).all(|w| w[0].end < w[1].start)
+            })
+        };
         for (pitch, half_width_m, ahead_m) in [
             (-1.05, 0.45, 1.5),
             (-0.6, 0.2, 2.0),
@@ -974,12 +996,65 @@ mod tests {
             assert!(packed.scratch.keys.is_empty() && !hashed.scratch.keys.is_empty());
             assert_eq!(packed, hashed, "pitch {pitch}");
             assert!(packed.cropped() > 0 && packed.len() > 1000, "pitch {pitch}");
+            assert!(runs_in_order(&packed), "pitch {pitch}");
             let mut from = 0;
             for voxel in &packed.voxels {
                 from += full.voxels[from..].iter().position(|f| f == voxel).unwrap() + 1;
             }
         }
         assert!(blocks > 1000, "{blocks} blocks left out whole");
+        // The 424×240 frame with its invalid pixels as NaN points among the blocks.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../shared/data/synthetic/scene_r424x240_organized_nan.pcd"
+        );
+        let cloud = crate::io::load_cloud(path.as_ref()).unwrap();
+        let crop = CellCrop::touching(
+            &Isometry3::new(
+                nalgebra::Vector3::new(0.0, 0.0, 1.0),
+                nalgebra::Vector3::new(-1.05, 0.0, 0.0),
+            ),
+            [-0.45, f64::NEG_INFINITY, f64::NEG_INFINITY],
+            [0.45, 1.5, f64::INFINITY],
+        );
+        let mut packed = VoxelGrid::default();
+        packed.rebuild(&cloud, 0.025, range, Some(&crop));
+        let mut hashed = VoxelGrid::default();
+        hashed.build(&cloud, 0.025, range, Some(&crop), true);
+        assert_eq!(packed, hashed);
+        assert!(
+            packed.scratch.cropped_blocks > 100 && packed.excluded() > 1000,
+            "{} blocks, {} excluded",
+            packed.scratch.cropped_blocks,
+            packed.excluded()
+        );
+        assert!(runs_in_order(&packed));
+    }
+
+    #[test]
+    fn a_box_far_from_the_input_frame_crops_alike_on_both_paths() {
+        // A box side 1000 km along x, a cell's centre near it: in `f32` there the block
+        // test's rounding would outgrow its margin, so such a side leaves out no block, and
+        // the per-run test keeps or leaves out each cell as the hash path's per-point test
+        // does. Near the origin the side leaves out the blocks beyond it.
+        let mut points = vec![[0.5333f32, 0.3, 0.3]; 32];
+        points.extend((0..64).map(|i| [1.5 + 0.01 * i as f32, 0.3, 0.3]));
+        let cloud = PointCloud::new(points);
+        let range = RangeFilter::between(0.5, 3.0);
+        for (t, hi) in [(1e6, 1e6 + 0.425), (3e5, 3e5 + 0.425), (0.0, 0.425)] {
+            let crop = CellCrop::touching(
+                &Isometry3::translation(t, 0.0, 0.0),
+                [f64::NEG_INFINITY; 3],
+                [hi, f64::INFINITY, f64::INFINITY],
+            );
+            let mut packed = VoxelGrid::default();
+            packed.rebuild(&cloud, 0.05, range, Some(&crop));
+            let mut hashed = VoxelGrid::default();
+            hashed.build(&cloud, 0.05, range, Some(&crop), true);
+            assert_eq!(packed, hashed, "box side at {hi} m");
+            assert!(packed.cropped() >= 64, "{hi}");
+            assert_eq!(packed.scratch.cropped_blocks > 0, t == 0.0, "{hi}");
+        }
     }
 
     #[test]
@@ -1072,8 +1147,10 @@ mod tests {
             let (lo, hi) = ([-half_width_m, f64::NEG_INFINITY, -0.3], [half_width_m, ahead_m, f64::INFINITY]);
             let crop = CellCrop::touching(&box_from_input, lo, hi);
             // Every fifth point moved onto one of the range's spheres, where the key pass's
-            // `f32` range test is uncertain and the exact one decides.
-            let range = RangeFilter::between(0.5, 3.0);
+            // `f32` range test is uncertain and the exact one decides; or, in order along x
+            // as a scan's neighbours lie together, every point well in range, so that whole
+            // blocks beside the box are left out.
+            let range = if sorted { RangeFilter::between(0.1, 10.0) } else { RangeFilter::between(0.5, 3.0) };
             let mut points: Vec<[f32; 3]> = points
                 .iter()
                 .enumerate()
@@ -1081,14 +1158,12 @@ mod tests {
                     let p = [p.0, p.1, p.2];
                     let r = p.iter().map(|v| v * v).sum::<f32>().sqrt();
                     match i % 10 {
-                        0 => p.map(|v| v * (0.5 / r)),
-                        5 => p.map(|v| v * (3.0 / r)),
+                        0 if !sorted => p.map(|v| v * (0.5 / r)),
+                        5 if !sorted => p.map(|v| v * (3.0 / r)),
                         _ => p,
                     }
                 })
                 .collect();
-            // In order along x, as a scan's neighbours lie together: whole blocks beside
-            // the box, some of them with a point on a sphere.
             if sorted {
                 points.sort_by(|a, b| a[0].total_cmp(&b[0]));
             }
