@@ -146,18 +146,11 @@ fn bad_settings_are_named() {
 }
 
 #[test]
-fn the_fast_floor_is_floor() {
-    let mut values = vec![
-        0.0,
-        -0.0,
-        0.5,
+fn the_cell_floor_saturates_at_the_i32_edges() {
+    // `planner_api::floor_i64` is tested against `f64::floor` itself; here the clamp to
+    // the cells' `i32`.
+    for v in [
         -0.5,
-        1.0,
-        -1.0,
-        2.999_999_999,
-        -2.000_000_001,
-        1e-300,
-        -1e-300,
         f64::from(i32::MAX),
         f64::from(i32::MAX) + 0.5,
         f64::from(i32::MIN),
@@ -167,9 +160,7 @@ fn the_fast_floor_is_floor() {
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::NAN,
-    ];
-    values.extend((-300..300).map(|k| f64::from(k) * 0.025 / 0.025 + f64::from(k) * 1e-3));
-    for v in values {
+    ] {
         assert_eq!(super::floor_i32(v), v.floor() as i32, "{v}");
     }
 }
