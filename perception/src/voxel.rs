@@ -391,9 +391,10 @@ const BLOCK: usize = 16;
 /// the others, [`CROPPED`] for the points of a block of [`BLOCK`] all in range and all
 /// certainly in cells the crop leaves out (the other cells' crop is left to
 /// [`VoxelGrid::keep_runs`], once per run). False (and the keys garbage) when a point taken
-/// lies beyond the cells that pack (a point in a block left out whole is not taken). (Four points at a time in independent lanes, so that
-/// the floors and the tests vectorise without spilling; the range test in `f32`, exact
-/// only for a chunk with a point near one of its spheres.)
+/// lies beyond the cells that pack (a point in a block left out whole is not taken). (Four
+/// points at a time in independent lanes, so that the floors and the tests vectorise
+/// without spilling; the range test in `f32`, exact only for a chunk with a point near one
+/// of its spheres.)
 fn cell_keys(
     points: &[[f32; 3]],
     select: &Select,
@@ -641,9 +642,11 @@ impl VoxelGrid {
     /// (all without one), into this grid, reusing its buffers.
     ///
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
-    /// key pass cuts the points into runs of one cell as it goes; the runs kept (several
-    /// times fewer than the points) are sorted by PCL's linear cell index over the kept
-    /// cells (radix sort), and each cell sums the points of its runs. When a point taken
+    /// key pass cuts the points into runs of one cell as it goes (and leaves out whole
+    /// blocks of points beside the crop's box); the crop is tested once per run; the runs
+    /// kept (several times fewer than the points) are sorted by PCL's linear cell index
+    /// over the kept cells (radix sort), and each cell sums the points of its runs. When a
+    /// point taken
     /// lies beyond ±2²⁰ cells of the origin (26 km at 2.5 cm), a hash map orders the cells
     /// instead.
     pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, crop: Option<&CellCrop>) {
