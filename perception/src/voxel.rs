@@ -401,6 +401,24 @@ fn cell_keys(
     runs: &mut RunBuilder,
     cropped_blocks: &mut usize,
 ) -> bool {
+    // A range within 2²⁰ cells of the origin takes no point beyond them (the certain
+    // range test's 1e-5 with room to spare): the lanes need not look.
+    let reach_cells = select.range.max_m2.sqrt() * f64::from(select.inv);
+    if reach_cells * 1.001 < f64::from(NEAR) {
+        cell_keys_as::<false>(points, select, runs, cropped_blocks)
+    } else {
+        cell_keys_as::<true>(points, select, runs, cropped_blocks)
+    }
+}
+
+/// [`cell_keys`], testing in the lanes whether a point lies beyond the cells that pack
+/// when `FAR`.
+fn cell_keys_as<const FAR: bool>(
+    points: &[[f32; 3]],
+    select: &Select,
+    runs: &mut RunBuilder,
+    cropped_blocks: &mut usize,
+) -> bool {
     const POINTS: usize = 4;
     // Certain answers of the `f32` range test: inside above `inner_lo` and below
     // `inner_hi`, outside below `outer_lo` or above `outer_hi`.
@@ -423,7 +441,7 @@ fn cell_keys(
             continue;
         }
         for (n, c) in block.as_chunks::<POINTS>().0.iter().enumerate() {
-            far |= chunk_keys(
+            far |= chunk_keys::<FAR>(
                 c,
                 select,
                 [inner_lo, inner_hi, outer_lo, outer_hi],
@@ -435,7 +453,7 @@ fn cell_keys(
     let rest_at = points.len() - rest.len();
     let (chunks, remainder) = rest.as_chunks::<POINTS>();
     for (n, c) in chunks.iter().enumerate() {
-        far |= chunk_keys(
+        far |= chunk_keys::<FAR>(
             c,
             select,
             [inner_lo, inner_hi, outer_lo, outer_hi],
@@ -468,7 +486,7 @@ fn pick(select: &Select, p: &[f32; 3]) -> (u64, bool) {
 /// the range test `[inner_lo, inner_hi, outer_lo, outer_hi]`; nonzero when a point taken
 /// lies beyond the cells that pack.
 #[inline(always)]
-fn chunk_keys(
+fn chunk_keys<const FAR: bool>(
     c: &[[f32; 3]; 4],
     select: &Select,
     certain: [f32; 4],
@@ -494,7 +512,9 @@ fn chunk_keys(
         let inside = mask(inner_lo < r2) & mask(r2 < inner_hi);
         let within = mask(outer_lo <= r2) & mask(r2 <= outer_hi);
         uncertain |= (within & !inside) != 0;
-        far |= inside & !mask(near(sx[q]) & near(sy[q]) & near(sz[q]));
+        if FAR {
+            far |= inside & !mask(near(sx[q]) & near(sy[q]) & near(sz[q]));
+        }
         let k = pack([fx[q], fy[q], fz[q]]);
         out[q] = (k & inside) | (EXCLUDED & !inside);
     }
