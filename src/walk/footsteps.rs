@@ -109,6 +109,7 @@ impl<'a> Lookahead<'a> {
             let track = analysis.track(side);
             let mut points = Vec::new();
             let mut clusters = Vec::new();
+            let mut keys = Vec::new();
             for o in &analysis.obstacles {
                 let mut ys = Vec::new();
                 let mut top = f64::NEG_INFINITY;
@@ -122,7 +123,7 @@ impl<'a> Lookahead<'a> {
                     top = top.max(p.z);
                 }
                 if !ys.is_empty() {
-                    ys.sort_unstable_by(f64::total_cmp);
+                    perception::tracks::sort_by_total_order(&mut ys, &mut keys);
                     // The cluster's height inside the track, as perception's tracks judge it.
                     let h = o.height_m.min(top);
                     clusters.push((ys, (h + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0)));
