@@ -155,6 +155,18 @@ impl<'a> Reader<'a> {
     }
     /// A `string`.
     pub fn string(&mut self, field: &'static str) -> Result<String, DecodeError> {
+        self.str(field).map(str::to_owned)
+    }
+
+    /// A `string` into `out` (its buffer kept).
+    pub fn string_into(&mut self, out: &mut String, field: &'static str) -> Result<(), DecodeError> {
+        let text = self.str(field)?;
+        out.clear();
+        out.push_str(text);
+        Ok(())
+    }
+
+    fn str(&mut self, field: &'static str) -> Result<&'a str, DecodeError> {
         let len = self.i32(field)?;
         if len < 1 {
             return Err(DecodeError::BadString {
@@ -178,7 +190,7 @@ impl<'a> Reader<'a> {
                 reason: "NUL inside the string",
             });
         }
-        String::from_utf8(text.to_vec()).map_err(|_| DecodeError::BadString {
+        std::str::from_utf8(text).map_err(|_| DecodeError::BadString {
             field,
             reason: "not UTF-8",
         })
@@ -260,16 +272,47 @@ pub trait Message: Sized {
     /// Reads the body.
     fn decode_body(r: &mut Reader<'_>) -> Result<Self, DecodeError>;
 
+    /// Reads the body into `self`, keeping the buffers of its vectors and strings: the
+    /// same reads, checks and result as [`Message::decode_body`]. After an error `self`
+    /// holds part of the message.
+    fn decode_body_into(&mut self, r: &mut Reader<'_>) -> Result<(), DecodeError> {
+        *self = Self::decode_body(r)?;
+        Ok(())
+    }
+
     /// Fingerprint + body.
     fn encode(&self) -> Result<Vec<u8>, EncodeError> {
         let mut w = Vec::new();
-        Self::FINGERPRINT.to_be_bytes().iter().for_each(|b| w.push(*b));
-        self.encode_body(&mut w)?;
+        self.encode_into(&mut w)?;
         Ok(w)
+    }
+
+    /// Fingerprint + body into `w` (cleared first, its buffer kept).
+    fn encode_into(&self, w: &mut Vec<u8>) -> Result<(), EncodeError> {
+        w.clear();
+        w.extend_from_slice(&Self::FINGERPRINT.to_be_bytes());
+        self.encode_body(w)
     }
 
     /// Checks the fingerprint, reads the body, rejects trailing bytes.
     fn decode(buf: &[u8]) -> Result<Self, DecodeError> {
+        let mut r = Self::body_of(buf)?;
+        let m = Self::decode_body(&mut r)?;
+        no_trailing(&r).map(|()| m)
+    }
+
+    /// [`Message::decode`] into `self`, keeping its buffers: a steady stream of messages
+    /// decodes without allocating once they have grown to the largest. After an error
+    /// `self` holds part of the message.
+    fn decode_into(&mut self, buf: &[u8]) -> Result<(), DecodeError> {
+        let mut r = Self::body_of(buf)?;
+        self.decode_body_into(&mut r)?;
+        no_trailing(&r)
+    }
+
+    /// A reader past the fingerprint, checked.
+    #[doc(hidden)]
+    fn body_of(buf: &[u8]) -> Result<Reader<'_>, DecodeError> {
         let mut r = Reader::new(buf);
         let got = u64::from_be_bytes(r.array("fingerprint")?);
         if got != Self::FINGERPRINT {
@@ -279,10 +322,14 @@ pub trait Message: Sized {
                 expected: Self::FINGERPRINT,
             });
         }
-        let m = Self::decode_body(&mut r)?;
-        match r.remaining() {
-            0 => Ok(m),
-            extra => Err(DecodeError::TrailingBytes { extra }),
-        }
+        Ok(r)
+    }
+}
+
+/// The end of a message: no bytes may follow.
+fn no_trailing(r: &Reader<'_>) -> Result<(), DecodeError> {
+    match r.remaining() {
+        0 => Ok(()),
+        extra => Err(DecodeError::TrailingBytes { extra }),
     }
 }

@@ -339,13 +339,18 @@ pub fn generate(structs: &[Struct]) -> String {
             out += &decode_member(m);
         }
         out += &format!(
-            "        Ok(Self {{ {} }})\n    }}\n}}\n\n",
+            "        Ok(Self {{ {} }})\n    }}\n\n",
             s.members
                 .iter()
                 .map(|m| rust_ident(&m.name))
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        out += "    fn decode_body_into(&mut self, r: &mut crate::codec::Reader<'_>) -> Result<(), crate::codec::DecodeError> {\n";
+        for m in &s.members {
+            out += &decode_member_into(m);
+        }
+        out += "        Ok(())\n    }\n}\n\n";
     }
     out
 }
@@ -452,6 +457,71 @@ fn decode_member(m: &Member) -> String {
         };
     }
     format!("        let {id} = {expr};\n")
+}
+
+/// Reads one member into `self`'s field in place: vectors and strings keep their buffers
+/// (a vector of plain values is cleared and refilled; one of vectors, strings or structs
+/// is cut or grown to its length and each element read in place). The reads, their order
+/// and their bounds are [`decode_member`]'s.
+fn decode_member_into(m: &Member) -> String {
+    // `mins[k]`: the smallest encoding of one element of dimension `k`, as in
+    // `decode_member` but with the sizes read into `self` already.
+    let mut mins = Vec::new();
+    let mut min = min_size(&m.ty).to_string();
+    for d in m.dims.iter().rev() {
+        mins.push(min.clone());
+        min = match (fixed_len(d), d) {
+            (Some(len), _) => format!("({min}) * {}", len.max(1)),
+            (None, d) => format!(
+                "usize::try_from({}).unwrap_or(0).saturating_mul({min})",
+                size_expr(d)
+            ),
+        };
+    }
+    mins.reverse();
+    let place = format!("self.{}", rust_ident(&m.name));
+    format!("        {}\n", read_into(m, &mins, 0, &place))
+}
+
+/// The statements that read dimension `k` (or the scalar, past the last) of `m` into
+/// `place`.
+fn read_into(m: &Member, mins: &[String], k: usize, place: &str) -> String {
+    let field = &m.name;
+    let Some(d) = m.dims.get(k) else {
+        return match m.ty.as_str() {
+            "string" => format!("r.string_into(&mut {place}, \"{field}\")?;"),
+            t if PRIMITIVES.contains(&t) => format!("{place} = {};", read_scalar(t, field)),
+            _ => format!("crate::codec::Message::decode_body_into(&mut {place}, r)?;"),
+        };
+    };
+    let item = format!("(*x{k})");
+    let each = format!(
+        "for x{k} in {place}.iter_mut() {{ {} }}",
+        read_into(m, mins, k + 1, &item)
+    );
+    if fixed_len(d).is_some() {
+        return each;
+    }
+    let count = format!("let n = r.count(\"{field}\", {}, {})?;", size_expr(d), mins[k]);
+    // Elements without buffers of their own (scalars, fixed arrays of scalars) are
+    // pushed as read; others are read in place, so that their buffers are kept too.
+    let plain = m.ty != "string"
+        && PRIMITIVES.contains(&m.ty.as_str())
+        && m.dims[k + 1..].iter().all(|d| fixed_len(d).is_some());
+    if plain {
+        let mut expr = read_scalar(&m.ty, field);
+        for d in m.dims[k + 1..].iter().rev() {
+            let len = fixed_len(d).unwrap_or(0);
+            expr = format!(
+                "{{ let mut a: [_; {len}] = Default::default(); for x in a.iter_mut() {{ *x = {expr}; }} a }}"
+            );
+        }
+        format!(
+            "{{ {count} {place}.clear(); {place}.reserve(n); for _ in 0..n {{ {place}.push({expr}); }} }}"
+        )
+    } else {
+        format!("{{ {count} {place}.resize_with(n, Default::default); {each} }}")
+    }
 }
 
 #[cfg(test)]

@@ -14,10 +14,24 @@ use lcm_types::exo::{
 };
 use lcm_types::{DecodeError, Message};
 
-fn exercise<M: Message + PartialEq + Debug>(m: &M) -> usize {
+/// `decode_into` gives what `decode` gives, the same message or the same error, into a
+/// message holding `held` (its buffers full) and into an empty one.
+fn decodes_alike<M: Message + PartialEq + Debug + Default + Clone>(bytes: &[u8], held: &M) {
+    let want = M::decode(bytes);
+    for mut into in [held.clone(), M::default()] {
+        let got = into.decode_into(bytes).map(|()| into);
+        assert_eq!(got, want, "{}: decode_into of {} bytes", M::NAME, bytes.len());
+    }
+}
+
+fn exercise<M: Message + PartialEq + Debug + Default + Clone>(m: &M) -> usize {
     let good = m.encode().unwrap();
     assert_eq!(&M::decode(&good).unwrap(), m, "{}: round trip", M::NAME);
+    let mut into = vec![0xa5; 3];
+    m.encode_into(&mut into).unwrap();
+    assert_eq!(into, good, "{}: encode_into", M::NAME);
     for len in 0..good.len() {
+        decodes_alike(&good[..len], m);
         match M::decode(&good[..len]) {
             Err(DecodeError::Truncated { .. }) => {}
             other => panic!("{}: {len} of {} bytes gave {other:?}", M::NAME, good.len()),
@@ -25,6 +39,7 @@ fn exercise<M: Message + PartialEq + Debug>(m: &M) -> usize {
     }
     let mut trailing = good.clone();
     trailing.push(0);
+    decodes_alike(&trailing, m);
     assert!(
         matches!(M::decode(&trailing), Err(DecodeError::TrailingBytes { extra: 1 })),
         "{}: a trailing byte",
@@ -34,6 +49,7 @@ fn exercise<M: Message + PartialEq + Debug>(m: &M) -> usize {
     for bit in 0..good.len() * 8 {
         let mut bad = good.clone();
         bad[bit / 8] ^= 1 << (bit % 8);
+        decodes_alike(&bad, m);
         match M::decode(&bad) {
             Ok(other) => {
                 assert!(bit >= 64, "{}: a flipped fingerprint bit {bit} decoded", M::NAME);

@@ -21,7 +21,7 @@ fn hex(s: &str) -> Vec<u8> {
         .collect()
 }
 
-fn check<M: Message + PartialEq + std::fmt::Debug>(name: &str) -> M {
+fn check<M: Message + PartialEq + std::fmt::Debug + Default>(name: &str) -> M {
     let v = vectors();
     let case = &v[name];
     let fp = u64::from_str_radix(case["fingerprint"].as_str().unwrap().trim_start_matches("0x"), 16).unwrap();
@@ -35,6 +35,11 @@ fn check<M: Message + PartialEq + std::fmt::Debug>(name: &str) -> M {
     assert_eq!(bytes.len() as u64, case["len"].as_u64().unwrap());
     let msg = M::decode(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
     assert_eq!(msg.encode().unwrap(), bytes, "{name}: re-encoding differs");
+    let mut into = M::default();
+    for round in 0..2 {
+        into.decode_into(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(into, msg, "{name}: decode_into, round {round}");
+    }
     msg
 }
 
@@ -64,4 +69,14 @@ fn joint_traj_t() {
     let m: JointTrajT = check("joint_traj_t");
     assert_eq!(m.joint_names, ["j1", "j2"]);
     assert_eq!(m.points.len(), 2);
+    // Into a message with more of everything: each nested point is cut to its own.
+    let mut held = m.clone();
+    held.joint_names.push("a longer name than any".into());
+    held.points.extend(m.points.iter().cloned());
+    for p in &mut held.points {
+        p.q.extend([9.0; 5]);
+        p.qd.clear();
+    }
+    held.decode_into(&m.encode().unwrap()).unwrap();
+    assert_eq!(held, m);
 }

@@ -168,4 +168,39 @@ proptest! {
         };
         prop_assert_eq!(JointTrajectoryT::decode(&t.encode().unwrap()).unwrap(), t);
     }
+
+    /// A stream of messages of any sizes decoded into one kept message: each is the
+    /// message sent, whatever the one before left in its vectors and strings.
+    #[test]
+    fn a_kept_message_decodes_each_of_a_stream(
+        sizes in proptest::collection::vec((0usize..12, 0usize..5, 0usize..20), 1..8),
+    ) {
+        let mut kept = JointTrajectoryT::default();
+        let mut kept_names = JointNamesT::default();
+        for (k, &(n, m, len)) in sizes.iter().enumerate() {
+            let t = JointTrajectoryT {
+                utime: k as i64,
+                num_joints: m as i32,
+                joint_names: (0..m).map(|j| "q".repeat(len + j)).collect(),
+                n: n as i32,
+                t_s: (0..n).map(|i| i as f64).collect(),
+                q: (0..n).map(|i| vec![(i * k) as f64; m]).collect(),
+                qd: (0..n).map(|i| vec![-((i + k) as f64); m]).collect(),
+            };
+            kept.decode_into(&t.encode().unwrap()).unwrap();
+            prop_assert_eq!(&kept, &t);
+            let names = JointNamesT {
+                num: m as i8,
+                names: (0..m).map(|j| "x".repeat(len * j)).collect(),
+                codes: [k as i16, -1],
+                nbytes: len as i32,
+                blob: (0..len).map(|i| (i + k) as u8).collect(),
+                kp: [k as f64; 3],
+                gains: [[1.0, n as f64], [len as f64, 4.0]],
+                big: -(k as i64),
+            };
+            kept_names.decode_into(&names.encode().unwrap()).unwrap();
+            prop_assert_eq!(&kept_names, &names);
+        }
+    }
 }
