@@ -109,7 +109,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             continue;
         };
         seen += 1;
-        let line = if m.channel == plans {
+        let line = if *m.channel == *plans {
             m.decode::<SwingPlanT>().map(|p| plan_line(&p))
         } else {
             m.decode::<FootholdAnalysisT>().map(|a| analysis_line(&a))

@@ -20,6 +20,7 @@ use regex::Regex;
 
 use crate::eventlog::{self, Event, LogError};
 use crate::queue::{Queue, Received, SubscribeOptions, Subscription, lock};
+use crate::recycle::Recycler;
 use crate::socket::{Publisher, Receiver, ReceiverCounters};
 use crate::udpm::UdpmError;
 use crate::url::{FileMode, FileUrl, Url, UrlError};
@@ -106,17 +107,17 @@ struct Core {
 }
 
 impl Core {
-    fn dispatch(&self, channel: String, data: Arc<Vec<u8>>, recv_utime: i64) {
+    fn dispatch(&self, channel: &Arc<str>, data: &Arc<Vec<u8>>, recv_utime: i64) {
         self.dispatched.fetch_add(1, Ordering::Relaxed);
         let mut subs = lock(&self.subs);
         subs.retain(|s| s.queue.strong_count() > 0);
         for s in subs.iter() {
             if let Some(q) = s.queue.upgrade()
-                && s.regex.is_match(&channel)
+                && s.regex.is_match(channel)
             {
                 q.push(Received {
-                    channel: channel.clone(),
-                    data: Arc::clone(&data),
+                    channel: Arc::clone(channel),
+                    data: Arc::clone(data),
                     recv_utime,
                 });
             }
@@ -141,7 +142,8 @@ impl Core {
 
 enum Provider {
     Udpm(Mutex<Publisher>),
-    Memq,
+    /// The buffers of the messages published.
+    Memq(Mutex<Recycler>),
     Write(Mutex<(File, i64)>),
     Read(Mutex<Option<(FileUrl, Vec<Event>)>>),
 }
@@ -153,6 +155,8 @@ pub struct Lcm {
     provider: Provider,
     threads: Mutex<Vec<JoinHandle<()>>>,
     recv_buffer: Option<(usize, usize)>,
+    /// The encoding of the message being published.
+    encoded: Mutex<Vec<u8>>,
 }
 
 impl Lcm {
@@ -198,7 +202,7 @@ impl Lcm {
                 );
                 Provider::Udpm(Mutex::new(publisher))
             }
-            Url::Memq => Provider::Memq,
+            Url::Memq => Provider::Memq(Mutex::default()),
             Url::File(f) => match f.mode {
                 FileMode::Write | FileMode::Append => {
                     let file = std::fs::OpenOptions::new()
@@ -232,6 +236,7 @@ impl Lcm {
             provider,
             threads: Mutex::new(threads),
             recv_buffer,
+            encoded: Mutex::default(),
         })
     }
 
@@ -295,10 +300,12 @@ impl Lcm {
         match &self.provider {
             Provider::Udpm(p) => lock(p)
                 .publish(channel, data)
-                .map_err(io(format!("publishing on {channel}"))),
-            Provider::Memq => {
-                self.core
-                    .dispatch(channel.to_owned(), Arc::new(data.to_vec()), now_utime());
+                .map_err(|e| io(format!("publishing on {channel}"))(e)),
+            Provider::Memq(recycler) => {
+                let mut r = lock(recycler);
+                let (name, bytes) = (r.channel(channel), r.filled(data));
+                self.core.dispatch(&name, &bytes, now_utime());
+                r.give(bytes);
                 Ok(())
             }
             Provider::Write(w) => {
@@ -315,8 +322,8 @@ impl Lcm {
                     source,
                 })?;
                 g.0.write_all(&bytes)
-                    .map_err(io(format!("writing {}", self.url)))?;
-                g.0.flush().map_err(io(format!("flushing {}", self.url)))?;
+                    .map_err(|e| io(format!("writing {}", self.url))(e))?;
+                g.0.flush().map_err(|e| io(format!("flushing {}", self.url))(e))?;
                 g.1 += 1;
                 Ok(())
             }
@@ -324,9 +331,12 @@ impl Lcm {
         }
     }
 
-    /// Encodes `msg` and publishes it on `channel`.
+    /// Encodes `msg` and publishes it on `channel` (into a buffer the handle keeps: a
+    /// steady stream of messages allocates nothing).
     pub fn publish_message<M: Message>(&self, channel: &str, msg: &M) -> Result<(), TransportError> {
-        self.publish(channel, &msg.encode()?)
+        let mut encoded = lock(&self.encoded);
+        msg.encode_into(&mut encoded)?;
+        self.publish(channel, &encoded)
     }
 
     /// Transport counts so far.
@@ -357,7 +367,8 @@ fn udpm_loop(mut receiver: Receiver, core: &Core) {
         match got {
             Ok(Some((channel, data))) => {
                 drop(stats);
-                core.dispatch(channel, Arc::new(data), now_utime());
+                core.dispatch(&channel, &data, now_utime());
+                receiver.recycle(data);
             }
             Ok(None) => {}
             Err(e) => {
@@ -392,7 +403,7 @@ fn play(f: &FileUrl, events: Vec<Event>, core: &Core) {
         if core.stop.load(Ordering::Acquire) {
             return;
         }
-        core.dispatch(e.channel, Arc::new(e.data), e.timestamp_us);
+        core.dispatch(&Arc::from(e.channel), &Arc::new(e.data), e.timestamp_us);
     }
     core.playback_done.store(true, Ordering::Release);
     core.close_all();
@@ -504,7 +515,7 @@ mod tests {
         let sub = r.subscribe("CH[0-9]", SubscribeOptions::default()).unwrap();
         r.start().unwrap();
         let got: Vec<(String, Vec<u8>)> = std::iter::from_fn(|| sub.recv_timeout(WAIT))
-            .map(|m| (m.channel, m.data.to_vec()))
+            .map(|m| (m.channel.to_string(), m.data.to_vec()))
             .collect();
         assert!(r.playback_done());
         assert_eq!(got.len(), 4);
@@ -539,8 +550,8 @@ mod tests {
         assert_eq!(got.len(), events.len());
         for (g, e) in got.iter().zip(&events) {
             assert_eq!(
-                (&g.channel, &*g.data, g.recv_utime),
-                (&e.channel, &e.data, e.timestamp_us)
+                (&*g.channel, &*g.data, g.recv_utime),
+                (e.channel.as_str(), &e.data, e.timestamp_us)
             );
         }
     }
@@ -571,7 +582,7 @@ mod tests {
         r.start().unwrap();
         let mut out = Vec::new();
         while let Some(m) = sub.recv_timeout(WAIT) {
-            out.push((m.channel, t0.elapsed()));
+            out.push((m.channel.to_string(), t0.elapsed()));
         }
         out
     }

@@ -6,6 +6,8 @@
 //!   messages, subscribe to channel patterns with bounded, drop-oldest queues ([`queue`]).
 //! - [`udpm`] is the datagram format with its bounded, overflow-safe reassembly;
 //!   [`socket`] puts it on multicast sockets.
+//! - [`recycle`] keeps message buffers and channel names, so a steady stream of messages
+//!   is received, delivered and published without allocating.
 //! - [`eventlog`] reads and writes the event logs of lcm-logger and lcm-logplayer.
 
 pub mod eventlog;
@@ -13,6 +15,7 @@ mod lcm;
 #[cfg(feature = "official-lcm")]
 pub mod official;
 pub mod queue;
+pub mod recycle;
 pub mod socket;
 pub mod udpm;
 pub mod url;

@@ -60,8 +60,8 @@ impl SubscribeOptions {
 /// One received message.
 #[derive(Debug, Clone)]
 pub struct Received {
-    /// The channel it came on.
-    pub channel: String,
+    /// The channel it came on (one name shared by all its messages).
+    pub channel: Arc<str>,
     /// Its bytes (shared between the subscriptions that matched).
     pub data: Arc<Vec<u8>>,
     /// When it was received (µs since the epoch; the log's timestamp in file playback).
@@ -72,6 +72,11 @@ impl Received {
     /// Decodes the message as `M`.
     pub fn decode<M: Message>(&self) -> Result<M, DecodeError> {
         M::decode(&self.data)
+    }
+
+    /// Decodes the message into `m`, keeping its buffers ([`Message::decode_into`]).
+    pub fn decode_into<M: Message>(&self, m: &mut M) -> Result<(), DecodeError> {
+        m.decode_into(&self.data)
     }
 }
 

@@ -3,10 +3,12 @@
 
 use std::collections::HashMap;
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, UdpSocket};
+use std::sync::Arc;
 use std::time::Duration;
 
 use socket2::{Domain, Protocol, Socket, Type};
 
+use crate::recycle::{Delivery, Recycler};
 use crate::udpm::{self, Limits, Reassembler};
 use crate::url::UdpmUrl;
 
@@ -15,6 +17,8 @@ pub struct Publisher {
     socket: UdpSocket,
     dest: SocketAddr,
     seq: u32,
+    /// The datagram being sent.
+    datagram: Vec<u8>,
 }
 
 impl Publisher {
@@ -28,16 +32,19 @@ impl Publisher {
             socket: s.into(),
             dest: SocketAddrV4::new(url.group, url.port).into(),
             seq: 0,
+            datagram: Vec::new(),
         })
     }
 
     /// Sends one message (fragmented as liblcm does when it is large).
     pub fn publish(&mut self, channel: &str, payload: &[u8]) -> std::io::Result<()> {
-        let datagrams = udpm::encode(channel, payload, self.seq)
+        let count = udpm::datagram_count(channel, payload)
             .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+        let seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
-        for d in datagrams {
-            self.socket.send_to(&d, self.dest)?;
+        for index in 0..count {
+            udpm::datagram_into(channel, payload, seq, index, count, &mut self.datagram);
+            self.socket.send_to(&self.datagram, self.dest)?;
         }
         Ok(())
     }
@@ -82,6 +89,7 @@ pub struct Receiver {
     messages: u64,
     unwanted: u64,
     ignored: std::collections::VecDeque<(SocketAddr, u32)>,
+    recycler: Recycler,
 }
 
 impl Receiver {
@@ -111,7 +119,8 @@ impl Receiver {
             malformed: 0,
             messages: 0,
             unwanted: 0,
-            ignored: std::collections::VecDeque::new(),
+            ignored: std::collections::VecDeque::with_capacity(MAX_IGNORED),
+            recycler: Recycler::default(),
         })
     }
 
@@ -155,17 +164,26 @@ impl Receiver {
 
     /// The next complete message within `timeout`, `None` when the time runs out.
     pub fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<(String, Vec<u8>)>> {
-        self.recv_wanted(timeout, &|_| true)
+        let got = self.recv_wanted(timeout, &|_| true)?;
+        Ok(got.map(|(c, data)| (c.to_string(), Arc::unwrap_or_clone(data))))
+    }
+
+    /// Takes back the buffer of a message [`Receiver::recv_wanted`] delivered, to be
+    /// reused once nobody holds it.
+    pub fn recycle(&mut self, data: Arc<Vec<u8>>) {
+        self.recycler.give(data);
     }
 
     /// As [`Receiver::recv`], skipping messages whose channel `wanted` refuses: a short
     /// one is dropped unread, a fragmented one is not buffered once its first fragment (the
-    /// one naming the channel) has been seen.
+    /// one naming the channel) has been seen. The message comes in a buffer of the
+    /// receiver's own, and its channel name is shared: hand the buffer back with
+    /// [`Receiver::recycle`] and a steady stream allocates nothing.
     pub fn recv_wanted(
         &mut self,
         timeout: Duration,
         wanted: &dyn Fn(&str) -> bool,
-    ) -> std::io::Result<Option<(String, Vec<u8>)>> {
+    ) -> std::io::Result<Option<Delivery>> {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             let left = deadline.saturating_duration_since(std::time::Instant::now());
@@ -208,7 +226,12 @@ impl Receiver {
                     }
                     None
                 }
-                Ok(d) => self.reassembler(from).push(d),
+                Ok(d) => {
+                    let mut recycler = std::mem::take(&mut self.recycler);
+                    let done = self.reassembler(from).push_into(d, &mut recycler);
+                    self.recycler = recycler;
+                    done
+                }
                 Err(_) => {
                     self.malformed += 1;
                     None

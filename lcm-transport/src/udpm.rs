@@ -7,7 +7,9 @@
 //! accepts fragments of any size in any order (macOS peers send 1423-byte ones), checks
 //! every offset without overflow, and caps the bytes and partial messages it holds.
 
-use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use crate::recycle::{Delivery, Recycler};
 
 /// Magic of a short message.
 pub const MAGIC_SHORT: u32 = 0x4c43_3032;
@@ -142,44 +144,67 @@ pub fn parse(d: &[u8]) -> Result<Datagram<'_>, UdpmError> {
 
 /// The datagrams liblcm sends for one message.
 pub fn encode(channel: &str, payload: &[u8], seq: u32) -> Result<Vec<Vec<u8>>, UdpmError> {
+    let count = datagram_count(channel, payload)?;
+    Ok((0..count)
+        .map(|index| {
+            let mut d = Vec::new();
+            datagram_into(channel, payload, seq, index, count, &mut d);
+            d
+        })
+        .collect())
+}
+
+/// How many datagrams liblcm sends for the message (1: a short one), or why it cannot.
+pub fn datagram_count(channel: &str, payload: &[u8]) -> Result<u16, UdpmError> {
     if channel.len() > MAX_CHANNEL_LEN || channel.as_bytes().contains(&0) {
         return Err(UdpmError::BadChannel);
     }
-    let short_len = SHORT_HEADER + channel.len() + 1 + payload.len();
-    if short_len <= MAX_DATAGRAM {
-        let mut d = Vec::with_capacity(short_len);
+    if SHORT_HEADER + channel.len() + 1 + payload.len() <= MAX_DATAGRAM {
+        return Ok(1);
+    }
+    u32::try_from(payload.len()).map_err(|_| UdpmError::TooLarge(payload.len()))?;
+    let count = 1 + (payload.len() - first_fragment_data(channel)).div_ceil(FRAGMENT_DATA);
+    u16::try_from(count).map_err(|_| UdpmError::TooLarge(payload.len()))
+}
+
+/// Data bytes of every fragment after the first.
+const FRAGMENT_DATA: usize = MAX_DATAGRAM - FRAGMENT_HEADER;
+
+/// Data bytes of the first fragment, which also carries the channel.
+fn first_fragment_data(channel: &str) -> usize {
+    FRAGMENT_DATA - channel.len() - 1
+}
+
+/// Datagram `index` of the `count` ([`datagram_count`]) that send the message, into `d`
+/// (cleared first, its buffer kept).
+pub fn datagram_into(channel: &str, payload: &[u8], seq: u32, index: u16, count: u16, d: &mut Vec<u8>) {
+    d.clear();
+    if count == 1 {
         d.extend_from_slice(&MAGIC_SHORT.to_be_bytes());
         d.extend_from_slice(&seq.to_be_bytes());
         d.extend_from_slice(channel.as_bytes());
         d.push(0);
         d.extend_from_slice(payload);
-        return Ok(vec![d]);
+        return;
     }
-    let msg_size = u32::try_from(payload.len()).map_err(|_| UdpmError::TooLarge(payload.len()))?;
-    let first = MAX_DATAGRAM - FRAGMENT_HEADER - channel.len() - 1;
-    let rest = MAX_DATAGRAM - FRAGMENT_HEADER;
-    let count = 1 + (payload.len() - first).div_ceil(rest);
-    let count = u16::try_from(count).map_err(|_| UdpmError::TooLarge(payload.len()))?;
-    let mut out = Vec::with_capacity(usize::from(count));
-    let mut offset = 0usize;
-    for index in 0..count {
-        let take = if index == 0 { first } else { rest }.min(payload.len() - offset);
-        let mut d = Vec::with_capacity(FRAGMENT_HEADER + take + channel.len() + 1);
-        d.extend_from_slice(&MAGIC_FRAGMENT.to_be_bytes());
-        d.extend_from_slice(&seq.to_be_bytes());
-        d.extend_from_slice(&msg_size.to_be_bytes());
-        d.extend_from_slice(&(offset as u32).to_be_bytes());
-        d.extend_from_slice(&index.to_be_bytes());
-        d.extend_from_slice(&count.to_be_bytes());
-        if index == 0 {
-            d.extend_from_slice(channel.as_bytes());
-            d.push(0);
-        }
-        d.extend_from_slice(&payload[offset..offset + take]);
-        offset += take;
-        out.push(d);
+    let first = first_fragment_data(channel);
+    let offset = match index {
+        0 => 0,
+        k => first + usize::from(k - 1) * FRAGMENT_DATA,
     }
-    Ok(out)
+    .min(payload.len());
+    let take = if index == 0 { first } else { FRAGMENT_DATA }.min(payload.len() - offset);
+    d.extend_from_slice(&MAGIC_FRAGMENT.to_be_bytes());
+    d.extend_from_slice(&seq.to_be_bytes());
+    d.extend_from_slice(&(payload.len() as u32).to_be_bytes());
+    d.extend_from_slice(&(offset as u32).to_be_bytes());
+    d.extend_from_slice(&index.to_be_bytes());
+    d.extend_from_slice(&count.to_be_bytes());
+    if index == 0 {
+        d.extend_from_slice(channel.as_bytes());
+        d.push(0);
+    }
+    d.extend_from_slice(&payload[offset..offset + take]);
 }
 
 /// Limits of a [`Reassembler`].
@@ -204,8 +229,9 @@ impl Default for Limits {
 }
 
 struct Partial {
-    channel: Option<String>,
-    data: Vec<u8>,
+    seq: u32,
+    channel: Option<Arc<str>>,
+    data: Arc<Vec<u8>>,
     seen: Vec<bool>,
     received: usize,
     count: u16,
@@ -223,11 +249,15 @@ pub struct Counters {
     pub malformed: u64,
 }
 
-/// Reassembles fragmented messages from one sender.
+/// Reassembles fragmented messages from one sender. Its partial messages are a short list
+/// (at most [`Limits::max_partial`]), and their buffers come from and go back to a
+/// [`Recycler`], so that a steady stream of messages allocates nothing.
 #[derive(Default)]
 pub struct Reassembler {
     limits: Limits,
-    partial: BTreeMap<u32, Partial>,
+    partial: Vec<Partial>,
+    /// The `seen` flags of partial messages gone, for the next ones.
+    spare_seen: Vec<Vec<bool>>,
     buffered: usize,
     clock: u64,
     /// What happened so far.
@@ -245,8 +275,8 @@ impl Reassembler {
 
     /// Drops the partial message `seq`, if any (not counted as a loss).
     pub fn forget(&mut self, seq: u32) {
-        if let Some(p) = self.partial.remove(&seq) {
-            self.buffered -= p.data.len();
+        if let Some(i) = self.find(seq) {
+            self.remove(i);
         }
     }
 
@@ -255,19 +285,43 @@ impl Reassembler {
         self.partial.len()
     }
 
-    fn drop_oldest(&mut self) {
-        if let Some((&seq, _)) = self.partial.iter().min_by_key(|(_, p)| p.order) {
-            if let Some(p) = self.partial.remove(&seq) {
-                self.buffered -= p.data.len();
-            }
+    fn find(&self, seq: u32) -> Option<usize> {
+        self.partial.iter().position(|p| p.seq == seq)
+    }
+
+    /// Removes partial `i`, keeping its flags; its data goes with it.
+    fn remove(&mut self, i: usize) -> Partial {
+        let mut p = self.partial.swap_remove(i);
+        self.buffered -= p.data.len();
+        if self.spare_seen.len() < self.limits.max_partial {
+            self.spare_seen.push(std::mem::take(&mut p.seen));
+        }
+        p
+    }
+
+    fn drop_oldest(&mut self, recycler: &mut Recycler) {
+        let oldest = (0..self.partial.len()).min_by_key(|&i| self.partial[i].order);
+        if let Some(i) = oldest {
+            let p = self.remove(i);
+            recycler.give(p.data);
             self.counters.dropped += 1;
         }
     }
 
     /// Feeds one parsed datagram; returns `(channel, payload)` when a message completes.
     pub fn push(&mut self, d: Datagram<'_>) -> Option<(String, Vec<u8>)> {
+        self.push_into(d, &mut Recycler::default())
+            .map(|(c, data)| (c.to_string(), Arc::unwrap_or_clone(data)))
+    }
+
+    /// [`Reassembler::push`] with the buffers and channel names of `recycler`: a message
+    /// completed is handed over in one of its buffers (give it back when delivered), and
+    /// the buffers of partial messages dropped go back to it.
+    pub fn push_into(&mut self, d: Datagram<'_>, recycler: &mut Recycler) -> Option<Delivery> {
         let (seq, msg_size, offset, index, count, channel, data) = match d {
-            Datagram::Short { channel, payload, .. } => return Some((channel.to_owned(), payload.to_vec())),
+            Datagram::Short { channel, payload, .. } => {
+                return Some((recycler.channel(channel), recycler.filled(payload)));
+            }
             Datagram::Fragment {
                 seq,
                 msg_size,
@@ -291,41 +345,44 @@ impl Reassembler {
             return None;
         }
         self.clock += 1;
-        let consistent = self
-            .partial
-            .get(&seq)
-            .is_none_or(|p| p.data.len() == msg_size && p.count == count);
-        if !consistent {
+        if let Some(i) = self.find(seq)
+            && (self.partial[i].data.len() != msg_size || self.partial[i].count != count)
+        {
             // A new message reusing the sequence number: the old one is lost.
-            if let Some(p) = self.partial.remove(&seq) {
-                self.buffered -= p.data.len();
-                self.counters.dropped += 1;
-            }
+            let p = self.remove(i);
+            recycler.give(p.data);
+            self.counters.dropped += 1;
         }
-        if !self.partial.contains_key(&seq) {
-            while self.partial.len() >= self.limits.max_partial
-                || (self.buffered + msg_size > self.limits.max_buffered && !self.partial.is_empty())
-            {
-                self.drop_oldest();
-            }
-            if self.buffered + msg_size > self.limits.max_buffered {
-                self.counters.dropped += 1;
-                return None;
-            }
-            self.buffered += msg_size;
-            self.partial.insert(
-                seq,
-                Partial {
+        let i = match self.find(seq) {
+            Some(i) => i,
+            None => {
+                while !self.partial.is_empty()
+                    && (self.partial.len() >= self.limits.max_partial
+                        || self.buffered + msg_size > self.limits.max_buffered)
+                {
+                    self.drop_oldest(recycler);
+                }
+                if self.limits.max_partial == 0 || self.buffered + msg_size > self.limits.max_buffered {
+                    self.counters.dropped += 1;
+                    return None;
+                }
+                self.buffered += msg_size;
+                let mut seen = self.spare_seen.pop().unwrap_or_default();
+                seen.clear();
+                seen.resize(usize::from(count), false);
+                self.partial.push(Partial {
+                    seq,
                     channel: None,
-                    data: vec![0; msg_size],
-                    seen: vec![false; usize::from(count)],
+                    data: recycler.zeroed(msg_size),
+                    seen,
                     received: 0,
                     count,
                     order: self.clock,
-                },
-            );
-        }
-        let p = self.partial.get_mut(&seq)?;
+                });
+                self.partial.len() - 1
+            }
+        };
+        let p = &mut self.partial[i];
         let end = offset.checked_add(data.len())?;
         if end > p.data.len() {
             self.counters.malformed += 1;
@@ -333,17 +390,24 @@ impl Reassembler {
         }
         if !p.seen[usize::from(index)] {
             p.seen[usize::from(index)] = true;
-            p.data[offset..end].copy_from_slice(data);
+            Arc::make_mut(&mut p.data)[offset..end].copy_from_slice(data);
             p.received += data.len();
         }
-        if let Some(c) = channel {
-            p.channel = Some(c.to_owned());
+        if let Some(c) = channel
+            && p.channel.as_deref() != Some(c)
+        {
+            p.channel = Some(recycler.channel(c));
         }
         if p.received == p.data.len() && p.seen.iter().all(|&s| s) {
-            let done = self.partial.remove(&seq)?;
-            self.buffered -= done.data.len();
+            let done = self.remove(i);
             self.counters.completed += 1;
-            return done.channel.map(|c| (c, done.data));
+            return match done.channel {
+                Some(c) => Some((c, done.data)),
+                None => {
+                    recycler.give(done.data);
+                    None
+                }
+            };
         }
         None
     }
@@ -447,6 +511,44 @@ mod tests {
             r.push(parse(&msgs[2][1]).unwrap()).map(|m| m.1.len()),
             Some(70_000)
         );
+    }
+
+    #[test]
+    fn no_partial_allowed_drops_every_fragmented_message() {
+        let mut r = Reassembler::new(Limits {
+            max_partial: 0,
+            ..Limits::default()
+        });
+        let m = encode("C", &[7; 70_000], 1).unwrap();
+        assert!(m.iter().all(|d| r.push(parse(d).unwrap()).is_none()));
+        assert_eq!((r.pending(), r.counters.dropped), (0, 2));
+        let short = encode("C", &[7; 10], 2).unwrap();
+        assert_eq!(r.push(parse(&short[0]).unwrap()), Some(("C".into(), vec![7; 10])));
+    }
+
+    #[test]
+    fn a_completed_message_comes_in_the_buffer_given_back() {
+        let mut recycler = Recycler::default();
+        let mut r = Reassembler::default();
+        let (first, second) = (
+            encode("C", &[1; 70_000], 1).unwrap(),
+            encode("D", &[2; 90_000], 2).unwrap(),
+        );
+        let deliver = |m: &[Vec<u8>], r: &mut Reassembler, recycler: &mut Recycler| {
+            let got: Vec<_> = m
+                .iter()
+                .filter_map(|d| r.push_into(parse(d).unwrap(), recycler))
+                .collect();
+            assert_eq!(got.len(), 1);
+            got.into_iter().next().unwrap()
+        };
+        let (channel, data) = deliver(&second, &mut r, &mut recycler);
+        assert_eq!((&*channel, data.as_slice()), ("D", &[2; 90_000][..]));
+        let ptr = Arc::as_ptr(&data);
+        recycler.give(data);
+        let (channel, data) = deliver(&first, &mut r, &mut recycler);
+        assert_eq!((&*channel, Arc::as_ptr(&data)), ("C", ptr));
+        assert_eq!(data.as_slice(), &[1; 70_000][..]);
     }
 
     proptest! {

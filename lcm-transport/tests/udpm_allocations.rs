@@ -1,0 +1,97 @@
+//! A steady stream over udpm allocates nothing per message (dhat's counting allocator,
+//! the receive thread counted too): an 848×480 cloud's 4.4 MB in 68 fragments and a small
+//! message, published, reassembled, delivered to a subscription and decoded into kept
+//! messages, round after round. Inside a private network namespace.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use std::time::{Duration, Instant};
+
+use lcm_transport::official::{assert_in_netns, run_inner_test};
+use lcm_transport::{Lcm, SubscribeOptions, Subscription};
+use lcm_types::exo::{GaitStateT, PointCloudT};
+
+#[global_allocator]
+static ALLOC: dhat::Alloc = dhat::Alloc;
+
+/// Room for a whole cloud's fragments while the receive thread drains them.
+const URL: &str = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608";
+
+/// Every wait ends by this deadline, with a message.
+const DEADLINE: Duration = Duration::from_secs(60);
+
+/// Rounds before counting: buffers grow on the first ones.
+const WARM_ROUNDS: usize = 3;
+
+/// Rounds counted.
+const COUNTED_ROUNDS: usize = 5;
+
+#[test]
+fn a_steady_udpm_stream_allocates_nothing() {
+    run_inner_test("inner_udpm_steady_state", &[]);
+}
+
+/// Publishes `m` (again each second: a datagram may be lost) until it comes back on
+/// `sub`, decoded into `kept` with the same stamp.
+fn round_trip<M: lcm_types::Message>(
+    lcm: &Lcm,
+    channel: &str,
+    m: &M,
+    sub: &Subscription,
+    kept: &mut M,
+    stamp: fn(&M) -> i64,
+) {
+    let start = Instant::now();
+    loop {
+        assert!(start.elapsed() < DEADLINE, "{channel} never came back");
+        lcm.publish_message(channel, m).unwrap();
+        let asked = Instant::now();
+        while asked.elapsed() < Duration::from_secs(1) {
+            if let Some(r) = sub.recv_timeout(Duration::from_millis(50)) {
+                r.decode_into(kept).unwrap();
+                if stamp(kept) == stamp(m) {
+                    return;
+                }
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "sends multicast: run by a_steady_udpm_stream_allocates_nothing in a namespace"]
+fn inner_udpm_steady_state() {
+    assert_in_netns();
+    let _profiler = dhat::Profiler::builder().testing().build();
+    let lcm = Lcm::new(URL).unwrap();
+    let clouds = lcm.subscribe("CLOUD", SubscribeOptions::latest()).unwrap();
+    let gaits = lcm.subscribe("GAIT", SubscribeOptions::latest()).unwrap();
+    let n: usize = 848 * 480;
+    let mut cloud = PointCloudT {
+        utime: 0,
+        frame_id: "camera".into(),
+        n: n as i32,
+        points: (0..n).map(|i| [i as f32, 0.5, 2.0]).collect(),
+    };
+    let mut gait = GaitStateT::default();
+    let (mut kept_cloud, mut kept_gait) = (PointCloudT::default(), GaitStateT::default());
+    let mut per_round = [0u64; COUNTED_ROUNDS];
+    for k in 0..WARM_ROUNDS + COUNTED_ROUNDS {
+        let before = dhat::HeapStats::get().total_blocks;
+        cloud.utime = k as i64 + 1;
+        cloud.points[k][1] = -(k as f32);
+        gait.utime = k as i64 + 1;
+        round_trip(&lcm, "CLOUD", &cloud, &clouds, &mut kept_cloud, |m| m.utime);
+        round_trip(&lcm, "GAIT", &gait, &gaits, &mut kept_gait, |m| m.utime);
+        let after = dhat::HeapStats::get().total_blocks;
+        assert_eq!(kept_cloud, cloud, "round {k}: the cloud as sent");
+        if let Some(i) = k.checked_sub(WARM_ROUNDS) {
+            per_round[i] = after - before;
+        }
+    }
+    assert_eq!(per_round, [0; COUNTED_ROUNDS], "allocations per round");
+    let s = lcm.stats();
+    assert!(
+        s.udpm.messages >= 2 * (WARM_ROUNDS + COUNTED_ROUNDS) as u64,
+        "{s:?}"
+    );
+}
