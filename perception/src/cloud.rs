@@ -42,7 +42,7 @@ impl PointCloud {
         let points = raw
             .into_iter()
             .filter(|p| {
-                let valid = p.iter().all(|v| v.is_finite()) && p.iter().any(|&v| v != 0.0);
+                let valid = is_valid(p);
                 invalid += usize::from(!valid);
                 valid
             })
@@ -54,6 +54,14 @@ impl PointCloud {
         }
     }
 
+    /// Drops the points [`PointCloud::from_raw`] would not keep, in place, counting them
+    /// as invalid.
+    pub fn drop_invalid(&mut self) {
+        let before = self.points.len();
+        self.points.retain(is_valid);
+        self.invalid += before - self.points.len();
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()
@@ -63,6 +71,11 @@ impl PointCloud {
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
+}
+
+/// A measured point: finite and not (0, 0, 0).
+fn is_valid(p: &[f32; 3]) -> bool {
+    p.iter().all(|v| v.is_finite()) && p.iter().any(|&v| v != 0.0)
 }
 
 /// How the input cloud's axes relate to the camera.

@@ -38,43 +38,71 @@ pub fn remove_solids(
     solids: &[Capsule],
     margin_m: f64,
 ) -> (PointCloud, Removed) {
-    let mut removed = Removed::default();
+    let (mut kept, mut removed) = (PointCloud::default(), Removed::default());
+    remove_solids_into(
+        cloud,
+        (mount, solids, margin_m),
+        &mut SelfFilterScratch::default(),
+        &mut kept,
+        &mut removed,
+    );
+    (kept, removed)
+}
+
+/// The buffers of [`remove_solids_into`], kept from frame to frame.
+#[derive(Debug, Clone, Default)]
+pub struct SelfFilterScratch {
+    inflated: Vec<Capsule>,
+    cones: Vec<(Vector3<f64>, f64)>,
+}
+
+/// [`remove_solids`] into `kept` and `removed`, their buffers and `scratch`'s kept: a
+/// stream of frames filtered so allocates nothing once they have grown.
+pub fn remove_solids_into(
+    cloud: &PointCloud,
+    (mount, solids, margin_m): (&Mount, &[Capsule], f64),
+    scratch: &mut SelfFilterScratch,
+    kept: &mut PointCloud,
+    removed: &mut Removed,
+) {
+    removed.points = 0;
+    removed.shadow.clear();
+    kept.points.clear();
+    kept.invalid = cloud.invalid;
+    kept.pixel_pitch_rad = cloud.pixel_pitch_rad;
     if solids.is_empty() {
-        return (cloud.clone(), removed);
+        kept.points.extend_from_slice(&cloud.points);
+        return;
     }
     let origin = Vector3::new(0.0, 0.0, mount.height_m);
-    let inflated: Vec<Capsule> = solids
-        .iter()
-        .map(|c| Capsule {
-            radius_m: c.radius_m + margin_m,
-            ..*c
-        })
-        .collect();
+    let SelfFilterScratch { inflated, cones } = scratch;
+    inflated.clear();
+    inflated.extend(solids.iter().map(|c| Capsule {
+        radius_m: c.radius_m + margin_m,
+        ..*c
+    }));
     // The inflated solids' directions from the camera, as a cone each (unit axis to the
     // centre, cosine of the half angle), to test a ray against only where it can pass.
-    let cones: Vec<(Vector3<f64>, f64)> = inflated
-        .iter()
-        .map(|c| {
-            let (a, b) = (c.a - origin, c.b - origin);
-            let mid = (a + b) / 2.0;
-            let reach = (b - a).norm() / 2.0 + c.radius_m;
-            let d = mid.norm();
-            let half = if reach >= d {
-                std::f64::consts::PI
-            } else {
-                (reach / d).asin()
-            };
-            (mid / d, half.cos())
-        })
-        .collect();
-    let mut points = Vec::with_capacity(cloud.len());
+    cones.clear();
+    cones.extend(inflated.iter().map(|c| {
+        let (a, b) = (c.a - origin, c.b - origin);
+        let mid = (a + b) / 2.0;
+        let reach = (b - a).norm() / 2.0 + c.radius_m;
+        let d = mid.norm();
+        let half = if reach >= d {
+            std::f64::consts::PI
+        } else {
+            (reach / d).asin()
+        };
+        (mid / d, half.cos())
+    }));
     for p in &cloud.points {
         let ray = mount.robot_from_optical * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
         let robot = ray + origin;
         let unit = ray / ray.norm();
         let behind_or_on = inflated
             .iter()
-            .zip(&cones)
+            .zip(cones.iter())
             .any(|(c, (axis, cos))| unit.dot(axis) >= *cos && c.hit(&origin, &ray).is_some_and(|s| s <= 1.0));
         if behind_or_on || inflated.iter().any(|c| c.distance(&robot) <= 0.0) {
             removed.points += 1;
@@ -83,15 +111,7 @@ pub fn remove_solids(
                 removed.shadow.push([ray.x * t, ray.y * t]);
             }
         } else {
-            points.push(*p);
+            kept.points.push(*p);
         }
     }
-    (
-        PointCloud {
-            points,
-            invalid: cloud.invalid,
-            pixel_pitch_rad: cloud.pixel_pitch_rad,
-        },
-        removed,
-    )
 }

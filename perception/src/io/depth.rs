@@ -109,6 +109,13 @@ impl DepthIntrinsics {
 
     /// Deprojects a row-major depth buffer of `width × height` values.
     pub fn deproject(&self, depth: &[u16]) -> Result<PointCloud, String> {
+        let mut cloud = PointCloud::default();
+        self.deproject_into(depth, &mut cloud)?;
+        Ok(cloud)
+    }
+
+    /// [`DepthIntrinsics::deproject`] into `cloud`, its buffer kept.
+    pub fn deproject_into(&self, depth: &[u16], cloud: &mut PointCloud) -> Result<(), String> {
         self.validate()?;
         if depth.len() != self.width * self.height {
             return Err(format!(
@@ -118,24 +125,24 @@ impl DepthIntrinsics {
                 self.height
             ));
         }
-        let mut raw = Vec::with_capacity(depth.len());
-        let mut invalid = 0;
+        cloud.points.clear();
+        cloud.invalid = 0;
+        cloud.pixel_pitch_rad = Some(self.pixel_pitch_rad());
         for (i, &d) in depth.iter().enumerate() {
             if d == 0 || d == u16::MAX {
-                invalid += 1;
+                cloud.invalid += 1;
                 continue;
             }
             let (u, v) = ((i % self.width) as f64, (i / self.width) as f64);
             let z = f64::from(d) * self.depth_scale_m;
-            raw.push([
+            cloud.points.push([
                 ((u - self.cx) * z / self.fx) as f32,
                 ((v - self.cy) * z / self.fy) as f32,
                 z as f32,
             ]);
         }
-        let mut cloud = PointCloud::from_raw(raw).with_pixel_pitch(self.pixel_pitch_rad());
-        cloud.invalid += invalid;
-        Ok(cloud)
+        cloud.drop_invalid();
+        Ok(())
     }
 }
 
