@@ -15,16 +15,27 @@ use crate::pipeline::{GaitState, Step};
 /// The cloud of a `point_cloud_t` (points in the frame the configuration's
 /// `[perception] frame` names; non-finite and zero points dropped as for files). Takes
 /// the message so that its points become the cloud without a copy.
-pub fn cloud_from_msg(m: PointCloudT) -> anyhow::Result<PointCloud> {
+pub fn cloud_from_msg(mut m: PointCloudT) -> anyhow::Result<PointCloud> {
+    let mut cloud = PointCloud::default();
+    cloud_from_msg_into(&mut m, &mut cloud)?;
+    Ok(cloud)
+}
+
+/// [`cloud_from_msg`] into `cloud`, without a copy or an allocation: the message's points
+/// become the cloud's and the cloud's old buffer goes to the message, for its next decode.
+pub fn cloud_from_msg_into(m: &mut PointCloudT, cloud: &mut PointCloud) -> anyhow::Result<()> {
     ensure!(
         m.n >= 0 && m.points.len() == m.n as usize,
         "point_cloud_t: n = {} but {} points",
         m.n,
         m.points.len()
     );
-    let cloud = PointCloud::from_raw(m.points);
+    std::mem::swap(&mut cloud.points, &mut m.points);
+    cloud.invalid = 0;
+    cloud.pixel_pitch_rad = None;
+    cloud.drop_invalid();
     ensure!(!cloud.is_empty(), "point_cloud_t: no finite points among {}", m.n);
-    Ok(cloud)
+    Ok(())
 }
 
 /// A `point_cloud_t` of `cloud`.
@@ -39,6 +50,18 @@ pub fn cloud_to_msg(cloud: &PointCloud, utime: i64, frame_id: &str) -> PointClou
 
 /// The cloud of a `depth_image_t`, deprojected with its intrinsics.
 pub fn cloud_from_depth(m: &DepthImageT) -> anyhow::Result<PointCloud> {
+    let mut cloud = PointCloud::default();
+    cloud_from_depth_into(m, &mut Vec::new(), &mut cloud)?;
+    Ok(cloud)
+}
+
+/// [`cloud_from_depth`] into `cloud`, `raw` holding the unsigned depths: their buffers
+/// kept.
+pub fn cloud_from_depth_into(
+    m: &DepthImageT,
+    raw: &mut Vec<u16>,
+    cloud: &mut PointCloud,
+) -> anyhow::Result<()> {
     ensure!(
         m.width > 0 && m.height > 0,
         "depth_image_t: size {}x{} is empty",
@@ -79,9 +102,10 @@ pub fn cloud_from_depth(m: &DepthImageT) -> anyhow::Result<PointCloud> {
         depth_scale_m: m.depth_scale_m,
     };
     // The schema carries the unsigned depth bit for bit in int16.
-    let raw: Vec<u16> = m.depth.iter().map(|&d| d as u16).collect();
+    raw.clear();
+    raw.extend(m.depth.iter().map(|&d| d as u16));
     intrinsics
-        .deproject(&raw)
+        .deproject_into(raw, cloud)
         .map_err(|e| anyhow::anyhow!("depth_image_t: {e}"))
 }
 
@@ -137,22 +161,27 @@ fn verdict_code(v: Verdict) -> i8 {
 
 /// The `foothold_analysis_t` of an analysis.
 pub fn analysis_to_msg(a: &FootholdAnalysis, utime: i64) -> FootholdAnalysisT {
+    let mut m = FootholdAnalysisT::default();
+    analysis_to_msg_into(a, utime, &mut m);
+    m
+}
+
+/// [`analysis_to_msg`] into `m`, its obstacles' buffer kept.
+pub fn analysis_to_msg_into(a: &FootholdAnalysis, utime: i64, m: &mut FootholdAnalysisT) {
     let n = a.ground.normal;
     let per_track = |f: &dyn Fn(usize) -> Option<f64>| [f(0).unwrap_or(f64::NAN), f(1).unwrap_or(f64::NAN)];
-    let obstacles: Vec<ObstacleT> = a
-        .obstacles
-        .iter()
-        .map(|o| ObstacleT {
-            distance_m: o.distance_m,
-            length_m: o.length_m,
-            width_m: o.width_m,
-            height_m: o.height_m,
-            on_left: o.tracks.contains(&Side::Left),
-            on_right: o.tracks.contains(&Side::Right),
-        })
-        .collect();
+    let mut obstacles = std::mem::take(&mut m.obstacles);
+    obstacles.clear();
+    obstacles.extend(a.obstacles.iter().map(|o| ObstacleT {
+        distance_m: o.distance_m,
+        length_m: o.length_m,
+        width_m: o.width_m,
+        height_m: o.height_m,
+        on_left: o.tracks.contains(&Side::Left),
+        on_right: o.tracks.contains(&Side::Right),
+    }));
     let t = &a.timings;
-    FootholdAnalysisT {
+    *m = FootholdAnalysisT {
         utime,
         plane: [n.x, n.y, n.z, a.ground.offset_m],
         tilt_rad: a.frame.tilt_rad,
@@ -175,7 +204,7 @@ pub fn analysis_to_msg(a: &FootholdAnalysis, utime: i64) -> FootholdAnalysisT {
             t.tracks_s,
             t.total_s,
         ],
-    }
+    };
 }
 
 /// The `swing_plan_t` of a step: the sampled curve when planned, the reason otherwise.

@@ -294,7 +294,7 @@ pub fn run(
                 |p| p[w.support.index()].hip,
             );
             let solids = match &poses {
-                Some(p) if options.legs => leg_solids(config, p),
+                Some(p) if options.legs => leg_solids(config, p).to_vec(),
                 _ => Vec::new(),
             };
             let t_s = start.elapsed().as_secs_f64();

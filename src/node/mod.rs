@@ -23,16 +23,17 @@
 //! status says so). Frames older than `stale_after_s` and undecodable or invalid messages
 //! are counted and skipped.
 
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use lcm_transport::{Doorbell, Lcm, Received, SubscribeOptions, Subscription, escape, now_utime};
 use lcm_types::exo::{
-    DepthImageT, GaitStateT, JointStatusT, JointTrajectoryT, PlannerStatusT, PointCloudT, SwingPlanT,
+    DepthImageT, FootholdAnalysisT, GaitStateT, JointStatusT, JointTrajectoryT, PlannerStatusT, PointCloudT,
+    SwingPlanT,
 };
 use perception::memory::{Odometry, TerrainMap};
-use perception::self_filter::{Mount, remove_solids};
+use perception::self_filter::{Mount, Removed, SelfFilterScratch, remove_solids_into};
 use perception::{FootholdAnalysis, FrameStream, PointCloud, analyze};
 use planner_api::SwingPlanner;
 use planner_api::kinematics::LegGeometry;
@@ -81,10 +82,31 @@ struct Node<'a> {
     /// Perception over the frames: each frame's floor tried first in the next.
     stream: FrameStream,
     start_utime: i64,
-    current: Option<JointTrajectoryT>,
+    current: Option<Arc<JointTrajectoryT>>,
     step_end_utime: i64,
     counters: Counters,
     degraded: bool,
+    /// Each frame's messages, clouds and buffers, kept for the next frame's: the steady
+    /// state allocates nothing between a datagram and the footholds published.
+    kept: Kept,
+}
+
+/// What the node keeps from frame to frame.
+#[derive(Default)]
+struct Kept {
+    cloud_msg: PointCloudT,
+    depth_msg: DepthImageT,
+    gait_msg: GaitStateT,
+    joints_msg: JointStatusT,
+    footholds_msg: FootholdAnalysisT,
+    status_msg: PlannerStatusT,
+    /// The unsigned depths of a depth image.
+    depths: Vec<u16>,
+    /// The newest frame's cloud, and the same without the walker's legs.
+    cloud: PointCloud,
+    filtered: PointCloud,
+    removed: Removed,
+    self_filter: SelfFilterScratch,
 }
 
 impl Node<'_> {
@@ -108,20 +130,19 @@ impl Node<'_> {
 
     fn take_gait(&mut self, sub: &Subscription) {
         let Some(m) = sub.latest() else { return };
+        let g = &mut self.kept.gait_msg;
         match m
-            .decode::<GaitStateT>()
+            .decode_into(g)
             .map_err(anyhow::Error::from)
-            .and_then(|g| {
-                let (double, utime) = (g.double_support, g.utime);
-                messages::gait_from_msg(&g).map(|s| (s, double, utime))
-            }) {
+            .and_then(|()| messages::gait_from_msg(g).map(|s| (s, g.double_support, g.utime)))
+        {
             Ok(g) => self.gait = Some(g),
             Err(e) => self.fail(&format!("gait state on {}", m.channel), &e),
         }
     }
 
-    /// The newest frame of either input, decoded to a cloud.
-    fn take_frame(&mut self, clouds: &Subscription, depths: &Subscription) -> Option<(i64, PointCloud)> {
+    /// The newest frame of either input, decoded into the kept cloud; its time.
+    fn take_frame(&mut self, clouds: &Subscription, depths: &Subscription) -> Option<i64> {
         let (c, d) = (clouds.latest(), depths.latest());
         let newest: Option<(Received, bool)> = match (c, d) {
             (Some(c), Some(d)) => Some(if c.recv_utime >= d.recv_utime {
@@ -134,27 +155,27 @@ impl Node<'_> {
             (None, None) => None,
         };
         let (m, is_cloud) = newest?;
+        let k = &mut self.kept;
         let decoded = if is_cloud {
-            m.decode::<PointCloudT>()
+            m.decode_into(&mut k.cloud_msg)
                 .map_err(anyhow::Error::from)
-                .and_then(|p| {
-                    let utime = p.utime;
-                    messages::cloud_from_msg(p).map(|c| (utime, c))
-                })
+                .and_then(|()| messages::cloud_from_msg_into(&mut k.cloud_msg, &mut k.cloud))
+                .map(|()| k.cloud_msg.utime)
         } else {
-            m.decode::<DepthImageT>()
+            m.decode_into(&mut k.depth_msg)
                 .map_err(anyhow::Error::from)
-                .and_then(|p| messages::cloud_from_depth(&p).map(|c| (p.utime, c)))
+                .and_then(|()| messages::cloud_from_depth_into(&k.depth_msg, &mut k.depths, &mut k.cloud))
+                .map(|()| k.depth_msg.utime)
         };
         match decoded {
-            Ok((utime, cloud)) => {
+            Ok(utime) => {
                 self.counters.received += 1;
                 let age_s = now_utime().saturating_sub(utime) as f64 * 1e-6;
                 if age_s > self.config.node.stale_after_s {
                     self.counters.stale += 1;
                     return None;
                 }
-                Some((utime, cloud))
+                Some(utime)
             }
             Err(e) => {
                 self.fail(&format!("frame on {}", m.channel), &e);
@@ -168,10 +189,11 @@ impl Node<'_> {
     /// clock, or garbage) never decide when a step has ended.
     fn take_joints(&mut self, sub: &Subscription) {
         let Some(m) = sub.latest() else { return };
+        let s = &mut self.kept.joints_msg;
         let got = m
-            .decode::<JointStatusT>()
+            .decode_into(s)
             .map_err(|e| e.to_string())
-            .and_then(|s| sequencer::angles(&s).map(|q| (q, m.recv_utime)));
+            .and_then(|()| sequencer::angles(s).map(|q| (q, m.recv_utime)));
         match got {
             Ok((q, utime)) => {
                 if let Some(seq) = &mut self.sequencer {
@@ -193,42 +215,40 @@ impl Node<'_> {
         self.sequencer.as_ref()?.poses(&q)
     }
 
-    /// Perception on `cloud`, the walker's own legs removed first when their pose is
-    /// known; also the floor they hide (robot frame).
-    fn perceive(
-        &mut self,
-        cloud: &PointCloud,
-        now: i64,
-    ) -> Result<(FootholdAnalysis, Vec<[f64; 2]>), perception::PerceptionError> {
+    /// Perception on the kept cloud, the walker's own legs removed first when their pose
+    /// is known (the floor they hide, robot frame, left in `kept.removed`).
+    fn perceive(&mut self, now: i64) -> Result<FootholdAnalysis, perception::PerceptionError> {
         let c = self.config;
         let poses = self.poses(now).filter(|_| c.memory.legs);
+        let k = &mut self.kept;
         let Some(poses) = poses else {
-            return Ok((self.stream.analyze(cloud, &c.exo, &c.perception)?, Vec::new()));
+            k.removed.shadow.clear();
+            return self.stream.analyze(&k.cloud, &c.exo, &c.perception);
         };
         // The camera's pose: the previous frame's floor (it barely moves between frames),
         // or this frame's on the first one.
         let mount = match self.mount {
             Some(m) => m,
-            None => mount_of(&analyze(cloud, &c.exo, &c.perception)?),
+            None => mount_of(&analyze(&k.cloud, &c.exo, &c.perception)?),
         };
         let hip_y = poses[self.sequencer.as_ref().map_or(0, |s| s.swing().other().index())]
             .hip
             .x;
-        let robot: Vec<_> = leg_solids(c, &poses)
-            .iter()
-            .map(|l| l.moved_back(hip_y))
-            .collect();
-        let (filtered, removed) = remove_solids(cloud, &mount, &robot, c.memory.self_filter_margin_m);
-        Ok((
-            self.stream.analyze(&filtered, &c.exo, &c.perception)?,
-            removed.shadow,
-        ))
+        let robot = leg_solids(c, &poses).map(|l| l.moved_back(hip_y));
+        remove_solids_into(
+            &k.cloud,
+            (&mount, &robot, c.memory.self_filter_margin_m),
+            &mut k.self_filter,
+            &mut k.filtered,
+            &mut k.removed,
+        );
+        self.stream.analyze(&k.filtered, &c.exo, &c.perception)
     }
 
-    fn process(&mut self, utime: i64, cloud: &PointCloud) {
+    fn process(&mut self, utime: i64) {
         let c = self.config;
         let now = now_utime();
-        let (frame, shadow) = match self.perceive(cloud, now) {
+        let frame = match self.perceive(now) {
             Ok(a) => a,
             Err(e) => {
                 self.degraded = true;
@@ -238,10 +258,10 @@ impl Node<'_> {
         };
         self.mount = Some(mount_of(&frame));
         self.counters.planned += 1;
-        self.publish(
-            &c.lcm.footholds_channel,
-            &messages::analysis_to_msg(&frame, utime),
-        );
+        let mut footholds = std::mem::take(&mut self.kept.footholds_msg);
+        messages::analysis_to_msg_into(&frame, utime, &mut footholds);
+        self.publish(&c.lcm.footholds_channel, &footholds);
+        self.kept.footholds_msg = footholds;
         let poses = self.poses(now);
         if let (Some(map), Some(seq), Some(poses)) = (&mut self.map, &self.sequencer, poses) {
             map.fuse(
@@ -255,7 +275,11 @@ impl Node<'_> {
         }
         if now >= self.step_end_utime {
             match c.gait.source {
-                GaitSource::Internal => self.step_internal(&frame, &shadow, utime, now),
+                GaitSource::Internal => {
+                    let shadow = std::mem::take(&mut self.kept.removed.shadow);
+                    self.step_internal(&frame, &shadow, utime, now);
+                    self.kept.removed.shadow = shadow;
+                }
                 GaitSource::Lcm => self.step_lcm(&frame, utime, now),
             }
         }
@@ -373,7 +397,7 @@ impl Node<'_> {
             self.counters.steps += 1;
             self.counters.last_error.clear();
             self.publish(&c.lcm.joint_trajectory_channel, &t);
-            self.current = Some(t);
+            self.current = Some(Arc::new(t));
         } else {
             self.counters.last_error = match step {
                 Step::Blocked { verdict } => format!("step not planned: swing track {verdict}"),
@@ -402,17 +426,25 @@ impl Node<'_> {
     }
 
     /// Why the node cannot step now, when it is waiting for something.
-    fn waiting(&self) -> Option<String> {
+    fn waiting(&self) -> Option<&str> {
         match (&self.sequencer, &self.gait) {
-            (Some(seq), _) => seq.waiting_for.clone(),
-            (None, None) => Some("no gait state received: one step planned from the [node] defaults".into()),
+            (Some(seq), _) => seq.waiting_for.as_deref(),
+            (None, None) => Some("no gait state received: one step planned from the [node] defaults"),
             (None, Some(_)) => None,
         }
     }
 
-    fn status(&self, subs: &[&Subscription]) -> PlannerStatusT {
+    /// The heartbeat, into `m` (its string's buffer kept).
+    fn status_into(&self, subs: &[&Subscription], m: &mut PlannerStatusT) {
         let k = &self.counters;
-        PlannerStatusT {
+        let mut last_error = std::mem::take(&mut m.last_error);
+        last_error.clear();
+        last_error.push_str(match self.waiting() {
+            Some(w) if k.last_error.is_empty() => w,
+            _ => &k.last_error,
+        });
+        let udpm = self.lcm.stats().udpm;
+        *m = PlannerStatusT {
             utime: now_utime(),
             state: if k.planned == 0 {
                 PlannerStatusT::IDLE
@@ -427,14 +459,11 @@ impl Node<'_> {
             frames_dropped: subs[..2].iter().map(|s| s.dropped() as i64).sum(),
             frames_stale: k.stale,
             steps_planned: k.steps,
-            messages_malformed: k.malformed + self.lcm.stats().udpm.malformed as i64,
-            messages_incomplete: self.lcm.stats().udpm.dropped as i64,
+            messages_malformed: k.malformed + udpm.malformed as i64,
+            messages_incomplete: udpm.dropped as i64,
             steps_landed: self.sequencer.as_ref().map_or(0, |s| s.landed() as i64),
-            last_error: match self.waiting() {
-                Some(w) if k.last_error.is_empty() => w,
-                _ => k.last_error.clone(),
-            },
-        }
+            last_error,
+        };
     }
 }
 
@@ -448,7 +477,7 @@ fn mount_of(a: &FootholdAnalysis) -> Mount {
 
 /// The trajectory the repeater thread sends, and the planning loop's last sign of life.
 struct Repeat {
-    current: Option<JointTrajectoryT>,
+    current: Option<Arc<JointTrajectoryT>>,
     loop_alive: Instant,
 }
 
@@ -516,6 +545,7 @@ pub fn run_until(
         step_end_utime: i64::MIN,
         counters: Counters::default(),
         degraded: false,
+        kept: Kept::default(),
     };
     eprintln!(
         "exoplan node: backend {}, frames on {} / {}, {}",
@@ -569,7 +599,7 @@ pub fn run_until(
                         .flatten()
                 };
                 if let Some(t) = next
-                    && let Err(e) = lcm.publish_message(&ch.joint_trajectory_channel, &t)
+                    && let Err(e) = lcm.publish_message(&ch.joint_trajectory_channel, &*t)
                 {
                     eprintln!("exoplan node: repeating the trajectory failed: {e}");
                 }
@@ -588,20 +618,26 @@ pub fn run_until(
             } else {
                 node.take_gait(&gaits);
             }
-            if let Some((utime, cloud)) = node.take_frame(&clouds, &depths) {
-                node.process(utime, &cloud);
+            if let Some(utime) = node.take_frame(&clouds, &depths) {
+                node.process(utime);
             }
             {
                 let mut g = lock(&shared);
                 g.loop_alive = Instant::now();
-                if g.current != node.current {
+                let same = match (&g.current, &node.current) {
+                    (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+                    (a, b) => a.is_none() && b.is_none(),
+                };
+                if !same {
                     g.current.clone_from(&node.current);
                 }
             }
             if Instant::now() >= next_beat {
                 node.check_incomplete();
-                let s = node.status(&[&clouds, &depths, &gaits]);
+                let mut s = std::mem::take(&mut node.kept.status_msg);
+                node.status_into(&[&clouds, &depths, &gaits], &mut s);
                 node.publish(&ch.planner_status_channel, &s);
+                node.kept.status_msg = s;
                 next_beat = Instant::now() + heartbeat;
             }
         }

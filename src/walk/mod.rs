@@ -730,38 +730,36 @@ pub fn choose_step(
 
 /// The walker's legs as solids, world frame: thigh, shank and foot of each leg on its
 /// track's centre line.
-pub fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> Vec<perception::synth::Capsule> {
+pub fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> [perception::synth::Capsule; 6] {
     let m = &config.memory;
     let lateral = config.exo.feet_gap_m / 2.0 + config.exo.foot_width_m / 2.0;
-    Side::BOTH
-        .into_iter()
-        .flat_map(|side| {
-            let x = match side {
-                Side::Left => -lateral,
-                Side::Right => lateral,
+    let [left, right] = Side::BOTH.map(|side| {
+        let x = match side {
+            Side::Left => -lateral,
+            Side::Right => lateral,
+        };
+        let p = poses[side.index()];
+        let at = |v: Vector2<f64>| nalgebra::Vector3::new(x, v.x, v.y);
+        [
+            (p.hip, p.knee, m.thigh_radius_m),
+            (p.knee, p.heel, m.shank_radius_m),
+            (p.heel, p.toe, m.foot_radius_m),
+        ]
+        .map(|(a, b, radius_m)| {
+            // The foot stands on its sole: its axis a radius above it.
+            let up = if radius_m == m.foot_radius_m {
+                nalgebra::Vector3::new(0.0, 0.0, radius_m)
+            } else {
+                nalgebra::Vector3::zeros()
             };
-            let p = poses[side.index()];
-            let at = |v: Vector2<f64>| nalgebra::Vector3::new(x, v.x, v.y);
-            [
-                (p.hip, p.knee, m.thigh_radius_m),
-                (p.knee, p.heel, m.shank_radius_m),
-                (p.heel, p.toe, m.foot_radius_m),
-            ]
-            .map(|(a, b, radius_m)| {
-                // The foot stands on its sole: its axis a radius above it.
-                let up = if radius_m == m.foot_radius_m {
-                    nalgebra::Vector3::new(0.0, 0.0, radius_m)
-                } else {
-                    nalgebra::Vector3::zeros()
-                };
-                perception::synth::Capsule {
-                    a: at(a) + up,
-                    b: at(b) + up,
-                    radius_m,
-                }
-            })
+            perception::synth::Capsule {
+                a: at(a) + up,
+                b: at(b) + up,
+                radius_m,
+            }
         })
-        .collect()
+    });
+    [left[0], left[1], left[2], right[0], right[1], right[2]]
 }
 
 /// The camera's frame with the pelvis at world `pelvis_y_m`, `rise_m` above its standing
@@ -774,7 +772,7 @@ fn see(
     poses: Option<&[LegPose; 2]>,
 ) -> Result<Seen, perception::PerceptionError> {
     let solids = match poses {
-        Some(p) if config.memory.enabled && config.memory.legs => leg_solids(config, p),
+        Some(p) if config.memory.enabled && config.memory.legs => leg_solids(config, p).to_vec(),
         _ => Vec::new(),
     };
     let render = scenario.render_from_with(pelvis_y_m, rise_m, now_s, &solids);
