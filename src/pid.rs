@@ -97,7 +97,7 @@ pub fn run(
         let tau = controller.tick(now, plant.state(), dt);
         plant.apply(tau, dt);
         if tick.is_multiple_of(status_every) {
-            let transport = lcm.stats().udpm.malformed as i64;
+            let transport = lcm.udpm_counters().malformed as i64;
             let status = controller.status(now, plant.state(), malformed + transport);
             if let Err(e) = lcm.publish_message(&channels.joint_status_channel, &status) {
                 eprintln!("exoplan pid: publishing the status failed: {e}");

@@ -345,6 +345,12 @@ impl Lcm {
         s.dispatched = self.core.dispatched.load(Ordering::Relaxed);
         s
     }
+
+    /// The udpm reception counts of [`Lcm::stats`], without copying the rest (no
+    /// allocation: for a heartbeat).
+    pub fn udpm_counters(&self) -> ReceiverCounters {
+        lock(&self.core.stats).udpm
+    }
 }
 
 impl Drop for Lcm {

@@ -94,4 +94,10 @@ fn inner_udpm_steady_state() {
         s.udpm.messages >= 2 * (WARM_ROUNDS + COUNTED_ROUNDS) as u64,
         "{s:?}"
     );
+    // Read later, the reception counts are the same or (a late datagram) higher.
+    let c = lcm.udpm_counters();
+    assert!(
+        c.messages >= s.udpm.messages && c.datagrams >= s.udpm.datagrams,
+        "{c:?} {s:?}"
+    );
 }

@@ -410,7 +410,7 @@ impl Node<'_> {
 
     /// New incomplete fragmented messages since the last heartbeat, reported with the fix.
     fn check_incomplete(&mut self) {
-        let incomplete = self.lcm.stats().udpm.dropped;
+        let incomplete = self.lcm.udpm_counters().dropped;
         if incomplete > self.counters.incomplete_seen {
             let granted = self.lcm.recv_buffer().map_or(String::new(), |(_, g)| {
                 format!(" (the kernel set a {}-byte receive buffer)", g / 2)
@@ -443,7 +443,7 @@ impl Node<'_> {
             Some(w) if k.last_error.is_empty() => w,
             _ => &k.last_error,
         });
-        let udpm = self.lcm.stats().udpm;
+        let udpm = self.lcm.udpm_counters();
         *m = PlannerStatusT {
             utime: now_utime(),
             state: if k.planned == 0 {
