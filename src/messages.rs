@@ -31,6 +31,9 @@ pub fn cloud_from_msg_into(m: &mut PointCloudT, cloud: &mut PointCloud) -> anyho
         m.points.len()
     );
     std::mem::swap(&mut cloud.points, &mut m.points);
+    // The message keeps only the buffer, for its next decode: no stale points.
+    m.points.clear();
+    m.n = 0;
     cloud.invalid = 0;
     cloud.pixel_pitch_rad = None;
     cloud.drop_invalid();
@@ -275,6 +278,46 @@ mod tests {
         format!("{:#}", r.unwrap_err())
     }
 
+    /// Clouds and depth images in turn into one kept cloud: each is what the allocating
+    /// conversion gives, nothing of the frame before left in it or in the message.
+    #[test]
+    fn frames_into_a_kept_cloud_are_as_fresh_ones() {
+        let depth = DepthImageT {
+            width: 3,
+            height: 2,
+            fx: 100.0,
+            fy: 90.0,
+            cx: 1.0,
+            cy: 0.5,
+            depth_scale_m: 0.001,
+            n: 6,
+            depth: vec![1000, 0, 1500, 2000, -1, 900],
+            ..DepthImageT::default()
+        };
+        let clouds = [
+            cloud_to_msg(&PointCloud::new(vec![[0.1, 0.2, 1.0]; 9]), 1, "c"),
+            cloud_to_msg(
+                &PointCloud::new(vec![[0.0, 0.0, 0.0], [f32::NAN, 0.0, 1.0], [0.5, 0.5, 2.0]]),
+                2,
+                "c",
+            ),
+        ];
+        let (mut kept, mut raw) = (PointCloud::new(vec![[7.0; 3]; 20]), Vec::new());
+        for round in 0..2 {
+            for m in &clouds {
+                let mut msg = m.clone();
+                cloud_from_msg_into(&mut msg, &mut kept).unwrap();
+                assert_eq!(kept, cloud_from_msg(m.clone()).unwrap(), "round {round}");
+                assert!(
+                    (msg.n, msg.points.len()) == (0, 0),
+                    "the message keeps no stale points"
+                );
+                cloud_from_depth_into(&depth, &mut raw, &mut kept).unwrap();
+                assert_eq!(kept, cloud_from_depth(&depth).unwrap(), "round {round}");
+            }
+        }
+    }
+
     #[test]
     fn bad_clouds_and_depth_images_are_named() {
         let mut m = cloud_to_msg(&PointCloud::from_raw([[0.0, 0.0, 1.0]]), 1, "c");
@@ -430,5 +473,11 @@ mod tests {
         }
         assert_eq!(m.camera_height_m, a.frame.camera_height_m);
         assert!(m.stage_time_s.iter().all(|t| t.is_finite() && *t >= 0.0));
+        // Into a kept message that held more obstacles: the same bytes.
+        let mut kept = analysis_to_msg(&a, 3);
+        kept.obstacles.extend(m.obstacles.iter().cloned());
+        kept.num_obstacles = 4;
+        analysis_to_msg_into(&a, 9, &mut kept);
+        assert_eq!(kept.encode().unwrap(), analysis_to_msg(&a, 9).encode().unwrap());
     }
 }

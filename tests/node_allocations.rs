@@ -3,7 +3,9 @@
 //! publishes, through decoding, perception, the self-filter and the terrain memory, with
 //! the trajectory repeated and the heartbeat going out meanwhile. Each case first has the
 //! node plan a long step (planning allocates; it happens once a step), then counts frames
-//! that arrive while the step is under way.
+//! that arrive while the step is under way. Each frame's count runs from the footholds of
+//! the frame before to its own: the end of the frame before (its fusion into the map, its
+//! buffers handed back) falls into it.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -89,11 +91,11 @@ struct Feeder<'a> {
 }
 
 impl Feeder<'_> {
-    /// Publishes the frame (again each second, as the node may not listen yet) until its
-    /// footholds come back.
-    fn feed(&mut self) {
+    /// Publishes the frame (again every [`RESEND`], as the node may not listen yet) until
+    /// its footholds come back; returns how many times it was sent.
+    fn feed(&mut self) -> usize {
         let start = Instant::now();
-        loop {
+        for sent in 1.. {
             if start.elapsed() > DEADLINE {
                 let s = self.status.latest().map(|m| m.decode::<PlannerStatusT>());
                 panic!("no footholds for the frame by the deadline; the node's status: {s:?}");
@@ -104,11 +106,12 @@ impl Feeder<'_> {
                 if let Some(m) = self.footholds.recv_timeout(Duration::from_millis(50)) {
                     m.decode_into(&mut self.kept).unwrap();
                     if self.kept.utime == now {
-                        return;
+                        return sent;
                     }
                 }
             }
         }
+        unreachable!("the loop returns or fails at the deadline")
     }
 
     /// Publishes the gait state or the joints, then the frame, stamped now; returns the
@@ -145,6 +148,9 @@ impl Feeder<'_> {
 
 /// How long a frame's footholds are waited for before it is sent again.
 const RESEND: Duration = Duration::from_secs(2);
+
+/// Frames sent again allowed before the test gives up.
+const RESENT_FRAMES: usize = 10;
 
 struct StopOnDrop<'a>(&'a AtomicBool);
 
@@ -202,13 +208,23 @@ fn blocks_per_frame(c: &Config, frame: Frame) -> [u64; COUNTED_FRAMES] {
         }
         // Nobody holds the repeated trajectory from now on.
         drop(trajectories);
-        let mut per_frame = [0; COUNTED_FRAMES];
-        for k in 0..WARM_FRAMES + COUNTED_FRAMES {
-            let before = dhat::HeapStats::get().total_blocks;
-            feeder.feed();
-            let after = dhat::HeapStats::get().total_blocks;
-            if let Some(n) = k.checked_sub(WARM_FRAMES) {
-                per_frame[n] = after - before;
+        // A frame sent twice (the node slower than RESEND) leaves two in flight, which is
+        // not the steady state: it is not counted, and another is fed.
+        let (mut per_frame, mut counted, mut resent) = ([0; COUNTED_FRAMES], 0, 0);
+        let mut after = dhat::HeapStats::get().total_blocks;
+        for k in 0.. {
+            if counted == COUNTED_FRAMES {
+                break;
+            }
+            assert!(resent <= RESENT_FRAMES, "{resent} frames had to be sent again");
+            let before = after;
+            let sent = feeder.feed();
+            after = dhat::HeapStats::get().total_blocks;
+            if sent > 1 {
+                resent += 1;
+            } else if k >= WARM_FRAMES {
+                per_frame[counted] = after - before;
+                counted += 1;
             }
         }
         assert!(

@@ -299,11 +299,12 @@ impl Reassembler {
         p
     }
 
-    fn drop_oldest(&mut self, recycler: &mut Recycler) {
+    /// Drops the oldest partial message (its buffer freed: a dropped message's claimed
+    /// size is not kept).
+    fn drop_oldest(&mut self) {
         let oldest = (0..self.partial.len()).min_by_key(|&i| self.partial[i].order);
         if let Some(i) = oldest {
-            let p = self.remove(i);
-            recycler.give(p.data);
+            self.remove(i);
             self.counters.dropped += 1;
         }
     }
@@ -315,8 +316,9 @@ impl Reassembler {
     }
 
     /// [`Reassembler::push`] with the buffers and channel names of `recycler`: a message
-    /// completed is handed over in one of its buffers (give it back when delivered), and
-    /// the buffers of partial messages dropped go back to it.
+    /// completed is handed over in one of its buffers (give it back when delivered). The
+    /// buffers of partial messages dropped are freed, so that what a fragment only claims
+    /// is never kept.
     pub fn push_into(&mut self, d: Datagram<'_>, recycler: &mut Recycler) -> Option<Delivery> {
         let (seq, msg_size, offset, index, count, channel, data) = match d {
             Datagram::Short { channel, payload, .. } => {
@@ -349,8 +351,7 @@ impl Reassembler {
             && (self.partial[i].data.len() != msg_size || self.partial[i].count != count)
         {
             // A new message reusing the sequence number: the old one is lost.
-            let p = self.remove(i);
-            recycler.give(p.data);
+            self.remove(i);
             self.counters.dropped += 1;
         }
         let i = match self.find(seq) {
@@ -360,7 +361,7 @@ impl Reassembler {
                     && (self.partial.len() >= self.limits.max_partial
                         || self.buffered + msg_size > self.limits.max_buffered)
                 {
-                    self.drop_oldest(recycler);
+                    self.drop_oldest();
                 }
                 if self.limits.max_partial == 0 || self.buffered + msg_size > self.limits.max_buffered {
                     self.counters.dropped += 1;

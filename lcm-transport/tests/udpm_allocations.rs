@@ -1,7 +1,10 @@
 //! A steady stream over udpm allocates nothing per message (dhat's counting allocator,
-//! the receive thread counted too): an 848×480 cloud's 4.4 MB in 68 fragments and a small
+//! the receive thread counted too): an 848×480 cloud (4.9 MB in 75 fragments) and a small
 //! message, published, reassembled, delivered to a subscription and decoded into kept
-//! messages, round after round. Inside a private network namespace.
+//! messages, round after round. Inside a private network namespace. A round in which a
+//! datagram was lost (the message sent again, or a partial one dropped) is not counted,
+//! and another is run: the lost message's buffer, held until its partial is dropped, is
+//! not the steady state.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -32,7 +35,7 @@ fn a_steady_udpm_stream_allocates_nothing() {
 }
 
 /// Publishes `m` (again each second: a datagram may be lost) until it comes back on
-/// `sub`, decoded into `kept` with the same stamp.
+/// `sub`, decoded into `kept` with the same stamp; returns how many times it was sent.
 fn round_trip<M: lcm_types::Message>(
     lcm: &Lcm,
     channel: &str,
@@ -40,9 +43,9 @@ fn round_trip<M: lcm_types::Message>(
     sub: &Subscription,
     kept: &mut M,
     stamp: fn(&M) -> i64,
-) {
+) -> usize {
     let start = Instant::now();
-    loop {
+    for sent in 1.. {
         assert!(start.elapsed() < DEADLINE, "{channel} never came back");
         lcm.publish_message(channel, m).unwrap();
         let asked = Instant::now();
@@ -50,12 +53,16 @@ fn round_trip<M: lcm_types::Message>(
             if let Some(r) = sub.recv_timeout(Duration::from_millis(50)) {
                 r.decode_into(kept).unwrap();
                 if stamp(kept) == stamp(m) {
-                    return;
+                    return sent;
                 }
             }
         }
     }
+    unreachable!("the loop returns or fails at the deadline")
 }
+
+/// Rounds with a lost datagram allowed before the test gives up.
+const LOSSY_ROUNDS: usize = 20;
 
 #[test]
 #[ignore = "sends multicast: run by a_steady_udpm_stream_allocates_nothing in a namespace"]
@@ -74,30 +81,40 @@ fn inner_udpm_steady_state() {
     };
     let mut gait = GaitStateT::default();
     let (mut kept_cloud, mut kept_gait) = (PointCloudT::default(), GaitStateT::default());
-    let mut per_round = [0u64; COUNTED_ROUNDS];
-    for k in 0..WARM_ROUNDS + COUNTED_ROUNDS {
+    let (mut per_round, mut counted, mut lossy) = ([0u64; COUNTED_ROUNDS], 0, 0);
+    for k in 0.. {
+        if counted == COUNTED_ROUNDS {
+            break;
+        }
+        assert!(lossy <= LOSSY_ROUNDS, "datagrams lost in {lossy} rounds");
+        let dropped = lcm.udpm_counters().dropped;
         let before = dhat::HeapStats::get().total_blocks;
         cloud.utime = k as i64 + 1;
-        cloud.points[k][1] = -(k as f32);
+        cloud.points[k % n][1] = -(k as f32);
         gait.utime = k as i64 + 1;
-        round_trip(&lcm, "CLOUD", &cloud, &clouds, &mut kept_cloud, |m| m.utime);
-        round_trip(&lcm, "GAIT", &gait, &gaits, &mut kept_gait, |m| m.utime);
+        let sent = round_trip(&lcm, "CLOUD", &cloud, &clouds, &mut kept_cloud, |m| m.utime)
+            + round_trip(&lcm, "GAIT", &gait, &gaits, &mut kept_gait, |m| m.utime);
         let after = dhat::HeapStats::get().total_blocks;
         assert_eq!(kept_cloud, cloud, "round {k}: the cloud as sent");
-        if let Some(i) = k.checked_sub(WARM_ROUNDS) {
-            per_round[i] = after - before;
+        if sent > 2 || lcm.udpm_counters().dropped != dropped {
+            lossy += 1;
+        } else if k >= WARM_ROUNDS {
+            per_round[counted] = after - before;
+            counted += 1;
         }
     }
     assert_eq!(per_round, [0; COUNTED_ROUNDS], "allocations per round");
+    // The reception counts alone are those of the whole stats, read between two reads.
+    let early = lcm.udpm_counters();
     let s = lcm.stats();
+    let late = lcm.udpm_counters();
     assert!(
         s.udpm.messages >= 2 * (WARM_ROUNDS + COUNTED_ROUNDS) as u64,
         "{s:?}"
     );
-    // Read later, the reception counts are the same or (a late datagram) higher.
-    let c = lcm.udpm_counters();
     assert!(
-        c.messages >= s.udpm.messages && c.datagrams >= s.udpm.datagrams,
-        "{c:?} {s:?}"
+        (early.messages..=late.messages).contains(&s.udpm.messages)
+            && (early.datagrams..=late.datagrams).contains(&s.udpm.datagrams),
+        "{early:?} {s:?} {late:?}"
     );
 }

@@ -296,34 +296,35 @@ pub trait Message: Sized {
 
     /// Checks the fingerprint, reads the body, rejects trailing bytes.
     fn decode(buf: &[u8]) -> Result<Self, DecodeError> {
-        let mut r = Self::body_of(buf)?;
+        let mut r = body_of::<Self>(buf)?;
         let m = Self::decode_body(&mut r)?;
         no_trailing(&r).map(|()| m)
     }
 
-    /// [`Message::decode`] into `self`, keeping its buffers: a steady stream of messages
-    /// decodes without allocating once they have grown to the largest. After an error
-    /// `self` holds part of the message.
+    /// [`Message::decode`] into `self`, keeping its buffers: a stream of messages whose
+    /// arrays keep their lengths (a node's frames) decodes without allocating once the
+    /// buffers have grown. An array of strings, arrays or structs that gets shorter drops
+    /// the buffers of the elements it loses. After an error `self` holds part of the
+    /// message.
     fn decode_into(&mut self, buf: &[u8]) -> Result<(), DecodeError> {
-        let mut r = Self::body_of(buf)?;
+        let mut r = body_of::<Self>(buf)?;
         self.decode_body_into(&mut r)?;
         no_trailing(&r)
     }
+}
 
-    /// A reader past the fingerprint, checked.
-    #[doc(hidden)]
-    fn body_of(buf: &[u8]) -> Result<Reader<'_>, DecodeError> {
-        let mut r = Reader::new(buf);
-        let got = u64::from_be_bytes(r.array("fingerprint")?);
-        if got != Self::FINGERPRINT {
-            return Err(DecodeError::WrongFingerprint {
-                type_name: Self::NAME,
-                got,
-                expected: Self::FINGERPRINT,
-            });
-        }
-        Ok(r)
+/// A reader past `M`'s fingerprint, checked.
+fn body_of<M: Message>(buf: &[u8]) -> Result<Reader<'_>, DecodeError> {
+    let mut r = Reader::new(buf);
+    let got = u64::from_be_bytes(r.array("fingerprint")?);
+    if got != M::FINGERPRINT {
+        return Err(DecodeError::WrongFingerprint {
+            type_name: M::NAME,
+            got,
+            expected: M::FINGERPRINT,
+        });
     }
+    Ok(r)
 }
 
 /// The end of a message: no bytes may follow.

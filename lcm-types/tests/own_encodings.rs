@@ -14,12 +14,14 @@ use lcm_types::exo::{
 };
 use lcm_types::{DecodeError, Message};
 
-/// `decode_into` gives what `decode` gives, the same message or the same error, into a
-/// message holding `held` (its buffers full) and into an empty one.
+/// `decode_into` gives what `decode` gives, the same message (compared by its encoding,
+/// so that a NaN equals itself) or the same error, into a message holding `held` (its
+/// buffers full) and into an empty one.
 fn decodes_alike<M: Message + PartialEq + Debug + Default + Clone>(bytes: &[u8], held: &M) {
-    let want = M::decode(bytes);
+    let encoded = |m: M| m.encode().unwrap();
+    let want = M::decode(bytes).map(encoded);
     for mut into in [held.clone(), M::default()] {
-        let got = into.decode_into(bytes).map(|()| into);
+        let got = into.decode_into(bytes).map(|()| encoded(into));
         assert_eq!(got, want, "{}: decode_into of {} bytes", M::NAME, bytes.len());
     }
 }

@@ -51,6 +51,11 @@ fn zero_and_saturated_depths_are_counted_not_deprojected() {
     let cloud = k.deproject(&depth).unwrap();
     assert_eq!((cloud.len(), cloud.invalid), (29, 3));
     assert!(cloud.points.iter().all(|p| (p[2] - 1.0).abs() < 1e-6));
+    // Into a cloud holding another frame: exactly the same cloud.
+    let mut kept = perception::PointCloud::new(vec![[5.0; 3]; 40]);
+    kept.invalid = 11;
+    k.deproject_into(&depth, &mut kept).unwrap();
+    assert_eq!(kept, cloud);
 }
 
 #[test]

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
 use nalgebra::Vector3;
-use perception::self_filter::{Mount, remove_solids};
+use perception::self_filter::{Mount, Removed, SelfFilterScratch, remove_solids, remove_solids_into};
 use perception::synth::{CameraSpec, Capsule, SceneBox, render_with};
 use perception::{PerceptionSettings, analyze};
 use planner_api::ExoParams;
@@ -82,5 +82,46 @@ fn legs_are_no_obstacle_once_filtered_and_a_box_beside_them_is_kept() {
             .find(|o| (o.distance_m - 0.8).abs() < 0.03)
             .unwrap_or_else(|| panic!("{pitch_deg}°: the box is lost: {:?}", a.obstacles));
         assert!((found.height_m - 0.1).abs() < 0.01, "{found:?}");
+    }
+}
+
+/// Filtered into kept buffers, frame after frame (two views, then no legs at all), each
+/// frame gives exactly what a fresh filter gives: nothing of the frame before is left.
+#[test]
+fn kept_buffers_filter_each_frame_as_fresh_ones() {
+    let (mut kept, mut removed, mut scratch) = (
+        perception::PointCloud::new(vec![[9.0; 3]; 7]),
+        Removed {
+            points: 5,
+            shadow: vec![[1.0, 2.0]; 3],
+        },
+        SelfFilterScratch::default(),
+    );
+    let none: Vec<Capsule> = Vec::new();
+    for (pitch_deg, solids) in [(45.0, legs()), (60.0, legs()), (60.0, none)] {
+        let camera = CameraSpec {
+            pitch_deg,
+            ..CameraSpec::default()
+        };
+        let mut cloud = render_with(&camera, &[], &[], &legs()).cloud;
+        cloud.invalid = pitch_deg as usize;
+        let mount = Mount {
+            robot_from_optical: camera.robot_from_optical(),
+            height_m: camera.height_m,
+        };
+        let (fresh, fresh_removed) = remove_solids(&cloud, &mount, &solids, 0.03);
+        remove_solids_into(
+            &cloud,
+            (&mount, &solids, 0.03),
+            &mut scratch,
+            &mut kept,
+            &mut removed,
+        );
+        assert_eq!(kept, fresh, "{pitch_deg}°, {} solids", solids.len());
+        assert_eq!(
+            (removed.points, &removed.shadow),
+            (fresh_removed.points, &fresh_removed.shadow)
+        );
+        assert_eq!(kept.len() + removed.points, cloud.len());
     }
 }
