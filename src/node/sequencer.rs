@@ -78,6 +78,16 @@ impl Sequencer {
         }
     }
 
+    /// Says why no step can be planned, in the kept message's buffer: a state that lasts
+    /// (a foot held up) allocates nothing on each joint status.
+    fn wait_for(&mut self, why: std::fmt::Arguments<'_>) {
+        use std::fmt::Write;
+        let w = self.waiting_for.get_or_insert_with(String::new);
+        w.clear();
+        // Writing into a String cannot fail.
+        let _ = w.write_fmt(why);
+    }
+
     /// Steps landed so far.
     pub fn landed(&self) -> u64 {
         self.landed
@@ -108,11 +118,11 @@ impl Sequencer {
                 let (l, r) = (leg(Side::Left), leg(Side::Right));
                 let rise = (l.heel.y - r.heel.y).abs();
                 if rise > self.settings.standing_tolerance_m {
-                    self.waiting_for = Some(format!(
+                    let tolerance = self.settings.standing_tolerance_m;
+                    self.wait_for(format_args!(
                         "the heels differ by {:.1} cm in height (more than [gait] \
-                         standing_tolerance_m = {} m): not both feet on the floor, no step planned",
+                         standing_tolerance_m = {tolerance} m): not both feet on the floor, no step planned",
                         rise * 100.0,
-                        self.settings.standing_tolerance_m
                     ));
                     return;
                 }
@@ -131,17 +141,19 @@ impl Sequencer {
             Phase::Standing { .. } => {}
             Phase::Stepping { end_utime, last } => {
                 let tol = self.settings.arrival_tolerance_deg.to_radians();
-                if utime < *end_utime {
+                let end_utime = *end_utime;
+                if utime < end_utime {
                     return;
                 }
-                if let Some(&(k, want)) = last.iter().find(|(k, want)| (q[*k] - want).abs() > tol) {
+                let away = last.iter().find(|(k, want)| (q[*k] - want).abs() > tol).copied();
+                if let Some((k, want)) = away {
                     // Legs that never arrive (a fault, a torque limit): the stance is read
                     // again from the joints, and no step comes from a foot in the air.
-                    let given_up = utime.saturating_sub(*end_utime) as f64 * 1e-6 > ARRIVAL_TIMEOUT_S;
-                    self.waiting_for = Some(format!(
-                        "the step ended but {} is {:.1}° from its last sample",
+                    let given_up = utime.saturating_sub(end_utime) as f64 * 1e-6 > ARRIVAL_TIMEOUT_S;
+                    let off_deg = (q[k] - want).abs().to_degrees();
+                    self.wait_for(format_args!(
+                        "the step ended but {} is {off_deg:.1}° from its last sample",
                         JOINT_NAMES[k],
-                        (q[k] - want).abs().to_degrees()
                     ));
                     if given_up {
                         self.phase = Phase::Unknown;
@@ -239,6 +251,14 @@ mod tests {
             "{:?}",
             s.waiting_for
         );
+        // The foot held up: each joint status rewrites the reason in the same buffer.
+        let first = s.waiting_for.clone().unwrap();
+        let buffer = s.waiting_for.as_ref().unwrap().as_ptr();
+        q[1] += 0.05;
+        s.observe(&q, 10_000);
+        let again = s.waiting_for.as_deref().unwrap();
+        assert_ne!(again, first, "the new height is said");
+        assert_eq!(again.as_ptr(), buffer, "in the same buffer");
     }
 
     /// The angles come by name, whatever the order; a missing ankle is the fixed ankle's
