@@ -22,6 +22,10 @@
 //! state newer than the last step's end (without any, once from the `[node]` defaults; the
 //! status says so). Frames older than `stale_after_s` and undecodable or invalid messages
 //! are counted and skipped.
+//!
+//! Each frame's messages, cloud and buffers are kept for the next (with the transport's
+//! recycled receive buffers): in the steady state nothing is allocated between a datagram
+//! and the footholds published; planning a step does allocate.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
