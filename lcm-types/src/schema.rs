@@ -427,33 +427,50 @@ fn read_scalar(ty: &str, field: &str) -> String {
     }
 }
 
+/// The smallest encoding of one element of each dimension of `m` (outermost first), as
+/// expressions over the sizes `size` names: a level inside a variable dimension is as
+/// large as that dimension's value says.
+fn element_mins(m: &Member, size: fn(&Dim) -> String) -> Vec<String> {
+    let mut mins = Vec::new();
+    let mut min = min_size(&m.ty).to_string();
+    for d in m.dims.iter().rev() {
+        mins.push(min.clone());
+        min = match fixed_len(d) {
+            Some(len) => format!("({min}) * {}", len.max(1)),
+            None => format!("usize::try_from({}).unwrap_or(0).saturating_mul({min})", size(d)),
+        };
+    }
+    mins.reverse();
+    mins
+}
+
+/// A dimension's size read into a local of `decode_body`.
+fn local_size_expr(d: &Dim) -> String {
+    match d {
+        Dim::Const(n) => format!("{n}i64"),
+        Dim::Var(v) => format!("i64::from({})", rust_ident(v)),
+    }
+}
+
+/// A fixed array of `len` elements, each read by `expr`.
+fn fixed_array(expr: &str, len: usize) -> String {
+    format!("{{ let mut a: [_; {len}] = Default::default(); for x in a.iter_mut() {{ *x = {expr}; }} a }}")
+}
+
 fn decode_member(m: &Member) -> String {
     let id = rust_ident(&m.name);
     let field = &m.name;
+    let mins = element_mins(m, local_size_expr);
+    // Innermost dimension first: each level collects `count` of the level inside.
     let mut expr = read_scalar(&m.ty, field);
-    // Innermost dimension first: each level collects `count` of the level inside. `min` is
-    // the smallest encoding of one element of the current level, as an expression: a
-    // level inside a variable dimension is as large as that dimension's value says.
-    let mut min = min_size(&m.ty).to_string();
-    for d in m.dims.iter().rev() {
-        let n = match d {
-            Dim::Const(n) => format!("{n}i64"),
-            Dim::Var(v) => format!("i64::from({})", rust_ident(v)),
-        };
+    for (k, d) in m.dims.iter().enumerate().rev() {
         expr = match fixed_len(d) {
-            Some(len) => {
-                min = format!("({min}) * {}", len.max(1));
-                format!(
-                    "{{ let mut a: [_; {len}] = Default::default(); for x in a.iter_mut() {{ *x = {expr}; }} a }}"
-                )
-            }
-            None => {
-                let e = format!(
-                    "{{ let n = r.count(\"{field}\", {n}, {min})?; let mut v = Vec::with_capacity(n); for _ in 0..n {{ v.push({expr}); }} v }}"
-                );
-                min = format!("usize::try_from({n}).unwrap_or(0).saturating_mul({min})");
-                e
-            }
+            Some(len) => fixed_array(&expr, len),
+            None => format!(
+                "{{ let n = r.count(\"{field}\", {}, {})?; let mut v = Vec::with_capacity(n); for _ in 0..n {{ v.push({expr}); }} v }}",
+                local_size_expr(d),
+                mins[k]
+            ),
         };
     }
     format!("        let {id} = {expr};\n")
@@ -462,23 +479,9 @@ fn decode_member(m: &Member) -> String {
 /// Reads one member into `self`'s field in place: vectors and strings keep their buffers
 /// (a vector of plain values is cleared and refilled; one of vectors, strings or structs
 /// is cut or grown to its length and each element read in place). The reads, their order
-/// and their bounds are [`decode_member`]'s.
+/// and their bounds are [`decode_member`]'s, with the sizes read into `self` already.
 fn decode_member_into(m: &Member) -> String {
-    // `mins[k]`: the smallest encoding of one element of dimension `k`, as in
-    // `decode_member` but with the sizes read into `self` already.
-    let mut mins = Vec::new();
-    let mut min = min_size(&m.ty).to_string();
-    for d in m.dims.iter().rev() {
-        mins.push(min.clone());
-        min = match (fixed_len(d), d) {
-            (Some(len), _) => format!("({min}) * {}", len.max(1)),
-            (None, d) => format!(
-                "usize::try_from({}).unwrap_or(0).saturating_mul({min})",
-                size_expr(d)
-            ),
-        };
-    }
-    mins.reverse();
+    let mins = element_mins(m, size_expr);
     let place = format!("self.{}", rust_ident(&m.name));
     format!("        {}\n", read_into(m, &mins, 0, &place))
 }
@@ -505,17 +508,14 @@ fn read_into(m: &Member, mins: &[String], k: usize, place: &str) -> String {
     let count = format!("let n = r.count(\"{field}\", {}, {})?;", size_expr(d), mins[k]);
     // Elements without buffers of their own (scalars, fixed arrays of scalars) are
     // pushed as read; others are read in place, so that their buffers are kept too.
+    let inner = &m.dims[k + 1..];
     let plain = m.ty != "string"
         && PRIMITIVES.contains(&m.ty.as_str())
-        && m.dims[k + 1..].iter().all(|d| fixed_len(d).is_some());
+        && inner.iter().all(|d| fixed_len(d).is_some());
     if plain {
-        let mut expr = read_scalar(&m.ty, field);
-        for d in m.dims[k + 1..].iter().rev() {
-            let len = fixed_len(d).unwrap_or(0);
-            expr = format!(
-                "{{ let mut a: [_; {len}] = Default::default(); for x in a.iter_mut() {{ *x = {expr}; }} a }}"
-            );
-        }
+        let expr = inner.iter().rev().fold(read_scalar(&m.ty, field), |expr, d| {
+            fixed_array(&expr, fixed_len(d).unwrap_or(0))
+        });
         format!(
             "{{ {count} {place}.clear(); {place}.reserve(n); for _ in 0..n {{ {place}.push({expr}); }} }}"
         )
