@@ -740,18 +740,14 @@ pub fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> [perception::synth::
         };
         let p = poses[side.index()];
         let at = |v: Vector2<f64>| nalgebra::Vector3::new(x, v.x, v.y);
+        // The foot stands on its sole: its axis a radius above it (`true`).
         [
-            (p.hip, p.knee, m.thigh_radius_m),
-            (p.knee, p.heel, m.shank_radius_m),
-            (p.heel, p.toe, m.foot_radius_m),
+            (p.hip, p.knee, m.thigh_radius_m, false),
+            (p.knee, p.heel, m.shank_radius_m, false),
+            (p.heel, p.toe, m.foot_radius_m, true),
         ]
-        .map(|(a, b, radius_m)| {
-            // The foot stands on its sole: its axis a radius above it.
-            let up = if radius_m == m.foot_radius_m {
-                nalgebra::Vector3::new(0.0, 0.0, radius_m)
-            } else {
-                nalgebra::Vector3::zeros()
-            };
+        .map(|(a, b, radius_m, on_sole)| {
+            let up = nalgebra::Vector3::new(0.0, 0.0, if on_sole { radius_m } else { 0.0 });
             perception::synth::Capsule {
                 a: at(a) + up,
                 b: at(b) + up,
