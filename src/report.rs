@@ -51,6 +51,8 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
                     "ankle": kinematics.ankle,
                     "iterations": plan.stats.iterations,
                     "solve_time_s": plan.stats.solve_time_s,
+                    "rejected_samples": plan.stats.rejected_samples,
+                    "solver_stats": plan.stats.extra,
                     "params": plan.params,
                 }),
                 json!({

@@ -147,6 +147,20 @@ fn plan_json_on_every_thesis_scenario() {
             "thesis-{name}: {swing}"
         );
         assert_eq!(swing["ankle"], "level");
+        // The QP's own figures: its rows, and sub-intervals certified above the obstacle
+        // exactly when the swing passes one.
+        let stats = &swing["solver_stats"];
+        assert!(
+            stats["rows"].as_f64().is_some_and(|r| r >= 4.0),
+            "thesis-{name}: {stats}"
+        );
+        let certified = stats["certified_intervals"].as_f64().unwrap();
+        assert_eq!(
+            certified >= 1.0,
+            swing["clearance_m"].as_f64().is_some(),
+            "thesis-{name}: {stats}, {swing}"
+        );
+        assert_eq!(swing["rejected_samples"], 0, "thesis-{name}");
         let q = v["joints"]["q_rad"].as_array().unwrap();
         let t = v["joints"]["t_s"].as_array().unwrap();
         assert_eq!(q.len(), t.len());
