@@ -357,7 +357,8 @@ struct BenchArgs {
     #[arg(long)]
     jobs: Option<usize>,
     /// Plans of each step by one planner, the solve and step times their median: the
-    /// planner warm (1..=1000; scenario suites, not course folders).
+    /// planner warm (1..=1000; scenario suites only: a folder of courses refuses more
+    /// than one).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=1000))]
     repeats: u16,
     /// Output folder.
@@ -663,6 +664,14 @@ fn bench_walks(
     courses: &[(String, Scenario)],
 ) -> anyhow::Result<()> {
     use crate::study::walks;
+    // A course is walked once per backend: repeating it would only walk it again.
+    anyhow::ensure!(
+        args.repeats == 1,
+        "--repeats {} times the plans of a scenario suite; {} is a folder of courses, each walked once per \
+         backend (drop --repeats, or point --suite at scenarios)",
+        args.repeats,
+        args.suite
+    );
     let jobs = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));

@@ -358,4 +358,22 @@ fn the_walk_command_reports_and_draws() {
     assert!(csv.contains("free-floor,qp,lookahead,finished"), "{csv}");
     assert!(csv.contains("blocked-track,qp,lookahead,stopped"), "{csv}");
     assert!(String::from_utf8_lossy(&run.stdout).contains("| qp | lookahead | 1 / 2 (50 %)"));
+    // Courses are walked once: repeats are refused, not ignored.
+    let repeated = exoplan(&[
+        "bench",
+        "--suite",
+        courses.to_str().unwrap(),
+        "--backends",
+        "qp",
+        "--repeats",
+        "3",
+        "--out",
+        bench_out.to_str().unwrap(),
+    ]);
+    assert!(!repeated.status.success());
+    let err = String::from_utf8_lossy(&repeated.stderr);
+    assert!(
+        err.contains("--repeats 3") && err.contains("folder of courses"),
+        "{err}"
+    );
 }
