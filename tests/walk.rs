@@ -342,34 +342,29 @@ fn the_walk_command_reports_and_draws() {
         .unwrap();
     }
     let bench_out = dir.path().join("bench");
-    let run = exoplan(&[
-        "bench",
-        "--suite",
-        courses.to_str().unwrap(),
-        "--backends",
-        "qp",
-        "--jobs",
-        "1",
-        "--out",
-        bench_out.to_str().unwrap(),
-    ]);
+    let bench = |last: [&str; 2]| {
+        let suite = courses.to_str().unwrap();
+        let out = bench_out.to_str().unwrap();
+        exoplan(&[
+            "bench",
+            "--suite",
+            suite,
+            "--backends",
+            "qp",
+            "--out",
+            out,
+            last[0],
+            last[1],
+        ])
+    };
+    let run = bench(["--jobs", "1"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let csv = std::fs::read_to_string(bench_out.join("walks.csv")).unwrap();
     assert!(csv.contains("free-floor,qp,lookahead,finished"), "{csv}");
     assert!(csv.contains("blocked-track,qp,lookahead,stopped"), "{csv}");
     assert!(String::from_utf8_lossy(&run.stdout).contains("| qp | lookahead | 1 / 2 (50 %)"));
     // Courses are walked once: repeats are refused, not ignored.
-    let repeated = exoplan(&[
-        "bench",
-        "--suite",
-        courses.to_str().unwrap(),
-        "--backends",
-        "qp",
-        "--repeats",
-        "3",
-        "--out",
-        bench_out.to_str().unwrap(),
-    ]);
+    let repeated = bench(["--repeats", "3"]);
     assert!(!repeated.status.success());
     let err = String::from_utf8_lossy(&repeated.stderr);
     assert!(
