@@ -302,39 +302,8 @@ fn fit_ground_in(
             ),
         });
     };
-    // Refit and select until the inliers stop changing: at the threshold, then at
-    // [`TIGHT_REFIT`] of it, which lets go of the points 1–2 cm above the floor (the foot of a wall, a box's
-    // lowest voxels) that would tilt the plane towards them where little floor is seen;
-    // the inliers are then those of the final plane at the threshold.
-    let (mut normal, mut d) = (normal, d);
     let inliers = &mut scratch.inliers;
-    if s.refits <= 1 {
-        // PCL's method: one refit at the threshold, its inliers those of the refit plane.
-        let fit = select_and_fit(points, &normal, d, s.threshold_m, inliers);
-        if let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) {
-            (normal, d) = plane;
-            select_and_fit(points, &normal, d, s.threshold_m, inliers);
-        }
-    } else {
-        for threshold in [s.threshold_m, s.threshold_m * TIGHT_REFIT] {
-            let (mut current, mut fit) = signature_and_fit(points, &normal, d, threshold);
-            for _ in 0..s.refits {
-                // A refit that leaves the mount's range has drifted off the floor: keep
-                // the last.
-                let Some(plane) = fit.filter(|(n, d)| mount_allows(n, *d)) else {
-                    break;
-                };
-                (normal, d) = plane;
-                let (next, next_fit) = signature_and_fit(points, &normal, d, threshold);
-                let same = next == current;
-                (current, fit) = (next, next_fit);
-                if same {
-                    break;
-                }
-            }
-        }
-        select_and_fit(points, &normal, d, s.threshold_m, inliers);
-    }
+    let (normal, d) = refine(points, s, (normal, d), mount_allows, inliers);
     if (inliers.len() as f64) < s.min_inlier_fraction * n as f64 {
         return Err(PerceptionError::NoPlane {
             reason: format!(
@@ -352,6 +321,49 @@ fn fit_ground_in(
         inliers_before_refit: before,
         iterations,
     })
+}
+
+/// The plane `(normal, d)` refit to `points` under `s`, and its inliers (into `inliers`).
+///
+/// Refit and select until the inliers stop changing: at the threshold, then at
+/// [`TIGHT_REFIT`] of it, which lets go of the voxels 1–2 cm off the floor that would
+/// tilt the plane towards them where little floor is seen (above it: the foot of a wall,
+/// a box's lowest voxels; below it: the voxels across a drop's edge, part floor, part
+/// flying pixels); the inliers are then those of the final plane at the threshold. With
+/// `refits` ≤ 1, PCL's method: one refit at the threshold, its inliers those of the refit
+/// plane. A refit that `accept` refuses has drifted off the floor: the last is kept.
+fn refine(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    (mut normal, mut d): (Vector3<f64>, f64),
+    accept: impl Fn(&Vector3<f64>, f64) -> bool,
+    inliers: &mut Vec<usize>,
+) -> (Vector3<f64>, f64) {
+    if s.refits <= 1 {
+        let fit = select_and_fit(points, &normal, d, s.threshold_m, inliers);
+        if let Some(plane) = fit.filter(|(n, d)| accept(n, *d)) {
+            (normal, d) = plane;
+            select_and_fit(points, &normal, d, s.threshold_m, inliers);
+        }
+        return (normal, d);
+    }
+    for threshold in [s.threshold_m, s.threshold_m * TIGHT_REFIT] {
+        let (mut current, mut fit) = signature_and_fit(points, &normal, d, threshold);
+        for _ in 0..s.refits {
+            let Some(plane) = fit.filter(|(n, d)| accept(n, *d)) else {
+                break;
+            };
+            (normal, d) = plane;
+            let (next, next_fit) = signature_and_fit(points, &normal, d, threshold);
+            let same = next == current;
+            (current, fit) = (next, next_fit);
+            if same {
+                break;
+            }
+        }
+    }
+    select_and_fit(points, &normal, d, s.threshold_m, inliers);
+    (normal, d)
 }
 
 /// Fewest points nearer than the floor begins that are searched for a nearer level.
@@ -434,23 +446,17 @@ pub(crate) fn fit_standing_floor_in(
     let Ok(mut level) = fit_ground(&subset, &level_settings) else {
         return Ok(plane);
     };
-    // The level's floor over the whole frame, not only its near part: refit on it.
-    let (mut normal, mut offset) = (level.normal.into_inner(), level.offset_m);
+    // The level's floor over the whole frame, not only its near part: refit on it, as the
+    // floor is, staying parallel to the lower one.
     let mut inliers = Vec::new();
-    let mut fit = select_and_fit(points, &normal, offset, s.threshold_m, &mut inliers);
-    for _ in 0..s.refits.max(1) {
-        let Some((n, d)) = fit.filter(|(n, _)| n.dot(&plane.normal).abs() > 5f64.to_radians().cos()) else {
-            break;
-        };
-        (normal, offset) = (n, d);
-        let mut next = Vec::new();
-        let next_fit = select_and_fit(points, &normal, offset, s.threshold_m, &mut next);
-        let same = next == inliers;
-        (inliers, fit) = (next, next_fit);
-        if same {
-            break;
-        }
-    }
+    let parallel = |n: &Vector3<f64>, _: f64| n.dot(&plane.normal).abs() > 5f64.to_radians().cos();
+    let (normal, offset) = refine(
+        points,
+        s,
+        (level.normal.into_inner(), level.offset_m),
+        parallel,
+        &mut inliers,
+    );
     if (inliers.len() as f64) < s.min_inlier_fraction * points.len() as f64 {
         return Ok(plane);
     }

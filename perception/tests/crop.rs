@@ -11,7 +11,7 @@ mod common;
 use common::{corridor, floors_apart, low_camera, mounted, next_frame, wall, whole};
 
 use perception::io::load_cloud;
-use perception::synth::{CameraSpec, SceneBox, render};
+use perception::synth::{CameraSpec, SceneBox, SceneHole, render, render_scene};
 use perception::{FootholdAnalysis, FrameStream, PerceptionSettings, PointCloud};
 use planner_api::ExoParams;
 
@@ -149,6 +149,74 @@ fn a_cropped_frame_matches_the_whole_frame() {
             e_cropped.0 < 0.02 && e_cropped.1 < 1e-3,
             "{what}: the cropped floor is off"
         );
+    }
+}
+
+/// A step down across both tracks, walked towards: the floor around the tracks ends at
+/// its edge, where the voxels across the edge (part floor, part flying pixels, 1–2 cm
+/// low) would tilt a floor fitted on so little floor beyond them. The largest plane in
+/// the crop is the lower floor, so the floor stood on is found as the nearer level, and
+/// refit as the floor is: within 0.1° and 1 mm of the whole frame's and of the true
+/// floor, the drop's edge within 5 mm of where the whole frame puts it. (Refit on the
+/// threshold alone, it tilted by 0.15–0.3° and put the edge up to 12 mm farther.)
+#[test]
+fn a_step_down_ahead_crops_alike() {
+    let camera = CameraSpec::default();
+    let settings = mounted(&camera);
+    let exo = ExoParams::default();
+    let step_down = |near_y_m: f64| SceneHole {
+        center_x_m: 0.0,
+        near_y_m,
+        length_m: 3.0,
+        width_m: 2.0,
+        depth_m: 0.15,
+    };
+    let mut frames = [0.9, 0.8, 0.7, 0.6].into_iter().enumerate().map(|(k, near_y_m)| {
+        let camera = CameraSpec {
+            seed: camera.seed + k as u64,
+            ..camera
+        };
+        render_scene(&camera, &[], &[step_down(near_y_m)]).cloud
+    });
+    let first = frames.next().unwrap();
+    let mut stream = FrameStream::new();
+    stream.analyze(&first, &exo, &settings).unwrap();
+    for (k, next) in frames.enumerate() {
+        let what = format!("step down, frame {}", k + 1);
+        let cropped = stream.analyze(&next, &exo, &settings).unwrap();
+        let whole = perception::analyze(&next, &exo, &whole(&settings)).unwrap();
+        assert!(cropped.cropped, "{what}: not cropped");
+        let (angle, offset) = floors_apart(&cropped.ground, &whole.ground);
+        let edges = |a: &FootholdAnalysis| a.tracks.each_ref().map(|t| t.drop_y_m.unwrap());
+        let (e_cropped, e_whole) = (edges(&cropped), edges(&whole));
+        println!(
+            "FIGURE {what}: floor {angle:.4}° and {:.3} mm from the whole frame's; edges {e_cropped:.3?} and {e_whole:.3?} m",
+            offset * 1e3
+        );
+        let (normal, height_m) = camera.floor_optical();
+        let truth = nalgebra::Vector3::from(normal);
+        let off_truth = cropped
+            .ground
+            .normal
+            .dot(&truth)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        println!(
+            "FIGURE {what}: cropped floor {off_truth:.4}° and {:.3} mm from the true floor",
+            (cropped.ground.offset_m - height_m).abs() * 1e3
+        );
+        assert!(angle < 0.1 && offset < 1e-3, "{what}: {angle}°, {offset} m apart");
+        assert!(
+            off_truth < 0.1 && (cropped.ground.offset_m - height_m).abs() < 1e-3,
+            "{what}: the cropped floor is off"
+        );
+        for (c, w) in e_cropped.iter().zip(&e_whole) {
+            assert!(
+                (c - w).abs() < 5e-3,
+                "{what}: the edge at {c} m cropped, {w} m whole"
+            );
+        }
     }
 }
 
