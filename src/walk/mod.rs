@@ -22,7 +22,7 @@ use std::time::Instant;
 use controller::{Controller, Plant, SimulatedLegs};
 use nalgebra::Vector2;
 use perception::memory::{Odometry, TerrainMap};
-use perception::{Scenario, analyze};
+use perception::{FrameStream, Scenario};
 use planner_api::SwingPlanner;
 use planner_api::kinematics::{JOINT_NAMES, LegGeometry, LegPose, Side, fk};
 use planner_api::referee::leg_clearance;
@@ -263,6 +263,9 @@ struct State {
     drift: Option<(ChaCha8Rng, Normal<f64>, Normal<f64>)>,
     /// The measured legs when the last step ended (world frame).
     last_poses: Option<[LegPose; 2]>,
+    /// Perception frame after frame, as the node runs it: each frame cropped around the
+    /// last one's floor, which is tried first.
+    stream: FrameStream,
 }
 
 /// The heels' world y at the start, `[left, right]`: the support heel at the walker's
@@ -307,6 +310,7 @@ impl State {
             drifts: vec![(0.0, 0.0)],
             drift: None,
             last_poses: None,
+            stream: FrameStream::new(),
         })
     }
 }
@@ -364,6 +368,7 @@ pub fn run(
             scenario,
             (pelvis, st.hip_rise_m, st.now_s),
             st.last_poses.as_ref(),
+            &mut st.stream,
         );
         let analysis = match seen.and_then(|Seen { frame, shadow }| {
             // With memory, the step is planned from the map: this frame plus every
@@ -759,13 +764,15 @@ pub fn leg_solids(config: &Config, poses: &[LegPose; 2]) -> [perception::synth::
 }
 
 /// The camera's frame with the pelvis at world `pelvis_y_m`, `rise_m` above its standing
-/// height, at the walk's time `now_s`, analysed: with `[memory] legs`, the measured legs (`poses`, when known) are in
-/// the view and the self-filter removes them first.
+/// height, at the walk's time `now_s`, analysed by `stream` (after the walk's earlier
+/// frames, as the node does): with `[memory] legs`, the measured legs (`poses`, when
+/// known) are in the view and the self-filter removes them first.
 fn see(
     config: &Config,
     scenario: &Scenario,
     (pelvis_y_m, rise_m, now_s): (f64, f64, f64),
     poses: Option<&[LegPose; 2]>,
+    stream: &mut FrameStream,
 ) -> Result<Seen, perception::PerceptionError> {
     let solids = match poses {
         Some(p) if config.memory.enabled && config.memory.legs => leg_solids(config, p).to_vec(),
@@ -774,7 +781,7 @@ fn see(
     let render = scenario.render_from_with(pelvis_y_m, rise_m, now_s, &solids);
     if solids.is_empty() {
         return Ok(Seen {
-            frame: analyze(&render.cloud, &config.exo, &config.perception)?,
+            frame: stream.analyze(&render.cloud, &config.exo, &config.perception)?,
             shadow: Vec::new(),
         });
     }
@@ -790,7 +797,7 @@ fn see(
         config.memory.self_filter_margin_m,
     );
     Ok(Seen {
-        frame: analyze(&cloud, &config.exo, &config.perception)?,
+        frame: stream.analyze(&cloud, &config.exo, &config.perception)?,
         shadow: removed.shadow,
     })
 }
@@ -815,7 +822,13 @@ fn fuse_frame(
     if st.map.is_none() {
         return;
     }
-    let seen = see(config, scenario, (pelvis_y_m, rise_m, st.now_s), Some(poses));
+    let seen = see(
+        config,
+        scenario,
+        (pelvis_y_m, rise_m, st.now_s),
+        Some(poses),
+        &mut st.stream,
+    );
     if let (Some(map), Ok(Seen { frame, .. })) = (&mut st.map, seen) {
         map.fuse(
             &frame,
