@@ -158,7 +158,7 @@ fn a_cropped_frame_matches_the_whole_frame() {
 /// the crop is the lower floor, so the floor stood on is found as the nearer level, and
 /// refit as the floor is: within 0.1° and 1 mm of the whole frame's and of the true
 /// floor, the drop's edge within 5 mm of where the whole frame puts it. (Refit on the
-/// threshold alone, it tilted by 0.15–0.3° and put the edge up to 12 mm farther.)
+/// threshold alone, it tilted by 0.14–0.3° and put the edge up to 16 mm farther.)
 #[test]
 fn a_step_down_ahead_crops_alike() {
     let camera = CameraSpec::default();
@@ -181,11 +181,19 @@ fn a_step_down_ahead_crops_alike() {
     let first = frames.next().unwrap();
     let mut stream = FrameStream::new();
     stream.analyze(&first, &exo, &settings).unwrap();
+    let mut searched = 0;
     for (k, next) in frames.enumerate() {
         let what = format!("step down, frame {}", k + 1);
         let cropped = stream.analyze(&next, &exo, &settings).unwrap();
         let whole = perception::analyze(&next, &exo, &whole(&settings)).unwrap();
         assert!(cropped.cropped, "{what}: not cropped");
+        // The lower floor is the crop's largest plane: the floor stood on is the nearer
+        // level (on a frame whose prior no longer holds, searched).
+        assert!(
+            cropped.drops_robot.len() > cropped.floor_robot.len(),
+            "{what}: the lower floor is not the larger"
+        );
+        searched += usize::from(cropped.ground.iterations > 0);
         let (angle, offset) = floors_apart(&cropped.ground, &whole.ground);
         let edges = |a: &FootholdAnalysis| a.tracks.each_ref().map(|t| t.drop_y_m.unwrap());
         let (e_cropped, e_whole) = (edges(&cropped), edges(&whole));
@@ -218,6 +226,10 @@ fn a_step_down_ahead_crops_alike() {
             );
         }
     }
+    assert!(
+        searched > 0,
+        "every frame took its prior: the level refit is not tested"
+    );
 }
 
 #[test]
