@@ -87,6 +87,11 @@ pub struct Config {
     pub bound_subintervals: usize,
     /// Halvings of a sub-interval that straddles an edge of the enlarged obstacle.
     pub edge_refinements: u32,
+    /// A sub-interval is halved only when one of its ends lies more than this below its
+    /// highest enlarged obstacle (m): halving would lower the bound there by at most this.
+    /// A perceived obstacle's top is not flat to the millimetre, and halving every
+    /// sub-interval over it adds rows, not height to spare (0: halve at any difference).
+    pub edge_tolerance_m: f64,
     /// Interior waypoints of the `cubic` shape.
     pub waypoints: usize,
     /// Their fractions of the swing, strictly increasing in (0, 1); empty: evenly spaced.
@@ -133,6 +138,7 @@ impl Default for Config {
             subintervals: 16,
             bound_subintervals: 8,
             edge_refinements: 4,
+            edge_tolerance_m: 0.005,
             waypoints: 9,
             waypoint_fractions: Vec::new(),
             velocities: Velocities::Spline,
@@ -234,6 +240,13 @@ impl Config {
         if self.edge_refinements > 10 {
             return err("edge_refinements", f64::from(self.edge_refinements), "at most 10");
         }
+        if !(self.edge_tolerance_m.is_finite() && (0.0..=0.05).contains(&self.edge_tolerance_m)) {
+            return err(
+                "edge_tolerance_m",
+                self.edge_tolerance_m,
+                "finite and in [0, 0.05]",
+            );
+        }
         if !(self.peak_weight.is_finite() && self.peak_weight >= 0.0) {
             return err("peak_weight", self.peak_weight, "finite and >= 0");
         }
@@ -313,7 +326,7 @@ mod tests {
     #[test]
     fn bad_values_are_named() {
         type Edit = fn(&mut Config);
-        let cases: [(&str, Edit); 10] = [
+        let cases: [(&str, Edit); 12] = [
             ("degree", |c| c.degree = 3),
             ("zero_end_acceleration", |c| c.zero_end_acceleration = true),
             ("waypoints", |c| c.waypoints = 0),
@@ -330,6 +343,8 @@ mod tests {
             ("peak_weight", |c| c.peak_weight = f64::NAN),
             ("delay_max", |c| c.delay_max = 0.0),
             ("clearance_margin_m", |c| c.clearance_margin_m = -1.0),
+            ("edge_tolerance_m", |c| c.edge_tolerance_m = f64::NAN),
+            ("edge_tolerance_m", |c| c.edge_tolerance_m = 0.06),
         ];
         for (field, edit) in cases {
             let mut c = Config::default();

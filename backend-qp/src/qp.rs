@@ -6,7 +6,8 @@
 //! sub-interval below lies inside one piece of the curve:
 //! - clearance: on every sub-interval of τ whose y range meets f2, every control point
 //!   of the restricted curve (de Casteljau) lies above the highest f2 there; by the
-//!   convex-hull property the whole sub-curve does;
+//!   convex-hull property the whole sub-curve does (a sub-interval with an end more than
+//!   `edge_tolerance_m` below that height is halved, up to `edge_refinements` times);
 //! - floor and peak: on each of `bound_subintervals` restrictions, every control point
 //!   lies in `[0, p]`, `p <= max step height`, so 0 <= z <= max over the whole swing
 //!   (the hull of the whole curve's control polygon would be far too loose);
@@ -70,8 +71,10 @@ fn clearance_intervals(
         let Some(h) = f2.max_height_between(ya, yb) else {
             continue;
         };
-        let uniform = f2.height_at(ya) == Some(h) && f2.height_at(yb) == Some(h);
-        if !uniform && depth < config.edge_refinements {
+        // Halving lowers the bound only near an end lying below `h` (an end outside f2
+        // lies at the floor).
+        let near_top = |y: f64| f2.height_at(y).is_some_and(|e| e >= h - config.edge_tolerance_m);
+        if !(near_top(ya) && near_top(yb)) && depth < config.edge_refinements {
             let mid = 0.5 * (a + b);
             stack.push((mid, b, depth + 1));
             stack.push((a, mid, depth + 1));
@@ -372,6 +375,54 @@ mod tests {
         }
         // Where the obstacle holds the curve up, the taller one moved it.
         assert!(changed >= 4, "{changed} of 6 moved");
+    }
+
+    #[test]
+    fn a_rough_top_is_not_halved_all_over() {
+        use planner_api::{DEFAULT_BIN_M, HeightProfile, SwingPlanner};
+        let params = ExoParams::default();
+        let exact = Config {
+            edge_tolerance_m: 0.0,
+            ..Config::default()
+        };
+        // Thesis (a)'s box with a top uneven by up to a millimetre, as perceived: voxel
+        // centroids a little lower at its ends.
+        let e = &thesis_experiments()[0];
+        let (near, far, h) = e.boxes[0];
+        let rough = HeightProfile::from_boxes(
+            &[
+                (near, near + 0.03, h - 0.0007),
+                (near + 0.03, far - 0.03, h),
+                (far - 0.03, far - 0.01, h - 0.0003),
+                (far - 0.01, far, h - 0.001),
+            ],
+            DEFAULT_BIN_M,
+        )
+        .unwrap();
+        let problem = SwingProblem::from_gait(&params, e.support_heel_y_m, e.goal_y_m, rough).unwrap();
+        let plan = |config: &Config| {
+            let planner = crate::QpPlanner::new(config.clone()).unwrap();
+            // The referee judges the plan: it must clear the rough top.
+            planner.plan(&problem).unwrap()
+        };
+        let (halved, tolerant) = (plan(&exact), plan(&Config::default()));
+        let rows = |p: &planner_api::SwingPlan| p.stats.extra["rows"];
+        assert!(
+            rows(&tolerant) + 20.0 <= rows(&halved),
+            "{} rows against {}",
+            rows(&tolerant),
+            rows(&halved)
+        );
+        // Halving the ends within 5 mm lowers no bound by more than 5 mm.
+        let dz = tolerant.peak_height_m() - halved.peak_height_m();
+        assert!((-1e-6..=0.005).contains(&dz), "peak {dz} m higher");
+        // A flat top's edges are halved alike.
+        let flat = e.problem(&params);
+        let (a, b) = (
+            solve_under(&exact, &SolverCache::default(), &flat),
+            solve_under(&Config::default(), &SolverCache::default(), &flat),
+        );
+        assert_eq!((a.rows, &a.pieces), (b.rows, &b.pieces));
     }
 
     #[test]
