@@ -573,7 +573,7 @@ fn analyze_grid(
     let floor_robot = std::mem::take(&mut work.split.floor);
     let drops_robot = std::mem::take(&mut work.split.drops);
     let t3 = Instant::now();
-    let geometry = TrackGeometry::new(params);
+    let geometry = TrackGeometry::new(params).seen_from(frame.camera_height_m);
     let mut obstacles = std::mem::take(&mut work.obstacle_list);
     obstacles::cluster_in(
         grid,

@@ -422,7 +422,8 @@ impl TerrainMap {
         settings: &PerceptionSettings,
     ) -> Result<FootholdAnalysis, PerceptionError> {
         let c = self.settings.cell_m;
-        let geometry = TrackGeometry::new(params);
+        // The floor points beside the remembered cells' are the current frame's.
+        let geometry = TrackGeometry::new(params).seen_from(current.frame.camera_height_m);
         let mut out = current.clone();
         let mut cells: Vec<[i64; 3]> = Vec::new();
         let mut seen: Vec<(f64, [f32; 4])> = Vec::new();

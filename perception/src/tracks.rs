@@ -42,6 +42,10 @@ pub struct TrackGeometry {
     pub width_m: f64,
     /// Longest step (m).
     pub max_step_m: f64,
+    /// Height of the camera over the robot frame's origin (m), when the floor points are
+    /// a frame's: a drop's edge is then taken back along the camera's ray
+    /// ([`Self::along_ray_to_floor`]).
+    pub camera_height_m: Option<f64>,
 }
 
 impl TrackGeometry {
@@ -51,6 +55,30 @@ impl TrackGeometry {
             gap_m: p.feet_gap_m,
             width_m: p.foot_width_m,
             max_step_m: p.max_step_length_m,
+            camera_height_m: None,
+        }
+    }
+
+    /// The same tracks, for floor points seen by a camera `camera_height_m` over the
+    /// robot frame's origin (as [`crate::RobotFrame`] puts it).
+    pub fn seen_from(self, camera_height_m: f64) -> Self {
+        Self {
+            camera_height_m: Some(camera_height_m),
+            ..self
+        }
+    }
+
+    /// How far ahead (y, m) the camera's ray through the floor point `p` meets the floor,
+    /// for a point below it (`p.y` otherwise, and without a camera). A depth camera mixes
+    /// the two surfaces at an edge: past a drop's edge its pixels lie on the rays that graze
+    /// it, below the floor and farther out, and those still within the floor's band are
+    /// taken for floor. Taken back along its ray, such a point lies at the edge.
+    pub fn along_ray_to_floor(&self, p: &Vector3<f64>) -> f64 {
+        match self.camera_height_m {
+            // The camera stands over the origin: the ray from (0, 0, h) through p meets
+            // z = 0 at h / (h − z) of the way.
+            Some(h) if h > 0.0 && p.z < 0.0 => p.y * h / (h - p.z),
+            _ => p.y,
         }
     }
 
@@ -209,7 +237,9 @@ pub struct ScoreSettings {
 /// Where a drop begins in the `side` track: the last floor point before the nearest drop
 /// point ahead of the feet, among the floor points in the drop's strip of the track (its x
 /// within a cell of the drop points near the nearest), or that drop point when no floor is
-/// seen before it there. Floor beside a narrow hole does not move its edge.
+/// seen before it there. Floor beside a narrow hole does not move its edge. A floor point
+/// below the floor counts where its camera ray meets the floor
+/// ([`TrackGeometry::along_ray_to_floor`]): the edge is not found past the true one.
 fn drop_edge(
     geometry: &TrackGeometry,
     floor: &[Vector3<f64>],
@@ -229,7 +259,7 @@ fn drop_edge(
         .iter()
         .filter(in_track)
         .filter(|p| p.x >= x0 && p.x <= x1 && p.y < nearest)
-        .map(|p| p.y)
+        .map(|p| geometry.along_ray_to_floor(p))
         .reduce(f64::max);
     Some(floor_before.unwrap_or(nearest))
 }
@@ -577,6 +607,25 @@ fn best_window(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_point_below_the_floor_is_taken_back_along_its_ray() {
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        let seen = g.seen_from(1.0);
+        // On the ray from the camera (1 m up) that grazes an edge 1 m ahead, 2 cm past it.
+        let past = Vector3::new(0.1, 1.02, -0.02);
+        assert!((seen.along_ray_to_floor(&past) - 1.0).abs() < 1e-12);
+        // Without a camera, and for a point on or above the floor, where it is.
+        assert_eq!(g.along_ray_to_floor(&past), 1.02);
+        assert_eq!(seen.along_ray_to_floor(&Vector3::new(0.1, 1.02, 0.003)), 1.02);
+        // A drop whose last floor point is such a point begins at the edge.
+        let floor = [Vector3::new(0.1, 0.98, 0.0), past];
+        let drops = [Vector3::new(0.1, 1.05, -0.2)];
+        assert_eq!(drop_edge(&g, &floor, &drops, Side::Right), Some(1.02));
+        let edge = drop_edge(&seen, &floor, &drops, Side::Right).unwrap();
+        assert!((edge - 1.0).abs() < 1e-12, "{edge}");
+    }
 
     #[test]
     fn the_key_sort_is_total_cmp_bit_for_bit() {

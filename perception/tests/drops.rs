@@ -72,6 +72,50 @@ fn holes_and_steps_down_are_never_stepped_into() {
 }
 
 #[test]
+fn a_drop_edge_is_not_found_past_the_true_one() {
+    // Past a drop's edge the camera's pixels mix both levels: they lie below the floor and
+    // farther out, and those within the floor's band are floor voxels. Taken back along
+    // their rays they lie at the edge, up to the pixels that graze it (about a centimetre
+    // at 1 m here). Without that, the edge was found up to 2.9 cm past the true one, 1.2
+    // cm on the median.
+    let mut errors = Vec::new();
+    let mut seed = 100;
+    for depth in [0.05, 0.2] {
+        for near in [0.35, 0.5, 0.65, 0.8, 1.0] {
+            for length in [0.2, 3.0] {
+                seed += 1;
+                let a = analyse(&[hole(near, length, depth)], seed);
+                let edge = a.tracks[1].drop_y_m.unwrap();
+                errors.push((
+                    edge - near,
+                    format!("{depth} m deep at {near} m, {length} m long"),
+                ));
+            }
+        }
+    }
+    errors.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (least, most) = (&errors[0], &errors[errors.len() - 1]);
+    let median = errors[errors.len() / 2].0;
+    assert!(
+        most.0 <= 0.012,
+        "{}: the edge found {:.4} m past it",
+        most.1,
+        most.0
+    );
+    assert!(
+        median <= 0.008,
+        "the edge found {median:.4} m past it on the median"
+    );
+    // And not far short of it either: the floor before the edge is kept.
+    assert!(
+        least.0 >= -0.01,
+        "{}: the edge found {:.4} m short of it",
+        least.1,
+        -least.0
+    );
+}
+
+#[test]
 fn a_narrow_hole_inside_the_track_is_not_stepped_into() {
     // 6 cm wide in the middle of the right track, 20 cm deep: the floor beside it, as far
     // as its bottom's first visible point, does not move its edge.
