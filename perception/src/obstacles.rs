@@ -11,7 +11,6 @@
 
 use nalgebra::Vector3;
 use planner_api::kinematics::Side;
-use rustc_hash::FxHashSet;
 use serde::Serialize;
 
 use crate::tracks::TrackGeometry;
@@ -135,12 +134,12 @@ pub struct ObstacleScratch {
     group_obstacle: Vec<usize>,
     /// The kept clusters `(raw points, obstacle's place)`, largest first.
     slots: Vec<(usize, usize)>,
-    /// The clustered voxels' runs of points, with their cluster.
-    spans: Vec<(std::ops::Range<usize>, usize)>,
-    /// The raw points above the floor (robot frame), with their cluster, in the cloud's
-    /// order.
-    tagged: Vec<(usize, Vector3<f64>)>,
-    heights: Vec<f64>,
+    /// The raw points above the floor (robot frame) of the selected voxels, voxel by
+    /// voxel, and where each voxel's end.
+    tagged: Vec<Vector3<f64>>,
+    voxel_ends: Vec<usize>,
+    /// The heights' [`crate::tracks::total_order_key`]s.
+    heights: Vec<u64>,
     merge: MergeScratch,
     /// Obstacles handed back: their buffers hold the next frame's.
     spare: Vec<Obstacle>,
@@ -210,8 +209,8 @@ struct MergeScratch {
     by_area: Vec<usize>,
     kept: Vec<usize>,
     absorbed: Vec<bool>,
-    cells: FxHashSet<(i64, i64)>,
-    covered: FxHashSet<(i64, i64)>,
+    small_cells: Vec<bool>,
+    big_cells: Vec<bool>,
 }
 
 /// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
@@ -265,8 +264,8 @@ pub fn cluster_in(
         group_voxels,
         group_points,
         group_obstacle,
-        spans,
         tagged,
+        voxel_ends,
         ..
     } = scratch;
     cells.clear();
@@ -278,23 +277,26 @@ pub fn cluster_in(
     for &l in labels.iter() {
         group_voxels[l] += 1;
     }
-    // The clustered voxels' points, taken in the cloud's order.
-    spans.clear();
-    for (&v, &g) in selected.iter().zip(labels.iter()) {
-        spans.extend(grid.points_of(v).map(|r| (r, g)));
-    }
-    spans.sort_unstable_by_key(|s| s.0.start);
+    // The clustered voxels' raw points above the floor in the robot frame, voxel by voxel
+    // (each voxel's in the cloud's order), and where each voxel's end.
+    let rotation = frame.robot_from_camera.rotation.to_rotation_matrix();
+    let shift = frame.robot_from_camera.translation.vector;
     tagged.clear();
+    voxel_ends.clear();
     group_points.clear();
     group_points.resize(groups, 0);
-    for (range, g) in spans.iter() {
-        for p in &cloud.points[range.clone()] {
-            let r = frame.to_robot(&[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]);
-            if r.z > min_height_m {
-                tagged.push((*g, r));
-                group_points[*g] += 1;
+    for (&v, &g) in selected.iter().zip(labels.iter()) {
+        let before = tagged.len();
+        for range in grid.points_of(v) {
+            for p in &cloud.points[range] {
+                let r = rotation * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])) + shift;
+                if r.z > min_height_m {
+                    tagged.push(r);
+                }
             }
         }
+        group_points[g] += tagged.len() - before;
+        voxel_ends.push(tagged.len());
     }
     group_obstacle.clear();
     group_obstacle.resize(groups, usize::MAX);
@@ -306,10 +308,12 @@ pub fn cluster_in(
         }
     }
     scratch.fill_shells(kept, out);
-    for (g, r) in &scratch.tagged {
-        if let Some(o) = out.get_mut(scratch.group_obstacle[*g]) {
-            o.points_robot.push(*r);
+    let mut start = 0;
+    for (&g, &end) in scratch.labels.iter().zip(&scratch.voxel_ends) {
+        if let Some(o) = out.get_mut(scratch.group_obstacle[g]) {
+            o.points_robot.extend_from_slice(&scratch.tagged[start..end]);
         }
+        start = end;
     }
     for o in out.iter_mut() {
         measure_into(o, tracks, &mut scratch.heights);
@@ -326,19 +330,14 @@ pub(crate) fn measure(pts: Vec<Vector3<f64>>, tracks: &TrackGeometry) -> Obstacl
 }
 
 /// Measures `o` from its raw points (not empty) in the robot frame, `heights` a buffer.
-fn measure_into(o: &mut Obstacle, tracks: &TrackGeometry, heights: &mut Vec<f64>) {
-    let pts = &o.points_robot;
-    let fold = |f: fn(&Vector3<f64>) -> f64| {
-        pts.iter()
-            .map(f)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(v), hi.max(v))
-            })
-    };
-    let (y0, y1) = fold(|p| p.y);
-    let (x0, x1) = fold(|p| p.x);
+fn measure_into(o: &mut Obstacle, tracks: &TrackGeometry, heights: &mut Vec<u64>) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     heights.clear();
-    heights.extend(pts.iter().map(|p| p.z));
+    heights.extend(o.points_robot.iter().map(|p| {
+        (lo, hi) = ([lo[0].min(p.x), lo[1].min(p.y)], [hi[0].max(p.x), hi[1].max(p.y)]);
+        crate::tracks::total_order_key(p.z)
+    }));
+    let ([x0, y0], [x1, y1]) = (lo, hi);
     o.distance_m = y0;
     o.length_m = y1 - y0;
     o.width_m = x1 - x0;
@@ -349,17 +348,20 @@ fn measure_into(o: &mut Obstacle, tracks: &TrackGeometry, heights: &mut Vec<f64>
 
 /// The 98th percentile of `values` (0 when empty): robust to depth noise and flying
 /// pixels.
-pub fn percentile_98(mut values: Vec<f64>) -> f64 {
-    percentile_98_of(&mut values)
+pub fn percentile_98(values: Vec<f64>) -> f64 {
+    let mut keys: Vec<u64> = values.into_iter().map(crate::tracks::total_order_key).collect();
+    percentile_98_of(&mut keys)
 }
 
-/// [`percentile_98`] in place (`values` reordered).
-fn percentile_98_of(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
+/// [`percentile_98`] of values given as their [`crate::tracks::total_order_key`]s, in
+/// place (reordered): integer comparisons, the same value as `f64::total_cmp`'s order
+/// gives.
+fn percentile_98_of(keys: &mut [u64]) -> f64 {
+    if keys.is_empty() {
         return 0.0;
     }
-    let k = ((values.len() - 1) as f64 * 0.98).round() as usize;
-    *values.select_nth_unstable_by(k, f64::total_cmp).1
+    let k = ((keys.len() - 1) as f64 * 0.98).round() as usize;
+    crate::tracks::from_total_order_key(*keys.select_nth_unstable(k).1)
 }
 
 /// Cells of the floor (m) on which [`merge_contained`] compares footprints.
@@ -372,42 +374,59 @@ fn floor_cell(p: &Vector3<f64>) -> (i64, i64) {
 }
 
 /// Whether every floor cell `small` stands on is next to (or is) one `big` stands on. Only
-/// `big`'s points near `small`'s extent are looked at: no set of `big`'s cells is built,
-/// so a wall of 40 k points costs one pass of comparisons. `cells` and `covered` are
-/// buffers.
+/// the cells within one of `small`'s bounding cells are looked at, on a grid of flags
+/// (`small_cells` and `big_cells` are its buffers): a wall of 40 k points costs one pass.
 fn on_cells(
     small: &Obstacle,
     big: &Obstacle,
-    cells: &mut FxHashSet<(i64, i64)>,
-    covered: &mut FxHashSet<(i64, i64)>,
+    small_cells: &mut Vec<bool>,
+    big_cells: &mut Vec<bool>,
 ) -> bool {
-    cells.clear();
-    cells.extend(small.points_robot.iter().map(floor_cell));
-    covered.clear();
-    let reach = FOOTPRINT_CELL_M * 2.0;
-    let (x0, x1) = (small.x_range_m.0 - reach, small.x_range_m.1 + reach);
-    let (y0, y1) = (
-        small.distance_m - reach,
-        small.distance_m + small.length_m + reach,
-    );
-    for p in &big.points_robot {
-        if p.x < x0 || p.x > x1 || p.y < y0 || p.y > y1 {
-            continue;
-        }
-        let (cx, cy) = floor_cell(p);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                let c = (cx + dx, cy + dy);
-                if cells.contains(&c) {
-                    covered.insert(c);
-                }
-            }
-        }
-        if covered.len() == cells.len() {
-            return true;
+    let Some((lo, hi)) = small.points_robot.iter().map(floor_cell).fold(
+        None,
+        |b: Option<((i64, i64), (i64, i64))>, (x, y)| {
+            Some(b.map_or(((x, y), (x, y)), |(lo, hi)| {
+                ((lo.0.min(x), lo.1.min(y)), (hi.0.max(x), hi.1.max(y)))
+            }))
+        },
+    ) else {
+        return true;
+    };
+    // The grid: `small`'s cells and one around them.
+    let (x0, y0) = (lo.0 - 1, lo.1 - 1);
+    let (nx, ny) = (hi.0 - lo.0 + 3, hi.1 - lo.1 + 3);
+    let Some(len) = usize::try_from(nx)
+        .ok()
+        .zip(usize::try_from(ny).ok())
+        .and_then(|(a, b)| a.checked_mul(b))
+    else {
+        return false;
+    };
+    let at = |(x, y): (i64, i64)| {
+        let (dx, dy) = (x - x0, y - y0);
+        ((0..nx).contains(&dx) && (0..ny).contains(&dy)).then(|| (dy * nx + dx) as usize)
+    };
+    for flags in [&mut *small_cells, &mut *big_cells] {
+        flags.clear();
+        flags.resize(len, false);
+    }
+    for p in &small.points_robot {
+        if let Some(i) = at(floor_cell(p)) {
+            small_cells[i] = true;
         }
     }
-    covered.len() == cells.len()
+    for p in &big.points_robot {
+        if let Some(i) = at(floor_cell(p)) {
+            big_cells[i] = true;
+        }
+    }
+    // Every cell of `small` (none on the grid's border) has one of `big`'s beside it.
+    let nx = nx as usize;
+    small_cells.iter().enumerate().filter(|&(_, &s)| s).all(|(i, _)| {
+        [i - nx, i, i + nx]
+            .into_iter()
+            .any(|row| big_cells[row - 1] || big_cells[row] || big_cells[row + 1])
+    })
 }
 
 /// A cluster whose footprint lies inside another's is part of the same obstacle in the
@@ -430,8 +449,8 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry, scratc
         by_area,
         kept,
         absorbed,
-        cells,
-        covered,
+        small_cells,
+        big_cells,
     } = &mut scratch.merge;
     // Largest first (ties in the clustering's order).
     by_area.clear();
@@ -446,7 +465,8 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry, scratc
     absorbed.resize(obstacles.len(), false);
     for &o in by_area.iter() {
         let into = kept.iter().copied().find(|&k| {
-            within(&obstacles[o], &obstacles[k]) && on_cells(&obstacles[o], &obstacles[k], cells, covered)
+            within(&obstacles[o], &obstacles[k])
+                && on_cells(&obstacles[o], &obstacles[k], small_cells, big_cells)
         });
         match into {
             Some(k) => {
@@ -510,6 +530,32 @@ mod tests {
             m.height_m
         );
         assert!((m.width_m - 0.4).abs() < 1e-12 && (m.length_m - 0.4).abs() < 1e-12);
+    }
+
+    proptest::proptest! {
+        /// `on_cells` is its definition: each floor cell of the small one's points has a
+        /// cell of the big one's points within one cell per axis (the grid it uses is
+        /// reused from call to call).
+        #[test]
+        fn on_cells_is_its_definition(
+            small in proptest::collection::vec((-0.2f64..0.2, -0.2f64..0.2), 0..40),
+            big in proptest::collection::vec((-0.3f64..0.3, -0.3f64..0.3), 0..200),
+            shift in -0.1f64..0.1,
+        ) {
+            let obstacle = |pts: &[(f64, f64)], dx: f64| {
+                let mut o = empty_obstacle();
+                o.points_robot = pts.iter().map(|&(x, y)| Vector3::new(x + dx, y, 0.1)).collect();
+                o
+            };
+            let (small, big) = (obstacle(&small, shift), obstacle(&big, 0.0));
+            let bigs: std::collections::HashSet<(i64, i64)> = big.points_robot.iter().map(floor_cell).collect();
+            let expected = small.points_robot.iter().map(floor_cell).all(|(x, y)| {
+                (-1..=1).any(|dx| (-1..=1).any(|dy| bigs.contains(&(x + dx, y + dy))))
+            });
+            let (mut a, mut b) = (vec![true; 7], Vec::new());
+            proptest::prop_assert_eq!(on_cells(&small, &big, &mut a, &mut b), expected);
+            proptest::prop_assert_eq!(on_cells(&small, &big, &mut a, &mut b), expected);
+        }
     }
 
     #[test]

@@ -297,18 +297,24 @@ fn missing_floor(
 /// `u64` keys in that order (`keys` a buffer): integer comparisons, about a quarter faster
 /// on a track's thousands of obstacle ys.
 pub fn sort_by_total_order(values: &mut [f64], keys: &mut Vec<u64>) {
-    // `total_cmp`'s order on the bits: negatives flipped whole, positives above them.
-    let key = |v: f64| {
-        let b = v.to_bits();
-        b ^ ((((b as i64) >> 63) as u64) | (1 << 63))
-    };
-    let value = |k: u64| f64::from_bits(if k >> 63 == 1 { k ^ (1 << 63) } else { !k });
     keys.clear();
-    keys.extend(values.iter().map(|&v| key(v)));
+    keys.extend(values.iter().map(|&v| total_order_key(v)));
     keys.sort_unstable();
     for (v, &k) in values.iter_mut().zip(keys.iter()) {
-        *v = value(k);
+        *v = from_total_order_key(k);
     }
+}
+
+/// `v`'s bits as a `u64` that orders as `f64::total_cmp` orders the values: negatives
+/// flipped whole, positives above them.
+pub(crate) fn total_order_key(v: f64) -> u64 {
+    let b = v.to_bits();
+    b ^ ((((b as i64) >> 63) as u64) | (1 << 63))
+}
+
+/// The value of a [`total_order_key`].
+pub(crate) fn from_total_order_key(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k ^ (1 << 63) } else { !k })
 }
 
 /// Evaluates both tracks. `floor` are the robot-frame floor points (voxel centroids),
