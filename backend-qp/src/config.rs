@@ -88,9 +88,11 @@ pub struct Config {
     /// Halvings of a sub-interval that straddles an edge of the enlarged obstacle.
     pub edge_refinements: u32,
     /// A sub-interval is halved only when one of its ends lies more than this below its
-    /// highest enlarged obstacle (m): halving would lower the bound there by at most this.
-    /// A perceived obstacle's top is not flat to the millimetre, and halving every
-    /// sub-interval over it adds rows, not height to spare (0: halve at any difference).
+    /// highest enlarged obstacle (m): at its ends, halving would lower the bound by at
+    /// most this (a dip of f2 between two ends near its top is not looked for, as before
+    /// with ends at its top). A perceived obstacle's top is not flat to the millimetre,
+    /// and halving every sub-interval over it adds rows, not height to spare (0: halve at
+    /// any difference).
     pub edge_tolerance_m: f64,
     /// Interior waypoints of the `cubic` shape.
     pub waypoints: usize,

@@ -7,7 +7,8 @@
 //! - clearance: on every sub-interval of τ whose y range meets f2, every control point
 //!   of the restricted curve (de Casteljau) lies above the highest f2 there; by the
 //!   convex-hull property the whole sub-curve does (a sub-interval with an end more than
-//!   `edge_tolerance_m` below that height is halved, up to `edge_refinements` times);
+//!   `edge_tolerance_m` below that height is halved, up to `edge_refinements` times: at
+//!   its ends, halving would lower the bound by no more);
 //! - floor and peak: on each of `bound_subintervals` restrictions, every control point
 //!   lies in `[0, p]`, `p <= max step height`, so 0 <= z <= max over the whole swing
 //!   (the hull of the whole curve's control polygon would be far too loose);
@@ -71,9 +72,12 @@ fn clearance_intervals(
         let Some(h) = f2.max_height_between(ya, yb) else {
             continue;
         };
-        // Halving lowers the bound only near an end lying below `h` (an end outside f2
-        // lies at the floor).
-        let near_top = |y: f64| f2.height_at(y).is_some_and(|e| e >= h - config.edge_tolerance_m);
+        // Halving lowers the bound at an end only by what that end lies below `h` (an end
+        // outside f2 lies at the floor).
+        let near_top = |y: f64| {
+            f2.height_at(y)
+                .is_some_and(|e| e <= h && h - e <= config.edge_tolerance_m)
+        };
         if !(near_top(ya) && near_top(yb)) && depth < config.edge_refinements {
             let mid = 0.5 * (a + b);
             stack.push((mid, b, depth + 1));

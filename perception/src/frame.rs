@@ -55,6 +55,12 @@ impl RobotFrame {
         })
     }
 
+    /// Where the camera's ray through the robot-frame point `p` meets the floor, for a
+    /// point below it (`p` itself otherwise): [`along_ray_to_floor`] from this camera.
+    pub fn along_ray_to_floor(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        along_ray_to_floor(self.camera_height_m, p)
+    }
+
     /// A point in the robot frame.
     pub fn to_robot(&self, p: &[f64; 3]) -> Vector3<f64> {
         (self.robot_from_camera * nalgebra::Point3::from(Vector3::from(*p))).coords
@@ -112,6 +118,24 @@ impl RobotFrame {
                 out.drops.push(r);
             }
         }
+    }
+}
+
+/// Where the ray from a camera `camera_height_m` over the robot frame's origin (where
+/// [`RobotFrame`] puts it) through the point `p` meets the floor, for a point below the
+/// floor (`p` itself otherwise, and for a camera not above the floor). A depth camera
+/// mixes the two surfaces at an edge: past a drop's edge its pixels lie on the rays that
+/// graze it, below the floor and farther out, and those still within the floor's band are
+/// taken for floor. Taken back along its ray, such a point lies at the edge; it never moves
+/// farther from the camera.
+pub fn along_ray_to_floor(camera_height_m: f64, p: &Vector3<f64>) -> Vector3<f64> {
+    let h = camera_height_m;
+    if h > 0.0 && p.z < 0.0 {
+        // The ray from (0, 0, h) through p meets z = 0 at h / (h − z) of the way.
+        let s = h / (h - p.z);
+        Vector3::new(p.x * s, p.y * s, 0.0)
+    } else {
+        *p
     }
 }
 

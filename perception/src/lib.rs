@@ -28,7 +28,7 @@ pub use analysis::{
     analyze_from,
 };
 pub use cloud::{FrameConvention, PointCloud};
-pub use frame::{RobotFrame, Split};
+pub use frame::{RobotFrame, Split, along_ray_to_floor};
 pub use ground::{
     GroundPlane, GroundSettings, PlanePrior, fit_ground, fit_ground_from, fit_standing_floor,
     fit_standing_floor_from,

@@ -297,6 +297,10 @@ impl TerrainMap {
         self.last_s = at.t_s;
         let mut last = None;
         for p in &analysis.floor_robot {
+            // Where its ray meets the floor: the pixels past a drop's edge, taken for
+            // floor, mark no cell beyond it (as [`TrackGeometry::along_ray_to_floor`]
+            // takes a frame's).
+            let p = analysis.frame.along_ray_to_floor(p);
             let (x, y) = self.to_world(p.x, p.y);
             if let Some(k) = self.observe(x, y, &mut last) {
                 self.seen[k].floor = true;

@@ -69,17 +69,11 @@ impl TrackGeometry {
     }
 
     /// How far ahead (y, m) the camera's ray through the floor point `p` meets the floor,
-    /// for a point below it (`p.y` otherwise, and without a camera). A depth camera mixes
-    /// the two surfaces at an edge: past a drop's edge its pixels lie on the rays that graze
-    /// it, below the floor and farther out, and those still within the floor's band are
-    /// taken for floor. Taken back along its ray, such a point lies at the edge.
+    /// for a point below it (`p.y` otherwise, and without a camera):
+    /// [`crate::along_ray_to_floor`].
     pub fn along_ray_to_floor(&self, p: &Vector3<f64>) -> f64 {
-        match self.camera_height_m {
-            // The camera stands over the origin: the ray from (0, 0, h) through p meets
-            // z = 0 at h / (h − z) of the way.
-            Some(h) if h > 0.0 && p.z < 0.0 => p.y * h / (h - p.z),
-            _ => p.y,
-        }
+        self.camera_height_m
+            .map_or(p.y, |h| crate::along_ray_to_floor(h, p).y)
     }
 
     /// The track of a lateral position (algorithm 6), `None` outside both.

@@ -164,3 +164,38 @@ fn the_cell_floor_saturates_at_the_i32_edges() {
         assert_eq!(super::floor_i32(v), v.floor() as i32, "{v}");
     }
 }
+
+#[test]
+fn a_floor_point_past_an_edge_marks_the_cell_its_ray_meets_the_floor_in() {
+    // 2 cm below the floor, 1.02 m ahead: a pixel past a drop's edge taken for floor. Its
+    // ray from the camera meets the floor about 2 cm nearer, in the cell before.
+    let mut map = TerrainMap::new(&MemorySettings::default()).unwrap();
+    let mut a = frame(0.0, &[]);
+    let h = a.frame.camera_height_m;
+    a.floor_robot = vec![Vector3::new(0.1, 1.02, -0.02)];
+    a.drops_robot.clear();
+    a.obstacles.clear();
+    let at = |t_s| Odometry {
+        pelvis_y_m: 0.0,
+        yaw_rad: 0.0,
+        t_s,
+    };
+    map.fuse(&a, at(0.0));
+    // A frame that sees nothing: every cell is remembered.
+    a.floor_robot.clear();
+    map.fuse(&a, at(0.1));
+    let floor: Vec<(f64, f64)> = map
+        .remembered()
+        .into_iter()
+        .filter(|c| c.2 == Terrain::Floor)
+        .map(|c| (c.0, c.1))
+        .collect();
+    let c = MemorySettings::default().cell_m;
+    let expected_y = 1.02 * h / (h + 0.02);
+    assert_eq!(floor.len(), 1, "{floor:?}");
+    assert!(
+        (floor[0].1 - ((expected_y / c).floor() + 0.5) * c).abs() < 1e-9,
+        "{floor:?}"
+    );
+    assert!(floor[0].1 < 1.0, "{floor:?}: past the edge");
+}
