@@ -397,7 +397,10 @@ pub fn fit_standing_floor(
     fit_standing_floor_from(points, s, max_drop_m, None)
 }
 
-/// [`fit_standing_floor`] with the previous frame's floor tried first ([`fit_ground_from`]).
+/// [`fit_standing_floor`] with the previous frame's floor tried first ([`fit_ground_from`]),
+/// and held when the plane found lies more than `max_drop_m` below it, parallel: the floor
+/// stood on does not drop between two frames (a lower level ahead, the floor before it
+/// hidden, is a drop).
 pub fn fit_standing_floor_from(
     points: &[[f64; 3]],
     s: &GroundSettings,
@@ -409,6 +412,71 @@ pub fn fit_standing_floor_from(
 
 /// [`fit_standing_floor_from`] with `scratch`'s buffers.
 pub(crate) fn fit_standing_floor_in(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    max_drop_m: f64,
+    prior: Option<&PlanePrior>,
+    scratch: &mut GroundScratch,
+) -> Result<GroundPlane, PerceptionError> {
+    let found = fit_nearer_level(points, s, max_drop_m, prior, scratch)?;
+    Ok(match prior.filter(|p| lies_below(&found, p, max_drop_m)) {
+        Some(p) => hold_prior(points, s, max_drop_m, p, found),
+        None => found,
+    })
+}
+
+/// True when `plane` is parallel to the `prior`'s floor (within 5°) and more than
+/// `max_drop_m` below it.
+fn lies_below(plane: &GroundPlane, prior: &PlanePrior, max_drop_m: f64) -> bool {
+    plane.normal.dot(&prior.normal).abs() > LEVEL_PARALLEL_DEG.to_radians().cos()
+        && plane.offset_m > prior.offset_m + max_drop_m
+}
+
+/// Most a level's normal may turn from the floor's to count as parallel (°).
+const LEVEL_PARALLEL_DEG: f64 = 5.0;
+
+/// The floor stood on does not drop between two frames: the camera rides at its mount's
+/// height above it. A plane found more than `max_drop_m` below the last frame's floor
+/// (parallel to it) is a lower level — a step down ahead, while the floor before its edge
+/// is hidden (by the walker's own legs, or below the view) or too little of the view for
+/// the nearer-level search. The floor is then the prior's, refit on what the frame shows
+/// of it (staying parallel, within `max_drop_m`), or kept as it was when the frame shows
+/// none; the lower level is a drop. (A camera that really rose above its floor, which a
+/// walker's cannot, keeps that floor and sees drops: the safe side.)
+fn hold_prior(
+    points: &[[f64; 3]],
+    s: &GroundSettings,
+    max_drop_m: f64,
+    prior: &PlanePrior,
+    found: GroundPlane,
+) -> GroundPlane {
+    let accept = |n: &Vector3<f64>, d: f64| {
+        n.dot(&prior.normal).abs() > LEVEL_PARALLEL_DEG.to_radians().cos()
+            && (d.abs() - prior.offset_m).abs() <= max_drop_m
+    };
+    let mut inliers = Vec::new();
+    let (normal, offset) = refine(points, s, (prior.normal, prior.offset_m), accept, &mut inliers);
+    let (normal, offset) = if offset < 0.0 {
+        (-normal, -offset)
+    } else {
+        (normal, offset)
+    };
+    // (The prior's normal, kept when nothing refits it, is a unit one unless a caller
+    // made it otherwise: then the plane found stands.)
+    match Unit::try_new(normal, 1e-12) {
+        Some(unit) => GroundPlane {
+            normal: unit,
+            offset_m: offset / normal.norm(),
+            inliers,
+            ..found
+        },
+        None => found,
+    }
+}
+
+/// [`fit_standing_floor_in`] without the prior's floor held: RANSAC's plane, or the
+/// nearer level it finds.
+fn fit_nearer_level(
     points: &[[f64; 3]],
     s: &GroundSettings,
     max_drop_m: f64,
@@ -438,7 +506,7 @@ pub(crate) fn fit_standing_floor_in(
     let subset: Vec<[f64; 3]> = above.iter().map(|&i| points[i]).collect();
     let level_settings = GroundSettings {
         expected_normal: Some(plane.normal.into_inner().into()),
-        max_normal_angle_deg: 5.0,
+        max_normal_angle_deg: LEVEL_PARALLEL_DEG,
         // Most of what stands nearer than the floor is the level, if there is one.
         min_inlier_fraction: 0.5,
         ..s.clone()
@@ -449,7 +517,8 @@ pub(crate) fn fit_standing_floor_in(
     // The level's floor over the whole frame, not only its near part: refit on it, as the
     // floor is, staying parallel to the lower one.
     let mut inliers = Vec::new();
-    let parallel = |n: &Vector3<f64>, _: f64| n.dot(&plane.normal).abs() > 5f64.to_radians().cos();
+    let parallel =
+        |n: &Vector3<f64>, _: f64| n.dot(&plane.normal).abs() > LEVEL_PARALLEL_DEG.to_radians().cos();
     let (normal, offset) = refine(
         points,
         s,

@@ -221,3 +221,67 @@ fn the_floor_stood_on_is_found_when_a_step_down_fills_more_of_the_view() {
         );
     }
 }
+
+#[test]
+fn the_floor_stood_on_is_held_while_a_step_down_fills_the_view() {
+    // The 15 cm step down 0.62 m ahead, then the same view with the floor before its edge
+    // hidden but for its last 4 cm (the walker's legs, the view's lower edge): a frame
+    // alone takes the lower level for the floor it stands on; a stream keeps the floor of
+    // its last frame, and the lower level is a drop.
+    let params = ExoParams::default();
+    let settings = PerceptionSettings::default();
+    let step = SceneHole {
+        center_x_m: 0.0,
+        near_y_m: 0.62,
+        length_m: 3.0,
+        width_m: 2.0,
+        depth_m: 0.15,
+    };
+    let camera = CameraSpec::default();
+    let mut cloud = render_scene(&camera, &[], &[step]).cloud;
+    let mut stream = perception::FrameStream::new();
+    let seen = stream.analyze(&cloud, &params, &settings).unwrap();
+    assert!((seen.frame.camera_height_m - 1.0).abs() < 0.01);
+    let frame = seen.frame.clone();
+    cloud.points.retain(|p| {
+        let r = frame.to_robot(&p.map(f64::from));
+        !(r.y < 0.58 && r.z > -0.05)
+    });
+    let alone = analyze(&cloud, &params, &settings).unwrap();
+    assert!(
+        (alone.frame.camera_height_m - 1.15).abs() < 0.01,
+        "alone: {:.3} m",
+        alone.frame.camera_height_m
+    );
+    let held = stream.analyze(&cloud, &params, &settings).unwrap();
+    assert!(
+        (held.frame.camera_height_m - 1.0).abs() < 0.01,
+        "held: {:.3} m",
+        held.frame.camera_height_m
+    );
+    let truth = camera.floor_optical();
+    let angle = held
+        .ground
+        .normal
+        .dot(&nalgebra::Vector3::from(truth.0))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    assert!(angle < 0.5, "the held floor {angle:.2}° off");
+    for t in &held.tracks {
+        let edge = t.drop_y_m.unwrap_or_else(|| panic!("{}: no drop", t.side));
+        assert!(edge <= 0.62 + 0.015, "{}: the drop at {edge:.3} m", t.side);
+        if let Some(y) = t.foothold_y_m {
+            assert!(
+                y + params.foot_length_m / 2.0 <= 0.62,
+                "{}: foothold {y:.3}",
+                t.side
+            );
+        }
+    }
+    // Once the floor before the edge shows again, it is the floor as before.
+    let back = stream
+        .analyze(&render_scene(&camera, &[], &[step]).cloud, &params, &settings)
+        .unwrap();
+    assert!((back.frame.camera_height_m - 1.0).abs() < 0.01);
+}
