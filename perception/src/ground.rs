@@ -461,8 +461,8 @@ fn hold_prior(
     } else {
         (normal, offset)
     };
-    // (The prior's normal, kept when nothing refits it, is a unit one unless a caller
-    // made it otherwise: then the plane found stands.)
+    // The prior's normal, kept when nothing refits it, is a unit one (a caller's own prior
+    // is normalised, and one with no direction leaves the plane found).
     match Unit::try_new(normal, 1e-12) {
         Some(unit) => GroundPlane {
             normal: unit,
