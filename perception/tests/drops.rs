@@ -186,17 +186,22 @@ fn floor_missing_where_it_should_be_seen_is_a_drop() {
     assert_eq!(flat.tracks[1].drop_y_m, None);
 }
 
-#[test]
-fn the_floor_stood_on_is_found_when_a_step_down_fills_more_of_the_view() {
-    // A 15 cm step down 2 m wide, 0.62 m ahead: the lower floor holds more voxels than the
-    // floor under the feet, and RANSAC's largest plane is the lower one.
-    let step = SceneHole {
+/// A 15 cm step down 2 m wide across the view, 0.62 m ahead.
+fn wide_step_down() -> SceneHole {
+    SceneHole {
         center_x_m: 0.0,
         near_y_m: 0.62,
         length_m: 3.0,
         width_m: 2.0,
         depth_m: 0.15,
-    };
+    }
+}
+
+#[test]
+fn the_floor_stood_on_is_found_when_a_step_down_fills_more_of_the_view() {
+    // A 15 cm step down 2 m wide, 0.62 m ahead: the lower floor holds more voxels than the
+    // floor under the feet, and RANSAC's largest plane is the lower one.
+    let step = wide_step_down();
     let camera = CameraSpec::default();
     let r = render_scene(&camera, &[], &[step]);
     let points: Vec<[f64; 3]> = perception::VoxelGrid::new(&r.cloud, 0.025).centroids().to_vec();
@@ -230,13 +235,7 @@ fn the_floor_stood_on_is_held_while_a_step_down_fills_the_view() {
     // its last frame, and the lower level is a drop.
     let params = ExoParams::default();
     let settings = PerceptionSettings::default();
-    let step = SceneHole {
-        center_x_m: 0.0,
-        near_y_m: 0.62,
-        length_m: 3.0,
-        width_m: 2.0,
-        depth_m: 0.15,
-    };
+    let step = wide_step_down();
     let camera = CameraSpec::default();
     let mut cloud = render_scene(&camera, &[], &[step]).cloud;
     let mut stream = perception::FrameStream::new();
