@@ -428,12 +428,22 @@ pub(crate) fn fit_standing_floor_in(
 /// True when `plane` is parallel to the `prior`'s floor (within 5°) and more than
 /// `max_drop_m` below it.
 fn lies_below(plane: &GroundPlane, prior: &PlanePrior, max_drop_m: f64) -> bool {
-    plane.normal.dot(&prior.normal).abs() > LEVEL_PARALLEL_DEG.to_radians().cos()
-        && plane.offset_m > prior.offset_m + max_drop_m
+    parallel(&plane.normal, &prior.normal) && plane.offset_m > prior.offset_m + max_drop_m
 }
 
 /// Most a level's normal may turn from the floor's to count as parallel (°).
 const LEVEL_PARALLEL_DEG: f64 = 5.0;
+
+/// True when the normals `a` and `b` (unit) are parallel within [`LEVEL_PARALLEL_DEG`],
+/// either way round.
+fn parallel(a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+    a.dot(b).abs() > LEVEL_PARALLEL_DEG.to_radians().cos()
+}
+
+/// The plane `n · p + d = 0` with its normal towards the camera (`d` ≥ 0).
+fn facing_camera((normal, d): (Vector3<f64>, f64)) -> (Vector3<f64>, f64) {
+    if d < 0.0 { (-normal, -d) } else { (normal, d) }
+}
 
 /// The floor stood on does not drop between two frames: the camera rides at its mount's
 /// height above it. A plane found more than `max_drop_m` below the last frame's floor
@@ -451,16 +461,16 @@ fn hold_prior(
     found: GroundPlane,
 ) -> GroundPlane {
     let accept = |n: &Vector3<f64>, d: f64| {
-        n.dot(&prior.normal).abs() > LEVEL_PARALLEL_DEG.to_radians().cos()
-            && (d.abs() - prior.offset_m).abs() <= max_drop_m
+        parallel(n, &prior.normal) && (d.abs() - prior.offset_m).abs() <= max_drop_m
     };
     let mut inliers = Vec::new();
-    let (normal, offset) = refine(points, s, (prior.normal, prior.offset_m), accept, &mut inliers);
-    let (normal, offset) = if offset < 0.0 {
-        (-normal, -offset)
-    } else {
-        (normal, offset)
-    };
+    let (normal, offset) = facing_camera(refine(
+        points,
+        s,
+        (prior.normal, prior.offset_m),
+        accept,
+        &mut inliers,
+    ));
     // The prior's normal, kept when nothing refits it, is a unit one (a caller's own prior
     // is normalised, and one with no direction leaves the plane found).
     match Unit::try_new(normal, 1e-12) {
@@ -517,23 +527,18 @@ fn fit_nearer_level(
     // The level's floor over the whole frame, not only its near part: refit on it, as the
     // floor is, staying parallel to the lower one.
     let mut inliers = Vec::new();
-    let parallel =
-        |n: &Vector3<f64>, _: f64| n.dot(&plane.normal).abs() > LEVEL_PARALLEL_DEG.to_radians().cos();
+    let stays_parallel = |n: &Vector3<f64>, _: f64| parallel(n, &plane.normal);
     let (normal, offset) = refine(
         points,
         s,
         (level.normal.into_inner(), level.offset_m),
-        parallel,
+        stays_parallel,
         &mut inliers,
     );
     if (inliers.len() as f64) < s.min_inlier_fraction * points.len() as f64 {
         return Ok(plane);
     }
-    let (normal, offset) = if offset < 0.0 {
-        (-normal, -offset)
-    } else {
-        (normal, offset)
-    };
+    let (normal, offset) = facing_camera((normal, offset));
     level.normal = Unit::new_unchecked(normal);
     level.offset_m = offset;
     level.inliers = inliers;
