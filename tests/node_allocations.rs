@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use exoplan::camera::Frame;
 use exoplan::config::{Config, GaitSource};
+use lcm_transport::recycle::KEPT_BUFFERS;
 use lcm_transport::{Lcm, SubscribeOptions, Subscription, escape, now_utime};
 use lcm_types::exo::{FootholdAnalysisT, GaitStateT, JointStatusT, PlannerStatusT};
 use perception::Scenario;
@@ -208,25 +209,41 @@ fn blocks_per_frame(c: &Config, frame: Frame) -> [u64; COUNTED_FRAMES] {
         }
         // Nobody holds the repeated trajectory from now on.
         drop(trajectories);
-        // A frame sent twice (the node slower than RESEND) leaves two in flight, which is
-        // not the steady state: it is not counted, and another is fed.
-        let (mut per_frame, mut counted, mut resent) = ([0; COUNTED_FRAMES], 0, 0);
-        let mut after = dhat::HeapStats::get().total_blocks;
+        // Two kinds of frame are not the steady state; they are not counted, and another is
+        // fed. A frame sent twice (the node slower than RESEND) leaves two in flight. And
+        // the transport's pool of message buffers grows (a buffer and its `Arc`) whenever
+        // more messages than ever before are held at once, as when the heartbeat goes out
+        // while the last status, the frame's footholds and the next gait state are unread.
+        // That happens at most `KEPT_BUFFERS` times; a buffer made and not kept is counted.
+        // The pool's size is read on both sides of the heap's count: a buffer is made and
+        // kept under the pool's lock, so any growth whose blocks a frame counts shows.
+        let pool = || lcm.kept_buffers().unwrap();
+        let boundary = || {
+            let early = pool();
+            let blocks = dhat::HeapStats::get().total_blocks;
+            (early, blocks, pool())
+        };
+        let (mut per_frame, mut counted, mut resent, mut grown) = ([0; COUNTED_FRAMES], 0, 0, 0);
+        let (mut kept, mut before, _) = boundary();
         for k in 0.. {
             if counted == COUNTED_FRAMES {
                 break;
             }
             assert!(resent <= RESENT_FRAMES, "{resent} frames had to be sent again");
-            let before = after;
+            assert!(grown <= KEPT_BUFFERS, "the pool grew in {grown} frames");
             let sent = feeder.feed();
-            after = dhat::HeapStats::get().total_blocks;
+            let (early, after, late) = boundary();
             if sent > 1 {
                 resent += 1;
+            } else if late != kept {
+                grown += 1;
             } else if k >= WARM_FRAMES {
                 per_frame[counted] = after - before;
                 counted += 1;
             }
+            (kept, before) = (early, after);
         }
+        println!("frames not counted: {resent} sent again, {grown} in which the pool grew");
         assert!(
             feeder.kept.num_obstacles > 0,
             "the frame's obstacles were clustered and published"

@@ -346,6 +346,17 @@ impl Lcm {
         s
     }
 
+    /// How many message buffers a `memq://` handle keeps for the messages published on it
+    /// (none for other providers). The pool grows to the most messages held at once (by
+    /// subscriptions not yet read, or being published) and then stays: a stream in its
+    /// steady state publishes without allocating once it has stopped growing.
+    pub fn kept_buffers(&self) -> Option<usize> {
+        match &self.provider {
+            Provider::Memq(r) => Some(lock(r).kept()),
+            _ => None,
+        }
+    }
+
     /// The udpm reception counts of [`Lcm::stats`], without copying the rest (no
     /// allocation: for a heartbeat).
     pub fn udpm_counters(&self) -> ReceiverCounters {
@@ -462,6 +473,37 @@ mod tests {
             Err(TransportError::Pattern { .. })
         ));
         assert!(matches!(lcm.publish("", b""), Err(TransportError::Udpm(_))));
+    }
+
+    #[test]
+    fn memq_keeps_as_many_buffers_as_messages_are_held_at_once() {
+        let lcm = Lcm::new("memq://").unwrap();
+        assert_eq!(lcm.kept_buffers(), Some(0));
+        let held = lcm.subscribe("HELD", SubscribeOptions::latest()).unwrap();
+        let read = lcm.subscribe("READ", SubscribeOptions::latest()).unwrap();
+        lcm.publish("HELD", b"1").unwrap();
+        for k in 0..5u8 {
+            lcm.publish("READ", &[k]).unwrap();
+            assert_eq!(read.recv_timeout(WAIT).unwrap().data.as_slice(), &[k]);
+        }
+        assert_eq!(lcm.kept_buffers(), Some(2), "one held, one going round");
+        // With a message read and kept, a newer held one needs a third buffer (the one it
+        // replaces is let go only once the newer is made).
+        lcm.publish("READ", b"r").unwrap();
+        let kept = read.recv_timeout(WAIT).unwrap();
+        lcm.publish("HELD", b"2").unwrap();
+        assert_eq!(lcm.kept_buffers(), Some(3));
+        drop((held, kept));
+        for _ in 0..5 {
+            lcm.publish("READ", b"x").unwrap();
+            read.recv_timeout(WAIT).unwrap();
+        }
+        assert_eq!(lcm.kept_buffers(), Some(3), "the pool never shrinks");
+        let path = std::env::temp_dir().join(format!("kept-{}.lcm", std::process::id()));
+        let file = Lcm::new(&format!("file://{}?mode=w", path.display())).unwrap();
+        assert_eq!(file.kept_buffers(), None);
+        drop(file);
+        let _ = std::fs::remove_file(path);
     }
 
     #[test]

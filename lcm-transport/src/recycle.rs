@@ -109,6 +109,12 @@ impl Recycler {
         }
     }
 
+    /// How many buffers are kept (free or still held): it grows, up to [`KEPT_BUFFERS`],
+    /// to the most messages held at once, and never shrinks.
+    pub fn kept(&self) -> usize {
+        self.buffers.len()
+    }
+
     /// The shared name `name`.
     pub fn channel(&mut self, name: &str) -> Arc<str> {
         if let Some(c) = self.channels.iter().find(|c| ***c == *name) {
@@ -145,7 +151,7 @@ mod tests {
             "the first, let go, zeroed"
         );
         r.give(c);
-        assert_eq!(r.buffers.len(), 2, "both kept, neither lost");
+        assert_eq!(r.kept(), 2, "both kept, neither lost");
     }
 
     #[test]
