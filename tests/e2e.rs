@@ -818,7 +818,7 @@ fn inner_soak() {
         peak(&samples[half..], |s| s.3),
     );
     println!(
-        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}; RSS (s, node, pid, camera kB) every minute {:?}",
+        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}, incomplete {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}; RSS (s, node, pid, camera kB) every minute {:?}",
         first.1,
         end.1,
         first.2,
@@ -830,6 +830,7 @@ fn inner_soak() {
         p.frames_dropped,
         p.frames_stale,
         p.messages_malformed,
+        p.messages_incomplete,
         steps.len(),
         traj_msgs,
         statuses,
