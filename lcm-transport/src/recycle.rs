@@ -109,8 +109,9 @@ impl Recycler {
         }
     }
 
-    /// How many buffers are kept (free or still held): it grows, up to [`KEPT_BUFFERS`],
-    /// to the most messages held at once, and never shrinks.
+    /// How many buffers are kept for reuse (free or still held elsewhere), at most
+    /// [`KEPT_BUFFERS`]. A buffer handed out counts again once it is given back; one
+    /// never given back (a partial message dropped) is gone from the count.
     pub fn kept(&self) -> usize {
         self.buffers.len()
     }
