@@ -93,15 +93,7 @@ struct Node<'a> {
     /// Each frame's messages, clouds and buffers, kept for the next frame's: the steady
     /// state allocates nothing between a datagram and the footholds published.
     kept: Kept,
-    /// The largest frame (bytes) whose buffers were reserved ([`FRAMES_HELD`] of them).
-    reserved_bytes: usize,
 }
-
-/// Frames the node's handle holds at once at most from one stream: one being reassembled,
-/// one waiting in its `latest()` subscription, one being decoded. Their buffers are
-/// reserved at the first frame ([`Lcm::reserve_buffers`]), so that the node's memory is
-/// taken then, not at the moment the three first coincide.
-const FRAMES_HELD: usize = 3;
 
 /// What the node keeps from frame to frame.
 #[derive(Default)]
@@ -181,11 +173,6 @@ impl Node<'_> {
         };
         match decoded {
             Ok(utime) => {
-                // Reserved for frames that decode: garbage never sizes the node's memory.
-                if m.data.len() > self.reserved_bytes {
-                    self.lcm.reserve_buffers(FRAMES_HELD, m.data.len());
-                    self.reserved_bytes = m.data.len();
-                }
                 self.counters.received += 1;
                 let age_s = now_utime().saturating_sub(utime) as f64 * 1e-6;
                 if age_s > self.config.node.stale_after_s {
@@ -563,7 +550,6 @@ pub fn run_until(
         counters: Counters::default(),
         degraded: false,
         kept: Kept::default(),
-        reserved_bytes: 0,
     };
     eprintln!(
         "exoplan node: backend {}, frames on {} / {}, {}",
