@@ -162,6 +162,14 @@ impl Receiver {
         &mut entry.0
     }
 
+    /// A datagram of message `seq` came from `from`, wanted or not: its partial messages
+    /// older than it have lost a fragment ([`Reassembler::supersede`]).
+    fn supersede(&mut self, from: SocketAddr, seq: u32) {
+        if let Some((r, _)) = self.senders.get_mut(&from) {
+            r.supersede(seq);
+        }
+    }
+
     /// The next complete message within `timeout`, `None` when the time runs out.
     pub fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<(String, Vec<u8>)>> {
         let got = self.recv_wanted(timeout, &|_| true)?;
@@ -208,13 +216,15 @@ impl Receiver {
             // reassembler (also in self) is borrowed mutably.
             let buf = std::mem::take(&mut self.buf);
             let done = match udpm::parse(&buf[..n]) {
-                Ok(udpm::Datagram::Short { channel, .. }) if !wanted(channel) => {
+                Ok(udpm::Datagram::Short { seq, channel, .. }) if !wanted(channel) => {
                     self.unwanted += 1;
+                    self.supersede(from, seq);
                     None
                 }
                 Ok(udpm::Datagram::Fragment { seq, channel, .. })
                     if self.ignored.contains(&(from, seq)) || channel.is_some_and(|c| !wanted(c)) =>
                 {
+                    self.supersede(from, seq);
                     if !self.ignored.contains(&(from, seq)) {
                         self.unwanted += 1;
                         if self.ignored.len() >= MAX_IGNORED {

@@ -280,6 +280,24 @@ impl Reassembler {
         }
     }
 
+    /// Drops the partial messages older than `seq` (each counted as dropped). A sender
+    /// sends a message's datagrams back to back (liblcm and this crate publish a message
+    /// under the handle's lock), so once a newer message of the same sender is delivered,
+    /// an older one still partial has lost a fragment: it would otherwise hold its buffer
+    /// until [`Limits`] push it out (16 partial frames, 74 MB of 848×480 clouds).
+    /// Sequence numbers wrap: older is behind `seq` by less than half their range.
+    pub fn supersede(&mut self, seq: u32) {
+        let mut i = 0;
+        while i < self.partial.len() {
+            if (seq.wrapping_sub(self.partial[i].seq) as i32) > 0 {
+                self.remove(i);
+                self.counters.dropped += 1;
+            } else {
+                i += 1;
+            }
+        }
+    }
+
     /// Messages being reassembled now.
     pub fn pending(&self) -> usize {
         self.partial.len()
@@ -321,7 +339,12 @@ impl Reassembler {
     /// is never kept.
     pub fn push_into(&mut self, d: Datagram<'_>, recycler: &mut Recycler) -> Option<Delivery> {
         let (seq, msg_size, offset, index, count, channel, data) = match d {
-            Datagram::Short { channel, payload, .. } => {
+            Datagram::Short {
+                seq,
+                channel,
+                payload,
+            } => {
+                self.supersede(seq);
                 return Some((recycler.channel(channel), recycler.filled(payload)));
             }
             Datagram::Fragment {
@@ -402,6 +425,7 @@ impl Reassembler {
         if p.received == p.data.len() && p.seen.iter().all(|&s| s) {
             let done = self.remove(i);
             self.counters.completed += 1;
+            self.supersede(seq);
             return match done.channel {
                 Some(c) => Some((c, done.data)),
                 None => {
@@ -512,6 +536,39 @@ mod tests {
             r.push(parse(&msgs[2][1]).unwrap()).map(|m| m.1.len()),
             Some(70_000)
         );
+    }
+
+    #[test]
+    fn a_newer_message_delivered_drops_the_older_partials() {
+        let mut r = Reassembler::default();
+        let frame = |seq: u32| encode("C", &vec![seq as u8; 70_000], seq).unwrap();
+        // Message 5 loses its second fragment; 6 starts, interleaved, and stays partial.
+        let (five, six, seven) = (frame(5), frame(6), frame(7));
+        assert!(r.push(parse(&five[0]).unwrap()).is_none());
+        assert!(r.push(parse(&six[0]).unwrap()).is_none());
+        assert_eq!(
+            (r.pending(), r.counters.dropped),
+            (2, 0),
+            "nothing newer delivered yet"
+        );
+        // 7 completes: 5 and 6 are lost.
+        assert!(r.push(parse(&seven[0]).unwrap()).is_none());
+        assert_eq!(r.push(parse(&seven[1]).unwrap()).map(|m| m.1.len()), Some(70_000));
+        assert_eq!((r.pending(), r.counters.dropped), (0, 2));
+        // A partial newer than the message delivered stays; a short newer one drops it.
+        let (nine, eight) = (frame(9), encode("C", &[1; 10], 8).unwrap());
+        assert!(r.push(parse(&nine[0]).unwrap()).is_none());
+        assert!(r.push(parse(&eight[0]).unwrap()).is_some());
+        assert_eq!(r.pending(), 1, "9 is newer than 8");
+        let ten = encode("C", &[1; 10], 10).unwrap();
+        assert!(r.push(parse(&ten[0]).unwrap()).is_some());
+        assert_eq!((r.pending(), r.counters.dropped), (0, 3));
+        // Across the wrap of the sequence numbers.
+        let last = frame(u32::MAX);
+        assert!(r.push(parse(&last[0]).unwrap()).is_none());
+        let zero = encode("C", &[1; 10], 0).unwrap();
+        assert!(r.push(parse(&zero[0]).unwrap()).is_some());
+        assert_eq!((r.pending(), r.counters.dropped), (0, 4));
     }
 
     #[test]
