@@ -811,6 +811,12 @@ fn inner_soak() {
         peak(&samples[..half], |s| s.2),
         peak(&samples[..half], |s| s.3),
     );
+    // The first sample from one minute on (the last one in a shorter soak), and the
+    // peak from there.
+    assert!(!samples.is_empty(), "a soak samples every 10 s: EXO_SOAK_S >= 10");
+    let from = samples.iter().position(|s| s.0 >= 60).unwrap_or(samples.len() - 1);
+    let settled = samples[from];
+    let settled_peak = peak(&samples[from..], |s| s.1);
     let end = (
         0,
         peak(&samples[half..], |s| s.1),
@@ -818,13 +824,16 @@ fn inner_soak() {
         peak(&samples[half..], |s| s.3),
     );
     println!(
-        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}, incomplete {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}; RSS (s, node, pid, camera kB) every minute {:?}",
+        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; node at {} s {} kB, peak from then {} kB; frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}, incomplete {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}; RSS (s, node, pid, camera kB) every minute {:?}",
         first.1,
         end.1,
         first.2,
         end.2,
         first.3,
         end.3,
+        settled.0,
+        settled.1,
+        settled_peak,
         p.frames_received,
         p.frames_planned,
         p.frames_dropped,
@@ -847,6 +856,12 @@ fn inner_soak() {
     // perception), so its RSS at a sampling instant varies by frames: allowed two frames
     // (10 MB) of slack, which a leak of 600 bytes a frame would exceed in 10 minutes.
     assert!(end.1 <= first.1 + 10_000, "node memory grew: {samples:?}");
+    // And from the end of the first minute on, not only between the halves: growth early
+    // in the first half (a partial frame held for each lost fragment) counts too.
+    assert!(
+        settled_peak <= settled.1 + 10_000,
+        "node memory grew after the first minute: {samples:?}"
+    );
     assert!(end.2 <= first.2 + first.2 / 10, "pid memory grew: {samples:?}");
     // No frame lost beyond the latest-frame policy: what the 30 Hz camera sent (less its
     // start-up, under 1 s) was either planned or replaced by a newer one.
