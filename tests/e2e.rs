@@ -814,7 +814,10 @@ fn inner_soak() {
     // The first sample from one minute on (the last one in a shorter soak), and the
     // peak from there.
     assert!(!samples.is_empty(), "a soak samples every 10 s: EXO_SOAK_S >= 10");
-    let from = samples.iter().position(|s| s.0 >= 60).unwrap_or(samples.len() - 1);
+    let from = samples
+        .iter()
+        .position(|s| s.0 >= 60)
+        .unwrap_or(samples.len() - 1);
     let settled = samples[from];
     let settled_peak = peak(&samples[from..], |s| s.1);
     let end = (
