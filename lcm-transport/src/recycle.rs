@@ -36,8 +36,9 @@ fn much_larger(capacity: usize, len: usize) -> bool {
 
 impl Recycler {
     /// An empty buffer nobody else holds, with room for `len` bytes: the free kept one that
-    /// fits most tightly (not one much larger while another could still be kept), or a new
-    /// one; when no other can be kept, the largest free one, grown.
+    /// fits most tightly but is not much larger (a small message never takes the buffer
+    /// the next frame needs), or a new one; when none fits and no other can be kept, the
+    /// largest free one, grown.
     pub fn buffer(&mut self, len: usize) -> Arc<Vec<u8>> {
         match self.take(len) {
             Some(mut b) => {
@@ -74,17 +75,19 @@ impl Recycler {
     /// The kept buffer [`Recycler::buffer`] takes for `len` bytes, out of the kept ones.
     fn take(&mut self, len: usize) -> Option<Arc<Vec<u8>>> {
         let free = |b: &&Arc<Vec<u8>>| Arc::strong_count(b) == 1 && Arc::weak_count(b) == 0;
-        let room = self.has_room(len);
         let fits = self
             .buffers
             .iter()
             .enumerate()
             .filter(|(_, b)| free(b) && b.capacity() >= len)
-            .min_by_key(|(_, b)| b.capacity())
-            .filter(|(_, b)| !(room && much_larger(b.capacity(), len)));
+            .min_by_key(|(_, b)| b.capacity());
         let pick = match fits {
+            // Much larger: a new buffer (kept if there is room, freed after use if not), so
+            // that small messages never turn the frames' buffers into theirs and the frames
+            // grow the small ones, one by one, into more frame buffers than frames held.
+            Some((_, b)) if much_larger(b.capacity(), len) => None,
             Some(f) => Some(f),
-            None if room => None,
+            None if self.has_room(len) => None,
             None => self
                 .buffers
                 .iter()
@@ -93,6 +96,27 @@ impl Recycler {
                 .max_by_key(|(_, b)| b.capacity()),
         };
         pick.map(|(i, _)| i).map(|i| self.buffers.swap_remove(i))
+    }
+
+    /// Makes sure `count` of the kept buffers (free or held) have room for `len` bytes:
+    /// the missing ones are made now, as far as [`KEPT_BUFFERS`] and [`KEPT_BYTES`] allow,
+    /// their pages written, so that the memory of the most messages ever held at once is
+    /// taken at the start of a stream rather than when that first happens. How many kept
+    /// buffers have room for `len` bytes.
+    #[allow(
+        clippy::slow_vector_initialization,
+        reason = "the pages must be written: `vec![0; len]` maps zero pages lazily"
+    )]
+    pub fn reserve(&mut self, count: usize, len: usize) -> usize {
+        let mut have = self.buffers.iter().filter(|b| b.capacity() >= len).count();
+        while have < count && self.has_room(len) {
+            let mut v = Vec::with_capacity(len);
+            v.resize(len, 0);
+            v.clear();
+            self.buffers.push(Arc::new(v));
+            have += 1;
+        }
+        have
     }
 
     /// Whether a buffer of `capacity` more could be kept.
@@ -172,34 +196,66 @@ mod tests {
     }
 
     #[test]
-    fn a_small_message_takes_a_large_buffer_only_when_no_other_can_be_kept() {
+    fn a_small_message_never_takes_a_frame_buffer() {
         let mut r = Recycler::default();
         let frame = r.zeroed(1 << 20);
         let frame_ptr = Arc::as_ptr(&frame);
         r.give(frame);
         let small = r.filled(&[7; 100]);
-        assert_ne!(
-            Arc::as_ptr(&small),
-            frame_ptr,
-            "another buffer can be kept: a new one"
-        );
+        assert_ne!(Arc::as_ptr(&small), frame_ptr, "a new one, kept");
         r.give(small);
-        // Fill the other slots with buffers still held: now the frame's buffer is taken.
-        let held: Vec<_> = (1..KEPT_BUFFERS).map(|_| r.filled(&[1; 10])).collect();
-        assert!(held.iter().all(|b| !std::ptr::eq(Arc::as_ptr(b), frame_ptr)));
+        // Fill the other slots with buffers still held: a small message still gets a new
+        // buffer, which is not kept, and the frame's stays a frame's.
+        let held: Vec<_> = (2..KEPT_BUFFERS).map(|_| r.filled(&[1; 10])).collect();
         held.iter().for_each(|b| r.give(Arc::clone(b)));
-        assert_eq!(r.buffers.len(), KEPT_BUFFERS);
+        let held_small = r.filled(&[1; 10]);
+        r.give(Arc::clone(&held_small));
+        assert_eq!(r.kept(), KEPT_BUFFERS);
         let last = r.filled(&[7; 100]);
-        assert_eq!(
-            Arc::as_ptr(&last),
-            frame_ptr,
-            "no other can be kept: the frame's buffer"
-        );
+        assert_ne!(Arc::as_ptr(&last), frame_ptr, "the frame's buffer is not taken");
         r.give(last);
+        assert_eq!(r.kept(), KEPT_BUFFERS, "the new one was not kept");
+        assert!(r.buffers.iter().any(|b| std::ptr::eq(Arc::as_ptr(b), frame_ptr)));
+        // A frame takes the frame's buffer.
+        let next = r.zeroed(1 << 20);
+        assert_eq!(Arc::as_ptr(&next), frame_ptr);
+        r.give(next);
         // None fits and none can be kept: the largest free one grows.
         let grown = r.zeroed(2 << 20);
         assert_eq!((Arc::as_ptr(&grown), grown.len()), (frame_ptr, 2 << 20));
         assert!(grown.iter().all(|&b| b == 0), "grown and zeroed");
+    }
+
+    #[test]
+    fn reserved_buffers_are_made_written_and_then_taken() {
+        let mut r = Recycler::default();
+        let small = r.filled(&[1; 10]);
+        r.give(small);
+        let held = r.zeroed(5000);
+        r.give(Arc::clone(&held));
+        // One held already fits: two more are made.
+        assert_eq!(r.reserve(3, 4000), 3);
+        assert_eq!(r.kept(), 4);
+        assert_eq!(r.reserve(3, 4000), 3, "nothing more to make");
+        assert_eq!(r.kept(), 4);
+        let reserved: Vec<*const Vec<u8>> = r
+            .buffers
+            .iter()
+            .filter(|b| b.capacity() >= 4000 && !Arc::ptr_eq(b, &held))
+            .map(Arc::as_ptr)
+            .collect();
+        assert_eq!(reserved.len(), 2);
+        // Two frames while the first is held: both in the reserved buffers.
+        let (a, b) = (r.zeroed(4000), r.zeroed(3500));
+        assert!(reserved.contains(&Arc::as_ptr(&a)) && reserved.contains(&Arc::as_ptr(&b)));
+        assert!(a.iter().all(|&v| v == 0) && b.len() == 3500);
+        r.give(a);
+        r.give(b);
+        assert_eq!(r.kept(), 4);
+        // Bounded as any kept buffer: by count and by bytes.
+        assert_eq!(r.reserve(2 * KEPT_BUFFERS, 10), KEPT_BUFFERS);
+        assert_eq!(r.kept(), KEPT_BUFFERS);
+        assert_eq!(Recycler::default().reserve(3, KEPT_BYTES / 2 + 1), 1);
     }
 
     #[test]
