@@ -104,6 +104,8 @@ struct Core {
     stats: Mutex<Stats>,
     dispatched: AtomicU64,
     playback_done: AtomicBool,
+    /// Buffers the udpm receive thread is asked to keep ready: `(count, bytes)`.
+    reserve: Mutex<Option<(usize, usize)>>,
 }
 
 impl Core {
@@ -357,6 +359,24 @@ impl Lcm {
         }
     }
 
+    /// Keeps `count` message buffers of room for `bytes` each ready for the messages this
+    /// handle receives (udpm) or publishes (memq), their memory taken now: a consumer that
+    /// knows how many of its largest messages are held at once (one being reassembled, one
+    /// waiting in a `latest()` subscription, one being decoded) takes their memory at the
+    /// start of a stream, not at whatever moment that first happens. Bounded as the pool
+    /// is ([`crate::recycle::KEPT_BUFFERS`], [`crate::recycle::KEPT_BYTES`]). A udpm
+    /// handle's receive thread makes them before the next datagram it reads (within its
+    /// 50 ms tick); a no-op for a log.
+    pub fn reserve_buffers(&self, count: usize, bytes: usize) {
+        match &self.provider {
+            Provider::Udpm(_) => *lock(&self.core.reserve) = Some((count, bytes)),
+            Provider::Memq(r) => {
+                lock(r).reserve(count, bytes);
+            }
+            Provider::Write(_) | Provider::Read(_) => {}
+        }
+    }
+
     /// The udpm reception counts of [`Lcm::stats`], without copying the rest (no
     /// allocation: for a heartbeat).
     pub fn udpm_counters(&self) -> ReceiverCounters {
@@ -378,6 +398,9 @@ fn udpm_loop(mut receiver: Receiver, core: &Core) {
     // The read timeout bounds how long a dropped handle waits for this thread.
     let tick = Duration::from_millis(50);
     while !core.stop.load(Ordering::Acquire) {
+        if let Some((count, bytes)) = lock(&core.reserve).take() {
+            receiver.reserve(count, bytes);
+        }
         let got = receiver.recv_wanted(tick, &|channel| core.wanted(channel));
         let mut stats = lock(&core.stats);
         stats.udpm = receiver.counters();
@@ -501,6 +524,28 @@ mod tests {
         assert_eq!(lcm.kept_buffers(), Some(3), "the pool never shrinks");
         let path = std::env::temp_dir().join(format!("kept-{}.lcm", std::process::id()));
         let file = Lcm::new(&format!("file://{}?mode=w", path.display())).unwrap();
+        assert_eq!(file.kept_buffers(), None);
+        drop(file);
+        let _ = std::fs::remove_file(path);
+    }
+
+    #[test]
+    fn memq_reserved_buffers_take_the_messages_held_at_once() {
+        let lcm = Lcm::new("memq://").unwrap();
+        lcm.reserve_buffers(3, 1000);
+        assert_eq!(lcm.kept_buffers(), Some(3));
+        let frames = lcm.subscribe("F", SubscribeOptions::default()).unwrap();
+        for k in 0..3u8 {
+            lcm.publish("F", &[k; 1000]).unwrap();
+        }
+        assert_eq!(frames.len(), 3);
+        assert_eq!(lcm.kept_buffers(), Some(3), "three held, in the three reserved");
+        lcm.publish("F", &[9; 1000]).unwrap();
+        assert_eq!(lcm.kept_buffers(), Some(4), "a fourth held: one more");
+        // A log has no pool: nothing to reserve.
+        let path = std::env::temp_dir().join(format!("reserve-{}.lcm", std::process::id()));
+        let file = Lcm::new(&format!("file://{}?mode=w", path.display())).unwrap();
+        file.reserve_buffers(3, 1000);
         assert_eq!(file.kept_buffers(), None);
         drop(file);
         let _ = std::fs::remove_file(path);

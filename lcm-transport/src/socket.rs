@@ -182,6 +182,12 @@ impl Receiver {
         self.recycler.give(data);
     }
 
+    /// Keeps `count` buffers of room for `bytes` ready for the messages received
+    /// ([`Recycler::reserve`]); how many there are.
+    pub fn reserve(&mut self, count: usize, bytes: usize) -> usize {
+        self.recycler.reserve(count, bytes)
+    }
+
     /// As [`Receiver::recv`], skipping messages whose channel `wanted` refuses: a short
     /// one is dropped unread, a fragmented one is not buffered once its first fragment (the
     /// one naming the channel) has been seen. The message comes in a buffer of the

@@ -5,13 +5,16 @@
 //! datagram was lost (the message sent again, or a partial one dropped) is not counted,
 //! and another is run: the lost message's buffer, held until its partial is dropped, is
 //! not the steady state.
+//!
+//! Buffers reserved with [`Lcm::reserve_buffers`] take the frames held at once, however
+//! many of them up to the reservation, without allocating.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
 use std::time::{Duration, Instant};
 
 use lcm_transport::official::{assert_in_netns, run_inner_test};
-use lcm_transport::{Lcm, SubscribeOptions, Subscription};
+use lcm_transport::{Lcm, Received, SubscribeOptions, Subscription};
 use lcm_types::exo::{GaitStateT, PointCloudT};
 
 #[global_allocator]
@@ -44,6 +47,18 @@ fn round_trip<M: lcm_types::Message>(
     kept: &mut M,
     stamp: fn(&M) -> i64,
 ) -> usize {
+    round_trip_held(lcm, channel, m, sub, kept, stamp).0
+}
+
+/// [`round_trip`], and the message received (its buffer held while it is).
+fn round_trip_held<M: lcm_types::Message>(
+    lcm: &Lcm,
+    channel: &str,
+    m: &M,
+    sub: &Subscription,
+    kept: &mut M,
+    stamp: fn(&M) -> i64,
+) -> (usize, Received) {
     let start = Instant::now();
     for sent in 1.. {
         assert!(start.elapsed() < DEADLINE, "{channel} never came back");
@@ -53,7 +68,7 @@ fn round_trip<M: lcm_types::Message>(
             if let Some(r) = sub.recv_timeout(Duration::from_millis(50)) {
                 r.decode_into(kept).unwrap();
                 if stamp(kept) == stamp(m) {
-                    return sent;
+                    return (sent, r);
                 }
             }
         }
@@ -117,4 +132,76 @@ fn inner_udpm_steady_state() {
             && (early.datagrams..=late.datagrams).contains(&s.udpm.datagrams),
         "{early:?} {s:?} {late:?}"
     );
+}
+
+#[test]
+fn reserved_buffers_take_the_frames_held_at_once() {
+    run_inner_test("inner_udpm_reserved_buffers", &[]);
+}
+
+/// Frames held at once in the reserved buffers.
+const HELD: usize = 3;
+
+#[test]
+#[ignore = "sends multicast: run by reserved_buffers_take_the_frames_held_at_once in a namespace"]
+fn inner_udpm_reserved_buffers() {
+    assert_in_netns();
+    let _profiler = dhat::Profiler::builder().testing().build();
+    let lcm = Lcm::new(URL).unwrap();
+    let clouds = lcm.subscribe("CLOUD", SubscribeOptions::latest()).unwrap();
+    let gaits = lcm.subscribe("GAIT", SubscribeOptions::latest()).unwrap();
+    let n: usize = 848 * 480;
+    let mut cloud = PointCloudT {
+        utime: 0,
+        frame_id: "camera".into(),
+        n: n as i32,
+        points: (0..n).map(|i| [i as f32, 0.5, 2.0]).collect(),
+    };
+    let bytes = lcm_types::Message::encode(&cloud).unwrap().len();
+    let (mut kept_cloud, mut gait, mut kept_gait) = (
+        PointCloudT::default(),
+        GaitStateT::default(),
+        GaitStateT::default(),
+    );
+    let mut stamp = 0;
+    let mut next = |m: &mut i64| {
+        stamp += 1;
+        *m = stamp;
+    };
+    // Warm: the channels' names, the kept messages, a buffer of each size.
+    next(&mut cloud.utime);
+    round_trip(&lcm, "CLOUD", &cloud, &clouds, &mut kept_cloud, |m| m.utime);
+    let mut lossy = 0;
+    let allocated = loop {
+        assert!(lossy <= LOSSY_ROUNDS, "datagrams lost in {lossy} tries");
+        lcm.reserve_buffers(HELD, bytes);
+        // The receive thread reserves before the datagram after the one it was reading:
+        // done once two messages sent after the call have come back.
+        for _ in 0..2 {
+            next(&mut gait.utime);
+            round_trip(&lcm, "GAIT", &gait, &gaits, &mut kept_gait, |m| m.utime);
+        }
+        // Each frame held (its message kept) while the next is reassembled.
+        let mut held = Vec::with_capacity(HELD);
+        let dropped = lcm.udpm_counters().dropped;
+        let before = dhat::HeapStats::get().total_blocks;
+        let mut sent = 0;
+        for _ in 0..HELD {
+            next(&mut cloud.utime);
+            let (times, r) = round_trip_held(&lcm, "CLOUD", &cloud, &clouds, &mut kept_cloud, |m| m.utime);
+            sent += times;
+            held.push(r);
+        }
+        let after = dhat::HeapStats::get().total_blocks;
+        let distinct =
+            (0..HELD).all(|i| (0..i).all(|j| !std::sync::Arc::ptr_eq(&held[i].data, &held[j].data)));
+        assert!(distinct, "{HELD} frames held in {HELD} buffers");
+        drop(held);
+        if sent > HELD || lcm.udpm_counters().dropped != dropped {
+            lossy += 1;
+            continue;
+        }
+        break after - before;
+    };
+    assert_eq!(allocated, 0, "allocations while {HELD} frames were held");
 }
