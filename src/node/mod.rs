@@ -93,7 +93,15 @@ struct Node<'a> {
     /// Each frame's messages, clouds and buffers, kept for the next frame's: the steady
     /// state allocates nothing between a datagram and the footholds published.
     kept: Kept,
+    /// The largest frame (bytes) whose buffers were reserved ([`FRAMES_HELD`] of them).
+    reserved_bytes: usize,
 }
+
+/// Frames the node's handle holds at once at most from one stream: one being reassembled,
+/// one waiting in its `latest()` subscription, one being decoded. Their buffers are
+/// reserved at the first frame ([`Lcm::reserve_buffers`]), so that the node's memory is
+/// taken then, not at the moment the three first coincide.
+const FRAMES_HELD: usize = 3;
 
 /// What the node keeps from frame to frame.
 #[derive(Default)]
@@ -159,6 +167,10 @@ impl Node<'_> {
             (None, None) => None,
         };
         let (m, is_cloud) = newest?;
+        if m.data.len() > self.reserved_bytes {
+            self.lcm.reserve_buffers(FRAMES_HELD, m.data.len());
+            self.reserved_bytes = m.data.len();
+        }
         let k = &mut self.kept;
         let decoded = if is_cloud {
             m.decode_into(&mut k.cloud_msg)
@@ -550,6 +562,7 @@ pub fn run_until(
         counters: Counters::default(),
         degraded: false,
         kept: Kept::default(),
+        reserved_bytes: 0,
     };
     eprintln!(
         "exoplan node: backend {}, frames on {} / {}, {}",
