@@ -10,8 +10,11 @@ use std::sync::Arc;
 /// A message to deliver: its channel's shared name and its bytes in a recycled buffer.
 pub type Delivery = (Arc<str>, Arc<Vec<u8>>);
 
-/// Buffers kept for reuse at most; one beyond them is freed once nobody holds it.
-pub const KEPT_BUFFERS: usize = 8;
+/// Buffers kept for reuse at most; one beyond them is freed once nobody holds it. (A
+/// node's three frame buffers and its small messages held at once, with room to spare: a
+/// buffer out for reassembly is not counted while it is out, and one coming back to a
+/// full pool makes room only by a free one much smaller than itself.)
+pub const KEPT_BUFFERS: usize = 16;
 
 /// Bytes of capacity the kept buffers hold at most together (64 MiB: thirteen 848×480
 /// clouds); a buffer beyond it is freed once nobody holds it.
@@ -126,8 +129,20 @@ impl Recycler {
     }
 
     /// Takes `b` back (it may still be held elsewhere: it is reused once it is not), when
-    /// there is room for it.
+    /// there is room for it. When every place is taken, a free kept buffer much smaller
+    /// than `b` gives up its place (a small one is cheap to make again; a frame's buffer
+    /// coming back from reassembly is not, and the next frame needs it).
     pub fn give(&mut self, b: Arc<Vec<u8>>) {
+        if self.buffers.len() >= KEPT_BUFFERS {
+            let free = |k: &Arc<Vec<u8>>| Arc::strong_count(k) == 1 && Arc::weak_count(k) == 0;
+            let smallest = (self.buffers.iter().enumerate())
+                .filter(|(_, k)| free(k) && much_larger(b.capacity(), k.capacity()))
+                .min_by_key(|(_, k)| k.capacity())
+                .map(|(i, _)| i);
+            if let Some(i) = smallest {
+                self.buffers.swap_remove(i);
+            }
+        }
         if self.has_room(b.capacity()) {
             self.buffers.push(b);
         }
@@ -224,6 +239,35 @@ mod tests {
         let grown = r.zeroed(2 << 20);
         assert_eq!((Arc::as_ptr(&grown), grown.len()), (frame_ptr, 2 << 20));
         assert!(grown.iter().all(|&b| b == 0), "grown and zeroed");
+    }
+
+    #[test]
+    fn a_frame_buffer_coming_back_to_a_full_pool_takes_a_small_ones_place() {
+        let mut r = Recycler::default();
+        let frame = r.zeroed(1 << 20);
+        let frame_ptr = Arc::as_ptr(&frame);
+        // While the frame's buffer is out (a frame being reassembled), small messages fill
+        // the pool; one of them is held.
+        let small: Vec<_> = (0..KEPT_BUFFERS).map(|_| r.filled(&[1; 10])).collect();
+        small.iter().for_each(|b| r.give(Arc::clone(b)));
+        let held = small[0].clone();
+        drop(small);
+        assert_eq!(r.kept(), KEPT_BUFFERS);
+        r.give(frame);
+        assert_eq!(r.kept(), KEPT_BUFFERS);
+        assert!(
+            r.buffers.iter().any(|b| std::ptr::eq(Arc::as_ptr(b), frame_ptr)),
+            "kept"
+        );
+        assert!(
+            r.buffers.iter().any(|b| Arc::ptr_eq(b, &held)),
+            "the held one stays"
+        );
+        // A small one coming back to a full pool takes no place.
+        let extra = Arc::new(Vec::with_capacity(10));
+        r.give(Arc::clone(&extra));
+        assert!(!r.buffers.iter().any(|b| Arc::ptr_eq(b, &extra)));
+        assert_eq!(r.kept(), KEPT_BUFFERS);
     }
 
     #[test]
