@@ -365,8 +365,8 @@ impl Lcm {
     /// waiting in a `latest()` subscription, one being decoded) takes their memory at the
     /// start of a stream, not at whatever moment that first happens. Bounded as the pool
     /// is ([`crate::recycle::KEPT_BUFFERS`], [`crate::recycle::KEPT_BYTES`]). A udpm
-    /// handle's receive thread makes them before the next datagram it reads (within its
-    /// 50 ms tick); a no-op for a log.
+    /// handle's receive thread makes them between two messages (once the one it is reading
+    /// completes, or at its 50 ms tick); a no-op for a log.
     pub fn reserve_buffers(&self, count: usize, bytes: usize) {
         match &self.provider {
             Provider::Udpm(_) => *lock(&self.core.reserve) = Some((count, bytes)),

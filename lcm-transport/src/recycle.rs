@@ -31,10 +31,16 @@ pub struct Recycler {
     channels: Vec<Arc<str>>,
 }
 
-/// Whether a buffer of `capacity` is too large to spend on `len` bytes while a new one
-/// could be kept: a small message then does not take the buffer the next frame needs.
+/// Whether `capacity` is much larger than `len`: a buffer of `capacity` is not spent on a
+/// message of `len` bytes (a small message does not take the buffer the next frame needs),
+/// and a free one of `len` gives up its place in a full pool to one of `capacity`.
 fn much_larger(capacity: usize, len: usize) -> bool {
     capacity > len.saturating_mul(4).saturating_add(64 << 10)
+}
+
+/// Whether nobody but the pool holds `b`.
+fn is_free(b: &Arc<Vec<u8>>) -> bool {
+    Arc::strong_count(b) == 1 && Arc::weak_count(b) == 0
 }
 
 impl Recycler {
@@ -77,7 +83,7 @@ impl Recycler {
 
     /// The kept buffer [`Recycler::buffer`] takes for `len` bytes, out of the kept ones.
     fn take(&mut self, len: usize) -> Option<Arc<Vec<u8>>> {
-        let free = |b: &&Arc<Vec<u8>>| Arc::strong_count(b) == 1 && Arc::weak_count(b) == 0;
+        let free = |b: &&Arc<Vec<u8>>| is_free(b);
         let fits = self
             .buffers
             .iter()
@@ -102,20 +108,45 @@ impl Recycler {
     }
 
     /// Makes sure `count` of the kept buffers (free or held) have room for `len` bytes:
-    /// the missing ones are made now, as far as [`KEPT_BUFFERS`] and [`KEPT_BYTES`] allow,
-    /// their pages written, so that the memory of the most messages ever held at once is
-    /// taken at the start of a stream rather than when that first happens. How many kept
-    /// buffers have room for `len` bytes.
+    /// free kept ones of at least half that grow (so a frame a little larger than the last does
+    /// not leave their buffers kept beside new ones), and the missing ones are made, in
+    /// place of free much smaller ones when the pool is full, as far as [`KEPT_BUFFERS`]
+    /// and [`KEPT_BYTES`] allow. Their pages are written, so that the memory of the most
+    /// messages ever held at once is taken at the start of a stream rather than when that
+    /// first happens. How many kept buffers have room for `len` bytes.
     #[allow(
         clippy::slow_vector_initialization,
         reason = "the pages must be written: `vec![0; len]` maps zero pages lazily"
     )]
     pub fn reserve(&mut self, count: usize, len: usize) -> usize {
-        let mut have = self.buffers.iter().filter(|b| b.capacity() >= len).count();
-        while have < count && self.has_room(len) {
-            let mut v = Vec::with_capacity(len);
+        let written = |v: &mut Vec<u8>| {
+            v.clear();
+            v.reserve_exact(len);
             v.resize(len, 0);
             v.clear();
+        };
+        let mut have = self.buffers.iter().filter(|b| b.capacity() >= len).count();
+        let mut kept: usize = self.buffers.iter().map(|b| b.capacity()).sum();
+        for b in &mut self.buffers {
+            let cap = b.capacity();
+            if have >= count {
+                break;
+            }
+            let grows = cap < len && cap >= len / 2 && kept - cap + len <= KEPT_BYTES;
+            if let Some(v) = Arc::get_mut(b).filter(|_| grows) {
+                written(v);
+                (kept, have) = (kept - cap + v.capacity(), have + 1);
+            }
+        }
+        while have < count {
+            if !self.has_room(len) {
+                match self.evictable(len) {
+                    Some(i) => drop(self.buffers.swap_remove(i)),
+                    None => break,
+                }
+            }
+            let mut v = Vec::new();
+            written(&mut v);
             self.buffers.push(Arc::new(v));
             have += 1;
         }
@@ -128,20 +159,27 @@ impl Recycler {
         self.buffers.len() < KEPT_BUFFERS && kept.saturating_add(capacity) <= KEPT_BYTES
     }
 
+    /// In a full pool, the free kept buffer much smaller than `capacity` whose place would
+    /// let a buffer of `capacity` be kept (by count and by bytes), the smallest: a small
+    /// buffer is cheap to make again, a frame's is not.
+    fn evictable(&self, capacity: usize) -> Option<usize> {
+        if self.buffers.len() < KEPT_BUFFERS {
+            return None;
+        }
+        let kept: usize = self.buffers.iter().map(|b| b.capacity()).sum();
+        (self.buffers.iter().enumerate())
+            .filter(|(_, k)| is_free(k) && much_larger(capacity, k.capacity()))
+            .min_by_key(|(_, k)| k.capacity())
+            .filter(|(_, k)| (kept - k.capacity()).saturating_add(capacity) <= KEPT_BYTES)
+            .map(|(i, _)| i)
+    }
+
     /// Takes `b` back (it may still be held elsewhere: it is reused once it is not), when
-    /// there is room for it. When every place is taken, a free kept buffer much smaller
-    /// than `b` gives up its place (a small one is cheap to make again; a frame's buffer
-    /// coming back from reassembly is not, and the next frame needs it).
+    /// there is room for it: in a full pool, in place of a free much smaller one (a frame's
+    /// buffer coming back from reassembly is kept for the next frame).
     pub fn give(&mut self, b: Arc<Vec<u8>>) {
-        if self.buffers.len() >= KEPT_BUFFERS {
-            let free = |k: &Arc<Vec<u8>>| Arc::strong_count(k) == 1 && Arc::weak_count(k) == 0;
-            let smallest = (self.buffers.iter().enumerate())
-                .filter(|(_, k)| free(k) && much_larger(b.capacity(), k.capacity()))
-                .min_by_key(|(_, k)| k.capacity())
-                .map(|(i, _)| i);
-            if let Some(i) = smallest {
-                self.buffers.swap_remove(i);
-            }
+        if let Some(i) = self.evictable(b.capacity()) {
+            self.buffers.swap_remove(i);
         }
         if self.has_room(b.capacity()) {
             self.buffers.push(b);
@@ -263,6 +301,15 @@ mod tests {
             r.buffers.iter().any(|b| Arc::ptr_eq(b, &held)),
             "the held one stays"
         );
+        // One the bytes' bound would refuse anyway takes no small one's place.
+        let huge = Arc::new(Vec::with_capacity(KEPT_BYTES + 1));
+        r.give(huge);
+        assert_eq!(r.kept(), KEPT_BUFFERS);
+        assert!(r.buffers.iter().all(|b| b.capacity() <= 1 << 20));
+        assert_eq!(
+            r.buffers.iter().filter(|b| b.capacity() < 1 << 20).count(),
+            KEPT_BUFFERS - 1
+        );
         // A small one coming back to a full pool takes no place.
         let extra = Arc::new(Vec::with_capacity(10));
         r.give(Arc::clone(&extra));
@@ -296,10 +343,20 @@ mod tests {
         r.give(a);
         r.give(b);
         assert_eq!(r.kept(), 4);
+        // A frame a little larger: the free reserved ones grow in place, none is added.
+        drop(held);
+        assert_eq!(r.reserve(3, 6000), 3);
+        assert_eq!(r.kept(), 4, "grown, not added");
+        assert_eq!(r.buffers.iter().filter(|b| b.capacity() >= 6000).count(), 3);
         // Bounded as any kept buffer: by count and by bytes.
         assert_eq!(r.reserve(2 * KEPT_BUFFERS, 10), KEPT_BUFFERS);
         assert_eq!(r.kept(), KEPT_BUFFERS);
         assert_eq!(Recycler::default().reserve(3, KEPT_BYTES / 2 + 1), 1);
+        // A pool full of small free buffers: a frame's takes a small one's place.
+        let mut full = Recycler::default();
+        assert_eq!(full.reserve(KEPT_BUFFERS, 10), KEPT_BUFFERS);
+        assert_eq!(full.reserve(1, 1 << 20), 1);
+        assert_eq!(full.kept(), KEPT_BUFFERS);
     }
 
     #[test]

@@ -282,8 +282,9 @@ impl Reassembler {
 
     /// Drops the partial messages older than `seq` (each counted as dropped). A sender
     /// sends a message's datagrams back to back (liblcm and this crate publish a message
-    /// under the handle's lock), so once a newer message of the same sender is delivered,
-    /// an older one still partial has lost a fragment: it would otherwise hold its buffer
+    /// under the handle's lock), so once a newer message of the same sender is delivered
+    /// (or, by [`crate::socket::Receiver`], skipped unwanted), an older one still partial
+    /// has lost a fragment: it would otherwise hold its buffer
     /// until [`Limits`] push it out (16 partial frames, 74 MB of 848×480 clouds).
     /// Sequence numbers wrap: older is behind `seq` by less than half their range.
     pub fn supersede(&mut self, seq: u32) {

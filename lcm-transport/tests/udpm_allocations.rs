@@ -175,7 +175,7 @@ fn inner_udpm_reserved_buffers() {
     let allocated = loop {
         assert!(lossy <= LOSSY_ROUNDS, "datagrams lost in {lossy} tries");
         lcm.reserve_buffers(HELD, bytes);
-        // The receive thread reserves before the datagram after the one it was reading:
+        // The receive thread reserves between two messages:
         // done once two messages sent after the call have come back.
         for _ in 0..2 {
             next(&mut gait.utime);

@@ -167,10 +167,6 @@ impl Node<'_> {
             (None, None) => None,
         };
         let (m, is_cloud) = newest?;
-        if m.data.len() > self.reserved_bytes {
-            self.lcm.reserve_buffers(FRAMES_HELD, m.data.len());
-            self.reserved_bytes = m.data.len();
-        }
         let k = &mut self.kept;
         let decoded = if is_cloud {
             m.decode_into(&mut k.cloud_msg)
@@ -185,6 +181,11 @@ impl Node<'_> {
         };
         match decoded {
             Ok(utime) => {
+                // Reserved for frames that decode: garbage never sizes the node's memory.
+                if m.data.len() > self.reserved_bytes {
+                    self.lcm.reserve_buffers(FRAMES_HELD, m.data.len());
+                    self.reserved_bytes = m.data.len();
+                }
                 self.counters.received += 1;
                 let age_s = now_utime().saturating_sub(utime) as f64 * 1e-6;
                 if age_s > self.config.node.stale_after_s {
