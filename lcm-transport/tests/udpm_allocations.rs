@@ -76,6 +76,22 @@ fn round_trip_held<M: lcm_types::Message>(
     unreachable!("the loop returns or fails at the deadline")
 }
 
+/// A handle on [`URL`] with its latest-only subscriptions to `CLOUD` and `GAIT`, and an
+/// 848×480 cloud to send.
+fn stream() -> (Lcm, Subscription, Subscription, PointCloudT) {
+    let lcm = Lcm::new(URL).unwrap();
+    let clouds = lcm.subscribe("CLOUD", SubscribeOptions::latest()).unwrap();
+    let gaits = lcm.subscribe("GAIT", SubscribeOptions::latest()).unwrap();
+    let n: usize = 848 * 480;
+    let cloud = PointCloudT {
+        utime: 0,
+        frame_id: "camera".into(),
+        n: n as i32,
+        points: (0..n).map(|i| [i as f32, 0.5, 2.0]).collect(),
+    };
+    (lcm, clouds, gaits, cloud)
+}
+
 /// Rounds with a lost datagram allowed before the test gives up.
 const LOSSY_ROUNDS: usize = 20;
 
@@ -84,16 +100,8 @@ const LOSSY_ROUNDS: usize = 20;
 fn inner_udpm_steady_state() {
     assert_in_netns();
     let _profiler = dhat::Profiler::builder().testing().build();
-    let lcm = Lcm::new(URL).unwrap();
-    let clouds = lcm.subscribe("CLOUD", SubscribeOptions::latest()).unwrap();
-    let gaits = lcm.subscribe("GAIT", SubscribeOptions::latest()).unwrap();
-    let n: usize = 848 * 480;
-    let mut cloud = PointCloudT {
-        utime: 0,
-        frame_id: "camera".into(),
-        n: n as i32,
-        points: (0..n).map(|i| [i as f32, 0.5, 2.0]).collect(),
-    };
+    let (lcm, clouds, gaits, mut cloud) = stream();
+    let n = cloud.points.len();
     let mut gait = GaitStateT::default();
     let (mut kept_cloud, mut kept_gait) = (PointCloudT::default(), GaitStateT::default());
     let (mut per_round, mut counted, mut lossy) = ([0u64; COUNTED_ROUNDS], 0, 0);
@@ -147,16 +155,7 @@ const HELD: usize = 3;
 fn inner_udpm_reserved_buffers() {
     assert_in_netns();
     let _profiler = dhat::Profiler::builder().testing().build();
-    let lcm = Lcm::new(URL).unwrap();
-    let clouds = lcm.subscribe("CLOUD", SubscribeOptions::latest()).unwrap();
-    let gaits = lcm.subscribe("GAIT", SubscribeOptions::latest()).unwrap();
-    let n: usize = 848 * 480;
-    let mut cloud = PointCloudT {
-        utime: 0,
-        frame_id: "camera".into(),
-        n: n as i32,
-        points: (0..n).map(|i| [i as f32, 0.5, 2.0]).collect(),
-    };
+    let (lcm, clouds, gaits, mut cloud) = stream();
     let bytes = lcm_types::Message::encode(&cloud).unwrap().len();
     let (mut kept_cloud, mut gait, mut kept_gait) = (
         PointCloudT::default(),
