@@ -487,9 +487,22 @@ fn inner_garbage_walk() {
         said.map(|s| &s.last_error),
         p.messages_malformed
     );
+    // What the node said besides the garbage: its frames and its other errors.
+    let mut errors: Vec<&str> = node
+        .iter()
+        .map(|s| s.last_error.as_str())
+        .filter(|e| !e.contains("never completed") && !e.contains("fingerprint"))
+        .collect();
+    errors.dedup();
     assert!(
         ok && report["outcome"] == "finished" && report["collisions"] == 0,
-        "{report}"
+        "{report}\nnode: {} frames received, {} planned, {} replaced, {} stale, {} steps; last errors {:?}",
+        n.frames_received,
+        n.frames_planned,
+        n.frames_dropped,
+        n.frames_stale,
+        n.steps_planned,
+        &errors[errors.len().saturating_sub(8)..]
     );
     assert_eq!(s.outcome, SimStatusT::FINISHED);
     assert!(s.messages_malformed > 0 && n.messages_malformed > 0 && p.messages_malformed > 0);
