@@ -33,6 +33,51 @@ pub fn standing_angles(scenario: &Scenario, exo: &ExoParams) -> anyhow::Result<[
     Ok([l[0], l[1], r[0], r[1], l[2], r[2]])
 }
 
+/// The trajectory channel's subscription: a queue ([`SubscribeOptions::default`]), not
+/// the latest message only, for [`offer_queued`].
+fn subscribe_trajectories(
+    lcm: &Lcm,
+    channel: &str,
+) -> Result<lcm_transport::Subscription, lcm_transport::TransportError> {
+    lcm.subscribe(&lcm_transport::escape(channel), SubscribeOptions::default())
+}
+
+/// Offers `controller` every message queued on the trajectory subscription `sub`, oldest
+/// first: a garbage or refused message that comes after a good trajectory never hides it
+/// (with a latest-only subscription it would, and the legs would start the step late, cut
+/// short towards a reference already under way). Counts the undecodable ones in
+/// `malformed`; says why a trajectory is refused once per reason in a row.
+fn offer_queued(
+    sub: &lcm_transport::Subscription,
+    controller: &mut Controller,
+    now: i64,
+    malformed: &mut i64,
+    last_rejection: &mut Option<String>,
+) {
+    while let Some(m) = sub.try_recv() {
+        match m.decode::<JointTrajectoryT>() {
+            Ok(t) => {
+                // A rejected trajectory is usually repeated by its sender: say why once.
+                if let Err(why) = controller.offer(&t, now)
+                    && last_rejection.as_ref() != Some(&why)
+                {
+                    eprintln!("exoplan pid: trajectory rejected: {why}");
+                    *last_rejection = Some(why);
+                }
+            }
+            Err(e) => {
+                *malformed += 1;
+                if (*malformed as u64).is_power_of_two() {
+                    eprintln!(
+                        "exoplan pid: undecodable message on {} ({malformed} so far): {e}",
+                        m.channel
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Runs the controller on `plant` until `duration` passes (forever when `None`).
 pub fn run(
     config: &Config,
@@ -42,10 +87,7 @@ pub fn run(
 ) -> anyhow::Result<()> {
     let cfg = &config.pid;
     let channels = &config.lcm;
-    let sub = lcm.subscribe(
-        &lcm_transport::escape(&channels.joint_trajectory_channel),
-        SubscribeOptions::latest(),
-    )?;
+    let sub = subscribe_trajectories(lcm, &channels.joint_trajectory_channel)?;
     let mut controller = Controller::new(cfg, &config.joints, plant.joint_names())?;
     let dt = 1.0 / cfg.rate_hz;
     let period = Duration::from_secs_f64(dt);
@@ -72,28 +114,7 @@ pub fn run(
         // The tick's scheduled time, not the time it ran: a late tick caught up in a burst
         // still sees the reference of its own instant.
         let now = start_utime + (tick as f64 * dt * 1e6) as i64;
-        if let Some(m) = sub.latest() {
-            match m.decode::<JointTrajectoryT>() {
-                Ok(t) => {
-                    // A rejected trajectory is usually repeated by its sender: say why once.
-                    if let Err(why) = controller.offer(&t, now)
-                        && last_rejection.as_ref() != Some(&why)
-                    {
-                        eprintln!("exoplan pid: trajectory rejected: {why}");
-                        last_rejection = Some(why);
-                    }
-                }
-                Err(e) => {
-                    malformed += 1;
-                    if (malformed as u64).is_power_of_two() {
-                        eprintln!(
-                            "exoplan pid: undecodable message on {} ({malformed} so far): {e}",
-                            m.channel
-                        );
-                    }
-                }
-            }
-        }
+        offer_queued(&sub, &mut controller, now, &mut malformed, &mut last_rejection);
         let tau = controller.tick(now, plant.state(), dt);
         plant.apply(tau, dt);
         if tick.is_multiple_of(status_every) {
@@ -104,5 +125,52 @@ pub fn run(
             }
         }
         tick += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use controller::SimulatedLegs;
+    use planner_api::kinematics::JOINT_NAMES;
+
+    /// A still trajectory of the six joints from `utime`, `q` rad each.
+    fn still(utime: i64, q: f64) -> JointTrajectoryT {
+        JointTrajectoryT {
+            utime,
+            num_joints: 6,
+            joint_names: JOINT_NAMES.iter().map(|n| (*n).to_owned()).collect(),
+            n: 2,
+            t_s: vec![0.0, 1.0],
+            q: vec![vec![q; 6]; 2],
+            qd: vec![vec![0.0; 6]; 2],
+        }
+    }
+
+    #[test]
+    fn garbage_after_a_trajectory_does_not_hide_it() {
+        let config = Config::default();
+        let channel = &config.lcm.joint_trajectory_channel;
+        let lcm = Lcm::new("memq://").unwrap();
+        let sub = subscribe_trajectories(&lcm, channel).unwrap();
+        let legs = SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
+        let mut controller = Controller::new(&config.pid, &config.joints, legs.joint_names()).unwrap();
+        // A good step, then, before the next tick, junk and a trajectory refused (NaN).
+        lcm.publish_message(channel, &still(1_000_000, 0.1)).unwrap();
+        lcm.publish(channel, &[7; 40]).unwrap();
+        lcm.publish_message(channel, &still(2_000_000, f64::NAN)).unwrap();
+        let (mut malformed, mut said) = (0, None);
+        offer_queued(&sub, &mut controller, 1_000_000, &mut malformed, &mut said);
+        assert_eq!(
+            controller.active_end_utime(),
+            Some(2_000_000),
+            "the good step is followed"
+        );
+        assert_eq!(malformed, 1, "the junk is counted");
+        assert!(
+            said.is_some_and(|w: String| w.contains("NaN")),
+            "the refusal is said"
+        );
+        assert!(sub.try_recv().is_none(), "every queued message was offered");
     }
 }
