@@ -145,8 +145,10 @@ pub fn run(
             ..SubscribeOptions::default()
         },
     )?;
-    let trajectories = lcm.subscribe(&escape(&ch.joint_trajectory_channel), SubscribeOptions::latest())?;
-    let plans = lcm.subscribe(&escape(&ch.swing_plan_channel), SubscribeOptions::latest())?;
+    // Queues, read to the end each round: garbage after a trajectory or a plan never hides
+    // it (a step missed would be judged as the previous one).
+    let trajectories = lcm.subscribe(&escape(&ch.joint_trajectory_channel), SubscribeOptions::default())?;
+    let plans = lcm.subscribe(&escape(&ch.swing_plan_channel), SubscribeOptions::default())?;
     lcm.start()?;
     let k = scenario.camera.preset.intrinsics();
     let mut w = World2 {
@@ -186,7 +188,7 @@ pub fn run(
             break (Outcome::Stopped, Some("the sim's --duration-s ran out".into()));
         }
         // Plans: the backend's name and why a step was not planned.
-        if let Some(m) = plans.latest() {
+        while let Some(m) = plans.try_recv() {
             match m.decode::<SwingPlanT>() {
                 Ok(p) if (SwingPlanT::OPTIMAL..=SwingPlanT::INFEASIBLE).contains(&p.status) => {
                     w.backend.clone_from(&p.backend);
@@ -197,7 +199,7 @@ pub fn run(
         }
         // A trajectory arrives before it starts (the node's lead); it is the next step
         // from its start on.
-        if let Some(m) = trajectories.latest() {
+        while let Some(m) = trajectories.try_recv() {
             match m.decode::<JointTrajectoryT>() {
                 Ok(t) => match swing_of(&t, &geom) {
                     // A step starting far in the future is no step of this walk.
