@@ -73,6 +73,14 @@ struct Scratch {
     /// other buffer.
     packed: Vec<u64>,
     packed_sort: Vec<u64>,
+    /// The dense path's slot per cell of the box (the slot plus one, 0 for none; zeroed
+    /// again after each frame); per slot its key and the slot as `key << 32 | slot`
+    /// (keys below [`DENSE_CELLS`]) and its runs (then where its next run goes); per kept
+    /// run its slot.
+    dense: Vec<u32>,
+    slot_key: Vec<u64>,
+    slot_runs: Vec<u32>,
+    run_slot: Vec<u32>,
     /// Blocks of points the key pass left out whole (the last frame's).
     cropped_blocks: usize,
     /// The hash path's cells: slot per cell, cell and rank per slot.
@@ -345,8 +353,8 @@ fn unpack(key: u64) -> [u64; 3] {
 /// The runs of consecutive points of one key, built point by point without a branch: a
 /// cloud in scan order changes cell every two or three points.
 struct RunBuilder<'a> {
-    /// Per run: its key and the end of its points (exclusive).
-    runs: &'a mut Vec<(u64, u32)>,
+    /// Per run: its key and the end of its points (exclusive); as long as the points.
+    runs: &'a mut [(u64, u32)],
     /// The current run (`usize::MAX` before the first point).
     run: usize,
     prev: u64,
@@ -359,7 +367,7 @@ impl<'a> RunBuilder<'a> {
             runs.resize(points, (0, 0));
         }
         Self {
-            runs,
+            runs: &mut runs[..points],
             run: usize::MAX,
             prev: 0,
         }
@@ -531,25 +539,23 @@ fn chunk_keys<const FAR: bool>(
     far
 }
 
-/// Replaces the [`pack`]ed keys of `kept` by PCL's linear cell index `i + j·dx + k·dx·dy`
-/// relative to the smallest cell; returns that cell (offset by 2²⁰ as the packed ones) and
-/// `[dx, dx·dy]`.
-fn linear_keys(kept: &mut [(u64, u32)]) -> ([u64; 3], [u64; 2]) {
-    let (mut lo, mut hi) = ([u64::MAX; 3], [0; 3]);
-    for &(key, _) in kept.iter() {
-        let c = unpack(key);
-        for k in 0..3 {
-            (lo[k], hi[k]) = (lo[k].min(c[k]), hi[k].max(c[k]));
-        }
-    }
+/// Replaces the [`pack`]ed keys of `kept`, cells from `lo` to `hi` axis by axis, by PCL's
+/// linear cell index `i + j·dx + k·dx·dy` relative to `lo`; returns `[dx, dx·dy]` and the
+/// number of cells of the box, `dx·dy·dz`.
+fn linear_keys(kept: &mut [(u64, u32)], lo: [u64; 3], hi: [u64; 3]) -> ([u64; 2], u64) {
     let dx = hi[0].wrapping_sub(lo[0]).wrapping_add(1);
     let dxy = dx.wrapping_mul(hi[1].wrapping_sub(lo[1]).wrapping_add(1));
+    let cells = dxy.wrapping_mul(hi[2].wrapping_sub(lo[2]).wrapping_add(1));
     for (key, _) in kept.iter_mut() {
         let c = unpack(*key);
         *key = (c[0] - lo[0]) + (c[1] - lo[1]) * dx + (c[2] - lo[2]) * dxy;
     }
-    (lo, [dx, dxy])
+    ([dx, dxy], cells)
 }
+
+/// The most cells a grid's box may have for [`VoxelGrid::sum_dense`] (a slot of 4 bytes
+/// each, zeroed by the allocator and touched only where a voxel lies): 16 MiB.
+const DENSE_CELLS: u64 = 1 << 22;
 
 /// Digits of at most this many bits per pass of [`radix_sort`].
 const DIGIT_BITS: u32 = 11;
@@ -664,16 +670,19 @@ impl VoxelGrid {
     /// A sensor cloud comes in scan order, so neighbouring points mostly share a cell: the
     /// key pass cuts the points into runs of one cell as it goes (and leaves out whole
     /// blocks of points beside the crop's box); the crop is tested once per run; the runs
-    /// kept (several times fewer than the points) are sorted by PCL's linear cell index
-    /// over the kept cells (radix sort), and each cell sums the points of its runs. When a
-    /// point taken
-    /// lies beyond ±2²⁰ cells of the origin (26 km at 2.5 cm), a hash map orders the cells
-    /// instead.
+    /// kept (several times fewer than the points) are grouped by PCL's linear cell index
+    /// over the kept cells, and each cell sums the points of its runs. The grouping takes
+    /// a slot per cell of the kept cells' box when it has at most 2²² cells (a frame
+    /// cropped to the planner's region: only the distinct cells are sorted), and a radix
+    /// sort of the runs otherwise. When a point taken lies beyond ±2²⁰ cells of the origin
+    /// (26 km at 2.5 cm), a hash map orders the cells instead.
     pub fn rebuild(&mut self, cloud: &PointCloud, leaf_m: f64, range: RangeFilter, crop: Option<&CellCrop>) {
-        self.build(cloud, leaf_m, range, crop, false);
+        self.build(cloud, leaf_m, range, crop, false, true);
     }
 
-    /// [`Self::rebuild`], through the hash map when `hashed`.
+    /// [`Self::rebuild`], through the hash map when `hashed`; its cells ordered through a
+    /// dense slot per cell of their box when `dense` and the box is small enough, by
+    /// sorting the runs otherwise.
     fn build(
         &mut self,
         cloud: &PointCloud,
@@ -681,6 +690,7 @@ impl VoxelGrid {
         range: RangeFilter,
         crop: Option<&CellCrop>,
         hashed: bool,
+        dense: bool,
     ) {
         let points = &cloud.points;
         self.points = points.len();
@@ -690,6 +700,7 @@ impl VoxelGrid {
         self.runs.clear();
         self.first_run.clear();
         self.scratch.cropped_blocks = 0;
+        self.scratch.slot_key.clear();
         let select = Select::new(range, crop, leaf_m);
         if !hashed {
             let Scratch {
@@ -703,9 +714,9 @@ impl VoxelGrid {
             let mut runs = RunBuilder::new(run_keys, points.len());
             if cell_keys(points, &select, &mut runs, cropped_blocks) {
                 let count = runs.count();
-                self.keep_runs(count, Some(&select).filter(|s| s.slab_count > 0));
-                let (lo, [dx, dxy]) = linear_keys(&mut self.scratch.kept);
-                self.sum_voxels(points, |key| {
+                let (lo, hi) = self.keep_runs(count, Some(&select).filter(|s| s.slab_count > 0));
+                let ([dx, dxy], cells) = linear_keys(&mut self.scratch.kept, lo, hi);
+                self.sum(points, cells, dense, |key| {
                     let (k, rest) = (key / dxy, key % dxy);
                     let cell = [rest % dx, rest / dx, k];
                     std::array::from_fn(|a| (lo[a] + cell[a]) as i64 - NEAR as i64)
@@ -723,7 +734,9 @@ impl VoxelGrid {
         self.keep_runs(count, None);
         let cells = std::mem::take(&mut self.scratch.cells);
         let order = std::mem::take(&mut self.scratch.order);
-        self.sum_voxels(points, |rank| cells[order[rank as usize] as usize]);
+        self.sum(points, cells.len() as u64, dense, |rank| {
+            cells[order[rank as usize] as usize]
+        });
         (self.scratch.cells, self.scratch.order) = (cells, order);
     }
 
@@ -781,27 +794,119 @@ impl VoxelGrid {
     /// Into `scratch.kept`: of the first `run_count` runs, those in range and kept by the
     /// crop; the others are counted and dropped. With `packed` the keys are [`pack`]ed
     /// cells, and its crop is tested here; otherwise the keys say [`CROPPED`] already, or
-    /// nothing is cropped.
-    fn keep_runs(&mut self, run_count: usize, packed: Option<&Select>) {
+    /// nothing is cropped. Returns the smallest and the largest cell kept, axis by axis,
+    /// of keys that [`pack`]ed cells (`[u64::MAX; 3]` and `[0; 3]` when none is kept).
+    fn keep_runs(&mut self, run_count: usize, packed: Option<&Select>) -> ([u64; 3], [u64; 3]) {
         let Scratch { run_keys, kept, .. } = &mut self.scratch;
         (self.cropped, self.excluded) = (0, 0);
         kept.clear();
+        let (mut lo, mut hi) = ([u64::MAX; 3], [0; 3]);
         let mut start = 0;
         for (r, &(key, end)) in run_keys[..run_count].iter().enumerate() {
             let points = (end - start) as usize;
             start = end;
-            let cropped = |key| {
-                packed.is_some_and(|select| {
-                    let cell = unpack(key).map(|v| (v as i64 - NEAR as i64) as f32);
-                    !select.keeps(cell)
-                })
-            };
+            let c = unpack(key);
+            let cropped =
+                || packed.is_some_and(|select| !select.keeps(c.map(|v| (v as i64 - NEAR as i64) as f32)));
             match key {
                 EXCLUDED => self.excluded += points,
                 CROPPED => self.cropped += points,
-                _ if cropped(key) => self.cropped += points,
-                _ => kept.push((key, r as u32)),
+                _ if cropped() => self.cropped += points,
+                _ => {
+                    kept.push((key, r as u32));
+                    for k in 0..3 {
+                        (lo[k], hi[k]) = (lo[k].min(c[k]), hi[k].max(c[k]));
+                    }
+                }
             }
+        }
+        (lo, hi)
+    }
+
+    /// The kept runs' voxels, their keys in `[0, cells)`: through [`Self::sum_dense`] when
+    /// `dense` and there are at most [`DENSE_CELLS`], else [`Self::sum_voxels`].
+    fn sum(&mut self, points: &[[f32; 3]], cells: u64, dense: bool, cell_of: impl Fn(u64) -> [i64; 3]) {
+        if dense && cells <= DENSE_CELLS {
+            self.sum_dense(points, cells as usize, cell_of);
+        } else {
+            self.sum_voxels(points, cell_of);
+        }
+    }
+
+    /// [`Self::sum_voxels`] without sorting the runs: each kept run (keys below `cells`)
+    /// finds its voxel's slot through a slot per cell, only the slots are sorted by key,
+    /// and the runs are placed by a counting sort; then each voxel sums its points run by
+    /// run, as there.
+    fn sum_dense(&mut self, points: &[[f32; 3]], cells: usize, cell_of: impl Fn(u64) -> [i64; 3]) {
+        let Scratch {
+            kept,
+            run_keys: ends,
+            dense,
+            slot_key,
+            slot_runs,
+            run_slot,
+            packed_sort,
+            ..
+        } = &mut self.scratch;
+        if dense.len() < cells {
+            // Fresh from the allocator: zeroed pages, mapped only where a voxel lies.
+            *dense = vec![0; cells.next_power_of_two()];
+        }
+        slot_key.clear();
+        slot_runs.clear();
+        run_slot.clear();
+        for &(key, _) in kept.iter() {
+            let cell = &mut dense[key as usize];
+            if *cell == 0 {
+                slot_key.push((key << 32) | slot_runs.len() as u64);
+                slot_runs.push(0);
+                *cell = slot_runs.len() as u32;
+            }
+            let slot = *cell - 1;
+            run_slot.push(slot);
+            slot_runs[slot as usize] += 1;
+        }
+        // The slots in key order (the keys are distinct); each slot's run count becomes
+        // where its next run goes.
+        radix_sort(slot_key, packed_sort, |it| it >> 32);
+        let mut at = 0;
+        for &it in slot_key.iter() {
+            let (key, slot) = (it >> 32, it as u32);
+            dense[key as usize] = 0;
+            self.first_run.push(at);
+            let runs = &mut slot_runs[slot as usize];
+            (*runs, at) = (at, at + *runs);
+        }
+        self.first_run.push(at);
+        let start = |r: usize| if r == 0 { 0 } else { ends[r - 1].1 };
+        self.runs.resize(kept.len(), (0, 0));
+        for (&(_, r), &slot) in kept.iter().zip(run_slot.iter()) {
+            let r = r as usize;
+            let next = &mut slot_runs[slot as usize];
+            self.runs[*next as usize] = (start(r), ends[r].1);
+            *next += 1;
+        }
+        for (v, &it) in slot_key.iter().enumerate() {
+            let key = it >> 32;
+            let runs = &self.runs[self.first_run[v] as usize..self.first_run[v + 1] as usize];
+            let (mut sum, mut count) = ([0.0f64; 3], 0u32);
+            for &(start, end) in runs {
+                count += end - start;
+                for p in &points[start as usize..end as usize] {
+                    sum = [
+                        sum[0] + f64::from(p[0]),
+                        sum[1] + f64::from(p[1]),
+                        sum[2] + f64::from(p[2]),
+                    ];
+                }
+            }
+            let centroid = sum.map(|v| v / f64::from(count));
+            self.voxels.push(Voxel {
+                cell: cell_of(key),
+                centroid,
+                count,
+            });
+            self.centroids.push(centroid);
         }
     }
 
@@ -895,9 +1000,20 @@ mod tests {
     impl VoxelGrid {
         /// The grid through the hash path.
         fn with_hash(cloud: &PointCloud, leaf_m: f64) -> Self {
+            Self::through(cloud, leaf_m, true, true)
+        }
+
+        /// The grid through the hash path or not, and through the dense slots where the
+        /// box is small enough or by sorting the runs.
+        fn through(cloud: &PointCloud, leaf_m: f64, hashed: bool, dense: bool) -> Self {
             let mut grid = Self::default();
-            grid.build(cloud, leaf_m, RangeFilter::ALL, None, true);
+            grid.build(cloud, leaf_m, RangeFilter::ALL, None, hashed, dense);
             grid
+        }
+
+        /// Whether the last build went through the dense slots.
+        fn went_dense(&self) -> bool {
+            !self.scratch.slot_key.is_empty()
         }
     }
 
@@ -952,10 +1068,32 @@ mod tests {
         assert_eq!(g.voxels[0].centroid, [mean, f64::from(1.0f32), f64::from(2.0f32)]);
     }
 
+    #[test]
+    fn a_small_box_goes_through_the_dense_slots_and_a_huge_one_sorts() {
+        let small = PointCloud::new(vec![[0.01, 0.02, 1.0], [0.3, -0.2, 1.5], [0.012, 0.021, 1.001]]);
+        let grid = VoxelGrid::new(&small, 0.025);
+        assert!(grid.went_dense());
+        assert_eq!(
+            grid.voxels.iter().map(|v| v.count).collect::<Vec<_>>(),
+            vec![2, 1]
+        );
+        assert!(!VoxelGrid::through(&small, 0.025, false, false).went_dense());
+        // 400 m at 2.5 cm on each axis: 2.6·10¹³ cells in the box.
+        let huge = PointCloud::new(vec![[-200.0, -200.0, -200.0], [200.0, 200.0, 200.0]]);
+        let grid = VoxelGrid::new(&huge, 0.025);
+        assert!(!grid.went_dense());
+        assert_eq!(grid.len(), 2);
+        // A grid that went dense and then sorts does not look dense.
+        let mut grid = VoxelGrid::new(&small, 0.025);
+        grid.rebuild(&huge, 0.025, RangeFilter::ALL, None);
+        assert!(!grid.went_dense());
+    }
+
     proptest::proptest! {
-        /// The run-and-sort path and the hash path give the same cells, centroids, counts,
-        /// order and point-to-voxel map: on random walks (scan-order clouds, long runs)
-        /// and scattered points, across the origin.
+        /// The run-and-sort path and the hash path, each through the dense slots or by
+        /// sorting the runs, give the same cells, centroids, counts, order and
+        /// point-to-voxel map: on random walks (scan-order clouds, long runs) and
+        /// scattered points, across the origin.
         #[test]
         fn both_paths_agree(
             walk in proptest::collection::vec((-0.03f32..0.03, -0.03f32..0.03, -0.03f32..0.03), 1..2000),
@@ -972,7 +1110,10 @@ mod tests {
                 .collect();
             points.extend(scatter.iter().map(|s| [s.0, s.1, s.2]));
             let cloud = PointCloud::new(points);
-            proptest::prop_assert_eq!(VoxelGrid::new(&cloud, leaf_m), VoxelGrid::with_hash(&cloud, leaf_m));
+            let grid = VoxelGrid::new(&cloud, leaf_m);
+            proptest::prop_assert_eq!(&grid, &VoxelGrid::through(&cloud, leaf_m, false, false));
+            proptest::prop_assert_eq!(&grid, &VoxelGrid::with_hash(&cloud, leaf_m));
+            proptest::prop_assert_eq!(&grid, &VoxelGrid::through(&cloud, leaf_m, true, false));
         }
     }
 
@@ -1015,7 +1156,7 @@ mod tests {
             packed.rebuild(&cloud, 0.025, range, Some(&crop));
             blocks += packed.scratch.cropped_blocks;
             let mut hashed = VoxelGrid::default();
-            hashed.build(&cloud, 0.025, range, Some(&crop), true);
+            hashed.build(&cloud, 0.025, range, Some(&crop), true, true);
             assert!(packed.scratch.keys.is_empty() && !hashed.scratch.keys.is_empty());
             assert_eq!(packed, hashed, "pitch {pitch}");
             assert!(packed.cropped() > 0 && packed.len() > 1000, "pitch {pitch}");
@@ -1043,7 +1184,7 @@ mod tests {
         let mut packed = VoxelGrid::default();
         packed.rebuild(&cloud, 0.025, range, Some(&crop));
         let mut hashed = VoxelGrid::default();
-        hashed.build(&cloud, 0.025, range, Some(&crop), true);
+        hashed.build(&cloud, 0.025, range, Some(&crop), true, true);
         assert_eq!(packed, hashed);
         assert!(
             packed.scratch.cropped_blocks > 100 && packed.excluded() > 1000,
@@ -1073,7 +1214,7 @@ mod tests {
             let mut packed = VoxelGrid::default();
             packed.rebuild(&cloud, 0.05, range, Some(&crop));
             let mut hashed = VoxelGrid::default();
-            hashed.build(&cloud, 0.05, range, Some(&crop), true);
+            hashed.build(&cloud, 0.05, range, Some(&crop), true, true);
             assert_eq!(packed, hashed, "box side at {hi} m");
             assert!(packed.cropped() >= 64, "{hi}");
             assert_eq!(packed.scratch.cropped_blocks > 0, t == 0.0, "{hi}");
@@ -1214,7 +1355,7 @@ mod tests {
             proptest::prop_assert_eq!(cropped.excluded(), full.excluded());
             proptest::prop_assert_eq!(cropped.cropped(), cloud.len() - full.excluded() - kept);
             let mut hashed = VoxelGrid::default();
-            hashed.build(&cloud, 0.05, range, Some(&crop), true);
+            hashed.build(&cloud, 0.05, range, Some(&crop), true, true);
             proptest::prop_assert_eq!(hashed, cropped);
         }
     }
