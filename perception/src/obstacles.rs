@@ -367,9 +367,10 @@ fn percentile_98_of(keys: &mut [u64]) -> f64 {
 /// Cells of the floor (m) on which [`merge_contained`] compares footprints.
 const FOOTPRINT_CELL_M: f64 = 0.025;
 
-/// The floor cell of a robot-frame point.
+/// The floor cell of a robot-frame point (without a libm call: every obstacle point is
+/// floored).
 fn floor_cell(p: &Vector3<f64>) -> (i64, i64) {
-    let cell = |v: f64| (v / FOOTPRINT_CELL_M).floor() as i64;
+    let cell = |v: f64| planner_api::floor_i64(v / FOOTPRINT_CELL_M);
     (cell(p.x), cell(p.y))
 }
 
