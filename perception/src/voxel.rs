@@ -602,6 +602,28 @@ pub(crate) fn radix_sort<T: Copy + Default>(
     }
 }
 
+/// The voxel at `cell` of the points of `runs`: their number, and their centroid summed
+/// in `f64` in the runs' order.
+fn voxel_of(points: &[[f32; 3]], runs: &[(u32, u32)], cell: [i64; 3]) -> Voxel {
+    let (mut sum, mut count) = ([0.0f64; 3], 0u32);
+    for &(start, end) in runs {
+        count += end - start;
+        for p in &points[start as usize..end as usize] {
+            sum = [
+                sum[0] + f64::from(p[0]),
+                sum[1] + f64::from(p[1]),
+                sum[2] + f64::from(p[2]),
+            ];
+        }
+    }
+    let n = f64::from(count);
+    Voxel {
+        cell,
+        centroid: sum.map(|v| v / n),
+        count,
+    }
+}
+
 /// Where [`VoxelGrid::sum_voxels`] writes: the grid's voxels, their centroids and runs.
 struct Sums<'a> {
     voxels: &'a mut Vec<Voxel>,
@@ -623,29 +645,15 @@ impl Sums<'_> {
         let start = |r: usize| if r == 0 { 0 } else { ends[r - 1].1 };
         let mut sorted = sorted.peekable();
         while let Some(&(key, _)) = sorted.peek() {
-            self.first_run.push(self.runs.len() as u32);
-            let (mut sum, mut count) = ([0.0f64; 3], 0u32);
+            let first = self.runs.len();
+            self.first_run.push(first as u32);
             while let Some((_, r)) = sorted.next_if(|&(k, _)| k == key) {
                 let r = r as usize;
-                let (start, end) = (start(r), ends[r].1);
-                self.runs.push((start, end));
-                count += end - start;
-                for p in &points[start as usize..end as usize] {
-                    sum = [
-                        sum[0] + f64::from(p[0]),
-                        sum[1] + f64::from(p[1]),
-                        sum[2] + f64::from(p[2]),
-                    ];
-                }
+                self.runs.push((start(r), ends[r].1));
             }
-            let n = f64::from(count);
-            let centroid = sum.map(|v| v / n);
-            self.voxels.push(Voxel {
-                cell: cell_of(key),
-                centroid,
-                count,
-            });
-            self.centroids.push(centroid);
+            let voxel = voxel_of(points, &self.runs[first..], cell_of(key));
+            self.voxels.push(voxel);
+            self.centroids.push(voxel.centroid);
         }
         self.first_run.push(self.runs.len() as u32);
     }
@@ -887,26 +895,10 @@ impl VoxelGrid {
             *next += 1;
         }
         for (v, &it) in slot_key.iter().enumerate() {
-            let key = it >> 32;
             let runs = &self.runs[self.first_run[v] as usize..self.first_run[v + 1] as usize];
-            let (mut sum, mut count) = ([0.0f64; 3], 0u32);
-            for &(start, end) in runs {
-                count += end - start;
-                for p in &points[start as usize..end as usize] {
-                    sum = [
-                        sum[0] + f64::from(p[0]),
-                        sum[1] + f64::from(p[1]),
-                        sum[2] + f64::from(p[2]),
-                    ];
-                }
-            }
-            let centroid = sum.map(|v| v / f64::from(count));
-            self.voxels.push(Voxel {
-                cell: cell_of(key),
-                centroid,
-                count,
-            });
-            self.centroids.push(centroid);
+            let voxel = voxel_of(points, runs, cell_of(it >> 32));
+            self.voxels.push(voxel);
+            self.centroids.push(voxel.centroid);
         }
     }
 
