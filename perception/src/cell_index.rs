@@ -1,12 +1,17 @@
 //! Neighbours among a set of voxel cells in time linear in the cells: the cells sorted by
 //! `(z, y, x)` form runs of equal `(z, y)` (rows along x); a dense table over the rows'
 //! bounding rectangle finds a row in O(1) (binary search over the rows when that table
-//! would be too large), and a binary search in the row finds the first x in reach. A
-//! neighbourhood of reach r costs (2r+1)² row lookups and a scan of the cells actually
-//! there — no hash probe per neighbouring cell.
+//! would be too large), and a binary search in the row finds the first x in reach. The
+//! later half of a neighbourhood of reach r (the cells after its centre in that order,
+//! which is all a pass over every cell needs) costs 2r² + 2r + 1 row lookups, against
+//! (2r + 1)² for the whole, and a scan of the cells actually there — no hash probe per
+//! neighbouring cell.
 
 /// Largest dense row table (entries); beyond it rows are found by binary search.
 const MAX_TABLE: usize = 1 << 22;
+
+/// Fewest cells [`clusters_in`] radix-sorts by block.
+const RADIX_FROM: usize = 4096;
 
 /// The cells of a set, indexed for neighbour queries.
 #[derive(Debug, Clone, Default)]
@@ -91,17 +96,23 @@ impl CellIndex {
     }
 
     /// Calls `f` with the caller's index of every cell within `reach` cells of `cell` per
-    /// axis (itself included when it is in the set).
-    pub fn for_each_within(&self, cell: [i64; 3], reach: i64, mut f: impl FnMut(usize)) {
-        for z in cell[2] - reach..=cell[2] + reach {
-            for y in cell[1] - reach..=cell[1] + reach {
+    /// axis that comes after `cell` in `(z, y, x)` order: the rows before it are not
+    /// looked up, so a pass over every cell meets each pair of neighbours once.
+    pub fn for_each_later_within(&self, cell: [i64; 3], reach: i64, mut f: impl FnMut(usize)) {
+        let [cx, cy, cz] = cell;
+        for z in cz..=cz + reach {
+            for y in if z == cz { cy } else { cy - reach }..=cy + reach {
                 let Some((start, end)) = self.row(z, y) else {
                     continue;
                 };
                 let row = &self.cells[start..end];
-                let first = row.partition_point(|c| c[0] < cell[0] - reach);
+                let first = if (z, y) == (cz, cy) {
+                    row.partition_point(|c| c[0] <= cx)
+                } else {
+                    row.partition_point(|c| c[0] < cx - reach)
+                };
                 for (k, c) in row.iter().enumerate().skip(first) {
-                    if c[0] > cell[0] + reach {
+                    if c[0] > cx + reach {
                         break;
                     }
                     f(self.order[start + k]);
@@ -116,8 +127,9 @@ impl CellIndex {
 ///
 /// Cells are grouped into blocks of `reach` cells per axis — two cells of one block are
 /// within reach, so a block is connected — and only blocks next to each other are
-/// compared, cell by cell until one pair is within reach: about a ninth of the row lookups
-/// of a neighbourhood query per cell.
+/// compared: each pair once, decided by their cells' bounding boxes where those are all
+/// within reach or apart on some axis, otherwise cell by cell until one pair is within
+/// reach.
 pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
     let mut labels = Vec::new();
     clusters_in(cells, reach, &mut ClusterScratch::default(), &mut labels);
@@ -127,6 +139,8 @@ pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
 /// The working buffers of [`clusters_in`], kept from call to call.
 #[derive(Debug, Clone, Default)]
 pub struct ClusterScratch {
+    /// Per cell: its block.
+    cell_blocks: Vec<[i64; 3]>,
     /// Per cell: its block's packed key (or its place in the blocks' order) and index.
     keyed: Vec<(u64, u32)>,
     /// The radix sort's other buffer.
@@ -135,12 +149,25 @@ pub struct ClusterScratch {
     wide: Vec<((i64, i64, i64), usize)>,
     /// The cells in block order.
     order: Vec<usize>,
-    /// The blocks `[x, y, z]` and their members (ranges of `order`).
+    /// The blocks `[x, y, z]` and their members (ranges of `order`), and the smallest
+    /// and largest cell of each block's members, axis by axis.
     blocks: Vec<[i64; 3]>,
     members: Vec<(usize, usize)>,
+    bounds: Vec<([i64; 3], [i64; 3])>,
     parent: Vec<usize>,
     root_label: Vec<usize>,
     index: CellIndex,
+}
+
+/// `v.div_euclid(size)` for `size ≥ 1`, through an `f64` division where that is exact
+/// (`|v| < 2⁵²`: the quotient's rounding cannot cross an integer): a 64-bit integer
+/// division costs several times as much, and every cell is divided twice.
+fn block_index(v: i64, size: i64) -> i64 {
+    if v.unsigned_abs() < 1 << 52 {
+        planner_api::floor_i64(v as f64 / size as f64)
+    } else {
+        v.div_euclid(size)
+    }
 }
 
 /// The cells in block order, `(block [x, y, z], cell)`, into `order`, and the blocks with
@@ -167,23 +194,28 @@ fn group(
 /// have grown to the largest set yet.
 pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch, labels: &mut Vec<usize>) {
     let size = reach.max(1);
-    let block_of = |c: &[i64; 3]| c.map(|v| v.div_euclid(size));
     let ClusterScratch {
+        cell_blocks,
         keyed,
         sort,
         wide,
         order,
         blocks,
         members,
+        bounds,
         parent,
         root_label,
         index,
     } = scratch;
     // Block keys (z, y, x) first for the index's row order; packed into 64 bits and
     // radix-sorted when the blocks span less than 2²¹ per axis (52 km of 2.5 cm cells).
+    cell_blocks.clear();
+    cell_blocks.extend(cells.iter().map(|c| {
+        let b = |v: i64| block_index(v, size);
+        [b(c[0]), b(c[1]), b(c[2])]
+    }));
     let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
-    for c in cells {
-        let b = block_of(c);
+    for b in cell_blocks.iter() {
         for a in 0..3 {
             (lo[a], hi[a]) = (lo[a].min(b[2 - a]), hi[a].max(b[2 - a]));
         }
@@ -196,8 +228,7 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
         && (0..3).all(|a| hi[a].checked_sub(lo[a]).is_some_and(|span| span < 1 << BITS));
     if packs {
         keyed.clear();
-        keyed.extend(cells.iter().enumerate().map(|(i, c)| {
-            let b = block_of(c);
+        keyed.extend(cell_blocks.iter().enumerate().map(|(i, b)| {
             let (z, y, x) = (
                 (b[2] - lo[0]) as u64,
                 (b[1] - lo[1]) as u64,
@@ -205,7 +236,13 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
             );
             ((z << (2 * BITS)) | (y << BITS) | x, i as u32)
         }));
-        crate::voxel::radix_sort(keyed, sort, |it| it.0);
+        // By key, cells of one block in index order: a radix sort's histograms cost more
+        // than a comparison sort of a few thousand pairs (all distinct).
+        if keyed.len() < RADIX_FROM {
+            keyed.sort_unstable();
+        } else {
+            crate::voxel::radix_sort(keyed, sort, |it| it.0);
+        }
         let unpack = |k: u64| {
             let field = |s: u32| ((k >> s) & ((1 << BITS) - 1)) as i64;
             [field(0) + lo[2], field(BITS) + lo[1], field(2 * BITS) + lo[0]]
@@ -218,10 +255,12 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
         );
     } else {
         wide.clear();
-        wide.extend(cells.iter().enumerate().map(|(i, c)| {
-            let b = block_of(c);
-            ((b[2], b[1], b[0]), i)
-        }));
+        wide.extend(
+            cell_blocks
+                .iter()
+                .enumerate()
+                .map(|(i, b)| ((b[2], b[1], b[0]), i)),
+        );
         wide.sort_unstable();
         group(
             wide.iter().map(|&((z, y, x), i)| ([x, y, z], i)),
@@ -251,21 +290,40 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
         }
     }
     let within = |a: &[i64; 3], b: &[i64; 3]| (0..3).all(|x| (a[x] - b[x]).abs() <= reach);
+    bounds.clear();
+    bounds.extend(members.iter().map(|&(start, end)| {
+        order[start..end]
+            .iter()
+            .fold(([i64::MAX; 3], [i64::MIN; 3]), |(lo, hi), &i| {
+                let c = &cells[i];
+                (
+                    [lo[0].min(c[0]), lo[1].min(c[1]), lo[2].min(c[2])],
+                    [hi[0].max(c[0]), hi[1].max(c[1]), hi[2].max(c[2])],
+                )
+            })
+    }));
     index.rebuild(blocks);
     for (i, block) in blocks.iter().enumerate() {
         let (s0, e0) = members[i];
-        index.for_each_within(*block, 1, |j| {
-            if j <= i {
-                return;
-            }
+        // Blocks are in `(z, y, x)` order: the later ones are those of larger index.
+        index.for_each_later_within(*block, 1, |j| {
             let (s1, e1) = members[j];
             // Already one cluster (through other blocks): nothing to compare.
             if find(parent, order[s0]) == find(parent, order[s1]) {
                 return;
             }
-            let touching = order[s0..e0]
-                .iter()
-                .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])));
+            // Their cells' boxes decide most pairs: every pair within reach, or none on
+            // some axis.
+            let ((lo0, hi0), (lo1, hi1)) = (bounds[i], bounds[j]);
+            let touching = if (0..3).all(|a| hi1[a] - lo0[a] <= reach && hi0[a] - lo1[a] <= reach) {
+                true
+            } else if (0..3).any(|a| lo1[a] - hi0[a] > reach || lo0[a] - hi1[a] > reach) {
+                false
+            } else {
+                order[s0..e0]
+                    .iter()
+                    .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])))
+            };
             if touching {
                 union(parent, order[s0], order[s1]);
             }
@@ -298,8 +356,9 @@ mod tests {
     }
 
     #[test]
-    fn neighbours_are_those_of_a_brute_force_scan() {
+    fn later_neighbours_are_those_of_a_brute_force_scan() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut seen = [false; 2];
         for (span, far) in [(12i64, false), (12, true)] {
             let mut cells: Vec<[i64; 3]> = (0..400)
                 .map(|_| {
@@ -326,15 +385,25 @@ mod tests {
                     .take(60)
                     .chain(&[[0, 0, 0], [0, 3_000_000, -3_000_000]])
                 {
+                    let key = |c: &[i64; 3]| (c[2], c[1], c[0]);
                     let mut got = Vec::new();
-                    index.for_each_within(*probe, reach, |i| got.push(i));
+                    index.for_each_later_within(*probe, reach, |i| got.push(i));
                     got.sort_unstable();
-                    assert_eq!(got, brute(&cells, *probe, reach), "{probe:?} reach {reach}");
+                    let mut want = brute(&cells, *probe, reach);
+                    // Neither the probe nor every neighbour: the order decides.
+                    let all = want.len();
+                    want.retain(|&i| key(&cells[i]) > key(probe));
+                    assert_eq!(got, want, "later than {probe:?}, reach {reach}");
+                    seen[usize::from(want.len() < all)] = true;
                 }
             }
         }
+        assert!(
+            seen[0] && seen[1],
+            "some probes had earlier neighbours, some none"
+        );
         let empty = CellIndex::new(&[]);
-        empty.for_each_within([0, 0, 0], 2, |_| panic!("no cells"));
+        empty.for_each_later_within([0, 0, 0], 2, |_| panic!("no cells"));
     }
 
     /// Clusters by breadth-first search over a brute-force neighbour scan.
@@ -361,9 +430,47 @@ mod tests {
     }
 
     #[test]
+    fn a_block_index_is_the_euclidean_quotient() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let edges = [
+            0,
+            1,
+            -1,
+            2,
+            -2,
+            3,
+            -3,
+            (1 << 52) - 1,
+            1 << 52,
+            -(1 << 52),
+            i64::MAX,
+            i64::MIN,
+        ];
+        let random: Vec<i64> = (0..10_000)
+            .map(|n| {
+                let reach = if n % 2 == 0 { 1i64 << 22 } else { 1 << 53 };
+                rng.random_range(-reach..reach)
+            })
+            .collect();
+        for v in edges.into_iter().chain(random) {
+            for size in [1, 2, 3, 7, 1 << 20] {
+                for w in [
+                    v,
+                    v.saturating_add(1),
+                    v.saturating_sub(1),
+                    v.saturating_mul(size),
+                ] {
+                    assert_eq!(block_index(w, size), w.div_euclid(size), "{w} / {size}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn clusters_are_those_of_a_breadth_first_search() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        for (n, span) in [(300usize, 16i64), (800, 25), (150, 12)] {
+        // The last set is large enough for the radix sort by block.
+        for (n, span) in [(300usize, 16i64), (800, 25), (150, 12), (2 * RADIX_FROM, 55)] {
             let mut cells: Vec<[i64; 3]> = (0..n)
                 .map(|_| [0, 1, 2].map(|_| rng.random_range(-span..span)))
                 .collect();

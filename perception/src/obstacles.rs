@@ -209,6 +209,7 @@ struct MergeScratch {
     by_area: Vec<usize>,
     kept: Vec<usize>,
     absorbed: Vec<bool>,
+    floor_cells: Vec<(i64, i64)>,
     small_cells: Vec<bool>,
     big_cells: Vec<bool>,
 }
@@ -376,21 +377,25 @@ fn floor_cell(p: &Vector3<f64>) -> (i64, i64) {
 
 /// Whether every floor cell `small` stands on is next to (or is) one `big` stands on. Only
 /// the cells within one of `small`'s bounding cells are looked at, on a grid of flags
-/// (`small_cells` and `big_cells` are its buffers): a wall of 40 k points costs one pass.
+/// (`small_cells` and `big_cells` are its buffers, `floor_cells` holds `small`'s cells): a
+/// wall of 40 k points costs one pass, and its points beyond the grid no division.
 fn on_cells(
     small: &Obstacle,
     big: &Obstacle,
+    floor_cells: &mut Vec<(i64, i64)>,
     small_cells: &mut Vec<bool>,
     big_cells: &mut Vec<bool>,
 ) -> bool {
-    let Some((lo, hi)) = small.points_robot.iter().map(floor_cell).fold(
-        None,
-        |b: Option<((i64, i64), (i64, i64))>, (x, y)| {
+    floor_cells.clear();
+    floor_cells.extend(small.points_robot.iter().map(floor_cell));
+    let Some((lo, hi)) = floor_cells
+        .iter()
+        .fold(None, |b: Option<((i64, i64), (i64, i64))>, &(x, y)| {
             Some(b.map_or(((x, y), (x, y)), |(lo, hi)| {
                 ((lo.0.min(x), lo.1.min(y)), (hi.0.max(x), hi.1.max(y)))
             }))
-        },
-    ) else {
+        })
+    else {
         return true;
     };
     // The grid: `small`'s cells and one around them.
@@ -411,13 +416,20 @@ fn on_cells(
         flags.clear();
         flags.resize(len, false);
     }
-    for p in &small.points_robot {
-        if let Some(i) = at(floor_cell(p)) {
+    for &c in floor_cells.iter() {
+        if let Some(i) = at(c) {
             small_cells[i] = true;
         }
     }
+    // A cell's width beyond the grid on each side: points there are off it, however the
+    // division rounds.
+    let edge = |cell: i64| cell as f64 * FOOTPRINT_CELL_M;
+    let (xs, ys) = (edge(x0 - 1)..=edge(x0 + nx + 1), edge(y0 - 1)..=edge(y0 + ny + 1));
     for p in &big.points_robot {
-        if let Some(i) = at(floor_cell(p)) {
+        if xs.contains(&p.x)
+            && ys.contains(&p.y)
+            && let Some(i) = at(floor_cell(p))
+        {
             big_cells[i] = true;
         }
     }
@@ -450,6 +462,7 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry, scratc
         by_area,
         kept,
         absorbed,
+        floor_cells,
         small_cells,
         big_cells,
     } = &mut scratch.merge;
@@ -467,7 +480,7 @@ fn merge_contained(obstacles: &mut Vec<Obstacle>, tracks: &TrackGeometry, scratc
     for &o in by_area.iter() {
         let into = kept.iter().copied().find(|&k| {
             within(&obstacles[o], &obstacles[k])
-                && on_cells(&obstacles[o], &obstacles[k], small_cells, big_cells)
+                && on_cells(&obstacles[o], &obstacles[k], floor_cells, small_cells, big_cells)
         });
         match into {
             Some(k) => {
@@ -553,9 +566,9 @@ mod tests {
             let expected = small.points_robot.iter().map(floor_cell).all(|(x, y)| {
                 (-1..=1).any(|dx| (-1..=1).any(|dy| bigs.contains(&(x + dx, y + dy))))
             });
-            let (mut a, mut b) = (vec![true; 7], Vec::new());
-            proptest::prop_assert_eq!(on_cells(&small, &big, &mut a, &mut b), expected);
-            proptest::prop_assert_eq!(on_cells(&small, &big, &mut a, &mut b), expected);
+            let (mut cells, mut a, mut b) = (vec![(3, 4)], vec![true; 7], Vec::new());
+            proptest::prop_assert_eq!(on_cells(&small, &big, &mut cells, &mut a, &mut b), expected);
+            proptest::prop_assert_eq!(on_cells(&small, &big, &mut cells, &mut a, &mut b), expected);
         }
     }
 
