@@ -56,7 +56,7 @@ impl HeightProfile {
     /// (nothing allocated once it holds as many bins); unchanged on an error.
     pub fn set_from_points(&mut self, points: &[(f64, f64)], bin_m: f64) -> Result<()> {
         check_bin(bin_m)?;
-        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+        let (mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for &(y, z) in points {
             if !y.is_finite() {
                 return Err(PlanError::problem("profile point y", y, "not finite"));
@@ -64,9 +64,11 @@ impl HeightProfile {
             if !z.is_finite() {
                 return Err(PlanError::problem("profile point z", z, "not finite"));
             }
-            let cell = floor_i64(y / bin_m);
-            (lo, hi) = (lo.min(cell), hi.max(cell));
+            (y_lo, y_hi) = (y_lo.min(y), y_hi.max(y));
         }
+        // A point's bin, `floor(y / bin)`, grows with y: the first and last bins are the
+        // lowest and highest point's.
+        let (lo, hi) = (floor_i64(y_lo / bin_m), floor_i64(y_hi / bin_m));
         let bins = if points.is_empty() {
             0
         } else {
@@ -290,6 +292,39 @@ mod tests {
         assert_eq!(p.max_height_m(), Some(0.07));
         let (lo, hi) = p.support().unwrap();
         assert!((lo - 0.10).abs() < 1e-12 && (hi - 0.13).abs() < 1e-12);
+    }
+
+    proptest::proptest! {
+        /// Each point in the bin `floor(y / bin)`, each bin the highest of its points', the
+        /// first bin the lowest point's: ys on both sides of 0 and on bin edges.
+        #[test]
+        fn points_bin_by_their_own_floor(
+            raw in proptest::collection::vec((-300i32..300, 0u8..3, 0.0f64..0.5), 1..60),
+            bin_m in proptest::sample::select(vec![0.01, 0.025, 0.1]),
+        ) {
+            // Exactly on an edge, a little past it, or anywhere in the bin.
+            let points: Vec<(f64, f64)> = raw
+                .iter()
+                .map(|&(k, at, z)| {
+                    let edge = f64::from(k) * bin_m;
+                    (edge + [0.0, 1e-12, 0.37 * bin_m][usize::from(at)], z)
+                })
+                .collect();
+            let profile = HeightProfile::from_points(points.iter().copied(), bin_m).unwrap();
+            let cells: Vec<i64> = points.iter().map(|&(y, _)| (y / bin_m).floor() as i64).collect();
+            let first = *cells.iter().min().unwrap();
+            proptest::prop_assert_eq!(profile.first, first);
+            proptest::prop_assert_eq!(profile.heights_m.len() as i64, cells.iter().max().unwrap() - first + 1);
+            for (b, h) in profile.heights_m.iter().enumerate() {
+                let want = cells
+                    .iter()
+                    .zip(&points)
+                    .filter(|(c, _)| **c - first == b as i64)
+                    .map(|(_, p)| p.1)
+                    .reduce(f64::max);
+                proptest::prop_assert_eq!(*h, want, "bin {}", b);
+            }
+        }
     }
 
     #[test]
