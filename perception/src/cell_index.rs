@@ -159,17 +159,6 @@ pub struct ClusterScratch {
     index: CellIndex,
 }
 
-/// `v.div_euclid(size)` for `size ≥ 1`, through an `f64` division where that is exact
-/// (`|v| < 2⁵²`: the quotient's rounding cannot cross an integer): a 64-bit integer
-/// division costs several times as much, and every cell is divided twice.
-fn block_index(v: i64, size: i64) -> i64 {
-    if v.unsigned_abs() < 1 << 52 {
-        planner_api::floor_i64(v as f64 / size as f64)
-    } else {
-        v.div_euclid(size)
-    }
-}
-
 /// The cells in block order, `(block [x, y, z], cell)`, into `order`, and the blocks with
 /// their members (ranges of `order`).
 fn group(
@@ -210,10 +199,7 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
     // Block keys (z, y, x) first for the index's row order; packed into 64 bits and
     // radix-sorted when the blocks span less than 2²¹ per axis (52 km of 2.5 cm cells).
     cell_blocks.clear();
-    cell_blocks.extend(cells.iter().map(|c| {
-        let b = |v: i64| block_index(v, size);
-        [b(c[0]), b(c[1]), b(c[2])]
-    }));
+    cell_blocks.extend(cells.iter().map(|c| c.map(|v| v.div_euclid(size))));
     let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
     for b in cell_blocks.iter() {
         for a in 0..3 {
@@ -427,43 +413,6 @@ mod tests {
             next += 1;
         }
         label
-    }
-
-    #[test]
-    fn a_block_index_is_the_euclidean_quotient() {
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let edges = [
-            0,
-            1,
-            -1,
-            2,
-            -2,
-            3,
-            -3,
-            (1 << 52) - 1,
-            1 << 52,
-            -(1 << 52),
-            i64::MAX,
-            i64::MIN,
-        ];
-        let random: Vec<i64> = (0..10_000)
-            .map(|n| {
-                let reach = if n % 2 == 0 { 1i64 << 22 } else { 1 << 53 };
-                rng.random_range(-reach..reach)
-            })
-            .collect();
-        for v in edges.into_iter().chain(random) {
-            for size in [1, 2, 3, 7, 1 << 20] {
-                for w in [
-                    v,
-                    v.saturating_add(1),
-                    v.saturating_sub(1),
-                    v.saturating_mul(size),
-                ] {
-                    assert_eq!(block_index(w, size), w.div_euclid(size), "{w} / {size}");
-                }
-            }
-        }
     }
 
     #[test]
