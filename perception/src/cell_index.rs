@@ -10,9 +10,6 @@
 /// Largest dense row table (entries); beyond it rows are found by binary search.
 const MAX_TABLE: usize = 1 << 22;
 
-/// Fewest cells [`clusters_in`] radix-sorts by block.
-const RADIX_FROM: usize = 4096;
-
 /// The cells of a set, indexed for neighbour queries.
 #[derive(Debug, Clone, Default)]
 pub struct CellIndex {
@@ -127,9 +124,7 @@ impl CellIndex {
 ///
 /// Cells are grouped into blocks of `reach` cells per axis — two cells of one block are
 /// within reach, so a block is connected — and only blocks next to each other are
-/// compared: each pair once, decided by their cells' bounding boxes where those are all
-/// within reach or apart on some axis, otherwise cell by cell until one pair is within
-/// reach.
+/// compared, each pair once, cell by cell until one pair is within reach.
 pub fn clusters(cells: &[[i64; 3]], reach: i64) -> Vec<usize> {
     let mut labels = Vec::new();
     clusters_in(cells, reach, &mut ClusterScratch::default(), &mut labels);
@@ -149,11 +144,9 @@ pub struct ClusterScratch {
     wide: Vec<((i64, i64, i64), usize)>,
     /// The cells in block order.
     order: Vec<usize>,
-    /// The blocks `[x, y, z]` and their members (ranges of `order`), and the smallest
-    /// and largest cell of each block's members, axis by axis.
+    /// The blocks `[x, y, z]` and their members (ranges of `order`).
     blocks: Vec<[i64; 3]>,
     members: Vec<(usize, usize)>,
-    bounds: Vec<([i64; 3], [i64; 3])>,
     parent: Vec<usize>,
     root_label: Vec<usize>,
     index: CellIndex,
@@ -191,7 +184,6 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
         order,
         blocks,
         members,
-        bounds,
         parent,
         root_label,
         index,
@@ -222,13 +214,7 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
             );
             ((z << (2 * BITS)) | (y << BITS) | x, i as u32)
         }));
-        // By key, cells of one block in index order: a radix sort's histograms cost more
-        // than a comparison sort of a few thousand pairs (all distinct).
-        if keyed.len() < RADIX_FROM {
-            keyed.sort_unstable();
-        } else {
-            crate::voxel::radix_sort(keyed, sort, |it| it.0);
-        }
+        crate::voxel::radix_sort(keyed, sort, |it| it.0);
         let unpack = |k: u64| {
             let field = |s: u32| ((k >> s) & ((1 << BITS) - 1)) as i64;
             [field(0) + lo[2], field(BITS) + lo[1], field(2 * BITS) + lo[0]]
@@ -276,18 +262,6 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
         }
     }
     let within = |a: &[i64; 3], b: &[i64; 3]| (0..3).all(|x| (a[x] - b[x]).abs() <= reach);
-    bounds.clear();
-    bounds.extend(members.iter().map(|&(start, end)| {
-        order[start..end]
-            .iter()
-            .fold(([i64::MAX; 3], [i64::MIN; 3]), |(lo, hi), &i| {
-                let c = &cells[i];
-                (
-                    [lo[0].min(c[0]), lo[1].min(c[1]), lo[2].min(c[2])],
-                    [hi[0].max(c[0]), hi[1].max(c[1]), hi[2].max(c[2])],
-                )
-            })
-    }));
     index.rebuild(blocks);
     for (i, block) in blocks.iter().enumerate() {
         let (s0, e0) = members[i];
@@ -298,18 +272,9 @@ pub fn clusters_in(cells: &[[i64; 3]], reach: i64, scratch: &mut ClusterScratch,
             if find(parent, order[s0]) == find(parent, order[s1]) {
                 return;
             }
-            // Their cells' boxes decide most pairs: every pair within reach, or none on
-            // some axis.
-            let ((lo0, hi0), (lo1, hi1)) = (bounds[i], bounds[j]);
-            let touching = if (0..3).all(|a| hi1[a] - lo0[a] <= reach && hi0[a] - lo1[a] <= reach) {
-                true
-            } else if (0..3).any(|a| lo1[a] - hi0[a] > reach || lo0[a] - hi1[a] > reach) {
-                false
-            } else {
-                order[s0..e0]
-                    .iter()
-                    .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])))
-            };
+            let touching = order[s0..e0]
+                .iter()
+                .any(|&a| order[s1..e1].iter().any(|&b| within(&cells[a], &cells[b])));
             if touching {
                 union(parent, order[s0], order[s1]);
             }
@@ -418,8 +383,7 @@ mod tests {
     #[test]
     fn clusters_are_those_of_a_breadth_first_search() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        // The last set is large enough for the radix sort by block.
-        for (n, span) in [(300usize, 16i64), (800, 25), (150, 12), (2 * RADIX_FROM, 55)] {
+        for (n, span) in [(300usize, 16i64), (800, 25), (150, 12), (8192, 55)] {
             let mut cells: Vec<[i64; 3]> = (0..n)
                 .map(|_| [0, 1, 2].map(|_| rng.random_range(-span..span)))
                 .collect();
