@@ -6,15 +6,17 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use crate::config::Config;
-use crate::pipeline::{self, GaitState};
-use crate::registry::Registry;
-use crate::{plots, report};
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
-use perception::Scenario;
+use gait::pipeline::{self, GaitState};
+use gait::{DEFAULT_LOOKAHEAD_STEPS, MAX_LOOKAHEAD_STEPS, Policy};
 use perception::io::load_cloud;
 use planner_api::kinematics::{self, Side};
+use robot::config::Config;
+use world::{Scenario, plots};
+
+use crate::registry::Registry;
+use crate::report;
 
 /// The gait state of `plan` on a cloud, before `--swing` and `--support-heel-m`.
 const DEFAULT_GAIT: GaitState = GaitState {
@@ -192,34 +194,37 @@ fn node(args: ProcessArgs, registry: &Registry) -> anyhow::Result<()> {
     }
     let planner = registry.build(&config.planner)?;
     let url = args.url.clone().unwrap_or_else(|| config.lcm_url());
-    let lcm = lcm_transport::Lcm::with_recv_buffer(&url, Some(crate::node::RECV_BUF_BYTES))
+    let lcm = lcm_transport::Lcm::with_recv_buffer(&url, Some(robot::node::RECV_BUF_BYTES))
         .with_context(|| format!("opening LCM at {url}"))?;
-    crate::node::run(&config, &lcm, planner.as_ref(), duration(args.duration_s)?)
+    robot::node::run(&config, &lcm, planner.as_ref(), duration(args.duration_s)?)
 }
 
 fn pid(args: PidArgs, registry: &Registry) -> anyhow::Result<()> {
     let config = load_config(args.process.config.as_deref(), registry)?;
     let q0 = match &args.scenario {
-        Some(path) => crate::pid::standing_angles(&Scenario::load(path)?, &config.exo)
-            .with_context(|| format!("standing as {}", path.display()))?,
+        Some(path) => {
+            let w = Scenario::load(path)?.walker;
+            gait::legs::standing_angles(&config.exo, gait::legs::start_heels(w.swing, w.support_heel_y_m))
+                .with_context(|| format!("standing as {}", path.display()))?
+        }
         None => [0.0; 6],
     };
     let lcm = open_lcm(&config, args.process.url.as_deref())?;
     let mut legs = controller::SimulatedLegs::new(q0, config.pid.max_torque_nm);
-    crate::pid::run(&config, &lcm, &mut legs, duration(args.process.duration_s)?)
+    robot::pid::run(&config, &lcm, &mut legs, duration(args.process.duration_s)?)
 }
 
 fn sim(args: SimArgs, registry: &Registry) -> anyhow::Result<bool> {
     let config = load_config(args.process.config.as_deref(), registry)?;
     let scenario = Scenario::load(&args.scenario)?;
-    let options = crate::sim::SimOptions {
+    let options = world::sim::SimOptions {
         clouds: args.clouds,
         stall_s: args.stall_s,
         legs: args.legs,
     };
     options.validate()?;
     let lcm = open_lcm(&config, args.process.url.as_deref())?;
-    let report = crate::sim::run(
+    let report = world::sim::run(
         &scenario,
         &config,
         &lcm,
@@ -231,35 +236,35 @@ fn sim(args: SimArgs, registry: &Registry) -> anyhow::Result<bool> {
         say(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;
     } else {
         for (i, s) in report.steps.iter().enumerate() {
-            eprintln!("{}", crate::walk::output::step_line(i, s));
+            eprintln!("{}", world::walk::output::step_line(i, s));
         }
-        say(&crate::walk::output::table(&report))?;
+        say(&world::walk::output::table(&report))?;
     }
     if let Some(dir) = &args.out {
-        crate::walk::output::write(&report, &scenario, &config.exo, dir)?;
+        world::walk::output::write(&report, &scenario, &config.exo, dir)?;
         eprintln!("wrote walk.svg, footsteps.svg and steps.csv to {}", dir.display());
     }
     Ok(report.outcome.exit_success(report.collisions))
 }
 
 fn camera(args: CameraArgs, registry: &Registry) -> anyhow::Result<()> {
-    use crate::camera::Frame;
+    use robot::camera::Frame;
     let config = load_config(args.process.config.as_deref(), registry)?;
     let frames = if let Some(path) = &args.scenario {
         let s = Scenario::load(path)?;
-        crate::camera::Frames {
+        robot::camera::Frames {
             frame: Frame::cloud(&s.render().cloud, "camera_optical"),
             gait: args.gait.then_some(GaitState::from(&s.walker)),
         }
     } else if let Some(path) = &args.cloud {
-        crate::camera::Frames {
+        robot::camera::Frames {
             frame: Frame::cloud(&load_cloud(path)?, "camera"),
             gait: None,
         }
     } else if let (Some(path), Some(k)) = (&args.depth, &args.intrinsics) {
         let k = perception::io::DepthIntrinsics::load(k)?;
         let image = perception::io::read_depth_png(path)?;
-        crate::camera::Frames {
+        robot::camera::Frames {
             frame: Frame::depth(&image, &k, "camera_optical").with_context(|| path.display().to_string())?,
             gait: None,
         }
@@ -267,7 +272,7 @@ fn camera(args: CameraArgs, registry: &Registry) -> anyhow::Result<()> {
         bail!("give --scenario, --cloud, or --depth with --intrinsics");
     };
     let lcm = open_lcm(&config, args.process.url.as_deref())?;
-    crate::camera::run(
+    robot::camera::run(
         &config,
         &lcm,
         frames,
@@ -325,10 +330,10 @@ struct WalkArgs {
     #[arg(long)]
     backend: Option<String>,
     /// How the next foothold is chosen.
-    #[arg(long, value_enum, default_value_t = crate::walk::footsteps::Policy::Lookahead)]
-    footsteps: crate::walk::footsteps::Policy,
+    #[arg(long, value_enum, default_value_t = Policy::Lookahead)]
+    footsteps: Policy,
     /// Footholds per look-ahead sequence (K).
-    #[arg(long, default_value_t = crate::walk::footsteps::DEFAULT_LOOKAHEAD_STEPS)]
+    #[arg(long, default_value_t = DEFAULT_LOOKAHEAD_STEPS)]
     lookahead_steps: usize,
     /// Plan from the current frame alone (`[memory] enabled = false`).
     #[arg(long)]
@@ -487,11 +492,7 @@ fn plan(args: PlanArgs, registry: &Registry) -> anyhow::Result<()> {
 /// scenario's walker, else the defaults) and the scenario's true boxes.
 fn load_input(
     input: &InputArgs,
-) -> anyhow::Result<(
-    perception::PointCloud,
-    GaitState,
-    Vec<perception::synth::BoxTruth>,
-)> {
+) -> anyhow::Result<(perception::PointCloud, GaitState, Vec<world::synth::BoxTruth>)> {
     if let Some(path) = &input.cloud {
         Ok((load_cloud(path)?, DEFAULT_GAIT, Vec::new()))
     } else if let (Some(path), Some(k)) = (&input.depth, &input.intrinsics) {
@@ -550,7 +551,7 @@ fn scene(args: SceneArgs) -> anyhow::Result<()> {
 }
 
 fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
-    use crate::study::{self, output};
+    use world::study::{self, output};
     let config = load_config(args.config.as_deref(), registry)?;
     let scenarios = study::suite::load(&args.suite, args.seed)?;
     if study::suite::is_course_folder(&args.suite) {
@@ -560,10 +561,13 @@ fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let started = Instant::now();
+    let planners = |name: &str| -> anyhow::Result<Box<dyn planner_api::SwingPlanner>> {
+        Ok(registry.build_named(name, &config.planner)?)
+    };
     let rows = study::run(
         &scenarios,
         &config,
-        registry,
+        &planners,
         &args.backends,
         jobs,
         usize::from(args.repeats),
@@ -613,7 +617,7 @@ fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
 }
 
 fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> {
-    use crate::walk::{self, WalkOptions, output};
+    use world::walk::{self, WalkOptions, output};
     let mut config = load_config(args.config.as_deref(), registry)?;
     if let Some(b) = args.backend {
         config.planner.backend = b;
@@ -623,7 +627,7 @@ fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> {
     }
     let planner = registry.build(&config.planner)?;
     let scenario = Scenario::load(&args.scenario)?;
-    let max = crate::walk::footsteps::MAX_LOOKAHEAD_STEPS;
+    let max = MAX_LOOKAHEAD_STEPS;
     if !(1..=max).contains(&args.lookahead_steps) {
         bail!("--lookahead-steps {} is outside [1, {max}]", args.lookahead_steps);
     }
@@ -663,7 +667,7 @@ fn bench_walks(
     registry: &Registry,
     courses: &[(String, Scenario)],
 ) -> anyhow::Result<()> {
-    use crate::study::walks;
+    use world::study::walks;
     // A course is walked once per backend: repeating it would only walk it again.
     anyhow::ensure!(
         args.repeats == 1,
@@ -676,7 +680,10 @@ fn bench_walks(
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let started = Instant::now();
-    let rows = walks::run(courses, config, registry, &args.backends, jobs)?;
+    let planners = |name: &str| -> anyhow::Result<Box<dyn planner_api::SwingPlanner>> {
+        Ok(registry.build_named(name, &config.planner)?)
+    };
+    let rows = walks::run(courses, config, &planners, &args.backends, jobs)?;
     let header = format!(
         "`exoplan bench --suite {} --backends {} --jobs {jobs}`: {} courses, {} walks in {:.1} s.",
         args.suite,

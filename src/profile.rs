@@ -1,7 +1,7 @@
 //! `exoplan profile`: the node's work on one frame, repeated warm in one process — the
 //! previous frame's floor tried first ([`perception::FrameStream`]), the terrain memory's
 //! fusion and view when `[memory] enabled`, the footstep policy, the plan, IK and every
-//! gate ([`crate::walk::choose_step`]) — with each stage's median and 95th percentile. The
+//! gate ([`gait::choose_step`]) — with each stage's median and 95th percentile. The
 //! command a lab runs on its own computer.
 
 use std::time::Instant;
@@ -11,10 +11,8 @@ use perception::{FrameStream, PointCloud};
 use planner_api::SwingPlanner;
 use serde::Serialize;
 
-use crate::config::Config;
-use crate::pipeline::GaitState;
-use crate::walk::footsteps::Stance;
-use crate::walk::{WalkOptions, choose_step};
+use gait::{FootstepOptions, GaitState, Stance, choose_step};
+use robot::config::Config;
 
 /// The most runs one profile makes.
 pub const MAX_RUNS: usize = 100_000;
@@ -97,10 +95,7 @@ pub fn run(
         swing_heel_y_m: -gait.support_heel_y_m,
         support_heel_y_m: gait.support_heel_y_m,
     };
-    let options = WalkOptions {
-        policy: config.gait.footsteps,
-        lookahead_steps: config.gait.lookahead_steps,
-    };
+    let options = FootstepOptions::from(&config.gait);
     const STAGES: [&str; 9] = [
         "voxel grid",
         "ground plane",
@@ -134,7 +129,7 @@ pub fn run(
             None => frame.clone(),
         };
         let t2 = Instant::now();
-        let chosen = choose_step(&analysis, &stance, config, planner, options);
+        let chosen = choose_step(&analysis, &stance, config.pipeline(), planner, options);
         let t3 = Instant::now();
         let (s, frame_cropped) = (frame.timings, frame.cropped);
         // As the node does: the analysis's buffers hold the next frame's.
@@ -143,7 +138,7 @@ pub fn run(
             continue;
         }
         planned += usize::from(chosen.step.is_ok());
-        refusal = chosen.step.err().map(|e| format!("{}: {}", e.status, e.reason));
+        refusal = chosen.step.err().map(|e| format!("{}: {e}", e.status()));
         cropped += usize::from(frame_cropped);
         let row = [
             s.voxel_s,

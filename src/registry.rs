@@ -9,7 +9,7 @@ use planner_api::SwingPlanner;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::config::PlannerConfig;
+use robot::config::PlannerConfig;
 
 /// What a backend's builder may fail with; shown after the section's name.
 pub type BuildError = Box<dyn std::error::Error + Send + Sync>;
@@ -302,7 +302,7 @@ impl Registry {
     /// The documented default configuration: every section, the registered backends'
     /// included, every key commented.
     pub fn default_toml(&self) -> String {
-        let mut out = String::from(crate::config::DEFAULT_TOML);
+        let mut out = String::from(robot::config::DEFAULT_TOML);
         out.push_str("\n[planner]\n# The swing planner, one of the registered backends:\n");
         for b in &self.backends {
             out.push_str(&format!(

@@ -3,10 +3,10 @@
 
 use std::fmt::Write as _;
 
-use perception::synth::BoxTruth;
 use serde_json::{Value, json};
+use world::synth::BoxTruth;
 
-use crate::pipeline::{PipelineOutput, Step};
+use gait::pipeline::{PipelineOutput, Step};
 
 /// The JSON document of `exoplan plan --json` (documented in the README).
 pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {

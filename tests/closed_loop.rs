@@ -11,11 +11,11 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use exoplan::config::Config;
-use exoplan::walk::{self, Outcome, WalkOptions};
 use lcm_transport::official::{Peer, assert_in_netns, run_inner_test};
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT, SimStatusT};
-use perception::Scenario;
+use world::Scenario;
+use world::walk::{self, Outcome, WalkOptions};
 
 const URL: &str = "udpm://239.255.76.67:7667?ttl=0";
 /// A whole course walks in well under this, on a busy 2-core machine too.
@@ -438,7 +438,7 @@ fn inner_garbage_walk() {
         c.joint_trajectory_channel,
         c.joint_status_channel,
         c.planner_status_channel,
-        exoplan::sim::SIM_STATUS_CHANNEL.to_owned(),
+        world::sim::SIM_STATUS_CHANNEL.to_owned(),
     ];
     let deadline = Instant::now() + WAIT;
     let mut seq = 1_000_000u32;

@@ -17,9 +17,9 @@ use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::Message;
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT};
 use nalgebra::Vector2;
-use perception::Scenario;
 use planner_api::kinematics::{LegGeometry, LegPose, Side, fk};
 use planner_api::referee::leg_clearance;
+use world::Scenario;
 
 const URL: &str = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608";
 /// liblcm's default URL: no receive buffer asked for.
@@ -72,7 +72,7 @@ const TEST_CONFIG: &str = "[node]\ntrajectory_lead_s = 1.0\n[gait]\nsource = \"l
 /// rendering camera's (the D455 preset's), as a lab sets its own, so that it runs the
 /// density test as the in-process pipeline does on the rendered cloud.
 fn with_pixel_pitch(config: &str) -> String {
-    let pitch = perception::synth::Preset::D455.intrinsics().pixel_pitch_rad();
+    let pitch = world::synth::Preset::D455.intrinsics().pixel_pitch_rad();
     format!("{config}[perception]\npixel_pitch_rad = {pitch}\n")
 }
 
@@ -204,7 +204,7 @@ fn expected(
 fn true_profile(name: &str, side: Side) -> planner_api::HeightProfile {
     let s = Scenario::load(Path::new(&scenario_path(name))).unwrap();
     // The walk's referee's world: the same boxes per track.
-    let world = exoplan::walk::world::World::new(&s, &Config::default().exo);
+    let world = world::referee::World::new(&s, &Config::default().exo);
     match world.profile(side).unwrap() {
         Some(p) => p,
         None => {
@@ -613,7 +613,7 @@ fn inner_python_peer() {
         .collect();
     std::fs::write(&raw, bytes).unwrap();
     // An 848×480 frame: 4.4 MB, 70 datagrams.
-    let k = perception::synth::Preset::D455.intrinsics();
+    let k = world::synth::Preset::D455.intrinsics();
     assert_eq!((k.width, k.height), (848, 480));
     let bytes = exoplan::messages::cloud_to_msg(&cloud, 0, "camera_optical")
         .encode()

@@ -137,7 +137,7 @@ fn custom_backend_benches_valor_beside_the_builtins() {
 }
 
 fn write_scene(dir: &Path) -> PathBuf {
-    let mut s = perception::Scenario::load(Path::new("scenarios/thesis-a.toml")).unwrap();
+    let mut s = world::Scenario::load(Path::new("scenarios/thesis-a.toml")).unwrap();
     // A PCD file does not carry the camera's pixel pitch, so the example runs no density
     // test: the scene is rendered without flying pixels.
     s.camera.flying_pixel_share = Some(0.0);
@@ -188,7 +188,7 @@ fn embed_pipeline_matches_on_the_typed_outcome() {
 fn lcm_listener_prints_plans_and_analyses_from_a_log() {
     // A log as the node writes it: one frame's analysis, its plan, and a garbled message.
     let dir = tempfile::tempdir().unwrap();
-    let scene = perception::Scenario::load(Path::new("scenarios/thesis-a.toml")).unwrap();
+    let scene = world::Scenario::load(Path::new("scenarios/thesis-a.toml")).unwrap();
     let config = Config::default();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     let out = pipeline::run(

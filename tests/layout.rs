@@ -1,6 +1,8 @@
-//! The root crate's module graph has no circle: no module imports one that imports it
-//! back, directly or through others. Edges are read from the source: every `crate::name`
-//! path (in `use` lists too) outside comments, from the module's file or folder.
+//! The architecture holds as drawn: no crate's module graph has a circle (no module imports
+//! one that imports it back, directly or through others; edges are read from the source:
+//! every `crate::name` path, in `use` lists too, outside comments, from the module's file
+//! or folder), and the crates that run on the robot depend on no simulator, study or
+//! plotting crate (read from `cargo metadata`).
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -72,8 +74,8 @@ fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
     }
 }
 
-fn graph() -> BTreeMap<String, BTreeSet<String>> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+fn graph(krate: &str) -> BTreeMap<String, BTreeSet<String>> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(krate).join("src");
     let mut all = Vec::new();
     files(&src, &mut all);
     let modules: BTreeSet<String> = all
@@ -117,16 +119,76 @@ fn circle(graph: &BTreeMap<String, BTreeSet<String>>, from: &str) -> Option<Vec<
 
 #[test]
 fn no_module_imports_one_that_imports_it_back() {
-    let graph = graph();
-    // The reader sees the graph when it fails; it has every module that has a file.
-    for m in ["cli", "config", "pipeline", "registry", "node", "study"] {
-        assert!(graph.contains_key(m), "no module {m} in {graph:?}");
-    }
-    for m in graph.keys() {
-        if let Some(c) = circle(&graph, m) {
-            panic!("module circle {}; graph: {graph:#?}", c.join(" -> "));
+    // The reader sees each graph when it fails; it has every module that has a file.
+    for (krate, some) in [
+        (".", ["cli", "registry", "profile"]),
+        ("robot", ["config", "node", "pid"]),
+        ("world", ["walk", "sim", "study"]),
+        ("gait", ["pipeline", "choose", "footsteps"]),
+    ] {
+        let graph = graph(krate);
+        for m in some {
+            assert!(graph.contains_key(m), "no module {m} in {krate}: {graph:?}");
+        }
+        for m in graph.keys() {
+            if let Some(c) = circle(&graph, m) {
+                panic!("module circle in {krate}: {}; graph: {graph:#?}", c.join(" -> "));
+            }
         }
     }
+}
+
+/// Every package `package` depends on, directly or not, through normal dependencies
+/// (what ships with it; dev-dependencies are the tests'), by name, as `cargo tree` sees
+/// them for this machine's target.
+fn shipped_with(package: &str) -> BTreeSet<String> {
+    let out = std::process::Command::new(env!("CARGO"))
+        .args([
+            "tree",
+            "--offline",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "-f",
+            "{p}",
+            "-p",
+            package,
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split_whitespace().next().map(str::to_owned))
+        .collect()
+}
+
+#[test]
+fn what_runs_on_the_robot_depends_on_no_simulator_study_or_plotting() {
+    let never = ["world", "plotters", "rayon", "indicatif", "exoplan"];
+    for package in [
+        "robot",
+        "gait",
+        "perception",
+        "controller",
+        "planner-api",
+        "lcm-transport",
+    ] {
+        let deps = shipped_with(package);
+        for n in never {
+            assert!(!deps.contains(n), "{package} ships with {n}: {deps:?}");
+        }
+    }
+    // The reader sees the edges it must: the robot's crate ships with the gait and LCM.
+    let robot = shipped_with("robot");
+    for n in ["gait", "perception", "lcm-transport", "controller"] {
+        assert!(robot.contains(n), "robot without {n}: {robot:?}");
+    }
+    assert!(shipped_with("world").contains("plotters"));
 }
 
 /// The reader itself finds a circle and the grouped form of `use`.

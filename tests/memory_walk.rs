@@ -13,8 +13,8 @@
 use std::path::Path;
 
 use exoplan::config::Config;
-use exoplan::walk::{Outcome, WalkOptions, WalkReport, run};
-use perception::Scenario;
+use world::Scenario;
+use world::walk::{Outcome, WalkOptions, WalkReport, run};
 
 const RUN_UP_M: f64 = 0.6;
 

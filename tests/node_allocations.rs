@@ -12,15 +12,15 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use exoplan::camera::Frame;
 use exoplan::config::{Config, GaitSource};
 use lcm_transport::recycle::KEPT_BUFFERS;
 use lcm_transport::{Lcm, SubscribeOptions, Subscription, escape, now_utime};
 use lcm_types::exo::{FootholdAnalysisT, GaitStateT, JointStatusT, PlannerStatusT};
-use perception::Scenario;
 use perception::io::DepthImage;
-use perception::synth::Preset;
 use planner_api::kinematics::JOINT_NAMES;
+use robot::camera::Frame;
+use world::Scenario;
+use world::synth::Preset;
 
 #[global_allocator]
 static ALLOC: dhat::Alloc = dhat::Alloc;
@@ -197,7 +197,7 @@ fn blocks_per_frame(c: &Config, frame: Frame) -> [u64; COUNTED_FRAMES] {
         )
         .unwrap();
     std::thread::scope(|scope| {
-        scope.spawn(|| exoplan::node::run_until(c, &lcm, planner.as_ref(), &|| stop.load(Ordering::Relaxed)));
+        scope.spawn(|| robot::node::run_until(c, &lcm, planner.as_ref(), &|| stop.load(Ordering::Relaxed)));
         let _stop_on_exit = StopOnDrop(&stop);
         let start = Instant::now();
         while trajectories.try_recv().is_none() {

@@ -83,7 +83,7 @@ fn a_backend_registered_from_outside_is_selected_by_config() {
 #[test]
 fn the_pipeline_plans_thesis_d_with_the_outside_backend() {
     let r = registry();
-    let scenario = perception::Scenario::load(std::path::Path::new("scenarios/thesis-d.toml")).unwrap();
+    let scenario = world::Scenario::load(std::path::Path::new("scenarios/thesis-d.toml")).unwrap();
     let config = Config::default();
     let planner = r.build_named("valor", &config.planner).unwrap();
     let out = pipeline::run(

@@ -6,11 +6,11 @@
 use std::path::Path;
 
 use exoplan::config::Config;
-use exoplan::walk::footsteps::Policy;
-use exoplan::walk::world::World;
-use exoplan::walk::{Outcome, WalkError, WalkOptions, WalkReport, run};
-use perception::Scenario;
+use gait::Policy;
 use planner_api::kinematics::Side;
+use world::Scenario;
+use world::referee::World;
+use world::walk::{Outcome, WalkError, WalkOptions, WalkReport, run};
 
 /// Perception's error on a box's distance, as the accuracy tests bound it (m): a landed
 /// foot keeps eq. 2.10's distance from the true box up to it.
@@ -85,7 +85,7 @@ fn courses_end_as_expected() {
 
 /// The heels after the walk: the last landed heel of each side, or where it started.
 fn last_heels(s: &Scenario, r: &WalkReport) -> [f64; 2] {
-    let mut heels = exoplan::walk::start_heels(s);
+    let mut heels = s.walker.start_heels();
     for s in &r.steps {
         if let Some(h) = s.heel_y_m {
             heels[s.side.index()] = h;
@@ -191,10 +191,10 @@ fn lookahead_passes_the_long_box_that_stops_greedy() {
 fn walks_are_deterministic() {
     let (_, a) = walk("two-boxes-one-track", Policy::Lookahead);
     let (_, b) = walk("two-boxes-one-track", Policy::Lookahead);
-    let strip = |r: &WalkReport| -> Vec<(Side, String, Option<f64>, Option<f64>)> {
+    let strip = |r: &WalkReport| -> Vec<(Side, gait::StepStatus, Option<f64>, Option<f64>)> {
         r.steps
             .iter()
-            .map(|s| (s.side, s.status.clone(), s.heel_y_m, s.peak_height_m))
+            .map(|s| (s.side, s.status, s.heel_y_m, s.peak_height_m))
             .collect()
     };
     assert_eq!(strip(&a), strip(&b));

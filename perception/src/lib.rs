@@ -7,9 +7,11 @@
 //! [`FootholdAnalysis`] with stage timings.
 //!
 //! It depends only on `planner-api` (for height profiles and parameters); it knows
-//! nothing of planners, LCM or the CLI.
+//! nothing of planners, LCM, the CLI or the simulated world (the synthetic camera and the
+//! scenarios live in the `world` crate).
 
 mod analysis;
+mod capsule;
 mod cell_index;
 mod cloud;
 mod frame;
@@ -17,9 +19,7 @@ mod ground;
 pub mod io;
 pub mod memory;
 pub mod obstacles;
-pub mod scenario;
 pub mod self_filter;
-pub mod synth;
 pub mod tracks;
 mod voxel;
 
@@ -27,6 +27,7 @@ pub use analysis::{
     DEFAULT_MIN_VOXEL_DENSITY, FootholdAnalysis, FrameStream, PerceptionSettings, StageTimings, analyze,
     analyze_from,
 };
+pub use capsule::Capsule;
 pub use cloud::{FrameConvention, PointCloud};
 pub use frame::{RobotFrame, Split, along_ray_to_floor};
 pub use ground::{
@@ -34,7 +35,6 @@ pub use ground::{
     fit_standing_floor_from,
 };
 pub use obstacles::Obstacle;
-pub use scenario::{Scenario, Walker};
 pub use tracks::{MinDistance, Track, Verdict};
 pub use voxel::{CellCrop, RangeFilter, Voxel, VoxelGrid};
 

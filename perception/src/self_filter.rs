@@ -8,7 +8,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::PointCloud;
-use crate::synth::Capsule;
+use crate::capsule::Capsule;
 
 /// The camera's mount: its pose in the robot frame (x right, y forward, z up, origin on the
 /// floor under the camera).

@@ -1,5 +1,5 @@
 use super::*;
-use crate::config::{Config, DEFAULT_BACKEND};
+use robot::config::{Config, DEFAULT_BACKEND};
 
 fn planner(text: &str) -> PlannerConfig {
     Config::from_toml(text, "t.toml").unwrap().planner

@@ -257,25 +257,38 @@ mod tests {
     #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
     use super::*;
 
-    /// A rendered frame through its depth image and back: every point returns to its
-    /// pixel, within half a depth unit along its ray.
+    /// A frame of a floor 1 m under a level camera, every pixel's ray cut with it in
+    /// closed form.
+    fn floor_frame(k: &DepthIntrinsics) -> PointCloud {
+        let mut points = Vec::new();
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let dy = (v as f64 - k.cy) / k.fy;
+                if dy > 0.05 {
+                    let t = 1.0 / dy;
+                    let dx = (u as f64 - k.cx) / k.fx;
+                    points.push([(dx * t) as f32, 1.0, t as f32]);
+                }
+            }
+        }
+        PointCloud::from_raw(points)
+    }
+
+    /// A frame through its depth image and back: every point returns to its pixel,
+    /// within half a depth unit along its ray.
     #[test]
-    fn a_rendered_cloud_comes_back_from_its_depth_image() {
-        let k = crate::synth::Preset::D455Small.intrinsics();
-        let camera = crate::synth::CameraSpec {
-            preset: crate::synth::Preset::D455Small,
-            ..crate::synth::CameraSpec::default()
-        };
-        let render = crate::synth::render(&camera, &[]);
-        let image = DepthImage::from_cloud(&render.cloud, &k);
+    fn a_cloud_comes_back_from_its_depth_image() {
+        let k = DepthIntrinsics::from_fov(424, 240, 87.0, 58.0);
+        let cloud = floor_frame(&k);
+        let image = DepthImage::from_cloud(&cloud, &k);
         let back = k.deproject(&image.depth).unwrap();
-        assert_eq!(back.points.len(), render.cloud.points.len());
-        let mut a = render.cloud.points.clone();
+        assert_eq!(back.points.len(), cloud.points.len());
+        let mut a = cloud.points.clone();
         let mut b = back.points.clone();
         let key = |p: &[f32; 3]| {
             (
-                (f64::from(p[0]) * k.fx / f64::from(p[2])).round() as i64,
-                (f64::from(p[1]) * k.fy / f64::from(p[2])).round() as i64,
+                (f64::from(p[0]) * k.fx / f64::from(p[2]) + k.cx).round() as i64,
+                (f64::from(p[1]) * k.fy / f64::from(p[2]) + k.cy).round() as i64,
             )
         };
         a.sort_by_key(key);

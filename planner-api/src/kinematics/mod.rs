@@ -184,5 +184,62 @@ impl AnkleModel {
 
 /// The joint a name denotes, `None` for a name exoplan does not know.
 pub fn joint_by_name(name: &str) -> Option<(Side, JointKind)> {
-    JOINT_NAMES.iter().position(|n| *n == name).map(|i| JOINTS[i])
+    joint_index_of(name).map(|i| JOINTS[i])
+}
+
+/// The index in [`JOINTS`] (and [`JOINT_NAMES`]) of the joint a name denotes, `None` for a
+/// name exoplan does not know.
+pub fn joint_index_of(name: &str) -> Option<usize> {
+    JOINT_NAMES.iter().position(|n| *n == name)
+}
+
+/// The index in [`JOINTS`] of `side`'s `kind`.
+pub const fn joint_index(side: Side, kind: JointKind) -> usize {
+    match (side, kind) {
+        (Side::Left, JointKind::Hip) => 0,
+        (Side::Left, JointKind::Knee) => 1,
+        (Side::Right, JointKind::Hip) => 2,
+        (Side::Right, JointKind::Knee) => 3,
+        (Side::Left, JointKind::Ankle) => 4,
+        (Side::Right, JointKind::Ankle) => 5,
+    }
+}
+
+/// One leg's `[hip, knee, ankle]` out of a joint vector in [`JOINTS`] order.
+pub fn leg_angles(q: &[f64; 6], side: Side) -> [f64; 3] {
+    [JointKind::Hip, JointKind::Knee, JointKind::Ankle].map(|kind| q[joint_index(side, kind)])
+}
+
+/// The joint vector in [`JOINTS`] order of each leg's `[hip, knee, ankle]`.
+pub fn joint_vector(left: [f64; 3], right: [f64; 3]) -> [f64; 6] {
+    let mut q = [0.0; 6];
+    for (i, (side, kind)) in JOINTS.iter().enumerate() {
+        let leg = match side {
+            Side::Left => &left,
+            Side::Right => &right,
+        };
+        q[i] = leg[kind.index()];
+    }
+    q
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every joint's index is its place in [`JOINTS`] and [`JOINT_NAMES`], and a leg's
+    /// angles come back out of the vector they were put in.
+    #[test]
+    fn joint_indices_agree_with_the_joint_table() {
+        for (i, (side, kind)) in JOINTS.iter().enumerate() {
+            assert_eq!(joint_index(*side, *kind), i);
+            assert_eq!(joint_index_of(JOINT_NAMES[i]), Some(i));
+            assert!(JOINT_NAMES[i].starts_with(side.as_str()));
+        }
+        assert_eq!(joint_index_of("left_elbow"), None);
+        let q = joint_vector([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]);
+        assert_eq!(leg_angles(&q, Side::Left), [1.0, 2.0, 3.0]);
+        assert_eq!(leg_angles(&q, Side::Right), [4.0, 5.0, 6.0]);
+        assert_eq!(q, [1.0, 2.0, 4.0, 5.0, 3.0, 6.0]);
+    }
 }

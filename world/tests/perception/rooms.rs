@@ -1,0 +1,98 @@
+//! Rooms with walls and flying pixels (`world::synth::rooms`, 20 seeded scenes): the
+//! boxes in the tracks are measured within 0.5 cm on average (distance, height; the length
+//! within 1.5 cm: no trail of flying pixels behind them), nothing that is not a box
+//! becomes an obstacle in a track, and no wall beside the tracks blocks them.
+
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
+
+use perception::{PerceptionSettings, Verdict, analyze};
+use planner_api::ExoParams;
+use world::synth::render;
+use world::synth::rooms::room;
+
+#[test]
+fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
+    let params = ExoParams::default();
+    let settings = PerceptionSettings::default();
+    let (mut distance_err, mut height_err, mut length_err, mut measured) = (0.0, 0.0, 0.0, 0usize);
+    let mut flying = 0usize;
+    for seed in 0..20 {
+        let scene = room(seed);
+        let r = render(&scene.camera, &scene.boxes);
+        flying += r.flying_points;
+        let a = analyze(&r.cloud, &params, &settings).unwrap();
+        for t in &a.tracks {
+            assert_ne!(
+                t.verdict,
+                Verdict::Blocked,
+                "room {seed}: the {} track is blocked",
+                t.side
+            );
+        }
+        let truths: Vec<_> = scene.boxes.iter().map(|b| b.truth()).collect();
+        for (i, t) in truths
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !scene.walls.contains(i))
+        {
+            let o = a
+                .obstacles
+                .iter()
+                .find(|o| {
+                    o.x_range_m.0 < t.x_range_m.1
+                        && o.x_range_m.1 > t.x_range_m.0
+                        && (o.distance_m - t.distance_m).abs() < 0.1
+                })
+                .unwrap_or_else(|| panic!("room {seed}: box {i} not found"));
+            distance_err += (o.distance_m - t.distance_m).abs();
+            height_err += (o.height_m - t.height_m).abs();
+            length_err += (o.length_m - t.length_m).abs();
+            measured += 1;
+        }
+        // Every obstacle with points inside a track overlaps a box: no phantom obstacle.
+        let geometry = perception::tracks::TrackGeometry::new(&params);
+        for o in &a.obstacles {
+            let in_track: Vec<_> = o
+                .points_robot
+                .iter()
+                .filter(|p| geometry.side_of(p.x).is_some() && p.y < 1.5)
+                .collect();
+            if in_track.is_empty() {
+                continue;
+            }
+            let on_a_box = truths.iter().any(|t| {
+                in_track.iter().any(|p| {
+                    p.x > t.x_range_m.0
+                        && p.x < t.x_range_m.1
+                        && p.y > t.distance_m
+                        && p.y < t.distance_m + t.length_m
+                })
+            });
+            assert!(
+                on_a_box,
+                "room {seed}: phantom obstacle at y {:.3}, x {:?}",
+                o.distance_m, o.x_range_m
+            );
+        }
+    }
+    let n = measured as f64;
+    assert!(measured >= 25, "{measured} boxes");
+    assert!(
+        distance_err / n < 0.005,
+        "mean distance error {:.4} m",
+        distance_err / n
+    );
+    assert!(
+        height_err / n < 0.005,
+        "mean height error {:.4} m",
+        height_err / n
+    );
+    // The trails behind the boxes' top edges are gone (7.7 cm without the density test).
+    assert!(
+        length_err / n < 0.015,
+        "mean length error {:.4} m",
+        length_err / n
+    );
+    // The model made flying pixels: the test has something to ignore.
+    assert!(flying > 20 * 500, "{flying} flying pixels in 20 rooms");
+}
