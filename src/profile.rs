@@ -6,8 +6,9 @@
 
 use std::time::Instant;
 
-use perception::memory::{Odometry, TerrainMap};
-use perception::{FrameStream, PointCloud};
+use gait::view::View;
+use perception::PointCloud;
+use perception::memory::Odometry;
 use planner_api::SwingPlanner;
 use serde::Serialize;
 
@@ -84,12 +85,7 @@ pub fn run(
     if !(1..=MAX_RUNS).contains(&runs) {
         return Err(ProfileError::Runs(runs));
     }
-    let (exo, perception) = (&config.exo, &config.perception);
-    let mut stream = FrameStream::new();
-    let mut map = match config.memory.enabled {
-        true => Some(TerrainMap::new(&config.memory)?),
-        false => None,
-    };
+    let mut view = View::new(&config.memory)?;
     let stance = Stance {
         swing: gait.swing,
         swing_heel_y_m: -gait.support_heel_y_m,
@@ -102,8 +98,8 @@ pub fn run(
         "robot frame",
         "obstacles",
         "tracks and footholds",
-        "perception",
-        "terrain memory",
+        "perception, memory fusion",
+        "memory view",
         "step: footholds, plan, IK, gates",
         "pipeline",
     ];
@@ -112,28 +108,20 @@ pub fn run(
     let started = Instant::now();
     for k in 0..=runs {
         let t0 = Instant::now();
-        let frame = stream.analyze(cloud, exo, perception)?;
-        let t1 = Instant::now();
-        let analysis = match &mut map {
-            Some(m) => {
-                m.fuse(
-                    &frame,
-                    Odometry {
-                        pelvis_y_m: 0.0,
-                        yaw_rad: 0.0,
-                        t_s: started.elapsed().as_secs_f64(),
-                    },
-                );
-                m.analysis_hidden(&frame, &[], exo, perception)?
-            }
-            None => frame.clone(),
+        let odometry = Odometry {
+            pelvis_y_m: 0.0,
+            yaw_rad: 0.0,
+            t_s: started.elapsed().as_secs_f64(),
         };
+        let frame = view.see(cloud, None, Some(odometry), config.pipeline(), &config.memory)?;
+        let t1 = Instant::now();
+        let analysis = view.plan_view(&frame, config.pipeline())?;
         let t2 = Instant::now();
         let chosen = choose_step(&analysis, &stance, config.pipeline(), planner, options);
         let t3 = Instant::now();
         let (s, frame_cropped) = (frame.timings, frame.cropped);
         // As the node does: the analysis's buffers hold the next frame's.
-        stream.recycle(frame);
+        view.recycle(frame);
         if k == 0 {
             continue;
         }

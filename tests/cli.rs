@@ -664,8 +664,8 @@ fn profile_reports_every_stage() {
         "voxel grid",
         "ground plane",
         "obstacles",
-        "perception",
-        "terrain memory",
+        "perception, memory fusion",
+        "memory view",
         "pipeline",
     ] {
         assert!(names.contains(&want), "no stage {want}: {v}");

@@ -253,3 +253,46 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
         );
     });
 }
+
+/// A node in the default internal gait that receives gait states says, in its heartbeat,
+/// that it ignores them and which setting makes it follow them — and plans nothing from
+/// them.
+#[test]
+fn the_internal_gait_says_it_ignores_gait_states() {
+    let mut c = config();
+    c.gait.source = GaitSource::Internal;
+    let lcm = Lcm::new("memq://").unwrap();
+    let planner = Registry::with_builtins().build(&c.planner).unwrap();
+    let statuses = all(&lcm, &c.lcm.planner_status_channel);
+    let trajectories = all(&lcm, &c.lcm.joint_trajectory_channel);
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        let node = scope
+            .spawn(|| robot::node::run_until(&c, &lcm, planner.as_ref(), &|| stop.load(Ordering::Relaxed)));
+        let _stop_on_exit = StopOnDrop(&stop);
+        let start = Instant::now();
+        let said = loop {
+            assert!(
+                start.elapsed() < DEADLINE,
+                "no heartbeat said the gait state is ignored"
+            );
+            lcm.publish_message(&c.lcm.gait_state_channel, &gait(true))
+                .unwrap();
+            let beats: Vec<(i64, PlannerStatusT)> = drain(&statuses);
+            if let Some((_, b)) = beats
+                .iter()
+                .find(|(_, b)| b.last_error.contains("ignoring exo.gait_state_t"))
+            {
+                break b.last_error.clone();
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        assert!(said.contains("[gait] source = \"lcm\""), "{said}");
+        assert!(
+            trajectories.try_recv().is_none(),
+            "a step was planned from a gait state"
+        );
+        stop.store(true, Ordering::Relaxed);
+        node.join().unwrap().unwrap();
+    });
+}

@@ -11,6 +11,12 @@ use crate::settings::GaitConfig;
 /// A step whose legs are not at its last sample this long after its end is given up (s).
 pub const ARRIVAL_TIMEOUT_S: f64 = 3.0;
 
+/// When a trajectory starting at `start_utime` (µs) and lasting `duration_s` ends (µs),
+/// as every process reckons it; `None` beyond the end of time.
+pub fn end_utime(start_utime: i64, duration_s: f64) -> Option<i64> {
+    start_utime.checked_add((duration_s * 1e6) as i64)
+}
+
 /// How far a step has come.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Progress {

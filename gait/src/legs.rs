@@ -185,4 +185,33 @@ mod tests {
         assert!((poses[0].hip.y - exo.hip_height_m).abs() < 1e-9);
         assert_eq!(start_heels(Side::Left, 0.3), [-0.3, 0.3]);
     }
+
+    /// Only the foot is lifted onto its sole, whatever the radii: a shank as thick as the foot
+    /// stays on the knee–heel line.
+    #[test]
+    fn only_the_foot_stands_on_its_sole() {
+        let exo = ExoParams::default();
+        let mut memory = MemorySettings::default();
+        memory.shank_radius_m = memory.foot_radius_m;
+        let v = |x: f64, y: f64| nalgebra::Vector2::new(x, y);
+        let pose = LegPose {
+            hip: v(0.0, 0.9),
+            knee: v(0.05, 0.5),
+            heel: v(0.0, 0.1),
+            toe: v(0.2, 0.1),
+        };
+        let solids = leg_solids(&exo, &memory, &[pose; 2]);
+        for leg in solids.chunks(3) {
+            let (thigh, shank, foot) = (&leg[0], &leg[1], &leg[2]);
+            assert_eq!((thigh.a.z, thigh.b.z), (0.9, 0.5));
+            assert_eq!((shank.a.z, shank.b.z), (0.5, 0.1), "the shank was lifted");
+            let r = memory.foot_radius_m;
+            assert_eq!((foot.a.z, foot.b.z), (0.1 + r, 0.1 + r));
+            assert_eq!((foot.a.y, foot.b.y), (0.0, 0.2));
+        }
+        assert!(
+            solids[0].a.x < 0.0 && solids[3].a.x > 0.0,
+            "left leg first, at negative x"
+        );
+    }
 }

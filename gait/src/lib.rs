@@ -3,7 +3,8 @@
 //! share: the pipeline ([`pipeline`]: a cloud to a gated step), the footstep policies and
 //! the stance ([`footsteps`]), the choice of the next step with its typed answer
 //! ([`choose`]), the measured legs ([`legs`]), the one rule for a landed step
-//! ([`landing`]) and the `[gait]` settings.
+//! ([`landing`]), what the walker sees frame after frame ([`view`]) and the `[gait]`
+//! settings.
 //!
 //! It depends on `planner-api` and `perception`; it knows nothing of LCM, the simulator
 //! or plotting.
@@ -15,6 +16,7 @@ pub mod legs;
 pub mod pipeline;
 pub mod settings;
 mod status;
+pub mod view;
 
 pub use choose::{Chosen, FootstepOptions, NoStep, choose_step};
 pub use footsteps::{Lookahead, Stance};

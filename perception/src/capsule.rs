@@ -26,6 +26,17 @@ impl Capsule {
         }
     }
 
+    /// The smallest sphere around the whole solid: a ray that misses it misses the capsule.
+    pub fn bounds(&self) -> Bounds {
+        let radius_m = (self.b - self.a).norm() / 2.0 + self.radius_m;
+        // A hair wider, so that rounding never rules out a ray `hit` would find.
+        let radius_m = radius_m * (1.0 + 1e-9) + 1e-9;
+        Bounds {
+            centre: (self.a + self.b) / 2.0,
+            radius_sq: radius_m * radius_m,
+        }
+    }
+
     /// Distance from `p` to the surface (negative inside, m).
     pub fn distance(&self, p: &Vector3<f64>) -> f64 {
         let ab = self.b - self.a;
@@ -66,5 +77,62 @@ impl Capsule {
             }
         }
         best.is_finite().then_some(best / len)
+    }
+}
+
+/// A sphere around a capsule ([`Capsule::bounds`]), to rule out the rays and points far
+/// from it before the exact tests.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    centre: Vector3<f64>,
+    radius_sq: f64,
+}
+
+impl Bounds {
+    /// Whether the ray `origin + s·dir`, s > 0, can meet the sphere.
+    pub fn may_hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> bool {
+        let oc = self.centre - origin;
+        let (along, oc2) = (oc.dot(dir), oc.norm_squared());
+        if oc2 <= self.radius_sq {
+            return true;
+        }
+        // The sphere wholly behind the origin, or the ray's nearest approach outside it.
+        along > 0.0 && oc2 - along * along / dir.norm_squared() <= self.radius_sq
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every ray the exact test finds a hit for passes the bounding sphere's test, and the
+    /// sphere rules out rays that pass far from the solid or start beyond it.
+    #[test]
+    fn the_bounds_never_rule_out_a_hit() {
+        let c = Capsule {
+            a: Vector3::new(0.1, 1.0, 0.2),
+            b: Vector3::new(0.1, 1.2, 0.7),
+            radius_m: 0.05,
+        };
+        let bounds = c.bounds();
+        let origin = Vector3::new(0.0, 0.0, 1.0);
+        let (mut hits, mut ruled_out) = (0, 0);
+        for i in 0..200 {
+            for j in 0..200 {
+                let dir = Vector3::new(-0.5 + f64::from(i) / 200.0, 1.0, -1.0 + f64::from(j) / 100.0);
+                let may = bounds.may_hit(&origin, &dir);
+                if c.hit(&origin, &dir).is_some() {
+                    hits += 1;
+                    assert!(may, "{dir:?} hits but was ruled out");
+                }
+                ruled_out += usize::from(!may);
+            }
+        }
+        assert!(
+            hits > 100 && ruled_out > 30_000,
+            "{hits} hits, {ruled_out} ruled out"
+        );
+        // Looking away from it.
+        assert!(!bounds.may_hit(&origin, &Vector3::new(0.0, -1.0, 0.0)));
     }
 }

@@ -100,11 +100,14 @@ pub fn remove_solids_into(
         let ray = mount.robot_from_optical * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
         let robot = ray + origin;
         let unit = ray / ray.norm();
-        let behind_or_on = inflated
-            .iter()
-            .zip(cones.iter())
-            .any(|(c, (axis, cos))| unit.dot(axis) >= *cos && c.hit(&origin, &ray).is_some_and(|s| s <= 1.0));
-        if behind_or_on || inflated.iter().any(|c| c.distance(&robot) <= 0.0) {
+        // Behind a solid along its ray, or inside one: either way its direction lies in
+        // the solid's cone (widened a hair, so that rounding never leaves out a point the
+        // exact tests take).
+        let behind_or_on = inflated.iter().zip(cones.iter()).any(|(c, (axis, cos))| {
+            unit.dot(axis) >= *cos - 1e-9
+                && (c.hit(&origin, &ray).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
+        });
+        if behind_or_on {
             removed.points += 1;
             if ray.z < 0.0 {
                 let t = -origin.z / ray.z;

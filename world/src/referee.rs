@@ -5,7 +5,8 @@
 use crate::Scenario;
 use perception::tracks::TrackGeometry;
 use planner_api::kinematics::{LegPose, Side};
-use planner_api::{ExoParams, HeightProfile};
+use planner_api::referee::leg_clearance;
+use planner_api::{ExoParams, HeightProfile, PlanError};
 use serde::Serialize;
 
 /// Points checked along each leg segment.
@@ -186,6 +187,199 @@ pub fn penetration(
         }
     }
     worst
+}
+
+/// A measured instant, world frame: the legs as the referee judged them (a landed swing leg
+/// in its touch-down pose).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TracePoint {
+    /// Simulated time since the start (s).
+    pub t_s: f64,
+    /// The left leg.
+    pub left: LegPose,
+    /// The right leg.
+    pub right: LegPose,
+}
+
+/// The step being judged.
+#[derive(Debug, Clone)]
+struct Judging {
+    /// 0-based.
+    index: usize,
+    swing: Side,
+    /// The swing leg's pose when it was last in the air.
+    touchdown: Option<LegPose>,
+    /// The swing foot centroid's highest point in the air (m).
+    peak_m: Option<f64>,
+    /// The legs as judged, per side, `(s, pose)`, for the step's clearance.
+    poses: [Vec<(f64, LegPose)>; 2],
+    /// Its clearance is still being measured (it has not landed).
+    open: bool,
+}
+
+/// What the referee found of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepVerdict {
+    /// The legs' least distance from the true boxes during the step (m); `None` without a
+    /// box on either track.
+    pub leg_clearance_m: Option<f64>,
+    /// The swing foot centroid's highest point in the air (m).
+    pub peak_m: Option<f64>,
+}
+
+/// The ground-truth referee of a walk. Every judged instant, both legs are checked
+/// against the true boxes of their tracks, and the swing leg against the floor while it
+/// is in the air; after its touch-down the swing leg is judged in its touch-down pose (the
+/// simulated joints have no ground contact to stop the controller's settling, which would
+/// swing a landed leg back and below the floor). At the end of a step it gives the step's
+/// least leg clearance.
+#[derive(Debug, Clone)]
+pub struct Referee {
+    world: World,
+    profiles: [Option<HeightProfile>; 2],
+    collisions: usize,
+    first_penetration: Option<(usize, Penetration)>,
+    min_clearance_m: Option<f64>,
+    trace: Vec<TracePoint>,
+    step: Option<Judging>,
+}
+
+impl Referee {
+    /// The referee of `scenario`'s true boxes on the tracks of `exo`'s feet.
+    pub fn new(scenario: &Scenario, exo: &ExoParams) -> Result<Self, PlanError> {
+        Self::of(World::new(scenario, exo))
+    }
+
+    /// The referee of `world`.
+    pub fn of(world: World) -> Result<Self, PlanError> {
+        let profiles = [world.profile(Side::Left)?, world.profile(Side::Right)?];
+        Ok(Self {
+            world,
+            profiles,
+            collisions: 0,
+            first_penetration: None,
+            min_clearance_m: None,
+            trace: Vec::new(),
+            step: None,
+        })
+    }
+
+    /// The true world it judges against.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Step `index` (0-based) of `swing` starts being judged; the one before ends.
+    pub fn begin_step(&mut self, index: usize, swing: Side) {
+        self.end_step();
+        self.step = Some(Judging {
+            index,
+            swing,
+            touchdown: None,
+            peak_m: None,
+            poses: [Vec::new(), Vec::new()],
+            open: true,
+        });
+    }
+
+    /// Judges the measured legs `poses` (world frame) at `t_s` (s since the start): the
+    /// current step's swing leg is in the air while `airborne`. At a `sample` instant it
+    /// also keeps the legs for the step's clearance, its peak, its touch-down pose and the
+    /// trace. Returns the legs as judged.
+    pub fn judge(&mut self, t_s: f64, poses: &[LegPose; 2], airborne: bool, sample: bool) -> [LegPose; 2] {
+        let mut judged = *poses;
+        let (swing, index) = match &mut self.step {
+            Some(s) => {
+                // The touch-down pose and the peak are kept at the sampled instants, as
+                // every judge samples them alike (the walk's ticks and the sim's joint
+                // statuses meet there).
+                if airborne && sample {
+                    s.touchdown = Some(poses[s.swing.index()]);
+                    let c = poses[s.swing.index()].centroid().y;
+                    s.peak_m = Some(s.peak_m.map_or(c, |p| p.max(c)));
+                } else if let (false, Some(t)) = (airborne, s.touchdown) {
+                    judged[s.swing.index()] = t;
+                }
+                (Some(s.swing), s.index)
+            }
+            None => (None, 0),
+        };
+        let mut hit = false;
+        for side in Side::BOTH {
+            let floor = airborne && swing == Some(side);
+            if let Some(p) = penetration(&self.world, side, &judged[side.index()], floor, t_s) {
+                hit = true;
+                if self
+                    .first_penetration
+                    .is_none_or(|(i, f)| i == index && p.depth_m > f.depth_m)
+                {
+                    self.first_penetration = Some((index, p));
+                }
+            }
+        }
+        self.collisions += usize::from(hit);
+        if sample {
+            if let Some(s) = self.step.as_mut().filter(|s| s.open) {
+                for side in Side::BOTH {
+                    s.poses[side.index()].push((t_s, judged[side.index()]));
+                }
+            }
+            self.trace.push(TracePoint {
+                t_s,
+                left: judged[0],
+                right: judged[1],
+            });
+        }
+        judged
+    }
+
+    /// Ends the current step (if any) at its landing: its least leg clearance and peak.
+    /// Until the next step begins, its swing leg stays judged in its touch-down pose.
+    pub fn end_step(&mut self) -> Option<StepVerdict> {
+        let s = self.step.as_mut().filter(|s| s.open)?;
+        s.open = false;
+        let poses = std::mem::take(&mut s.poses);
+        let peak_m = s.peak_m;
+        let clearance = Side::BOTH
+            .into_iter()
+            .filter_map(|side| {
+                let profile = self.profiles[side.index()].as_ref()?;
+                leg_clearance(poses[side.index()].iter().map(|(t, p)| (*t, p)), profile).min_distance_m
+            })
+            .reduce(f64::min);
+        if let Some(c) = clearance {
+            self.min_clearance_m = Some(self.min_clearance_m.map_or(c, |m| m.min(c)));
+        }
+        Some(StepVerdict {
+            leg_clearance_m: clearance,
+            peak_m,
+        })
+    }
+
+    /// Judged instants with a penetrating leg.
+    pub fn collisions(&self) -> usize {
+        self.collisions
+    }
+
+    /// The first step with a penetration (0-based) and its deepest one.
+    pub fn first_penetration(&self) -> Option<(usize, Penetration)> {
+        self.first_penetration
+    }
+
+    /// The least leg clearance over the steps ended so far (m).
+    pub fn min_clearance_m(&self) -> Option<f64> {
+        self.min_clearance_m
+    }
+
+    /// The sampled instants, as judged.
+    pub fn trace(&self) -> &[TracePoint] {
+        &self.trace
+    }
+
+    /// The sampled instants, as judged, taken out.
+    pub fn take_trace(&mut self) -> Vec<TracePoint> {
+        std::mem::take(&mut self.trace)
+    }
 }
 
 #[cfg(test)]

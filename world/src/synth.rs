@@ -130,12 +130,36 @@ impl SceneBox {
 
     /// Ray–box intersection (slabs in the box's frame): the entry distance.
     pub fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
-        let (s, c) = self.yaw_deg.to_radians().sin_cos();
-        let rel = origin - self.center();
+        self.placed().hit(origin, dir)
+    }
+
+    /// The box as the ray test needs it, worked out once.
+    fn placed(&self) -> PlacedBox {
+        PlacedBox {
+            sin_cos: self.yaw_deg.to_radians().sin_cos(),
+            centre: self.center(),
+            half: [self.width_m / 2.0, self.length_m / 2.0, self.height_m / 2.0],
+        }
+    }
+}
+
+/// A box's yaw, centre and half sizes, for the ray test of every pixel of a frame.
+#[derive(Debug, Clone, Copy)]
+struct PlacedBox {
+    sin_cos: (f64, f64),
+    centre: Vector3<f64>,
+    half: [f64; 3],
+}
+
+impl PlacedBox {
+    /// Ray–box intersection (slabs in the box's frame): the entry distance.
+    fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+        let (s, c) = self.sin_cos;
+        let rel = origin - self.centre;
         // Into the box frame (rotate by −yaw about z).
         let o = Vector3::new(c * rel.x + s * rel.y, -s * rel.x + c * rel.y, rel.z);
         let d = Vector3::new(c * dir.x + s * dir.y, -s * dir.x + c * dir.y, dir.z);
-        let half = [self.width_m / 2.0, self.length_m / 2.0, self.height_m / 2.0];
+        let half = self.half;
         let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
         for k in 0..3 {
             if d[k].abs() < 1e-15 {
@@ -331,6 +355,10 @@ pub fn render_with(
     let mut rng = ChaCha8Rng::seed_from_u64(camera.seed);
     let noisy = camera.noise == Noise::D455;
     let flying = camera.flying_pixels();
+    // Each solid's ray test worked out once for the frame; a solid's bounding sphere rules
+    // out the rays that pass far from it.
+    let placed: Vec<PlacedBox> = boxes.iter().map(SceneBox::placed).collect();
+    let bounds: Vec<_> = solids.iter().map(|c| (c, c.bounds())).collect();
     // The exact depth image first: what each pixel sees, and at which depth.
     let mut truth: Vec<Option<(f64, Option<usize>)>> = Vec::with_capacity(k.width * k.height);
     for v in 0..k.height {
@@ -347,15 +375,16 @@ pub fn render_with(
                     .map_or(t, |h| h.hit(&origin, &dir, t))
             });
             let mut best: Option<(f64, Option<usize>)> = floor.map(|t| (t, None));
-            for (i, b) in boxes.iter().enumerate() {
+            for (i, b) in placed.iter().enumerate() {
                 if let Some(s) = b.hit(&origin, &dir)
                     && best.is_none_or(|(t, _)| s < t)
                 {
                     best = Some((s, Some(i)));
                 }
             }
-            for c in solids {
-                if let Some(s) = c.hit(&origin, &dir)
+            for (c, sphere) in &bounds {
+                if sphere.may_hit(&origin, &dir)
+                    && let Some(s) = c.hit(&origin, &dir)
                     && best.is_none_or(|(t, _)| s < t)
                 {
                     best = Some((s, Some(boxes.len())));

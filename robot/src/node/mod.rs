@@ -36,14 +36,14 @@ use lcm_types::exo::{
     DepthImageT, FootholdAnalysisT, GaitStateT, JointStatusT, JointTrajectoryT, PlannerStatusT, PointCloudT,
     SwingPlanT,
 };
-use perception::memory::{Odometry, TerrainMap};
-use perception::self_filter::{Mount, Removed, SelfFilterScratch, remove_solids_into};
-use perception::{FootholdAnalysis, FrameStream, PointCloud, analyze};
+use perception::memory::{MemorySettings, Odometry};
+use perception::{FootholdAnalysis, PointCloud};
 use planner_api::SwingPlanner;
 use planner_api::kinematics::LegGeometry;
 
-use gait::legs::{angles_by_name, leg_solids};
+use gait::legs::angles_by_name;
 use gait::pipeline::plan_step;
+use gait::view::{Legs, View};
 use gait::{FootstepOptions, GaitSource, GaitState, Step, choose_step};
 
 use crate::config::Config;
@@ -81,12 +81,10 @@ struct Node<'a> {
     sequencer: Option<Sequencer>,
     /// The newest measured angles and their time.
     joints: Option<([f64; 6], i64)>,
-    /// The terrain memory (`internal` with `[memory] enabled`).
-    map: Option<TerrainMap>,
-    /// The camera's pose from the newest frame's floor, for the self-filter.
-    mount: Option<Mount>,
-    /// Perception over the frames: each frame's floor tried first in the next.
-    stream: FrameStream,
+    /// What the walker sees: the self-filter, perception over the frames (each frame's
+    /// floor tried first in the next) and the terrain memory (`internal` with `[memory]
+    /// enabled`).
+    view: View,
     start_utime: i64,
     current: Option<Arc<JointTrajectoryT>>,
     step_end_utime: i64,
@@ -97,6 +95,8 @@ struct Node<'a> {
     kept: Kept,
     /// The largest frame (bytes) whose buffers were reserved ([`FRAMES_HELD`] of them).
     reserved_bytes: usize,
+    /// The internal gait has said it ignores the gait states on the bus.
+    said_gait_ignored: bool,
 }
 
 /// Frames the node's handle holds at once at most from one stream: one being reassembled,
@@ -116,11 +116,8 @@ struct Kept {
     status_msg: PlannerStatusT,
     /// The unsigned depths of a depth image.
     depths: Vec<u16>,
-    /// The newest frame's cloud, and the same without the walker's legs.
+    /// The newest frame's cloud.
     cloud: PointCloud,
-    filtered: PointCloud,
-    removed: Removed,
-    self_filter: SelfFilterScratch,
 }
 
 impl Node<'_> {
@@ -153,6 +150,21 @@ impl Node<'_> {
             Ok(g) => self.gait = Some(g),
             Err(e) => self.fail(&format!("gait state on {}", m.channel), &e),
         }
+    }
+
+    /// With the internal gait, a gait state on the bus is ignored: said once, on stderr and
+    /// in the heartbeat, with the setting that makes the node follow it.
+    fn ignore_gait(&mut self, sub: &Subscription) {
+        if self.said_gait_ignored || sub.latest().is_none() {
+            return;
+        }
+        self.said_gait_ignored = true;
+        self.counters.last_error = format!(
+            "ignoring exo.gait_state_t on {}: the node sequences its own steps ([gait] source = \"internal\"); \
+             set [gait] source = \"lcm\" to follow a gait state machine",
+            self.config.lcm.gait_state_channel
+        );
+        eprintln!("exoplan node: {}", self.counters.last_error);
     }
 
     /// The newest frame of either input, decoded into the kept cloud; its time.
@@ -235,40 +247,30 @@ impl Node<'_> {
         self.sequencer.as_ref()?.poses(&q)
     }
 
-    /// Perception on the kept cloud, the walker's own legs removed first when their pose
-    /// is known (the floor they hide, robot frame, left in `kept.removed`).
-    fn perceive(&mut self, now: i64) -> Result<FootholdAnalysis, perception::PerceptionError> {
-        let c = self.config;
-        let poses = self.poses(now).filter(|_| c.memory.legs);
-        let k = &mut self.kept;
-        let Some(poses) = poses else {
-            k.removed.shadow.clear();
-            return self.stream.analyze(&k.cloud, &c.exo, &c.perception);
-        };
-        // The camera's pose: the previous frame's floor (it barely moves between frames),
-        // or this frame's on the first one.
-        let mount = match self.mount {
-            Some(m) => m,
-            None => mount_of(&analyze(&k.cloud, &c.exo, &c.perception)?),
-        };
-        let hip_y = poses[self.sequencer.as_ref().map_or(0, |s| s.swing().other().index())]
-            .hip
-            .x;
-        let robot = leg_solids(&c.exo, &c.memory, &poses).map(|l| l.moved_back(hip_y));
-        remove_solids_into(
-            &k.cloud,
-            (&mount, &robot, c.memory.self_filter_margin_m),
-            &mut k.self_filter,
-            &mut k.filtered,
-            &mut k.removed,
-        );
-        self.stream.analyze(&k.filtered, &c.exo, &c.perception)
-    }
-
     fn process(&mut self, utime: i64) {
         let c = self.config;
         let now = now_utime();
-        let frame = match self.perceive(now) {
+        // With the internal gait the measured legs are known: the self-filter removes
+        // them, and the frame is fused at the pelvis their odometry gives.
+        let poses = self.poses(now);
+        let pelvis = poses
+            .zip(self.sequencer.as_ref())
+            .map(|(p, seq)| (p, p[seq.swing().other().index()].hip.x));
+        let seen = self.view.see(
+            &self.kept.cloud,
+            pelvis.as_ref().map(|(poses, pelvis_y_m)| Legs {
+                poses,
+                pelvis_y_m: *pelvis_y_m,
+            }),
+            pelvis.map(|(_, pelvis_y_m)| Odometry {
+                pelvis_y_m,
+                yaw_rad: 0.0,
+                t_s: utime.saturating_sub(self.start_utime) as f64 * 1e-6,
+            }),
+            c.pipeline(),
+            &c.memory,
+        );
+        let frame = match seen {
             Ok(a) => a,
             Err(e) => {
                 self.degraded = true;
@@ -276,39 +278,23 @@ impl Node<'_> {
                 return;
             }
         };
-        self.mount = Some(mount_of(&frame));
         self.counters.planned += 1;
         let mut footholds = std::mem::take(&mut self.kept.footholds_msg);
         messages::analysis_to_msg_into(&frame, utime, &mut footholds);
         self.publish(&c.lcm.footholds_channel, &footholds);
         self.kept.footholds_msg = footholds;
-        let poses = self.poses(now);
-        if let (Some(map), Some(seq), Some(poses)) = (&mut self.map, &self.sequencer, poses) {
-            map.fuse(
-                &frame,
-                Odometry {
-                    pelvis_y_m: poses[seq.swing().other().index()].hip.x,
-                    yaw_rad: 0.0,
-                    t_s: utime.saturating_sub(self.start_utime) as f64 * 1e-6,
-                },
-            );
-        }
         if now >= self.step_end_utime {
             match c.gait.source {
-                GaitSource::Internal => {
-                    let shadow = std::mem::take(&mut self.kept.removed.shadow);
-                    self.step_internal(&frame, &shadow, utime, now);
-                    self.kept.removed.shadow = shadow;
-                }
+                GaitSource::Internal => self.step_internal(&frame, utime, now),
                 GaitSource::Lcm => self.step_lcm(&frame, utime, now),
             }
         }
         // Its buffers hold the next frame's analysis.
-        self.stream.recycle(frame);
+        self.view.recycle(frame);
     }
 
     /// The internal gait's next step, once the stance is known and double support is over.
-    fn step_internal(&mut self, frame: &FootholdAnalysis, shadow: &[[f64; 2]], utime: i64, now: i64) {
+    fn step_internal(&mut self, frame: &FootholdAnalysis, utime: i64, now: i64) {
         let c = self.config;
         let Some(stance) = self.sequencer.as_ref().and_then(|s| s.ready(now)) else {
             return;
@@ -321,16 +307,13 @@ impl Node<'_> {
             );
             return;
         }
-        let analysis = match &self.map {
-            Some(map) => match map.analysis_hidden(frame, shadow, &c.exo, &c.perception) {
-                Ok(a) => a,
-                Err(e) => {
-                    self.degraded = true;
-                    self.counters.last_error = format!("terrain memory: {e}");
-                    return;
-                }
-            },
-            None => frame.clone(),
+        let analysis = match self.view.plan_view(frame, c.pipeline()) {
+            Ok(a) => a,
+            Err(e) => {
+                self.degraded = true;
+                self.counters.last_error = format!("terrain memory: {e}");
+                return;
+            }
         };
         match choose_step(
             &analysis,
@@ -417,7 +400,7 @@ impl Node<'_> {
             let kinematics = safe.kinematics();
             let t = messages::trajectory_to_msg(&kinematics.joints, start);
             let duration = kinematics.joints.t_s.last().copied().unwrap_or(0.0);
-            self.step_end_utime = start + (duration * 1e6) as i64;
+            self.step_end_utime = gait::landing::end_utime(start, duration).unwrap_or(i64::MAX);
             self.counters.steps += 1;
             self.counters.last_error.clear();
             self.publish(&c.lcm.joint_trajectory_channel, &t);
@@ -491,14 +474,6 @@ impl Node<'_> {
     }
 }
 
-/// The camera's pose that a frame's floor gives.
-fn mount_of(a: &FootholdAnalysis) -> Mount {
-    Mount {
-        robot_from_optical: a.frame.robot_from_camera.rotation.to_rotation_matrix(),
-        height_m: a.frame.camera_height_m,
-    }
-}
-
 /// The trajectory the repeater thread sends, and the planning loop's last sign of life.
 struct Repeat {
     current: Option<Arc<JointTrajectoryT>>,
@@ -558,12 +533,11 @@ pub fn run_until(
             )
         }),
         joints: None,
-        map: match internal && config.memory.enabled {
-            true => Some(TerrainMap::new(&config.memory)?),
-            false => None,
-        },
-        mount: None,
-        stream: FrameStream::new(),
+        view: View::new(&MemorySettings {
+            // The lab's gait state machine keeps no odometry: no map to fuse into.
+            enabled: internal && config.memory.enabled,
+            ..config.memory.clone()
+        })?,
         start_utime: now_utime(),
         current: None,
         step_end_utime: i64::MIN,
@@ -571,6 +545,7 @@ pub fn run_until(
         degraded: false,
         kept: Kept::default(),
         reserved_bytes: 0,
+        said_gait_ignored: false,
     };
     eprintln!(
         "exoplan node: backend {}, frames on {} / {}, {}",
@@ -640,6 +615,7 @@ pub fn run_until(
             );
             if internal {
                 node.take_joints(&joints);
+                node.ignore_gait(&gaits);
             } else {
                 node.take_gait(&gaits);
             }

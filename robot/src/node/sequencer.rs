@@ -4,7 +4,7 @@
 //! measured angles with the support foot fixed on the floor, in the node's own world frame
 //! (y forward, 0 at the pelvis where the node started).
 
-use gait::landing::{Landing, Progress};
+use gait::landing::{Landing, Progress, end_utime};
 use gait::legs::{measured_poses, poses_at_hip};
 use gait::{GaitConfig, Stance};
 use planner_api::kinematics::{JointTrajectory, LegGeometry, LegPose, Side};
@@ -151,7 +151,7 @@ impl Sequencer {
         self.phase = Phase::Stepping(Landing::new(
             joints.names,
             last,
-            start_utime.saturating_add((duration * 1e6) as i64),
+            end_utime(start_utime, duration).unwrap_or(i64::MAX),
             &self.settings,
         ));
     }

@@ -1,6 +1,5 @@
 use super::*;
-use crate::referee::{Part, TrackBox};
-use gait::legs::leg_solids;
+use crate::referee::{Part, TrackBox, World};
 use planner_api::kinematics::solve_step;
 use planner_api::traj::{PolySwing, swing_y};
 
@@ -42,73 +41,52 @@ fn the_referee_catches_a_trajectory_forced_through_a_box() {
             }],
         ],
     };
-    let profiles = Side::BOTH.map(|s| world.profile(s).unwrap());
+    let mut referee = Referee::of(world.clone()).unwrap();
     let mut low = state(&config, Side::Right);
-    let done = execute(
+    let done = step::execute(
         &mut low,
         &config,
         &scenario,
         &geom,
-        &world,
-        &profiles,
+        &mut referee,
         0,
         &joints(&config, 0.02),
+        &mut |_| {},
     );
-    assert!(done.refused.is_none(), "{:?}", done.refused);
-    let (step, p) = low.first_penetration.expect("no penetration found");
+    assert!(done.failure.is_none(), "{:?}", done.failure);
+    let (step, p) = referee.first_penetration().expect("no penetration found");
     assert_eq!((step, p.side, p.box_y0_m), (0, Side::Right, Some(0.15)));
     assert!(matches!(p.part, Part::Sole | Part::Shank), "{p:?}");
     assert!(p.depth_m > 0.05, "{p:?}");
-    assert!(low.collisions > 10);
+    assert!(referee.collisions() > 10);
     // The clearance the walk reports is the same referee's, negative inside the box.
-    assert!(done.clearance_m.unwrap() < -0.05, "{:?}", done.clearance_m);
+    let clearance = done.verdict.leg_clearance_m.unwrap();
+    assert!(clearance < -0.05, "{clearance}");
+    let mut referee = Referee::of(world).unwrap();
     let mut high = state(&config, Side::Right);
-    let done = execute(
+    let done = step::execute(
         &mut high,
         &config,
         &scenario,
         &geom,
-        &world,
-        &profiles,
+        &mut referee,
         0,
         &joints(&config, 0.35),
+        &mut |_| {},
     );
-    assert!(high.first_penetration.is_none(), "{:?}", high.first_penetration);
-    assert_eq!(high.collisions, 0);
-    assert!(done.clearance_m.unwrap() > 0.02, "{:?}", done.clearance_m);
+    assert!(
+        referee.first_penetration().is_none(),
+        "{:?}",
+        referee.first_penetration()
+    );
+    assert_eq!(referee.collisions(), 0);
+    let clearance = done.verdict.leg_clearance_m.unwrap();
+    assert!(clearance > 0.02, "{clearance}");
+    // The measured peak is the curve's, within the tracking error.
+    let peak = done.verdict.peak_m.unwrap();
+    assert!((peak - 0.35).abs() < 0.03, "{peak}");
     // The landed heel is measured: within the controller's tracking error of the goal's heel.
     let goal_heel = 0.625 - config.exo.foot_length_m / 2.0;
-    assert!(
-        (done.landed_heel_y_m - goal_heel).abs() < 0.02,
-        "{}",
-        done.landed_heel_y_m
-    );
-}
-
-/// Only the foot is lifted onto its sole, whatever the radii: a shank as thick as the foot
-/// stays on the knee–heel line.
-#[test]
-fn only_the_foot_stands_on_its_sole() {
-    let mut config = Config::default();
-    config.memory.shank_radius_m = config.memory.foot_radius_m;
-    let v = |x: f64, y: f64| nalgebra::Vector2::new(x, y);
-    let pose = LegPose {
-        hip: v(0.0, 0.9),
-        knee: v(0.05, 0.5),
-        heel: v(0.0, 0.1),
-        toe: v(0.2, 0.1),
-    };
-    let solids = leg_solids(&config.exo, &config.memory, &[pose; 2]);
-    for leg in solids.chunks(3) {
-        let (thigh, shank, foot) = (&leg[0], &leg[1], &leg[2]);
-        assert_eq!((thigh.a.z, thigh.b.z), (0.9, 0.5));
-        assert_eq!((shank.a.z, shank.b.z), (0.5, 0.1), "the shank was lifted");
-        let r = config.memory.foot_radius_m;
-        assert_eq!((foot.a.z, foot.b.z), (0.1 + r, 0.1 + r));
-        assert_eq!((foot.a.y, foot.b.y), (0.0, 0.2));
-    }
-    assert!(
-        solids[0].a.x < 0.0 && solids[3].a.x > 0.0,
-        "left leg first, at negative x"
-    );
+    let heel = done.landed_heel_y_m.unwrap();
+    assert!((heel - goal_heel).abs() < 0.02, "{heel}");
 }
