@@ -1,8 +1,8 @@
 //! Generates the Rust message types from the `.lcm` schemas: `lcm/*.lcm` (package `exo`)
 //! and the test fixtures of the official LCM reference vectors.
 
-#[path = "src/schema.rs"]
-#[allow(dead_code)]
+#[path = "src/schema/mod.rs"]
+#[allow(dead_code, unused_imports)]
 mod schema;
 
 use std::path::Path;

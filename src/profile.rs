@@ -7,6 +7,7 @@
 use std::time::Instant;
 
 use gait::view::View;
+use planner_api::metrics::quantile;
 use perception::PointCloud;
 use perception::memory::Odometry;
 use planner_api::SwingPlanner;
@@ -61,10 +62,9 @@ pub enum ProfileError {
     Perception(#[from] perception::PerceptionError),
 }
 
-/// The median and the 95th percentile (nearest rank) of `v` (s), in ms.
-fn stats(stage: &'static str, v: &mut [f64]) -> Stage {
-    v.sort_by(f64::total_cmp);
-    let at = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1] * 1e3;
+/// The median and the 95th percentile of `v` (s), in ms.
+fn stats(stage: &'static str, v: &[f64]) -> Stage {
+    let at = |q: f64| quantile(v, q).unwrap_or(f64::NAN) * 1e3;
     Stage {
         stage,
         median_ms: at(0.5),
@@ -152,7 +152,7 @@ pub fn run(
         last_refusal: refusal,
         stages: STAGES
             .iter()
-            .zip(times.iter_mut())
+            .zip(times.iter())
             .map(|(name, v)| stats(name, v))
             .collect(),
     })
@@ -184,12 +184,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn percentiles_are_nearest_rank() {
-        let mut v: Vec<f64> = (1..=100).map(|i| f64::from(i) * 1e-3).collect();
-        v.reverse();
-        let s = stats("x", &mut v);
-        assert_eq!((s.median_ms, s.p95_ms), (50.0, 95.0));
-        let s = stats("y", &mut [2e-3]);
+    fn stages_are_the_median_and_p95_in_ms() {
+        let v: Vec<f64> = (1..=100).rev().map(|i| f64::from(i) * 1e-3).collect();
+        let s = stats("x", &v);
+        assert_eq!((s.median_ms, s.p95_ms), (51.0, 95.0));
+        let s = stats("y", &[2e-3]);
         assert_eq!((s.median_ms, s.p95_ms), (2.0, 2.0));
     }
 }

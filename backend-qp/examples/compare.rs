@@ -13,12 +13,9 @@ fn integrated_sq_acc(plan: &SwingPlan) -> f64 {
     planner_api::metrics::curve_integrals(plan.trajectory.curve()).0
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+/// The median, NaN when there are none.
+fn median(v: Vec<f64>) -> f64 {
+    planner_api::metrics::quantile(&v, 0.5).unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

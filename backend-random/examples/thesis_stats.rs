@@ -7,12 +7,9 @@ use backend_random::{Config, Method, RandomPlanner};
 use planner_api::testing::thesis_experiments;
 use planner_api::{ExoParams, SwingPlanner};
 
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
+/// The `q`-quantile, NaN when there are none.
+fn quantile(v: &[f64], q: f64) -> f64 {
+    planner_api::metrics::quantile(v, q).unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -77,10 +74,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "| {} | {:.1} % | {} | {} | {:.2} | {:.1} | {:.1} | {}, {:.2}, {:.1} |",
             e.name,
             100.0 * ok as f64 / seeds as f64,
-            quantile(&mut iters.clone(), 0.5),
-            quantile(&mut iters, 0.95),
-            quantile(&mut mults, 0.5),
-            quantile(&mut heights.clone(), 0.5),
+            quantile(&iters, 0.5),
+            quantile(&iters, 0.95),
+            quantile(&mults, 0.5),
+            quantile(&heights, 0.5),
             hmin,
             e.thesis_iterations,
             e.thesis_mult,

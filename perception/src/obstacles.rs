@@ -89,7 +89,7 @@ impl Density {
     }
 }
 
-/// The obstacle voxels (indices into `grid.voxels`) inside the region (by centroid) that
+/// The obstacle voxels (indices into `grid.voxels()`) inside the region (by centroid) that
 /// pass the density test.
 pub fn select(
     grid: &VoxelGrid,
@@ -112,9 +112,9 @@ fn select_into(
 ) {
     out.clear();
     out.extend(obstacle_voxels.iter().copied().filter(|&v| {
-        let voxel = &grid.voxels[v];
+        let voxel = &grid.voxels()[v];
         limits.region.contains(&frame.to_robot(&voxel.centroid))
-            && limits.density.is_none_or(|d| d.holds(voxel, grid.leaf_m))
+            && limits.density.is_none_or(|d| d.holds(voxel, grid.leaf_m()))
     }));
 }
 
@@ -214,7 +214,7 @@ struct MergeScratch {
     big_cells: Vec<bool>,
 }
 
-/// Groups the obstacle voxels (indices into `grid.voxels`) into clusters and measures them.
+/// Groups the obstacle voxels (indices into `grid.voxels()`) into clusters and measures them.
 pub fn cluster(
     grid: &VoxelGrid,
     cloud: &PointCloud,
@@ -270,7 +270,7 @@ pub fn cluster_in(
         ..
     } = scratch;
     cells.clear();
-    cells.extend(selected.iter().map(|&v| grid.voxels[v].cell));
+    cells.extend(selected.iter().map(|&v| grid.voxels()[v].cell));
     crate::cell_index::clusters_in(cells, limits.reach, clustering, labels);
     let groups = labels.iter().max().map_or(0, |m| m + 1);
     group_voxels.clear();
@@ -361,7 +361,7 @@ fn percentile_98_of(keys: &mut [u64]) -> f64 {
     if keys.is_empty() {
         return 0.0;
     }
-    let k = ((keys.len() - 1) as f64 * 0.98).round() as usize;
+    let k = planner_api::metrics::quantile_rank(keys.len(), 0.98);
     crate::tracks::from_total_order_key(*keys.select_nth_unstable(k).1)
 }
 

@@ -91,7 +91,7 @@ fn voxel_grid_matches_pcl() {
         assert_eq!(grid.len(), case.voxels, "{}: voxel count", case.name);
         assert_eq!(pcl.len(), case.voxels, "{}: reference file", case.name);
         let mut worst: f64 = 0.0;
-        for (ours, theirs) in grid.voxels.iter().zip(&pcl.points) {
+        for (ours, theirs) in grid.voxels().iter().zip(&pcl.points) {
             for (a, b) in ours.centroid.iter().zip(theirs) {
                 worst = worst.max((a - f64::from(*b)).abs());
             }

@@ -2,6 +2,20 @@
 
 use crate::SwingCurve;
 
+/// The rank among `n` sorted values (0-based) at which every quantile exoplan reports is
+/// taken: `round((n − 1)·q)`, the nearest value, no interpolation (0 for `n` = 0).
+pub fn quantile_rank(n: usize, q: f64) -> usize {
+    ((n.saturating_sub(1)) as f64 * q.clamp(0.0, 1.0)).round() as usize
+}
+
+/// The `q`-quantile of `values` at [`quantile_rank`] (sorted by total order); `None` when
+/// there are none.
+pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.get(quantile_rank(sorted.len(), q)).copied()
+}
+
 /// Intervals of the integrals (midpoint rule: never on a waypoint, where the
 /// acceleration of a `cubicpolytraj` jumps).
 const INTEGRAL_STEPS: usize = 2000;
@@ -25,6 +39,21 @@ pub fn curve_integrals(curve: &dyn SwingCurve) -> (f64, f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rank rounds to the nearest value: the median of an even count is the upper
+    /// middle one, the extremes are the extremes.
+    #[test]
+    fn quantiles_are_taken_at_the_rounded_rank() {
+        let v: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+        assert_eq!(quantile(&v, 0.5), Some(51.0));
+        assert_eq!(quantile(&v, 0.95), Some(95.0));
+        assert_eq!(quantile(&v, 0.0), Some(1.0));
+        assert_eq!(quantile(&v, 1.0), Some(100.0));
+        assert_eq!(quantile(&[2.0], 0.95), Some(2.0));
+        assert_eq!(quantile(&[], 0.5), None);
+        assert_eq!(quantile_rank(7, 0.98), 6);
+        assert_eq!(quantile_rank(130, 0.98), 126);
+    }
     use crate::traj::{CubicPolyTraj, PolySwing};
 
     /// A cubic piece `p0 + d(3s² − 2s³)` over Δ has ∫ p̈² dt = 12 d²/Δ³ and

@@ -31,26 +31,25 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use lcm_transport::{Doorbell, Lcm, Received, SubscribeOptions, Subscription, escape, now_utime};
+use lcm_transport::{Doorbell, Lcm, SubscribeOptions, escape, now_utime};
 use lcm_types::exo::{
     DepthImageT, FootholdAnalysisT, GaitStateT, JointStatusT, JointTrajectoryT, PlannerStatusT, PointCloudT,
-    SwingPlanT,
 };
-use perception::memory::{MemorySettings, Odometry};
-use perception::{FootholdAnalysis, PointCloud};
+use perception::PointCloud;
+use perception::memory::MemorySettings;
 use planner_api::SwingPlanner;
 use planner_api::kinematics::LegGeometry;
 
-use gait::legs::angles_by_name;
-use gait::pipeline::plan_step;
-use gait::view::{Legs, View};
-use gait::{FootstepOptions, GaitSource, GaitState, Step, choose_step};
+use gait::view::View;
+use gait::{GaitSource, GaitState};
 
 use crate::config::Config;
-use crate::messages;
 use sequencer::Sequencer;
 
+mod heartbeat;
+mod inputs;
 pub mod sequencer;
+mod steps;
 
 /// The receive buffer the node asks for when the URL names none (bytes; Linux books twice
 /// this for data and its bookkeeping): an 848×480 `exo.point_cloud_t` is 4.4 MB, and a
@@ -121,7 +120,7 @@ struct Kept {
 }
 
 impl Node<'_> {
-    fn fail(&mut self, what: &str, e: &dyn std::fmt::Display) {
+    pub(super) fn fail(&mut self, what: &str, e: &dyn std::fmt::Display) {
         self.counters.malformed += 1;
         self.counters.last_error = format!("{what}: {e}");
         if (self.counters.malformed as u64).is_power_of_two() {
@@ -132,345 +131,11 @@ impl Node<'_> {
         }
     }
 
-    fn publish<M: lcm_types::Message>(&mut self, channel: &str, m: &M) {
+    pub(super) fn publish<M: lcm_types::Message>(&mut self, channel: &str, m: &M) {
         if let Err(e) = self.lcm.publish_message(channel, m) {
             self.counters.last_error = format!("publishing on {channel}: {e}");
             eprintln!("exoplan node: {}", self.counters.last_error);
         }
-    }
-
-    fn take_gait(&mut self, sub: &Subscription) {
-        let Some(m) = sub.latest() else { return };
-        let g = &mut self.kept.gait_msg;
-        match m
-            .decode_into(g)
-            .map_err(anyhow::Error::from)
-            .and_then(|()| messages::gait_from_msg(g).map(|s| (s, g.double_support, g.utime)))
-        {
-            Ok(g) => self.gait = Some(g),
-            Err(e) => self.fail(&format!("gait state on {}", m.channel), &e),
-        }
-    }
-
-    /// With the internal gait, a gait state on the bus is ignored: said once, on stderr and
-    /// in the heartbeat, with the setting that makes the node follow it.
-    fn ignore_gait(&mut self, sub: &Subscription) {
-        if self.said_gait_ignored || sub.latest().is_none() {
-            return;
-        }
-        self.said_gait_ignored = true;
-        self.counters.last_error = format!(
-            "ignoring exo.gait_state_t on {}: the node sequences its own steps ([gait] source = \"internal\"); \
-             set [gait] source = \"lcm\" to follow a gait state machine",
-            self.config.lcm.gait_state_channel
-        );
-        eprintln!("exoplan node: {}", self.counters.last_error);
-    }
-
-    /// The newest frame of either input, decoded into the kept cloud; its time.
-    fn take_frame(&mut self, clouds: &Subscription, depths: &Subscription) -> Option<i64> {
-        let (c, d) = (clouds.latest(), depths.latest());
-        let newest: Option<(Received, bool)> = match (c, d) {
-            (Some(c), Some(d)) => Some(if c.recv_utime >= d.recv_utime {
-                (c, true)
-            } else {
-                (d, false)
-            }),
-            (Some(c), None) => Some((c, true)),
-            (None, Some(d)) => Some((d, false)),
-            (None, None) => None,
-        };
-        let (m, is_cloud) = newest?;
-        let k = &mut self.kept;
-        let decoded = if is_cloud {
-            m.decode_into(&mut k.cloud_msg)
-                .map_err(anyhow::Error::from)
-                .and_then(|()| messages::cloud_from_msg_into(&mut k.cloud_msg, &mut k.cloud))
-                .map(|()| k.cloud_msg.utime)
-        } else {
-            m.decode_into(&mut k.depth_msg)
-                .map_err(anyhow::Error::from)
-                .and_then(|()| messages::cloud_from_depth_into(&k.depth_msg, &mut k.depths, &mut k.cloud))
-                .map(|()| k.depth_msg.utime)
-        };
-        match decoded {
-            Ok(utime) => {
-                // Reserved for frames that decode: garbage never sizes the node's memory.
-                if m.data.len() > self.reserved_bytes {
-                    self.lcm.reserve_buffers(FRAMES_HELD, m.data.len());
-                    self.reserved_bytes = m.data.len();
-                }
-                self.counters.received += 1;
-                let age_s = now_utime().saturating_sub(utime) as f64 * 1e-6;
-                if age_s > self.config.node.stale_after_s {
-                    self.counters.stale += 1;
-                    return None;
-                }
-                Some(utime)
-            }
-            Err(e) => {
-                self.fail(&format!("frame on {}", m.channel), &e);
-                None
-            }
-        }
-    }
-
-    /// Takes the newest joint status: the measured angles, and the internal gait's news.
-    /// It is timed by its arrival, on the node's clock: a controller's own stamps (another
-    /// clock, or garbage) never decide when a step has ended.
-    fn take_joints(&mut self, sub: &Subscription) {
-        let Some(m) = sub.latest() else { return };
-        let s = &mut self.kept.joints_msg;
-        let got = m.decode_into(s).map_err(|e| e.to_string()).and_then(|()| {
-            angles_by_name(&s.joint_names, &s.q)
-                .map(|q| (q, m.recv_utime))
-                .map_err(|e| e.to_string())
-        });
-        match got {
-            Ok((q, utime)) => {
-                if let Some(seq) = &mut self.sequencer {
-                    seq.observe(&q, utime);
-                }
-                self.joints = Some((q, utime));
-            }
-            Err(e) => self.fail(&format!("joint status on {}", m.channel), &e),
-        }
-    }
-
-    /// The measured legs in the node's world frame, from a joint status newer than
-    /// `stale_after_s` (internal gait only).
-    fn poses(&self, now: i64) -> Option<[planner_api::kinematics::LegPose; 2]> {
-        let (q, utime) = self.joints?;
-        if now.saturating_sub(utime) as f64 * 1e-6 > self.config.node.stale_after_s {
-            return None;
-        }
-        self.sequencer.as_ref()?.poses(&q)
-    }
-
-    fn process(&mut self, utime: i64) {
-        let c = self.config;
-        let now = now_utime();
-        // With the internal gait the measured legs are known: the self-filter removes
-        // them, and the frame is fused at the pelvis their odometry gives.
-        let poses = self.poses(now);
-        let pelvis = poses
-            .zip(self.sequencer.as_ref())
-            .map(|(p, seq)| (p, p[seq.swing().other().index()].hip.x));
-        let seen = self.view.see(
-            &self.kept.cloud,
-            pelvis.as_ref().map(|(poses, pelvis_y_m)| Legs {
-                poses,
-                pelvis_y_m: *pelvis_y_m,
-            }),
-            pelvis.map(|(_, pelvis_y_m)| Odometry {
-                pelvis_y_m,
-                yaw_rad: 0.0,
-                t_s: utime.saturating_sub(self.start_utime) as f64 * 1e-6,
-            }),
-            c.pipeline(),
-            &c.memory,
-        );
-        let frame = match seen {
-            Ok(a) => a,
-            Err(e) => {
-                self.degraded = true;
-                self.counters.last_error = format!("perception: {e}");
-                return;
-            }
-        };
-        self.counters.planned += 1;
-        let mut footholds = std::mem::take(&mut self.kept.footholds_msg);
-        messages::analysis_to_msg_into(&frame, utime, &mut footholds);
-        self.publish(&c.lcm.footholds_channel, &footholds);
-        self.kept.footholds_msg = footholds;
-        if now >= self.step_end_utime {
-            match c.gait.source {
-                GaitSource::Internal => self.step_internal(&frame, utime, now),
-                GaitSource::Lcm => self.step_lcm(&frame, utime, now),
-            }
-        }
-        // Its buffers hold the next frame's analysis.
-        self.view.recycle(frame);
-    }
-
-    /// The internal gait's next step, once the stance is known and double support is over.
-    fn step_internal(&mut self, frame: &FootholdAnalysis, utime: i64, now: i64) {
-        let c = self.config;
-        let Some(stance) = self.sequencer.as_ref().and_then(|s| s.ready(now)) else {
-            return;
-        };
-        // No step from a stance the joints no longer confirm (the controller silent).
-        if self.poses(now).is_none() {
-            self.counters.last_error = format!(
-                "no joint status for over stale_after_s = {} s: no step planned",
-                c.node.stale_after_s
-            );
-            return;
-        }
-        let analysis = match self.view.plan_view(frame, c.pipeline()) {
-            Ok(a) => a,
-            Err(e) => {
-                self.degraded = true;
-                self.counters.last_error = format!("terrain memory: {e}");
-                return;
-            }
-        };
-        match choose_step(
-            &analysis,
-            &stance,
-            c.pipeline(),
-            self.planner,
-            FootstepOptions::from(&c.gait),
-        )
-        .step
-        {
-            Ok(safe) => {
-                self.degraded = false;
-                let start = self.send(&Step::Planned(safe.clone()), utime, now);
-                if let Some(seq) = &mut self.sequencer {
-                    seq.started(&safe.kinematics().joints, start);
-                }
-            }
-            Err(no) => {
-                self.degraded = true;
-                let blocked = no.is_blocked();
-                self.publish(
-                    &c.lcm.swing_plan_channel,
-                    &SwingPlanT {
-                        utime,
-                        backend: self.planner.name().to_owned(),
-                        status: if blocked {
-                            SwingPlanT::BLOCKED
-                        } else {
-                            SwingPlanT::INFEASIBLE
-                        },
-                        reason: no.to_string(),
-                        clearance_m: f64::NAN,
-                        ..SwingPlanT::default()
-                    },
-                );
-                self.counters.last_error = format!("step not planned ({}): {no}", no.status());
-            }
-        }
-    }
-
-    /// A gait state machine's step: from a gait state in double support newer than the
-    /// last step's end, or once from the `[node]` defaults.
-    fn step_lcm(&mut self, frame: &FootholdAnalysis, utime: i64, now: i64) {
-        let c = self.config;
-        let gait = match self.gait {
-            Some((g, true, at)) if at >= self.step_end_utime => g,
-            Some(_) => return,
-            None if self.defaults_used => return,
-            None => GaitState {
-                swing: c.node.default_swing,
-                support_heel_y_m: c.node.default_support_heel_y_m,
-                goal_y_m: None,
-            },
-        };
-        let step = match plan_step(frame, &gait, c.pipeline(), self.planner) {
-            Ok((step, _)) => step,
-            Err(e) => {
-                self.degraded = true;
-                self.counters.last_error = format!("planning: {e:#}");
-                return;
-            }
-        };
-        self.degraded = false;
-        self.send(&step, utime, now);
-        // A step not planned is tried again on the next frame of the same gait state (or
-        // of the defaults, until one is planned).
-        if matches!(step, Step::Planned(_)) {
-            self.defaults_used |= self.gait.is_none();
-        } else {
-            self.step_end_utime = i64::MIN;
-        }
-    }
-
-    /// Publishes the swing plan and, for a planned step, its joint trajectory starting
-    /// `trajectory_lead_s` from `now`; returns that start.
-    fn send(&mut self, step: &Step, utime: i64, now: i64) -> i64 {
-        let c = self.config;
-        self.publish(
-            &c.lcm.swing_plan_channel,
-            &messages::step_to_plan_msg(step, self.planner.name(), utime),
-        );
-        let start = now + (c.node.trajectory_lead_s * 1e6) as i64;
-        if let Step::Planned(safe) = step {
-            let kinematics = safe.kinematics();
-            let t = messages::trajectory_to_msg(&kinematics.joints, start);
-            let duration = kinematics.joints.t_s.last().copied().unwrap_or(0.0);
-            self.step_end_utime = gait::landing::end_utime(start, duration).unwrap_or(i64::MAX);
-            self.counters.steps += 1;
-            self.counters.last_error.clear();
-            self.publish(&c.lcm.joint_trajectory_channel, &t);
-            self.current = Some(Arc::new(t));
-        } else {
-            self.counters.last_error = match step {
-                Step::Blocked { verdict } => format!("step not planned: swing track {verdict}"),
-                Step::Infeasible { error, .. } => format!("step infeasible: {error}"),
-                Step::Planned(_) => String::new(),
-            };
-        }
-        start
-    }
-
-    /// New incomplete fragmented messages since the last heartbeat, reported with the fix.
-    fn check_incomplete(&mut self) {
-        let incomplete = self.lcm.udpm_counters().dropped;
-        if incomplete > self.counters.incomplete_seen {
-            let granted = self.lcm.recv_buffer().map_or(String::new(), |(_, g)| {
-                format!(" (the kernel set a {}-byte receive buffer)", g / 2)
-            });
-            self.counters.last_error = format!(
-                "{incomplete} fragmented messages never completed{granted}: frames larger than \
-                 the receive buffer lose fragments; raise net.core.rmem_max and recv_buf_size in \
-                 the URL, or send depth images (exo.depth_image_t) instead of clouds"
-            );
-            eprintln!("exoplan node: {}", self.counters.last_error);
-            self.counters.incomplete_seen = incomplete;
-        }
-    }
-
-    /// Why the node cannot step now, when it is waiting for something.
-    fn waiting(&self) -> Option<&str> {
-        match (&self.sequencer, &self.gait) {
-            (Some(seq), _) => seq.waiting_for.as_deref(),
-            (None, None) => Some("no gait state received: one step planned from the [node] defaults"),
-            (None, Some(_)) => None,
-        }
-    }
-
-    /// The heartbeat, into `m` (its string's buffer kept).
-    fn status_into(&self, subs: &[&Subscription], m: &mut PlannerStatusT) {
-        let k = &self.counters;
-        let mut last_error = std::mem::take(&mut m.last_error);
-        last_error.clear();
-        last_error.push_str(match self.waiting() {
-            Some(w) if k.last_error.is_empty() => w,
-            _ => &k.last_error,
-        });
-        let udpm = self.lcm.udpm_counters();
-        *m = PlannerStatusT {
-            utime: now_utime(),
-            state: if k.planned == 0 {
-                PlannerStatusT::IDLE
-            } else if self.degraded || self.waiting().is_some() {
-                PlannerStatusT::DEGRADED
-            } else {
-                PlannerStatusT::RUNNING
-            },
-            using_default_gait: self.config.gait.source == GaitSource::Lcm && self.gait.is_none(),
-            frames_received: k.received,
-            frames_planned: k.planned,
-            frames_dropped: subs[..2].iter().map(|s| s.dropped() as i64).sum(),
-            frames_stale: k.stale,
-            steps_planned: k.steps,
-            messages_malformed: k.malformed + udpm.malformed as i64,
-            messages_incomplete: udpm.dropped as i64,
-            steps_landed: self.sequencer.as_ref().map_or(0, |s| s.landed() as i64),
-            last_error,
-        };
     }
 }
 

@@ -5,6 +5,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+pub use planner_api::metrics::quantile;
+
 use crate::plots::{err, finish};
 
 use super::Row;
@@ -45,16 +47,6 @@ pub fn csv(rows: &[Row]) -> String {
         );
     }
     s
-}
-
-/// The `q`-quantile (nearest rank) of `v`, `None` when empty.
-pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    Some(s[((s.len() - 1) as f64 * q).round() as usize])
 }
 
 type Metric = (&'static str, fn(&Row) -> Option<f64>, f64, &'static str);
