@@ -187,7 +187,7 @@ mod tests {
     fn stages_are_the_median_and_p95_in_ms() {
         let v: Vec<f64> = (1..=100).rev().map(|i| f64::from(i) * 1e-3).collect();
         let s = stats("x", &v);
-        assert_eq!((s.median_ms, s.p95_ms), (51.0, 95.0));
+        assert!((s.median_ms - 51.0).abs() < 1e-9 && (s.p95_ms - 95.0).abs() < 1e-9, "{s:?}");
         let s = stats("y", &[2e-3]);
         assert_eq!((s.median_ms, s.p95_ms), (2.0, 2.0));
     }
