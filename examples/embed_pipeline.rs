@@ -40,9 +40,9 @@ fn main() -> ExitCode {
     };
     // The exoskeleton, its joints and its camera: here the defaults; a lab sets its own.
     let (exo, joints, perception) = (
-        ExoParams::default(),
-        JointLimits::default(),
-        PerceptionSettings::default(),
+        planner_api::Checked::<ExoParams>::default(),
+        planner_api::Checked::<JointLimits>::default(),
+        planner_api::Checked::<PerceptionSettings>::default(),
     );
     let settings = Settings {
         exo: &exo,

@@ -7,13 +7,13 @@
 use std::time::Instant;
 
 use gait::view::View;
-use planner_api::metrics::quantile;
 use perception::PointCloud;
 use perception::memory::Odometry;
 use planner_api::SwingPlanner;
+use planner_api::metrics::quantile;
 use serde::Serialize;
 
-use gait::{FootstepOptions, GaitState, Stance, choose_step};
+use gait::{GaitState, Stance, choose_step};
 use robot::config::Config;
 
 /// The most runs one profile makes.
@@ -85,13 +85,13 @@ pub fn run(
     if !(1..=MAX_RUNS).contains(&runs) {
         return Err(ProfileError::Runs(runs));
     }
-    let mut view = View::new(&config.memory)?;
+    let mut view = View::new(&config.memory);
     let stance = Stance {
         swing: gait.swing,
         swing_heel_y_m: -gait.support_heel_y_m,
         support_heel_y_m: gait.support_heel_y_m,
     };
-    let options = FootstepOptions::from(&config.gait);
+    let options = config.gait.footstep_options();
     const STAGES: [&str; 9] = [
         "voxel grid",
         "ground plane",
@@ -187,7 +187,10 @@ mod tests {
     fn stages_are_the_median_and_p95_in_ms() {
         let v: Vec<f64> = (1..=100).rev().map(|i| f64::from(i) * 1e-3).collect();
         let s = stats("x", &v);
-        assert!((s.median_ms - 51.0).abs() < 1e-9 && (s.p95_ms - 95.0).abs() < 1e-9, "{s:?}");
+        assert!(
+            (s.median_ms - 51.0).abs() < 1e-9 && (s.p95_ms - 95.0).abs() < 1e-9,
+            "{s:?}"
+        );
         let s = stats("y", &[2e-3]);
         assert_eq!((s.median_ms, s.p95_ms), (2.0, 2.0));
     }

@@ -427,7 +427,7 @@ fn inner_garbage_walk() {
     let mut sim = exoplan(&["sim", "--scenario", scenario, "--json"], &file, Stdio::piped());
     let raw = std::net::UdpSocket::bind("0.0.0.0:0").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let c = Config::default().lcm;
+    let c = Config::default().lcm.into_inner();
     let c_channels = c.clone();
     let channels = [
         c.point_cloud_channel,

@@ -46,7 +46,7 @@ fn course(name: &str, pitch_deg: f64, height_m: f64) -> Scenario {
 
 fn walk(s: &Scenario, memory: bool) -> WalkReport {
     let mut config = Config::default();
-    config.memory.enabled = memory;
+    config.memory = config.memory.with(|s| s.enabled = memory).unwrap();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     run(s, &config, planner.as_ref(), WalkOptions::default()).unwrap()
 }

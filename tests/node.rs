@@ -28,17 +28,30 @@ fn config() -> Config {
     let mut c = Config::default();
     // A step that starts 2 s after it is sent and lasts 30 s: the frames sent after its
     // start arrive during it, and none may be planned into a new step.
-    c.exo.step_duration_s = STEP_S;
-    c.exo.max_step_duration_s = STEP_S;
-    c.node.trajectory_lead_s = 2.0;
-    c.node.trajectory_repeat_hz = 20.0;
-    c.node.status_rate_hz = 10.0;
-    c.node.stale_after_s = 30.0;
+    c.exo = c
+        .exo
+        .with(|s| {
+            s.step_duration_s = STEP_S;
+            s.max_step_duration_s = STEP_S;
+        })
+        .unwrap();
+    c.node = c
+        .node
+        .with(|s| {
+            s.trajectory_lead_s = 2.0;
+            s.trajectory_repeat_hz = 20.0;
+            s.status_rate_hz = 10.0;
+            s.stale_after_s = 30.0;
+        })
+        .unwrap();
     // A gait state machine drives these tests.
-    c.gait.source = GaitSource::Lcm;
+    c.gait = c.gait.with(|s| s.source = GaitSource::Lcm).unwrap();
     // A point cloud over LCM does not know its camera's pixel pitch: the density test
     // needs it from the configuration.
-    c.perception.pixel_pitch_rad = Preset::D455Small.intrinsics().pixel_pitch_rad();
+    c.perception = c
+        .perception
+        .with(|s| s.pixel_pitch_rad = Preset::D455Small.intrinsics().pixel_pitch_rad())
+        .unwrap();
     c
 }
 
@@ -260,7 +273,7 @@ fn the_node_steps_only_in_double_support_once_per_step_after_its_lead_time() {
 #[test]
 fn the_internal_gait_says_it_ignores_gait_states() {
     let mut c = config();
-    c.gait.source = GaitSource::Internal;
+    c.gait = c.gait.with(|s| s.source = GaitSource::Internal).unwrap();
     let lcm = Lcm::new("memq://").unwrap();
     let planner = Registry::with_builtins().build(&c.planner).unwrap();
     let statuses = all(&lcm, &c.lcm.planner_status_channel);

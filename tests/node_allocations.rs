@@ -39,14 +39,27 @@ const STEP_S: f64 = 30.0;
 
 fn config(source: GaitSource) -> Config {
     let mut c = Config::default();
-    c.exo.step_duration_s = STEP_S;
-    c.exo.max_step_duration_s = STEP_S;
-    c.node.trajectory_lead_s = 0.5;
-    c.node.trajectory_repeat_hz = 20.0;
-    c.node.status_rate_hz = 20.0;
-    c.node.stale_after_s = 30.0;
-    c.gait.source = source;
-    c.perception.pixel_pitch_rad = Preset::D455Small.intrinsics().pixel_pitch_rad();
+    c.exo = c
+        .exo
+        .with(|s| {
+            s.step_duration_s = STEP_S;
+            s.max_step_duration_s = STEP_S;
+        })
+        .unwrap();
+    c.node = c
+        .node
+        .with(|s| {
+            s.trajectory_lead_s = 0.5;
+            s.trajectory_repeat_hz = 20.0;
+            s.status_rate_hz = 20.0;
+            s.stale_after_s = 30.0;
+        })
+        .unwrap();
+    c.gait = c.gait.with(|s| s.source = source).unwrap();
+    c.perception = c
+        .perception
+        .with(|s| s.pixel_pitch_rad = Preset::D455Small.intrinsics().pixel_pitch_rad())
+        .unwrap();
     c
 }
 
@@ -265,8 +278,13 @@ fn the_node_allocates_nothing_per_frame_in_the_steady_state() {
     // The internal gait on depth images: the self-filter removes the legs, and every frame
     // goes into the terrain memory.
     let mut internal = config(GaitSource::Internal);
-    internal.memory.enabled = true;
-    internal.memory.legs = true;
+    internal.memory = internal
+        .memory
+        .with(|s| {
+            s.enabled = true;
+            s.legs = true;
+        })
+        .unwrap();
     let got = blocks_per_frame(&internal, frame(true));
     assert_eq!(
         got, [0; COUNTED_FRAMES],

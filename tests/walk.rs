@@ -22,7 +22,7 @@ const PERCEPTION_ALLOWANCE_M: f64 = 0.015;
 fn walk(course: &str, policy: Policy) -> (Scenario, WalkReport) {
     let s = Scenario::load(Path::new(&format!("scenarios/courses/{course}.toml"))).unwrap();
     let mut config = Config::default();
-    config.memory.enabled = false;
+    config.memory = config.memory.with(|s| s.enabled = false).unwrap();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     let options = WalkOptions {
         policy,

@@ -6,7 +6,7 @@ use planner_api::testing::thesis_experiments;
 use planner_api::{ExoParams, SwingPlanner};
 
 fn plan(c: &mut Criterion) {
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let cases = [Shape::Cubic, Shape::Bezier]
         .into_iter()
         .flat_map(|shape| [LinearSolver::Qdldl, LinearSolver::Faer].map(|solver| (shape, solver)));

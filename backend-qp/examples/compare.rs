@@ -22,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map_or(Ok(1000), |s| s.parse())?;
     let seed: u64 = args.next().map_or(Ok(42), |s| s.parse())?;
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let qp = QpPlanner::new(Default::default())?;
     let random = RandomPlanner::new(Default::default())?;
     let planners: [&dyn SwingPlanner; 2] = [&qp, &random];

@@ -8,7 +8,7 @@ use planner_api::{ExoParams, SwingPlanner};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let repeats: usize = std::env::args().nth(1).map_or(Ok(200), |s| s.parse())?;
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let planner = QpPlanner::new(Config::default())?;
     for e in thesis_experiments() {
         let problem = e.problem(&params);

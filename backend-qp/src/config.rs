@@ -1,5 +1,6 @@
 //! The backend's settings.
 
+use planner_api::Validate;
 use serde::{Deserialize, Serialize};
 
 /// What the QP minimises besides the peak.
@@ -162,35 +163,12 @@ impl Default for Config {
 /// A setting out of range.
 pub type ConfigError = planner_api::SettingError;
 
-/// The delay search's range, in the words of its errors: the lift-off delay's one bound,
-/// [`planner_api::MAX_LIFT_OFF_DELAY`] (a test keeps the figure equal to it).
-const DELAY_MIN_RANGE: &str = "in [0, 0.9), the range of [exo] lift_off_delay";
-const DELAY_MAX_RANGE: &str = "above delay_min and at most 0.9, the bound of [exo] lift_off_delay";
-
-/// Shortest piece of the `cubic` shape, as a fraction of the swing.
-const MIN_PIECE: f64 = 0.01;
-
-impl Config {
-    /// The `cubic` shape's waypoint fractions: as configured, or evenly spaced.
-    pub fn waypoint_fractions(&self) -> Vec<f64> {
-        if self.waypoint_fractions.is_empty() {
-            let n = self.waypoints;
-            (1..=n).map(|k| k as f64 / (n + 1) as f64).collect()
-        } else {
-            self.waypoint_fractions.clone()
-        }
-    }
+impl Validate for Config {
+    const SECTION: &'static str = "planner.qp";
 
     /// Checks every setting; the error names it.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let err = |field, value: f64, expected| {
-            Err(ConfigError {
-                backend: "backend-qp",
-                field,
-                value,
-                expected,
-            })
-        };
+    fn validate(&self) -> Result<(), ConfigError> {
+        let err = |field, value: f64, expected| Err(Self::invalid(field, value, expected));
         let min_degree = if self.zero_end_acceleration { 7 } else { 5 };
         if !(min_degree..=20).contains(&self.degree) {
             return err(
@@ -276,6 +254,26 @@ impl Config {
     }
 }
 
+/// The delay search's range, in the words of its errors: the lift-off delay's one bound,
+/// [`planner_api::MAX_LIFT_OFF_DELAY`] (a test keeps the figure equal to it).
+const DELAY_MIN_RANGE: &str = "in [0, 0.9), the range of [exo] lift_off_delay";
+const DELAY_MAX_RANGE: &str = "above delay_min and at most 0.9, the bound of [exo] lift_off_delay";
+
+/// Shortest piece of the `cubic` shape, as a fraction of the swing.
+const MIN_PIECE: f64 = 0.01;
+
+impl Config {
+    /// The `cubic` shape's waypoint fractions: as configured, or evenly spaced.
+    pub fn waypoint_fractions(&self) -> Vec<f64> {
+        if self.waypoint_fractions.is_empty() {
+            let n = self.waypoints;
+            (1..=n).map(|k| k as f64 / (n + 1) as f64).collect()
+        } else {
+            self.waypoint_fractions.clone()
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -351,7 +349,7 @@ mod tests {
         for (field, edit) in cases {
             let mut c = Config::default();
             edit(&mut c);
-            assert_eq!(c.validate().unwrap_err().field, field);
+            assert_eq!(c.validate().unwrap_err().key, field);
         }
     }
 }

@@ -22,6 +22,7 @@ pub mod qp;
 mod search;
 pub mod thesis;
 
+use planner_api::Validate;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;

@@ -359,7 +359,7 @@ mod tests {
 
     #[test]
     fn a_reused_solver_solves_as_a_fresh_one() {
-        let params = ExoParams::default();
+        let params = planner_api::Checked::<ExoParams>::default();
         let mut changed = 0;
         for e in thesis_experiments() {
             // The same scene with its obstacles 5 mm taller: the same rows, other bounds.
@@ -384,7 +384,7 @@ mod tests {
     #[test]
     fn a_rough_top_is_not_halved_all_over() {
         use planner_api::{DEFAULT_BIN_M, HeightProfile, SwingPlanner};
-        let params = ExoParams::default();
+        let params = planner_api::Checked::<ExoParams>::default();
         let exact = Config {
             edge_tolerance_m: 0.0,
             ..Config::default()
@@ -436,7 +436,7 @@ mod tests {
             equilibrate: true,
             ..Config::default()
         };
-        let problem = thesis_experiments()[0].problem(&ExoParams::default());
+        let problem = thesis_experiments()[0].problem(&planner_api::Checked::<ExoParams>::default());
         let cache = SolverCache::default();
         let first = solve_under(&config, &cache, &problem);
         let again = solve_under(&config, &cache, &problem);
@@ -446,7 +446,7 @@ mod tests {
 
     #[test]
     fn another_shape_sets_up_afresh() {
-        let params = ExoParams::default();
+        let params = planner_api::Checked::<ExoParams>::default();
         let experiments = thesis_experiments();
         let cache = SolverCache::default();
         let mut last_rows = None;

@@ -13,7 +13,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use planner_api::traj::{CubicPolyTraj, PolySwing};
-use planner_api::{PlanError, PlanStats, PlanStatus, SwingCurve, SwingPlan, SwingPlanner, SwingProblem};
+use planner_api::{
+    PlanError, PlanStats, PlanStatus, SwingCurve, SwingPlan, SwingPlanner, SwingProblem, Validate,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::ConfigError;
@@ -60,17 +62,12 @@ grid = 200
 samples = 2000
 ";
 
-impl ThesisConfig {
+impl Validate for ThesisConfig {
+    const SECTION: &'static str = "planner.qp-thesis";
+
     /// Checks every value; the error names the key.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let err = |field, value: f64, expected| {
-            Err(ConfigError {
-                backend: "backend-qp (qp-thesis)",
-                field,
-                value,
-                expected,
-            })
-        };
+    fn validate(&self) -> Result<(), ConfigError> {
+        let err = |field, value: f64, expected| Err(Self::invalid(field, value, expected));
         let m = self.clearance_margin_m;
         if !(m.is_finite() && m >= 0.0) {
             return err("clearance_margin_m", m, "finite and >= 0");

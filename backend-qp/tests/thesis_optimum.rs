@@ -49,7 +49,7 @@ fn brute_force_peak(problem: &planner_api::SwingProblem) -> Option<f64> {
 #[test]
 fn the_optimum_matches_a_brute_force_grid_on_the_thesis_experiments() {
     let planner = ThesisOptimum::new(ThesisConfig::default()).unwrap();
-    for np in thesis_problems(&ExoParams::default()) {
+    for np in thesis_problems(&planner_api::Checked::<ExoParams>::default()) {
         let Some(grid) = brute_force_peak(&np.problem) else {
             assert!(planner.plan(&np.problem).is_err(), "{}", np.name);
             continue;
@@ -72,8 +72,12 @@ fn the_optimum_matches_a_brute_force_grid_on_the_thesis_experiments() {
 fn the_optimum_is_never_above_algorithm_10() {
     let exact = ThesisOptimum::new(ThesisConfig::default()).unwrap();
     let random = backend_random::RandomPlanner::new(backend_random::Config::default()).unwrap();
-    let mut problems = thesis_problems(&ExoParams::default());
-    problems.extend(random_problems(&ExoParams::default(), 3, 200));
+    let mut problems = thesis_problems(&planner_api::Checked::<ExoParams>::default());
+    problems.extend(random_problems(
+        &planner_api::Checked::<ExoParams>::default(),
+        3,
+        200,
+    ));
     let mut both = 0;
     for np in problems {
         if let (Ok(a), Ok(e)) = (random.plan(&np.problem), exact.plan(&np.problem)) {
@@ -97,7 +101,7 @@ fn the_cubic_qp_with_one_waypoint_is_the_thesis_family() {
     // (never below it; above only by the sub-interval certificate's slack, 1.5 mm on (a)).
     let optimum = ThesisOptimum::new(ThesisConfig::default()).unwrap();
     let mut compared = 0;
-    for np in thesis_problems(&ExoParams::default()) {
+    for np in thesis_problems(&planner_api::Checked::<ExoParams>::default()) {
         if np.problem.is_free() {
             continue;
         }

@@ -6,7 +6,7 @@ use planner_api::testing::thesis_experiments;
 use planner_api::{ExoParams, SwingPlanner};
 
 fn plan(c: &mut Criterion) {
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     for (method, label) in [
         (Method::Thesis, "thesis"),
         (Method::NelderMead, "nelder-mead"),

@@ -10,7 +10,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map_or(Ok(200), |s| s.parse())?;
     let seed: u64 = args.next().map_or(Ok(7), |s| s.parse())?;
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let problems = random_problems(&params, seed, n);
     let methods = [Method::Thesis, Method::NelderMead, Method::ParticleSwarm];
     let planners: Vec<RandomPlanner> = methods

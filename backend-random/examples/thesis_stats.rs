@@ -31,10 +31,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sigma_mult: f64 = args
         .next()
         .map_or(Ok(Config::default().sigma_mult), |s| s.parse())?;
-    let params = ExoParams {
+    let params = planner_api::Checked::new(ExoParams {
         lift_off_delay: delay,
         ..ExoParams::default()
-    };
+    })?;
     println!(
         "method {method:?}, lift-off delay {delay}, sigma_height {sigma_height_m} m, sigma_mult {sigma_mult}, stall reset {stall}, {seeds} seeds per experiment"
     );

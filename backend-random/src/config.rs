@@ -1,5 +1,6 @@
 //! The backend's settings: every constant of algorithm 10, and the variants.
 
+use planner_api::Validate;
 use serde::{Deserialize, Serialize};
 
 /// Which search runs over the (mult, height) cost.
@@ -80,17 +81,12 @@ impl Default for Config {
 /// A setting out of range.
 pub type ConfigError = planner_api::SettingError;
 
-impl Config {
+impl Validate for Config {
+    const SECTION: &'static str = "planner.random";
+
     /// Checks every setting; the error names it.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let err = |field, value: f64, expected| {
-            Err(ConfigError {
-                backend: "backend-random",
-                field,
-                value,
-                expected,
-            })
-        };
+    fn validate(&self) -> Result<(), ConfigError> {
+        let err = |field, value: f64, expected| Err(Self::invalid(field, value, expected));
         if self.max_iterations == 0 {
             return err("max_iterations", 0.0, ">= 1");
         }
@@ -161,7 +157,7 @@ mod tests {
             let mut c = Config::default();
             edit(&mut c);
             let e = c.validate().unwrap_err();
-            assert_eq!(e.field, field);
+            assert_eq!(e.key, field);
             assert!(e.to_string().contains(field));
         }
     }

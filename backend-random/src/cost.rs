@@ -126,7 +126,7 @@ mod tests {
 
     #[test]
     fn exact_clearance_agrees_with_the_dense_referee() {
-        let params = ExoParams::default();
+        let params = planner_api::Checked::<ExoParams>::default();
         for e in thesis_experiments() {
             let problem = e.problem(&params);
             let cost = SwingCost::new(&problem, 0.0, 10.0).unwrap();
@@ -149,7 +149,7 @@ mod tests {
 
     #[test]
     fn limits_reject() {
-        let params = ExoParams::default();
+        let params = planner_api::Checked::<ExoParams>::default();
         let problem = thesis_experiments()[0].problem(&params);
         let cost = SwingCost::new(&problem, 0.0, 10.0).unwrap();
         assert_eq!(cost.evaluate(1.0, 0.3), Eval::Rejected);

@@ -15,6 +15,7 @@ pub mod cost;
 pub mod thesis;
 pub mod variants;
 
+use planner_api::Validate;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;

@@ -11,7 +11,7 @@ fn a_free_step_takes_one_iteration_at_the_initial_height() {
     let c = &thesis_experiments()[2];
     let plan = RandomPlanner::new(Config::default())
         .unwrap()
-        .plan(&c.problem(&ExoParams::default()))
+        .plan(&c.problem(&planner_api::Checked::<ExoParams>::default()))
         .unwrap();
     assert_eq!(plan.stats.iterations, 1);
     assert_eq!(plan.params["mult"], 2.0);
@@ -23,7 +23,7 @@ fn the_trace_records_the_best_so_far_and_ends_feasible() {
     let a = &thesis_experiments()[0];
     let planner = RandomPlanner::new(Config::default()).unwrap();
     let (plan, trace) = planner
-        .plan_with_trace(&a.problem(&ExoParams::default()))
+        .plan_with_trace(&a.problem(&planner_api::Checked::<ExoParams>::default()))
         .unwrap();
     assert_eq!(trace.len() as u64, plan.stats.iterations);
     assert!(
@@ -39,7 +39,7 @@ fn the_trace_records_the_best_so_far_and_ends_feasible() {
 
 #[test]
 fn different_seeds_search_differently_and_breaking_limits_is_counted() {
-    let a = thesis_experiments()[0].problem(&ExoParams::default());
+    let a = thesis_experiments()[0].problem(&planner_api::Checked::<ExoParams>::default());
     let plans: Vec<_> = (0..20)
         .map(|seed| {
             RandomPlanner::new(Config {

@@ -55,10 +55,11 @@ fn lowest_feasible_height_m(problem: &SwingProblem) -> f64 {
 
 #[test]
 fn the_thesis_runs_are_runs_the_search_could_make() {
-    let params = ExoParams {
+    let params = planner_api::Checked::new(ExoParams {
         lift_off_delay: 0.3,
         ..ExoParams::default()
-    };
+    })
+    .unwrap();
     for e in thesis_experiments() {
         let problem = e.problem(&params);
         let optimum = lowest_feasible_height_m(&problem);

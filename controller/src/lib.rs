@@ -18,9 +18,9 @@ pub use trajectory::{admissible, check_trajectory};
 /// Why a controller cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
-    /// A `[pid]` value out of its range; the text names the key and the value.
-    #[error("{0}")]
-    Setting(String),
+    /// A setting out of its range, named.
+    #[error(transparent)]
+    Setting(#[from] planner_api::SettingError),
     /// The plant's joints are not joints the controller knows.
     #[error("{0}")]
     Plant(String),

@@ -18,8 +18,8 @@
 //!   until a valid trajectory arrives.
 
 use lcm_types::exo::{JointStatusT, JointTrajectoryT};
-use planner_api::JointLimits;
 use planner_api::kinematics::JOINT_NAMES;
+use planner_api::{Checked, JointLimits};
 
 use crate::Error;
 use crate::plant::{JointState, LINKS, gravity_nm};
@@ -166,10 +166,12 @@ pub struct Controller {
 
 impl Controller {
     /// A controller of the joints `names` (a plant's, each one of [`JOINT_NAMES`]) with
-    /// `cfg`'s gains and the shared `limits`; a bad gain, rate or limit is refused by name.
-    pub fn new(cfg: &PidConfig, limits: &JointLimits, names: &[&'static str]) -> Result<Self, Error> {
-        cfg.validate()?;
-        limits.validate().map_err(|e| Error::Setting(e.to_string()))?;
+    /// `cfg`'s gains and the shared `limits` (both checked once, as they were made).
+    pub fn new(
+        cfg: &Checked<PidConfig>,
+        limits: &Checked<JointLimits>,
+        names: &[&'static str],
+    ) -> Result<Self, Error> {
         let mut model = Vec::with_capacity(names.len());
         let (mut q_min, mut q_max) = (Vec::new(), Vec::new());
         for (k, name) in names.iter().enumerate() {
@@ -188,8 +190,8 @@ impl Controller {
         }
         let n = names.len();
         Ok(Self {
-            cfg: cfg.clone(),
-            limits: limits.clone(),
+            cfg: (**cfg).clone(),
+            limits: (**limits).clone(),
             names: names.to_vec(),
             model,
             q_min,
@@ -403,7 +405,12 @@ mod tests {
     }
 
     fn controller() -> Controller {
-        Controller::new(&PidConfig::default(), &JointLimits::default(), &JOINT_NAMES).unwrap()
+        Controller::new(
+            &Checked::<PidConfig>::default(),
+            &Checked::<JointLimits>::default(),
+            &JOINT_NAMES,
+        )
+        .unwrap()
     }
 
     fn run(c: &mut Controller, p: &mut SimulatedLegs, from_us: i64, to_us: i64) -> f64 {
@@ -510,7 +517,7 @@ mod tests {
 
     #[test]
     fn a_trajectory_faster_than_the_rate_limit_is_rejected_naming_the_joint() {
-        let limits = JointLimits::default();
+        let limits = Checked::<JointLimits>::default();
         // Inside every position limit (0.2 -> 0.9 rad), but 0.7 rad in 0.1 s peaks at
         // 10.5 rad/s on the right knee only.
         let mut fast = traj_of(&FOUR, 0, 0.2);
@@ -550,7 +557,7 @@ mod tests {
                 q[3] = 0.5;
             }
         }
-        let why = admissible(&JointLimits::default(), &jump)
+        let why = admissible(&Checked::<JointLimits>::default(), &jump)
             .unwrap_err()
             .to_string();
         assert!(why.contains("right_knee") && why.contains("30.00 rad/s"), "{why}");
@@ -560,25 +567,25 @@ mod tests {
     #[test]
     fn a_plant_with_unknown_joints_is_an_error() {
         let e = Controller::new(
-            &PidConfig::default(),
-            &JointLimits::default(),
+            &Checked::<PidConfig>::default(),
+            &Checked::<JointLimits>::default(),
             &["left_hip", "tail"],
         )
         .unwrap_err();
         assert!(e.to_string().contains("tail"), "{e}");
         let e = Controller::new(
-            &PidConfig::default(),
-            &JointLimits::default(),
+            &Checked::<PidConfig>::default(),
+            &Checked::<JointLimits>::default(),
             &["left_hip", "left_hip"],
         )
         .unwrap_err();
         assert!(e.to_string().contains("twice"), "{e}");
-        // Settings are checked here too, not only by exoplan's config file.
+        // Settings are checked as they are made, naming the key.
         let bad = PidConfig {
             max_torque_nm: f64::NAN,
             ..PidConfig::default()
         };
-        let e = Controller::new(&bad, &JointLimits::default(), &JOINT_NAMES).unwrap_err();
-        assert!(e.to_string().contains("max_torque_nm"), "{e}");
+        let e = Checked::new(bad).unwrap_err();
+        assert!(e.to_string().contains("[pid] `max_torque_nm` = NaN"), "{e}");
     }
 }

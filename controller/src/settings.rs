@@ -1,5 +1,6 @@
 //! The `[pid]` section: the controller's gains, rates, torque limit and watchdog.
 
+use planner_api::{SettingError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// Joint PID gains, torque limit and watchdog (used by the PID process; its joint limits
@@ -37,27 +38,24 @@ impl Default for PidConfig {
     }
 }
 
-impl PidConfig {
+impl Validate for PidConfig {
+    const SECTION: &'static str = "pid";
+
     /// Checks every value; the error names the key and the value.
-    pub fn validate(&self) -> Result<(), crate::Error> {
-        let positive = [
+    fn validate(&self) -> Result<(), SettingError> {
+        for (k, v) in [
             ("rate_hz", self.rate_hz),
             ("status_rate_hz", self.status_rate_hz),
             ("max_torque_nm", self.max_torque_nm),
             ("watchdog_s", self.watchdog_s),
-        ];
-        for (k, v) in positive {
+        ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(crate::Error::Setting(format!(
-                    "[pid] `{k}` = {v} must be finite and > 0"
-                )));
+                return Err(Self::invalid(k, v, "a finite value > 0"));
             }
         }
         for (k, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(crate::Error::Setting(format!(
-                    "[pid] `{k}` = {v} must be finite and >= 0"
-                )));
+                return Err(Self::invalid(k, v, "a finite value >= 0"));
             }
         }
         Ok(())

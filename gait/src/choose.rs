@@ -34,11 +34,12 @@ impl Default for FootstepOptions {
     }
 }
 
-impl From<&crate::settings::GaitConfig> for FootstepOptions {
-    fn from(g: &crate::settings::GaitConfig) -> Self {
-        Self {
-            policy: g.footsteps,
-            lookahead_steps: g.lookahead_steps,
+impl crate::settings::GaitConfig {
+    /// The footstep policy and its depth these settings choose.
+    pub fn footstep_options(&self) -> FootstepOptions {
+        FootstepOptions {
+            policy: self.footsteps,
+            lookahead_steps: self.lookahead_steps,
         }
     }
 }

@@ -9,18 +9,18 @@ use std::time::Instant;
 use perception::{FootholdAnalysis, PerceptionError, PerceptionSettings, PointCloud, Verdict, analyze};
 use planner_api::kinematics::Side;
 use planner_api::safe_step::{SafeStep, StepRequest, plan_safe_step};
-use planner_api::{ExoParams, JointLimits, PlanError, SwingPlanner, SwingProblem};
+use planner_api::{Checked, ExoParams, JointLimits, PlanError, SwingPlanner, SwingProblem};
 
 /// What the pipeline reads: the `[exo]`, `[joints]` and `[perception]` sections (see
 /// `robot::config::Config::pipeline`).
 #[derive(Debug, Clone, Copy)]
 pub struct Settings<'a> {
     /// The user's and the exoskeleton's parameters.
-    pub exo: &'a ExoParams,
+    pub exo: &'a Checked<ExoParams>,
     /// The joint limits the gates enforce.
-    pub joints: &'a JointLimits,
+    pub joints: &'a Checked<JointLimits>,
     /// Perception's settings.
-    pub perception: &'a PerceptionSettings,
+    pub perception: &'a Checked<PerceptionSettings>,
 }
 
 /// Why the pipeline produced no result at all. A blocked track or an infeasible step is

@@ -1,6 +1,7 @@
 //! The `[gait]` section: who sequences the steps, how a step is known to have landed, and
 //! how the next foothold is chosen.
 
+use planner_api::{SettingError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// How the next foothold is chosen.
@@ -79,5 +80,29 @@ impl Default for GaitConfig {
             footsteps: Policy::Lookahead,
             lookahead_steps: DEFAULT_LOOKAHEAD_STEPS,
         }
+    }
+}
+
+impl Validate for GaitConfig {
+    const SECTION: &'static str = "gait";
+
+    fn validate(&self) -> Result<(), SettingError> {
+        for (k, v, lo, hi) in [
+            ("arrival_tolerance_deg", self.arrival_tolerance_deg, 0.01, 30.0),
+            ("double_support_s", self.double_support_s, 0.0, 10.0),
+            ("standing_tolerance_m", self.standing_tolerance_m, 0.001, 0.2),
+        ] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(Self::invalid(k, v, format!("in [{lo}, {hi}]")));
+            }
+        }
+        if !(1..=MAX_LOOKAHEAD_STEPS).contains(&self.lookahead_steps) {
+            return Err(Self::invalid(
+                "lookahead_steps",
+                self.lookahead_steps,
+                format!("in [1, {MAX_LOOKAHEAD_STEPS}]"),
+            ));
+        }
+        Ok(())
     }
 }

@@ -9,6 +9,7 @@
 use perception::memory::{MemorySettings, Odometry, TerrainMap};
 use perception::self_filter::{Mount, Removed, SelfFilterScratch, remove_solids_into};
 use perception::{FootholdAnalysis, FrameStream, PerceptionError, PointCloud, analyze};
+use planner_api::Checked;
 use planner_api::kinematics::LegPose;
 
 use crate::legs::leg_solids;
@@ -46,14 +47,11 @@ fn mount_of(a: &FootholdAnalysis) -> Mount {
 
 impl View {
     /// A view with no frame yet, with a terrain memory when `[memory] enabled`.
-    pub fn new(memory: &MemorySettings) -> Result<Self, PerceptionError> {
-        Ok(Self {
-            map: match memory.enabled {
-                true => Some(TerrainMap::new(memory)?),
-                false => None,
-            },
+    pub fn new(memory: &Checked<MemorySettings>) -> Self {
+        Self {
+            map: memory.enabled.then(|| TerrainMap::new(memory)),
             ..Self::default()
-        })
+        }
     }
 
     /// The terrain memory, when on.

@@ -16,8 +16,8 @@ fn stages(c: &mut Criterion) {
     let cloud = load_pcd(&path).expect("the shared synthetic frame");
     let grid = VoxelGrid::new(&cloud, 0.025);
     let centroids = grid.centroids();
-    let params = ExoParams::default();
-    let settings = PerceptionSettings::default();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let settings = planner_api::Checked::<PerceptionSettings>::default();
     let mut g = c.benchmark_group("perception/848x480");
     g.bench_function("load_pcd", |b| b.iter(|| load_pcd(std::hint::black_box(&path))));
     g.bench_function("voxel_grid", |b| {

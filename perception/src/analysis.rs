@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use planner_api::ExoParams;
+use planner_api::{Checked, ExoParams, SettingError, Validate};
 use serde::{Deserialize, Serialize};
 
 use crate::ground::fit_standing_floor_in;
@@ -149,102 +149,60 @@ impl PerceptionSettings {
             min_distance: self.min_distance,
         }
     }
+}
 
-    /// Checks every setting; errors name the key.
-    pub fn validate(&self) -> Result<(), PerceptionError> {
-        let positive = [
+impl Validate for PerceptionSettings {
+    const SECTION: &'static str = "perception";
+
+    /// Checks every setting (the ground's too); errors name the key.
+    fn validate(&self) -> Result<(), SettingError> {
+        for (key, v) in [
             ("leaf_m", self.leaf_m),
-            ("ground.threshold_m", self.ground.threshold_m),
             ("score_sigma_m", self.score_sigma_m),
             ("window_step_m", self.window_step_m),
-        ];
-        for (field, v) in positive {
+        ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(PerceptionError::Setting {
-                    field,
-                    reason: format!("{v} is not a finite value > 0"),
-                });
+                return Err(Self::invalid(key, v, "a finite value > 0"));
             }
         }
-        for (field, v) in [
+        for (key, v) in [
             ("obstacle_min_height_m", self.obstacle_min_height_m),
             ("min_voxel_density", self.min_voxel_density),
             ("pixel_pitch_rad", self.pixel_pitch_rad),
             ("max_drop_m", self.max_drop_m),
             ("score_ramp_m", self.score_ramp_m),
+            ("min_range_m", self.min_range_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(PerceptionError::Setting {
-                    field,
-                    reason: format!("{v} is not a finite value >= 0"),
-                });
+                return Err(Self::invalid(key, v, "a finite value >= 0"));
             }
         }
-        for (field, v) in [
+        for (key, v) in [
             ("region_margin_m", self.region_margin_m),
             ("region_horizon_m", self.region_horizon_m),
         ] {
             if v.is_nan() || v < 0.0 {
-                return Err(PerceptionError::Setting {
-                    field,
-                    reason: format!("{v} is not a value >= 0 (inf: no limit)"),
-                });
+                return Err(Self::invalid(key, v, "a value >= 0 (inf: no limit)"));
             }
         }
         if self.crop_margin_m.is_nan() || self.crop_margin_m <= 0.0 {
-            return Err(PerceptionError::Setting {
-                field: "crop_margin_m",
-                reason: format!(
-                    "{} is not a value > 0 (inf: no crop; 0 would analyse every frame twice)",
-                    self.crop_margin_m
-                ),
-            });
-        }
-        if !(self.min_range_m.is_finite() && self.min_range_m >= 0.0) {
-            return Err(PerceptionError::Setting {
-                field: "min_range_m",
-                reason: format!("{} is not a finite value >= 0", self.min_range_m),
-            });
+            return Err(Self::invalid(
+                "crop_margin_m",
+                self.crop_margin_m,
+                "a value > 0 (inf: no crop; 0 would analyse every frame twice)",
+            ));
         }
         if !(self.max_range_m.is_finite() && self.max_range_m > self.min_range_m) {
-            return Err(PerceptionError::Setting {
-                field: "max_range_m",
-                reason: format!(
-                    "{} is not finite and above min_range_m ({})",
-                    self.max_range_m, self.min_range_m
-                ),
-            });
+            return Err(Self::invalid(
+                "max_range_m",
+                self.max_range_m,
+                format!("finite and above min_range_m = {}", self.min_range_m),
+            ));
         }
-        if !(self.ground.probability > 0.0 && self.ground.probability < 1.0) {
-            return Err(PerceptionError::Setting {
-                field: "ground.probability",
-                reason: format!("{} is not in (0, 1)", self.ground.probability),
-            });
-        }
-        let [lo, hi] = self.ground.camera_height_range_m;
-        if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
-            return Err(PerceptionError::Setting {
-                field: "ground.camera_height_range_m",
-                reason: format!("[{lo}, {hi}] is not a finite range with 0 <= min < max"),
-            });
-        }
-        if !(0.0..=1.0).contains(&self.ground.min_inlier_fraction) {
-            return Err(PerceptionError::Setting {
-                field: "ground.min_inlier_fraction",
-                reason: format!("{} is not in [0, 1]", self.ground.min_inlier_fraction),
-            });
-        }
-        self.frame.validate().map_err(|reason| PerceptionError::Setting {
-            field: "frame",
-            reason,
-        })?;
-        if self.ground.max_iterations == 0 {
-            return Err(PerceptionError::Setting {
-                field: "ground.max_iterations",
-                reason: "must be >= 1".into(),
-            });
-        }
-        Ok(())
+        self.frame
+            .validate()
+            .map_err(|reason| Self::invalid("frame", format!("{:?}", self.frame), reason))?;
+        self.ground.validate()
     }
 }
 
@@ -308,8 +266,8 @@ impl FootholdAnalysis {
 /// Runs the module on a cloud in the input frame.
 pub fn analyze(
     cloud: &PointCloud,
-    params: &ExoParams,
-    settings: &PerceptionSettings,
+    params: &Checked<ExoParams>,
+    settings: &Checked<PerceptionSettings>,
 ) -> Result<FootholdAnalysis, PerceptionError> {
     analyze_from(cloud, params, settings, None)
 }
@@ -368,8 +326,8 @@ impl FrameStream {
     pub fn analyze(
         &mut self,
         cloud: &PointCloud,
-        params: &ExoParams,
-        settings: &PerceptionSettings,
+        params: &Checked<ExoParams>,
+        settings: &Checked<PerceptionSettings>,
     ) -> Result<FootholdAnalysis, PerceptionError> {
         let a = analyze_in(
             cloud,
@@ -414,8 +372,8 @@ impl FrameStream {
 /// a refused crop's work.
 pub fn analyze_from(
     cloud: &PointCloud,
-    params: &ExoParams,
-    settings: &PerceptionSettings,
+    params: &Checked<ExoParams>,
+    settings: &Checked<PerceptionSettings>,
     prior: Option<&crate::PlanePrior>,
 ) -> Result<FootholdAnalysis, PerceptionError> {
     analyze_in(
@@ -431,14 +389,12 @@ pub fn analyze_from(
 /// [`analyze_from`] into `grid`'s buffers.
 fn analyze_in(
     cloud: &PointCloud,
-    params: &ExoParams,
-    settings: &PerceptionSettings,
+    params: &Checked<ExoParams>,
+    settings: &Checked<PerceptionSettings>,
     prior: Option<&crate::PlanePrior>,
     grid: &mut VoxelGrid,
     work: &mut Workspace,
 ) -> Result<FootholdAnalysis, PerceptionError> {
-    settings.validate()?;
-    params.validate()?;
     if cloud.is_empty() {
         return Err(PerceptionError::TooFewPoints {
             stage: "input",

@@ -59,13 +59,8 @@ pub enum PerceptionError {
         reason: String,
     },
     /// A setting is out of range.
-    #[error("perception setting `{field}`: {reason}")]
-    Setting {
-        /// The key.
-        field: &'static str,
-        /// What is wrong.
-        reason: String,
-    },
+    #[error(transparent)]
+    Setting(#[from] planner_api::SettingError),
     /// A file could not be read.
     #[error(transparent)]
     Load(#[from] io::LoadError),

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::tracks::{self, TrackGeometry};
 use crate::{FootholdAnalysis, Obstacle, PerceptionError, PerceptionSettings};
+use planner_api::{Checked, SettingError, Validate};
 
 /// Settings of the terrain memory (`[memory]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -74,10 +75,12 @@ impl Default for MemorySettings {
     }
 }
 
-impl MemorySettings {
+impl Validate for MemorySettings {
+    const SECTION: &'static str = "memory";
+
     /// Checks every setting; errors name the key.
-    pub fn validate(&self) -> Result<(), PerceptionError> {
-        for (field, v) in [
+    fn validate(&self) -> Result<(), SettingError> {
+        for (key, v) in [
             ("cell_m", self.cell_m),
             ("max_age_s", self.max_age_s),
             ("half_width_m", self.half_width_m),
@@ -89,18 +92,16 @@ impl MemorySettings {
             ("self_filter_margin_m", self.self_filter_margin_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(PerceptionError::Setting {
-                    field,
-                    reason: format!("memory: {v} is not a finite value > 0"),
-                });
+                return Err(Self::invalid(key, v, "a finite value > 0"));
             }
         }
         let cells = (2.0 * self.half_width_m / self.cell_m) * ((self.behind_m + self.ahead_m) / self.cell_m);
         if cells > MAX_CELLS as f64 {
-            return Err(PerceptionError::Setting {
-                field: "cell_m",
-                reason: format!("memory: the window holds {cells:.0} cells, more than {MAX_CELLS}"),
-            });
+            return Err(Self::invalid(
+                "cell_m",
+                self.cell_m,
+                format!("a cell large enough for at most {MAX_CELLS} in the window ({cells:.0} now)"),
+            ));
         }
         Ok(())
     }
@@ -203,12 +204,11 @@ pub struct Odometry {
 
 impl TerrainMap {
     /// An empty map.
-    pub fn new(settings: &MemorySettings) -> Result<Self, PerceptionError> {
-        settings.validate()?;
+    pub fn new(settings: &Checked<MemorySettings>) -> Self {
         let nx = (2.0 * settings.half_width_m / settings.cell_m).ceil() as usize + 1;
         let ny = ((settings.behind_m + settings.ahead_m) / settings.cell_m).ceil() as usize + 1;
-        Ok(Self {
-            settings: settings.clone(),
+        Self {
+            settings: (**settings).clone(),
             nx,
             ny,
             ring: vec![EMPTY; nx * ny],
@@ -217,7 +217,7 @@ impl TerrainMap {
             pelvis_y_m: 0.0,
             heading: (0.0, 1.0),
             last_s: f64::NEG_INFINITY,
-        })
+        }
     }
 
     /// The settings.
@@ -409,8 +409,8 @@ impl TerrainMap {
     pub fn analysis(
         &self,
         current: &FootholdAnalysis,
-        params: &ExoParams,
-        settings: &PerceptionSettings,
+        params: &Checked<ExoParams>,
+        settings: &Checked<PerceptionSettings>,
     ) -> Result<FootholdAnalysis, PerceptionError> {
         self.analysis_hidden(current, &[], params, settings)
     }
@@ -422,8 +422,8 @@ impl TerrainMap {
         &self,
         current: &FootholdAnalysis,
         hidden: &[[f64; 2]],
-        params: &ExoParams,
-        settings: &PerceptionSettings,
+        params: &Checked<ExoParams>,
+        settings: &Checked<PerceptionSettings>,
     ) -> Result<FootholdAnalysis, PerceptionError> {
         let c = self.settings.cell_m;
         // The floor points beside the remembered cells' are the current frame's.

@@ -45,13 +45,14 @@ fn real_floors_match_their_readmes() {
             FrameConvention::Optical,
         ),
     ];
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     for (file, normal, offset, frame) in cases {
         let cloud = load_pcd(&data(file)).unwrap();
-        let settings = PerceptionSettings {
+        let settings = planner_api::Checked::new(PerceptionSettings {
             frame,
             ..PerceptionSettings::default()
-        };
+        })
+        .unwrap();
         let a = analyze(&cloud, &params, &settings).unwrap_or_else(|e| panic!("{file}: {e}"));
         let n = nalgebra::Vector3::from(normal).normalize();
         let angle = a.ground.normal.dot(&n).abs().min(1.0).acos().to_degrees();

@@ -5,16 +5,9 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlanError {
-    /// A user parameter is out of its allowed range.
-    #[error("parameter `{field}` = {value} is invalid: expected {expected}")]
-    InvalidParam {
-        /// Name of the parameter as it appears in the config file.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-        /// The allowed range, in words.
-        expected: String,
-    },
+    /// A setting is out of its allowed range.
+    #[error(transparent)]
+    Setting(#[from] crate::SettingError),
     /// A swing problem (or one of its inputs) is malformed.
     #[error("invalid swing problem: `{field}` = {value}: {reason}")]
     InvalidProblem {
@@ -84,14 +77,6 @@ pub enum PlanError {
 }
 
 impl PlanError {
-    pub(crate) fn param(field: &'static str, value: f64, expected: impl Into<String>) -> Self {
-        Self::InvalidParam {
-            field,
-            value,
-            expected: expected.into(),
-        }
-    }
-
     pub(crate) fn problem(field: &'static str, value: f64, reason: impl Into<String>) -> Self {
         Self::InvalidProblem {
             field,
@@ -99,18 +84,4 @@ impl PlanError {
             reason: reason.into(),
         }
     }
-}
-
-/// A backend's setting out of range (each backend validates its own settings struct).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{backend} setting `{field}` = {value} is invalid: expected {expected}")]
-pub struct SettingError {
-    /// The backend crate.
-    pub backend: &'static str,
-    /// The key.
-    pub field: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// The allowed range.
-    pub expected: &'static str,
 }

@@ -30,17 +30,19 @@ mod problem;
 mod profile;
 pub mod referee;
 pub mod safe_step;
+mod settings;
 pub mod traj;
 
 #[cfg(feature = "testing")]
 pub mod testing;
 
-pub use error::{PlanError, SettingError};
-pub use limits::{JointLimits, LimitViolation, LimitsError};
+pub use error::PlanError;
+pub use limits::{JointLimits, LimitViolation};
 pub use params::{ExoParams, MAX_LIFT_OFF_DELAY, check_lift_off_delay};
 pub use plan::{PlanStats, PlanStatus, SwingPlan, SwingPlanner, SwingTrajectory};
 pub use problem::{SwingProblem, SwingTiming};
 pub use profile::{DEFAULT_BIN_M, HeightProfile, floor_i64};
+pub use settings::{Checked, SettingError, Validate};
 pub use traj::{SwingCurve, SwingState};
 
 /// Result with this crate's error.

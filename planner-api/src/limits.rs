@@ -3,7 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::SettingError;
 use crate::kinematics::{JointKind, JointTrajectory, joint_by_name};
+use crate::settings::Validate;
 
 /// Position limits of each joint kind (both legs alike) and the joint rate limit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -38,18 +40,6 @@ impl Default for JointLimits {
             max_rate_rad_s: 6.0,
         }
     }
-}
-
-/// A limit set that cannot be used: the key and what is wrong.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("[joints] `{key}` = {value} is invalid: {reason}")]
-pub struct LimitsError {
-    /// The config key.
-    pub key: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// Why.
-    pub reason: String,
 }
 
 /// A joint trajectory that breaks a limit: which joint, where, and by how much.
@@ -95,14 +85,12 @@ pub enum LimitViolation {
 /// below this.
 pub const CHORD_RATE_TOLERANCE: f64 = 1.05;
 
-impl JointLimits {
+impl Validate for JointLimits {
+    const SECTION: &'static str = "joints";
+
     /// Every key finite, each minimum below its maximum, the rate positive.
-    pub fn validate(&self) -> Result<(), LimitsError> {
-        let bad = |key, value, reason: &str| LimitsError {
-            key,
-            value,
-            reason: reason.to_owned(),
-        };
+    fn validate(&self) -> Result<(), SettingError> {
+        let bad = |key, value, reason: &str| Self::invalid(key, value, reason);
         for (key, value) in [
             ("hip_min_deg", self.hip_min_deg),
             ("hip_max_deg", self.hip_max_deg),
@@ -112,7 +100,7 @@ impl JointLimits {
             ("ankle_max_deg", self.ankle_max_deg),
         ] {
             if !(value.is_finite() && value.abs() <= 180.0) {
-                return Err(bad(key, value, "must be finite, within ±180°"));
+                return Err(bad(key, value, "finite, within ±180°"));
             }
         }
         for (min_key, min, max_key, max) in [
@@ -131,19 +119,17 @@ impl JointLimits {
             ),
         ] {
             if min >= max {
-                return Err(bad(min_key, min, &format!("must be below {max_key} = {max}")));
+                return Err(bad(min_key, min, &format!("below {max_key} = {max}")));
             }
         }
         if !(self.max_rate_rad_s.is_finite() && self.max_rate_rad_s > 0.0) {
-            return Err(bad(
-                "max_rate_rad_s",
-                self.max_rate_rad_s,
-                "must be finite and > 0",
-            ));
+            return Err(bad("max_rate_rad_s", self.max_rate_rad_s, "finite and > 0"));
         }
         Ok(())
     }
+}
 
+impl JointLimits {
     /// The range of a joint kind (rad).
     pub fn range_rad(&self, kind: JointKind) -> (f64, f64) {
         let (lo, hi) = match kind {

@@ -2,8 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::SettingError;
 use crate::kinematics::AnkleModel;
-use crate::{PlanError, Result};
+use crate::settings::Validate;
 
 /// The exoskeleton's and the user's parameters.
 ///
@@ -85,9 +86,11 @@ impl Default for ExoParams {
     }
 }
 
-impl ExoParams {
+impl Validate for ExoParams {
+    const SECTION: &'static str = "exo";
+
     /// Checks every field; the error names the field, its value and the allowed range.
-    pub fn validate(&self) -> Result<()> {
+    fn validate(&self) -> Result<(), SettingError> {
         let positive = [
             ("foot_length_m", self.foot_length_m),
             ("foot_width_m", self.foot_width_m),
@@ -101,7 +104,7 @@ impl ExoParams {
         ];
         for (field, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err(PlanError::param(field, value, "a finite value > 0"));
+                return Err(Self::invalid(field, value, "a finite value > 0"));
             }
         }
         let non_negative = [
@@ -113,12 +116,12 @@ impl ExoParams {
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
-                return Err(PlanError::param(field, value, "a finite value >= 0"));
+                return Err(Self::invalid(field, value, "a finite value >= 0"));
             }
         }
         check_lift_off_delay(self.lift_off_delay)?;
         if !(self.max_step_duration_s.is_finite() && self.max_step_duration_s >= self.step_duration_s) {
-            return Err(PlanError::param(
+            return Err(Self::invalid(
                 "max_step_duration_s",
                 self.max_step_duration_s,
                 format!("finite and at least step_duration_s = {}", self.step_duration_s),
@@ -129,14 +132,14 @@ impl ExoParams {
         let leg_m = self.thigh_length_m + self.shank_length_m;
         check_range("hip_height_m", self.hip_height_m, 0.1 * leg_m, leg_m)?;
         if self.max_step_length_m <= self.foot_length_m {
-            return Err(PlanError::param(
+            return Err(Self::invalid(
                 "max_step_length_m",
                 self.max_step_length_m,
                 format!("more than foot_length_m = {}", self.foot_length_m),
             ));
         }
         if self.max_obstacle_height_m > self.max_step_height_m {
-            return Err(PlanError::param(
+            return Err(Self::invalid(
                 "max_obstacle_height_m",
                 self.max_obstacle_height_m,
                 format!("at most max_step_height_m = {}", self.max_step_height_m),
@@ -144,7 +147,9 @@ impl ExoParams {
         }
         Ok(())
     }
+}
 
+impl ExoParams {
     /// Horizontal obstacle enlargement: half the foot plus the margin (algorithm 10's
     /// `safeDist`, not to be confused with [`Self::safe_dist_m`]).
     pub fn enlarge_dy_m(&self) -> f64 {
@@ -167,15 +172,15 @@ pub const MAX_LIFT_OFF_DELAY: f64 = 0.9;
 
 /// Checks a lift-off delay against [0, [`MAX_LIFT_OFF_DELAY`]], the one bound every
 /// user of the timing shares.
-pub fn check_lift_off_delay(value: f64) -> Result<()> {
+pub fn check_lift_off_delay(value: f64) -> Result<(), SettingError> {
     check_range("lift_off_delay", value, 0.0, MAX_LIFT_OFF_DELAY)
 }
 
-fn check_range(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> {
+fn check_range(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<(), SettingError> {
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
     } else {
-        Err(PlanError::param(field, value, format!("in [{lo}, {hi}]")))
+        Err(ExoParams::invalid(field, value, format!("in [{lo}, {hi}]")))
     }
 }
 
@@ -183,11 +188,9 @@ fn check_range(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> 
 mod tests {
     use super::*;
 
-    fn field_of(err: PlanError) -> &'static str {
-        match err {
-            PlanError::InvalidParam { field, .. } => field,
-            other => panic!("unexpected error {other:?}"),
-        }
+    fn field_of(err: SettingError) -> &'static str {
+        assert_eq!(err.section, "exo");
+        err.key
     }
 
     #[test]

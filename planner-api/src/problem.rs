@@ -1,7 +1,7 @@
 //! The swing problem every backend solves.
 
 use crate::traj::{CubicPolyTraj, swing_y};
-use crate::{ExoParams, HeightProfile, PlanError, Result};
+use crate::{Checked, ExoParams, HeightProfile, PlanError, Result};
 
 /// The swing's timing, shared by every backend.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,8 +33,12 @@ pub struct SwingProblem {
 impl SwingProblem {
     /// A swing from `start_y_m` to `goal_y_m` over `profile` (the obstacle points on the
     /// swing foot's track), with the limits and timing of `params`.
-    pub fn new(params: &ExoParams, start_y_m: f64, goal_y_m: f64, profile: HeightProfile) -> Result<Self> {
-        params.validate()?;
+    pub fn new(
+        params: &Checked<ExoParams>,
+        start_y_m: f64,
+        goal_y_m: f64,
+        profile: HeightProfile,
+    ) -> Result<Self> {
         for (field, v) in [("start_y_m", start_y_m), ("goal_y_m", goal_y_m)] {
             if !v.is_finite() {
                 return Err(PlanError::problem(field, v, "not finite"));
@@ -69,7 +73,7 @@ impl SwingProblem {
     /// hip midway between the heels, the swing heel starts at `−support_heel_y_m`, so the
     /// swing centroid starts at `−support_heel_y_m + foot_length/2`.
     pub fn from_gait(
-        params: &ExoParams,
+        params: &Checked<ExoParams>,
         support_heel_y_m: f64,
         goal_y_m: f64,
         profile: HeightProfile,
@@ -204,7 +208,7 @@ mod tests {
     #[test]
     fn free_step_starts_at_the_enlargement_height() {
         // Thesis experiment (c): the obstacle lies beyond the step.
-        let p = ExoParams::default();
+        let p = Checked::<ExoParams>::default();
         let prob = SwingProblem::from_gait(&p, 0.05, 0.275, boxes(&[(0.55, 0.72, 0.17)])).unwrap();
         assert!((prob.start_y_m() - 0.075).abs() < 1e-12);
         assert!(prob.is_free());
@@ -214,14 +218,14 @@ mod tests {
 
     #[test]
     fn obstacle_on_the_path_sets_the_initial_height() {
-        let p = ExoParams::default();
+        let p = Checked::<ExoParams>::default();
         let prob = SwingProblem::from_gait(&p, 0.235, 0.625, boxes(&[(0.15, 0.32, 0.17)])).unwrap();
         assert!((prob.initial_height_m() - (0.17 + p.enlarge_dz_m())).abs() < 1e-12);
     }
 
     #[test]
     fn infeasible_cases_are_named() {
-        let p = ExoParams::default();
+        let p = Checked::<ExoParams>::default();
         let tall = SwingProblem::new(&p, 0.0, 0.6, boxes(&[(0.25, 0.3, 0.35)])).unwrap();
         let e = tall.check_feasible().unwrap_err();
         assert!(matches!(e, PlanError::Infeasible { .. }) && e.to_string().contains("max step height"));
@@ -233,14 +237,12 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_errors() {
-        let p = ExoParams::default();
+        let p = Checked::<ExoParams>::default();
         let empty = HeightProfile::empty(0.01).unwrap();
         assert!(SwingProblem::new(&p, f64::NAN, 0.5, empty.clone()).is_err());
         assert!(SwingProblem::new(&p, 0.0, 10.0, empty.clone()).is_err());
-        let bad = ExoParams {
-            foot_length_m: -1.0,
-            ..p
-        };
-        assert!(SwingProblem::new(&bad, 0.0, 0.5, empty).is_err());
+        // Parameters out of range cannot even be given: checked as they are made.
+        let bad = p.with(|p| p.foot_length_m = -1.0).unwrap_err();
+        assert_eq!((bad.section, bad.key), ("exo", "foot_length_m"));
     }
 }

@@ -329,7 +329,7 @@ mod tests {
 
     fn problem(boxes: &[(f64, f64, f64)], start: f64, goal: f64) -> SwingProblem {
         let profile = HeightProfile::from_boxes(boxes, 0.01).unwrap();
-        SwingProblem::new(&ExoParams::default(), start, goal, profile).unwrap()
+        SwingProblem::new(&crate::Checked::<ExoParams>::default(), start, goal, profile).unwrap()
     }
 
     /// A curve whose height is constant over the middle: exact known clearance.

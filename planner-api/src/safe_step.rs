@@ -21,6 +21,7 @@
 
 use serde::Serialize;
 
+use crate::Checked;
 use crate::kinematics::{AnkleModel, Side, StepKinematics, solve_step};
 use crate::referee::{LegClearance, TOLERANCE_M, floor_clearance, leg_clearance};
 use crate::{
@@ -187,7 +188,7 @@ enum Verdict {
 
 /// Plans one candidate: `params` with the swing duration and margin of this attempt.
 fn plan_candidate(
-    p: &ExoParams,
+    p: &Checked<ExoParams>,
     planner: &dyn SwingPlanner,
     request: &StepRequest<'_>,
 ) -> Result<(SwingProblem, SwingPlan, StepKinematics)> {
@@ -271,17 +272,11 @@ fn judge_candidate(
 /// scaling and margin re-planning as the module describes; otherwise the planner's error
 /// (when even the first plan fails) or the gate's, naming what failed.
 pub fn plan_safe_step(
-    params: &ExoParams,
-    limits: &JointLimits,
+    params: &Checked<ExoParams>,
+    limits: &Checked<JointLimits>,
     planner: &dyn SwingPlanner,
     request: &StepRequest<'_>,
 ) -> Result<SafeStep> {
-    params.validate()?;
-    limits.validate().map_err(|e| PlanError::InvalidParam {
-        field: e.key,
-        value: e.value,
-        expected: e.reason,
-    })?;
     let margins = (params.max_replan_margin_m / REPLAN_MARGIN_STEP_M + 1e-9).floor() as usize;
     let max_s = params.max_step_duration_s;
     let mut attempts = 0;
@@ -289,10 +284,9 @@ pub fn plan_safe_step(
     let mut refusal: Option<PlanError> = None;
     for k in 0..=margins {
         let extra = k as f64 * REPLAN_MARGIN_STEP_M;
-        let mut p = ExoParams {
-            enlarge_margin_m: params.enlarge_margin_m + extra,
-            ..params.clone()
-        };
+        // Each attempt's parameters checked as they are made: a margin and a swing
+        // stretched within their bounds.
+        let mut p = params.with(|p| p.enlarge_margin_m += extra)?;
         for scaling in 0..=MAX_TIME_SCALINGS {
             attempts += 1;
             let candidate = match plan_candidate(&p, planner, request) {
@@ -332,7 +326,7 @@ pub fn plan_safe_step(
                     let d = p.step_duration_s;
                     let needed = d * rate_rad_s.abs() / limits.max_rate_rad_s * (1.0 + RATE_HEADROOM);
                     let needed = (needed * 1e3).ceil() * 1e-3;
-                    p.step_duration_s = needed.min(max_s);
+                    p = p.with(|p| p.step_duration_s = needed.min(max_s))?;
                 }
             }
         }
@@ -401,15 +395,19 @@ mod tests {
     }
 
     /// Thesis experiment (a): a 17 cm box 15–32 cm ahead.
-    fn thesis_a(params: &ExoParams, limits: &JointLimits, support: &HeightProfile) -> Result<SafeStep> {
+    fn thesis_a(
+        params: &crate::Checked<ExoParams>,
+        limits: &crate::Checked<JointLimits>,
+        support: &HeightProfile,
+    ) -> Result<SafeStep> {
         over(&[(0.15, 0.32, 0.17)], params, limits, support)
     }
 
     /// The step of thesis experiment (a) over other boxes.
     fn over(
         boxes: &[(f64, f64, f64)],
-        params: &ExoParams,
-        limits: &JointLimits,
+        params: &crate::Checked<ExoParams>,
+        limits: &crate::Checked<JointLimits>,
         support: &HeightProfile,
     ) -> Result<SafeStep> {
         let swing = profile(boxes);
@@ -429,7 +427,12 @@ mod tests {
 
     #[test]
     fn a_step_that_fits_is_planned_once_and_reported() {
-        let step = thesis_a(&ExoParams::default(), &JointLimits::default(), &none()).unwrap();
+        let step = thesis_a(
+            &crate::Checked::<ExoParams>::default(),
+            &crate::Checked::<JointLimits>::default(),
+            &none(),
+        )
+        .unwrap();
         let r = step.report();
         assert_eq!((r.attempts, r.duration_s, r.extra_margin_m), (1, 1.0, 0.0));
         assert!(r.swing_leg.min_distance_m.unwrap() > 0.0);
@@ -444,13 +447,19 @@ mod tests {
 
     #[test]
     fn too_fast_a_step_is_stretched_in_time_until_it_fits() {
-        let first = thesis_a(&ExoParams::default(), &JointLimits::default(), &none()).unwrap();
+        let first = thesis_a(
+            &crate::Checked::<ExoParams>::default(),
+            &crate::Checked::<JointLimits>::default(),
+            &none(),
+        )
+        .unwrap();
         let rate = first.report().max_joint_rate_rad_s;
-        let limits = JointLimits {
+        let limits = Checked::new(JointLimits {
             max_rate_rad_s: 0.6 * rate,
             ..JointLimits::default()
-        };
-        let step = thesis_a(&ExoParams::default(), &limits, &none()).unwrap();
+        })
+        .unwrap();
+        let step = thesis_a(&crate::Checked::<ExoParams>::default(), &limits, &none()).unwrap();
         let r = step.report();
         assert!(r.max_joint_rate_rad_s <= limits.max_rate_rad_s, "{r:?}");
         assert!(r.duration_s > 1.0 / 0.6 - 1e-3 && r.duration_s < 1.8, "{r:?}");
@@ -466,14 +475,16 @@ mod tests {
 
     #[test]
     fn a_rate_no_stretch_can_meet_is_refused_naming_the_joint() {
-        let params = ExoParams {
+        let params = Checked::new(ExoParams {
             max_step_duration_s: 1.2,
             ..ExoParams::default()
-        };
-        let limits = JointLimits {
+        })
+        .unwrap();
+        let limits = Checked::new(JointLimits {
             max_rate_rad_s: 0.5,
             ..JointLimits::default()
-        };
+        })
+        .unwrap();
         let e = thesis_a(&params, &limits, &none()).unwrap_err();
         let text = e.to_string();
         assert!(
@@ -498,11 +509,12 @@ mod tests {
 
     #[test]
     fn a_joint_range_no_step_can_meet_is_refused_naming_the_joint() {
-        let limits = JointLimits {
+        let limits = Checked::new(JointLimits {
             knee_max_deg: 10.0,
             ..JointLimits::default()
-        };
-        let e = thesis_a(&ExoParams::default(), &limits, &none()).unwrap_err();
+        })
+        .unwrap();
+        let e = thesis_a(&crate::Checked::<ExoParams>::default(), &limits, &none()).unwrap_err();
         assert!(
             matches!(
                 e,
@@ -517,25 +529,27 @@ mod tests {
             e.to_string().contains("knee") && e.to_string().contains("10.0°"),
             "{e}"
         );
-        let bad = JointLimits {
+        // Limits that cannot be used are refused as they are made, naming the key.
+        let bad = Checked::new(JointLimits {
             hip_min_deg: f64::NAN,
             ..JointLimits::default()
-        };
-        let e = thesis_a(&ExoParams::default(), &bad, &none()).unwrap_err();
-        assert!(e.to_string().contains("hip_min_deg"), "{e}");
+        })
+        .unwrap_err();
+        assert!(bad.to_string().contains("[joints] `hip_min_deg` = NaN"), "{bad}");
     }
 
     #[test]
     fn legs_too_close_re_plan_with_a_larger_margin() {
         // A low box leaves room for higher steps, which a larger margin asks for.
         let low = [(0.20, 0.26, 0.06)];
-        let limits = JointLimits::default();
-        let first = over(&low, &ExoParams::default(), &limits, &none()).unwrap();
+        let limits = Checked::<JointLimits>::default();
+        let first = over(&low, &crate::Checked::<ExoParams>::default(), &limits, &none()).unwrap();
         let d = first.report().swing_leg.min_distance_m.unwrap();
-        let params = ExoParams {
+        let params = Checked::new(ExoParams {
             leg_margin_m: d + 0.005,
             ..ExoParams::default()
-        };
+        })
+        .unwrap();
         let step = over(&low, &params, &limits, &none()).unwrap();
         let r = step.report();
         assert!(r.extra_margin_m > 0.0 && r.attempts >= 2, "{r:?}");
@@ -544,11 +558,12 @@ mod tests {
             "{r:?}"
         );
         // A margin no step can keep: refused, naming the part and the margin.
-        let far = ExoParams {
+        let far = Checked::new(ExoParams {
             leg_margin_m: 0.3,
             ..ExoParams::default()
-        };
-        let e = thesis_a(&far, &JointLimits::default(), &none()).unwrap_err();
+        })
+        .unwrap();
+        let e = thesis_a(&far, &crate::Checked::<JointLimits>::default(), &none()).unwrap_err();
         assert!(matches!(e, PlanError::Unsafe { gate: Gate::Legs, .. }), "{e}");
         assert!(
             e.to_string().contains("swing") && e.to_string().contains("leg_margin_m = 0.3"),
@@ -560,12 +575,22 @@ mod tests {
     fn the_support_leg_is_judged_against_its_own_track() {
         // A box under the support foot (heel at 0.235 m, toe at 0.485 m).
         let support = profile(&[(0.30, 0.40, 0.05)]);
-        let e = thesis_a(&ExoParams::default(), &JointLimits::default(), &support).unwrap_err();
+        let e = thesis_a(
+            &crate::Checked::<ExoParams>::default(),
+            &crate::Checked::<JointLimits>::default(),
+            &support,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("support sole"), "{e}");
         assert!(e.to_string().contains("mm into the obstacle"), "{e}");
         // The same box well ahead of the support toe is fine.
         let ahead = profile(&[(0.70, 0.80, 0.05)]);
-        let step = thesis_a(&ExoParams::default(), &JointLimits::default(), &ahead).unwrap();
+        let step = thesis_a(
+            &crate::Checked::<ExoParams>::default(),
+            &crate::Checked::<JointLimits>::default(),
+            &ahead,
+        )
+        .unwrap();
         let r = step.report();
         assert!(r.support_leg.min_distance_m.unwrap() > 0.2);
         // The step's leg clearance is the nearer of the two legs'.
@@ -574,7 +599,12 @@ mod tests {
             r.support_leg.min_distance_m.unwrap(),
         ];
         assert_eq!(r.leg_clearance_m(), Some(both[0].min(both[1])));
-        let only_swing = thesis_a(&ExoParams::default(), &JointLimits::default(), &none()).unwrap();
+        let only_swing = thesis_a(
+            &crate::Checked::<ExoParams>::default(),
+            &crate::Checked::<JointLimits>::default(),
+            &none(),
+        )
+        .unwrap();
         assert_eq!(
             only_swing.report().leg_clearance_m(),
             only_swing.report().swing_leg.min_distance_m
@@ -583,14 +613,20 @@ mod tests {
 
     #[test]
     fn the_fixed_ankle_reports_its_floor_penetration_without_gating_it() {
-        let fixed = ExoParams {
+        let fixed = Checked::new(ExoParams {
             ankle: AnkleModel::Fixed,
             ..ExoParams::default()
-        };
-        let step = thesis_a(&fixed, &JointLimits::default(), &none()).unwrap();
+        })
+        .unwrap();
+        let step = thesis_a(&fixed, &crate::Checked::<JointLimits>::default(), &none()).unwrap();
         assert!(step.report().floor_clearance_m < -0.05, "{:?}", step.report());
         assert_eq!(step.kinematics().joints.names.len(), 4);
-        let level = thesis_a(&ExoParams::default(), &JointLimits::default(), &none()).unwrap();
+        let level = thesis_a(
+            &crate::Checked::<ExoParams>::default(),
+            &crate::Checked::<JointLimits>::default(),
+            &none(),
+        )
+        .unwrap();
         assert_eq!(level.kinematics().joints.names.len(), 6);
     }
 
@@ -598,7 +634,8 @@ mod tests {
     /// through (here a plan built around the referee), and only reported with `fixed`.
     #[test]
     fn the_floor_gate_refuses_a_level_sole_below_the_floor() {
-        let problem = SwingProblem::from_gait(&ExoParams::default(), 0.2, 0.5, none()).unwrap();
+        let problem =
+            SwingProblem::from_gait(&crate::Checked::<ExoParams>::default(), 0.2, 0.5, none()).unwrap();
         // The thesis's curve with a negative peak: 3 cm into the floor.
         let curve = PolySwing::thesis(problem.y_trajectory().unwrap(), 2.0, -0.03).unwrap();
         let plan = SwingPlan {
@@ -618,14 +655,15 @@ mod tests {
             support_profile: &empty,
         };
         for (ankle, refused_by_floor) in [(AnkleModel::Level, true), (AnkleModel::Fixed, false)] {
-            let p = ExoParams {
+            let p = Checked::new(ExoParams {
                 ankle,
                 ..ExoParams::default()
-            };
+            })
+            .unwrap();
             let kinematics = solve_step(&p, Side::Left, 0.2, plan.trajectory.curve(), 101).unwrap();
             let verdict = judge_candidate(
                 &p,
-                &JointLimits::default(),
+                &crate::Checked::<JointLimits>::default(),
                 &request,
                 (problem.clone(), plan.clone(), kinematics),
             );

@@ -16,7 +16,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::{DEFAULT_BIN_M, ExoParams, HeightProfile, PlanError, SwingPlan, SwingProblem, referee};
+use crate::{Checked, DEFAULT_BIN_M, ExoParams, HeightProfile, PlanError, SwingPlan, SwingProblem, referee};
 
 /// Tolerance on start, goal and end velocities (m, m/s).
 pub const ENDPOINT_TOL: f64 = 1e-9;
@@ -72,7 +72,7 @@ pub fn thesis_experiments() -> Vec<ThesisExperiment> {
 
 impl ThesisExperiment {
     /// The swing problem of this experiment.
-    pub fn problem(&self, params: &ExoParams) -> SwingProblem {
+    pub fn problem(&self, params: &Checked<ExoParams>) -> SwingProblem {
         let profile = HeightProfile::from_boxes(&self.boxes, DEFAULT_BIN_M).expect("thesis boxes are valid");
         SwingProblem::from_gait(params, self.support_heel_y_m, self.goal_y_m, profile)
             .expect("thesis problems are valid")
@@ -89,7 +89,7 @@ pub struct NamedProblem {
 }
 
 /// The thesis experiments as named problems.
-pub fn thesis_problems(params: &ExoParams) -> Vec<NamedProblem> {
+pub fn thesis_problems(params: &Checked<ExoParams>) -> Vec<NamedProblem> {
     thesis_experiments()
         .iter()
         .map(|e| NamedProblem {
@@ -102,7 +102,7 @@ pub fn thesis_problems(params: &ExoParams) -> Vec<NamedProblem> {
 /// `n` seeded random problems: support heel 0–0.30 m, steps 0.2–0.75 m, 1–2 boxes
 /// 2–20 cm tall and 3–20 cm long, placed so that the enlarged boxes leave start and goal
 /// on the floor; where a step is too short for a box, the box lies beyond the goal.
-pub fn random_problems(params: &ExoParams, seed: u64, n: usize) -> Vec<NamedProblem> {
+pub fn random_problems(params: &Checked<ExoParams>, seed: u64, n: usize) -> Vec<NamedProblem> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let clear = params.enlarge_dy_m() + 2.0 * DEFAULT_BIN_M;
     (0..n)
@@ -133,7 +133,7 @@ pub fn random_problems(params: &ExoParams, seed: u64, n: usize) -> Vec<NamedProb
 }
 
 /// Problems that have no solution by construction.
-pub fn infeasible_problems(params: &ExoParams) -> Vec<NamedProblem> {
+pub fn infeasible_problems(params: &Checked<ExoParams>) -> Vec<NamedProblem> {
     let make = |name: &str, start, goal, boxes: &[(f64, f64, f64)]| NamedProblem {
         name: name.to_owned(),
         problem: SwingProblem::new(
@@ -322,8 +322,8 @@ macro_rules! conformance_suite {
         use $crate::SwingPlanner as _;
         use $crate::testing as __conf;
 
-        fn __params() -> $crate::ExoParams {
-            $crate::ExoParams::default()
+        fn __params() -> $crate::Checked<$crate::ExoParams> {
+            $crate::Checked::default()
         }
 
         #[test]

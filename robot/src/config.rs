@@ -6,7 +6,7 @@ use anyhow::Context;
 pub use gait::settings::{DEFAULT_LOOKAHEAD_STEPS, GaitConfig, GaitSource, MAX_LOOKAHEAD_STEPS, Policy};
 use perception::PerceptionSettings;
 use planner_api::kinematics::{self, Side};
-use planner_api::{ExoParams, JointLimits};
+use planner_api::{Checked, ExoParams, JointLimits, SettingError, Validate};
 
 pub use controller::PidConfig;
 use serde::{Deserialize, Serialize};
@@ -114,8 +114,10 @@ impl Default for NodeConfig {
     }
 }
 
-impl NodeConfig {
-    fn validate(&self) -> anyhow::Result<()> {
+impl Validate for NodeConfig {
+    const SECTION: &'static str = "node";
+
+    fn validate(&self) -> Result<(), SettingError> {
         for (k, v, lo, hi) in [
             (
                 "default_support_heel_y_m",
@@ -128,34 +130,25 @@ impl NodeConfig {
             ("stale_after_s", self.stale_after_s, 0.001, 60.0),
             ("status_rate_hz", self.status_rate_hz, 0.01, 100.0),
         ] {
-            anyhow::ensure!(
-                v.is_finite() && (lo..=hi).contains(&v),
-                "[node] `{k}` = {v} is outside [{lo}, {hi}]"
-            );
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(Self::invalid(k, v, format!("in [{lo}, {hi}]")));
+            }
         }
         Ok(())
     }
 }
 
-/// Checks the `[gait]` section.
-fn validate_gait(gait: &GaitConfig) -> anyhow::Result<()> {
-    {
-        for (k, v, lo, hi) in [
-            ("arrival_tolerance_deg", gait.arrival_tolerance_deg, 0.01, 30.0),
-            ("double_support_s", gait.double_support_s, 0.0, 10.0),
-            ("standing_tolerance_m", gait.standing_tolerance_m, 0.001, 0.2),
-        ] {
-            anyhow::ensure!(
-                v.is_finite() && (lo..=hi).contains(&v),
-                "[gait] `{k}` = {v} is outside [{lo}, {hi}]"
-            );
+impl Validate for LcmConfig {
+    const SECTION: &'static str = "lcm";
+
+    /// The URL, when one is given, as liblcm reads it.
+    fn validate(&self) -> Result<(), SettingError> {
+        if self.url.is_empty() {
+            return Ok(());
         }
-        anyhow::ensure!(
-            (1..=MAX_LOOKAHEAD_STEPS).contains(&gait.lookahead_steps),
-            "[gait] `lookahead_steps` = {} is outside [1, {MAX_LOOKAHEAD_STEPS}]",
-            gait.lookahead_steps
-        );
-        Ok(())
+        lcm_transport::Url::parse(&self.url)
+            .map(|_| ())
+            .map_err(|e| Self::invalid("url", format!("{:?}", self.url), format!("an LCM URL ({e})")))
     }
 }
 
@@ -164,23 +157,23 @@ fn validate_gait(gait: &GaitConfig) -> anyhow::Result<()> {
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
     /// The user's and the exoskeleton's parameters.
-    pub exo: ExoParams,
+    pub exo: Checked<ExoParams>,
     /// The joint limits, shared by the planner's gates and the joint controller.
-    pub joints: JointLimits,
+    pub joints: Checked<JointLimits>,
     /// Perception.
-    pub perception: PerceptionSettings,
-    /// The planner backend.
+    pub perception: Checked<PerceptionSettings>,
+    /// The planner backend (its sections checked by the registry that builds it).
     pub planner: PlannerConfig,
     /// LCM.
-    pub lcm: LcmConfig,
+    pub lcm: Checked<LcmConfig>,
     /// The joint PID controller.
-    pub pid: PidConfig,
+    pub pid: Checked<PidConfig>,
     /// The planner node.
-    pub node: NodeConfig,
+    pub node: Checked<NodeConfig>,
     /// The node's step sequencing.
-    pub gait: GaitConfig,
-    /// The terrain memory of `walk`.
-    pub memory: perception::memory::MemorySettings,
+    pub gait: Checked<GaitConfig>,
+    /// The terrain memory.
+    pub memory: Checked<perception::memory::MemorySettings>,
 }
 
 impl Config {
@@ -222,41 +215,33 @@ impl Config {
     }
 
     /// Checks every section but the backends' own (the registry checks those: see
-    /// the composition root's registry); errors name the section, the key and the value.
-    pub fn validate(&self) -> anyhow::Result<()> {
-        self.exo.validate().context("in section [exo]")?;
-        self.joints.validate()?;
-        self.perception.validate().context("in section [perception]")?;
-        self.pid.validate()?;
-        self.node.validate()?;
-        validate_gait(&self.gait)?;
-        self.memory.validate().context("in section [memory]")?;
-        if self.memory.enabled {
-            // The map is fed only what perception voxelises: with the crop, the cells
-            // around the region.
-            let region = self.perception.region(&self.exo);
-            let margin = self.perception.crop_margin_m;
-            anyhow::ensure!(
-                self.memory.half_width_m <= region.half_width_m + margin,
-                "[memory] `half_width_m` = {} reaches beyond what perception sees with \
-                 [perception] `crop_margin_m` = {margin} ({:.3} m beside the walker): widen \
-                 the margin or narrow the map",
-                self.memory.half_width_m,
-                region.half_width_m + margin
-            );
-            anyhow::ensure!(
-                self.memory.ahead_m <= region.horizon_m + margin,
-                "[memory] `ahead_m` = {} reaches beyond what perception sees with \
-                 [perception] `crop_margin_m` = {margin} ({:.3} m ahead): widen the margin \
-                 or shorten the map",
-                self.memory.ahead_m,
-                region.horizon_m + margin
-            );
+    /// Checks what no single section can (each section checked itself as it was read):
+    /// the terrain memory lies within what perception voxelises, the crop around the
+    /// region.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        if !self.memory.enabled {
+            return Ok(());
         }
-        if !self.lcm.url.is_empty() {
-            lcm_transport::Url::parse(&self.lcm.url).context("in section [lcm]")?;
-        }
-        Ok(())
+        let region = self.perception.region(&self.exo);
+        let margin = self.perception.crop_margin_m;
+        let within = |key, value: f64, limit: f64, what: &str| match value <= limit {
+            true => Ok(()),
+            false => Err(perception::memory::MemorySettings::invalid(
+                key,
+                value,
+                format!(
+                    "at most {limit:.3} m, what perception sees {what} with [perception] \
+                     `crop_margin_m` = {margin}: widen the margin or shrink the map"
+                ),
+            )),
+        };
+        within(
+            "half_width_m",
+            self.memory.half_width_m,
+            region.half_width_m + margin,
+            "beside the walker",
+        )?;
+        within("ahead_m", self.memory.ahead_m, region.horizon_m + margin, "ahead")
     }
 }
 

@@ -17,7 +17,7 @@ pub(super) fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> 
     let scenarios = study::suite::load(&args.suite, args.seed)?;
     if study::suite::is_course_folder(&args.suite) {
         if args.no_memory {
-            config.memory.enabled = false;
+            config.memory = config.memory.with(|s| s.enabled = false)?;
         }
         return bench_walks(&args, &config, registry, &scenarios);
     }
@@ -93,7 +93,7 @@ pub(super) fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> 
         config.planner.backend = b;
     }
     if args.no_memory {
-        config.memory.enabled = false;
+        config.memory = config.memory.with(|s| s.enabled = false)?;
     }
     let planner = registry.build(&config.planner)?;
     let scenario = Scenario::load(&args.scenario)?;

@@ -9,8 +9,8 @@ use planner_api::ExoParams;
 use world::synth::{CameraSpec, SceneBox, render};
 
 fn memory(c: &mut Criterion) {
-    let params = ExoParams::default();
-    let settings = PerceptionSettings::default();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let settings = planner_api::Checked::<PerceptionSettings>::default();
     let camera = CameraSpec {
         height_m: 0.95,
         pitch_deg: 40.0,
@@ -30,7 +30,7 @@ fn memory(c: &mut Criterion) {
         let r = render(&camera, &boxes(pelvis_y));
         analyze(&r.cloud, &params, &settings).expect("the frame has a floor")
     };
-    let mut map = TerrainMap::new(&MemorySettings::default()).expect("default settings");
+    let mut map = TerrainMap::new(&planner_api::Checked::<MemorySettings>::default());
     for k in 0..10 {
         let y = 0.05 * f64::from(k);
         map.fuse(

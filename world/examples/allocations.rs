@@ -31,7 +31,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         None => load_cloud(path.as_ref())?,
     };
-    let (exo, settings) = (ExoParams::default(), PerceptionSettings::default());
+    let (exo, settings) = (
+        planner_api::Checked::<ExoParams>::default(),
+        planner_api::Checked::<PerceptionSettings>::default(),
+    );
     let _profiler = dhat::Profiler::builder().testing().build();
     let mut stream = FrameStream::new();
     let mut per_frame = Vec::with_capacity(frames);

@@ -3,7 +3,7 @@
 //! density test share; prints box measurement errors, phantom obstacles in the tracks and
 //! tracks blocked by a wall.
 //!
-//! `cargo run --release -p perception --example rooms -- [SCENES] [MIN_VOXEL_DENSITY]
+//! `cargo run --release -p world --example rooms -- [SCENES] [MIN_VOXEL_DENSITY]
 //! [FLYING_PIXEL_SHARE]`
 
 use perception::{PerceptionSettings, analyze};
@@ -18,11 +18,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map_or(Ok(perception::DEFAULT_MIN_VOXEL_DENSITY), |s| s.parse())?;
     let flying_share: Option<f64> = args.next().map(|s| s.parse()).transpose()?;
 
-    let settings = PerceptionSettings {
+    let settings = planner_api::Checked::new(PerceptionSettings {
         min_voxel_density: min_density,
         ..PerceptionSettings::default()
-    };
-    let params = ExoParams::default();
+    })?;
+    let params = planner_api::Checked::<ExoParams>::default();
     let mut errs_l = vec![];
     let (mut errs_d, mut errs_h, mut phantoms, mut wall_blocks, mut missed) = (vec![], vec![], 0, 0, 0);
     let (mut times, mut flying) = (vec![], vec![]);

@@ -33,7 +33,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let g = VoxelGrid::new(&cloud, 0.025);
         voxel.push(t.elapsed().as_secs_f64() * 1e3);
         std::hint::black_box(g);
-        let a = analyze(&cloud, &ExoParams::default(), &PerceptionSettings::default())?;
+        let a = analyze(
+            &cloud,
+            &planner_api::Checked::<ExoParams>::default(),
+            &planner_api::Checked::<PerceptionSettings>::default(),
+        )?;
         total.push(a.timings.total_s * 1e3);
         obstacles.push(a.timings.obstacles_s * 1e3);
         last = Some(a);

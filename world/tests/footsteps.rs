@@ -11,17 +11,17 @@ use planner_api::ExoParams;
 use planner_api::kinematics::Side;
 use world::Scenario;
 
-fn analysis(box_height_m: f64) -> (FootholdAnalysis, ExoParams) {
+fn analysis(box_height_m: f64) -> (FootholdAnalysis, planner_api::Checked<ExoParams>) {
     let text = format!(
         "[camera]\npreset = \"d455\"\nheight_m = 1.0\npitch_deg = 45.0\nnoise = \"none\"\n\
          [[box]]\ncenter_x_m = 0.10\nnear_y_m = 0.90\nlength_m = 0.10\nwidth_m = 0.12\nheight_m = {box_height_m}\n"
     );
     let s = Scenario::from_toml(&text, "t.toml").unwrap();
-    let exo = ExoParams::default();
+    let exo = planner_api::Checked::<ExoParams>::default();
     let a = perception::analyze(
         &s.render().cloud,
         &exo,
-        &perception::PerceptionSettings::default(),
+        &planner_api::Checked::<perception::PerceptionSettings>::default(),
     )
     .unwrap();
     (a, exo)

@@ -41,7 +41,12 @@ fn frame(y: f64, boxes: &[SceneBox]) -> FootholdAnalysis {
         })
         .collect();
     let r = render(&camera(), &shifted);
-    analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap()
+    analyze(
+        &r.cloud,
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap()
 }
 
 fn fused(map: &mut TerrainMap, y: f64, t: f64, boxes: &[SceneBox]) -> FootholdAnalysis {
@@ -54,8 +59,12 @@ fn fused(map: &mut TerrainMap, y: f64, t: f64, boxes: &[SceneBox]) -> FootholdAn
             t_s: t,
         },
     );
-    map.analysis(&a, &ExoParams::default(), &PerceptionSettings::default())
-        .unwrap()
+    map.analysis(
+        &a,
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap()
 }
 
 /// The obstacle on the right track nearest the box's world place, in world y.
@@ -69,7 +78,7 @@ fn box_near(a: &FootholdAnalysis, pelvis_y: f64) -> Option<(f64, f64)> {
 
 #[test]
 fn a_box_out_of_view_is_remembered_where_it_stands() {
-    let mut map = TerrainMap::new(&MemorySettings::default()).unwrap();
+    let mut map = TerrainMap::new(&planner_api::Checked::<MemorySettings>::default());
     let b = [world_box()];
     let first = fused(&mut map, 0.0, 0.0, &b);
     assert!(
@@ -99,7 +108,7 @@ fn a_box_out_of_view_is_remembered_where_it_stands() {
 
 #[test]
 fn floor_seen_where_a_box_was_clears_it_and_nothing_unseen_is_invented() {
-    let mut map = TerrainMap::new(&MemorySettings::default()).unwrap();
+    let mut map = TerrainMap::new(&planner_api::Checked::<MemorySettings>::default());
     fused(&mut map, 0.0, 0.0, &[world_box()]);
     // The box is taken away while the floor there is still in view: cleared.
     let cleared = fused(&mut map, 0.0, 0.5, &[]);
@@ -108,7 +117,7 @@ fn floor_seen_where_a_box_was_clears_it_and_nothing_unseen_is_invented() {
     let on = fused(&mut map, 0.5, 1.0, &[]);
     assert!(box_near(&on, 0.5).is_none(), "{:?}", on.obstacles);
     // A box that appears only once it is out of view was never seen: not invented.
-    let mut fresh = TerrainMap::new(&MemorySettings::default()).unwrap();
+    let mut fresh = TerrainMap::new(&planner_api::Checked::<MemorySettings>::default());
     fused(&mut fresh, 0.0, 0.0, &[]);
     let unseen = fused(&mut fresh, 0.5, 1.0, &[world_box()]);
     assert!(box_near(&unseen, 0.5).is_none(), "{:?}", unseen.obstacles);
@@ -116,11 +125,12 @@ fn floor_seen_where_a_box_was_clears_it_and_nothing_unseen_is_invented() {
 
 #[test]
 fn memory_ages_out_and_stays_bounded() {
-    let settings = MemorySettings {
+    let settings = planner_api::Checked::new(MemorySettings {
         max_age_s: 2.0,
         ..MemorySettings::default()
-    };
-    let mut map = TerrainMap::new(&settings).unwrap();
+    })
+    .unwrap();
+    let mut map = TerrainMap::new(&settings);
     fused(&mut map, 0.0, 0.0, &[world_box()]);
     assert!(box_near(&fused(&mut map, 0.5, 1.5, &[world_box()]), 0.5).is_some());
     // Older than max_age_s: gone.
@@ -144,7 +154,7 @@ fn memory_ages_out_and_stays_bounded() {
 fn a_floor_point_past_an_edge_marks_the_cell_its_ray_meets_the_floor_in() {
     // 2 cm below the floor, 1.02 m ahead: a pixel past a drop's edge taken for floor. Its
     // ray from the camera meets the floor about 2 cm nearer, in the cell before.
-    let mut map = TerrainMap::new(&MemorySettings::default()).unwrap();
+    let mut map = TerrainMap::new(&planner_api::Checked::<MemorySettings>::default());
     let mut a = frame(0.0, &[]);
     let h = a.frame.camera_height_m;
     a.floor_robot = vec![Vector3::new(0.1, 1.02, -0.02)];
@@ -165,7 +175,7 @@ fn a_floor_point_past_an_edge_marks_the_cell_its_ray_meets_the_floor_in() {
         .filter(|c| c.2 == Terrain::Floor)
         .map(|c| (c.0, c.1))
         .collect();
-    let c = MemorySettings::default().cell_m;
+    let c = planner_api::Checked::<MemorySettings>::default().cell_m;
     let expected_y = 1.02 * h / (h + 0.02);
     assert_eq!(floor.len(), 1, "{floor:?}");
     assert!(

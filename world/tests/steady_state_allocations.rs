@@ -35,11 +35,14 @@ fn the_steady_state_allocates_nothing() {
         ),
         ("room 4", render(&room.camera, &room.boxes).cloud),
     ];
-    let (exo, settings) = (ExoParams::default(), PerceptionSettings::default());
+    let (exo, settings) = (
+        planner_api::Checked::<ExoParams>::default(),
+        planner_api::Checked::<PerceptionSettings>::default(),
+    );
     let _profiler = dhat::Profiler::builder().testing().build();
     for (what, cloud) in &clouds {
         let mut stream = FrameStream::new();
-        let mut map = TerrainMap::new(&MemorySettings::default()).unwrap();
+        let mut map = TerrainMap::new(&planner_api::Checked::<MemorySettings>::default());
         let mut per_frame = [0u64; COUNTED_FRAMES];
         let mut obstacles = 0;
         for k in 0..WARM_FRAMES + COUNTED_FRAMES {

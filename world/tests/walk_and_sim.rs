@@ -25,7 +25,7 @@ fn the_walk_and_the_sim_agree_on_every_course() {
     let mut config = Config::default();
     // Planned from each frame alone: the sim's judge sees no camera, so the memory only
     // slows the walk down here.
-    config.memory.enabled = false;
+    config.memory = config.memory.with(|s| s.enabled = false).unwrap();
     let planner = backend_qp::QpPlanner::new(backend_qp::Config::default()).unwrap();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/courses");
     let mut courses: Vec<_> = std::fs::read_dir(&dir)

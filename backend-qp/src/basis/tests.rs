@@ -3,6 +3,7 @@ use planner_api::traj::{CubicPolyTraj, PolySwing};
 
 use super::*;
 use crate::curve::BezierSwing;
+use planner_api::Validate;
 
 /// The swing's duration (s): not 1, so that τ = t / T is tested.
 const T: f64 = 1.3;

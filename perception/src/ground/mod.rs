@@ -10,6 +10,8 @@
 use nalgebra::{Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
+use planner_api::{SettingError, Validate};
+
 use crate::PerceptionError;
 
 /// Refit rounds by default: until the inliers stop changing (2–6 rounds on the shared
@@ -69,6 +71,58 @@ impl Default for GroundSettings {
             refits: REFITS,
             seed: 1,
         }
+    }
+}
+
+impl Validate for GroundSettings {
+    const SECTION: &'static str = "perception.ground";
+
+    fn validate(&self) -> Result<(), SettingError> {
+        if !(self.threshold_m.is_finite() && self.threshold_m > 0.0) {
+            return Err(Self::invalid(
+                "threshold_m",
+                self.threshold_m,
+                "a finite value > 0",
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(Self::invalid("max_iterations", 0, "at least 1"));
+        }
+        if !(self.probability > 0.0 && self.probability < 1.0) {
+            return Err(Self::invalid("probability", self.probability, "in (0, 1)"));
+        }
+        if !(0.0..=1.0).contains(&self.min_inlier_fraction) {
+            return Err(Self::invalid(
+                "min_inlier_fraction",
+                self.min_inlier_fraction,
+                "in [0, 1]",
+            ));
+        }
+        let [lo, hi] = self.camera_height_range_m;
+        if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
+            return Err(Self::invalid(
+                "camera_height_range_m",
+                format!("[{lo}, {hi}]"),
+                "a finite range with 0 <= min < max",
+            ));
+        }
+        if !(0.0..=90.0).contains(&self.max_normal_angle_deg) {
+            return Err(Self::invalid(
+                "max_normal_angle_deg",
+                self.max_normal_angle_deg,
+                "in [0, 90]",
+            ));
+        }
+        if let Some(n) = self.expected_normal
+            && !(n.iter().all(|v| v.is_finite()) && n.iter().any(|v| *v != 0.0))
+        {
+            return Err(Self::invalid(
+                "expected_normal",
+                format!("{n:?}"),
+                "a finite, non-zero vector",
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -6,6 +6,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{GroundPlane, GroundScratch, GroundSettings, PRIOR_KEEP, PlanePrior, TIGHT_REFIT};
+use planner_api::Validate;
+
 use crate::PerceptionError;
 
 pub(super) fn plane_from(a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> Option<(Vector3<f64>, f64)> {
@@ -75,12 +77,13 @@ pub(super) fn fit_ground_in(
         });
     }
     let prior = match s.expected_normal {
-        Some(v) => Some(
-            Unit::try_new(Vector3::from(v), 1e-12).ok_or(PerceptionError::Setting {
-                field: "expected_normal",
-                reason: "zero vector".into(),
-            })?,
-        ),
+        Some(v) => Some(Unit::try_new(Vector3::from(v), 1e-12).ok_or_else(|| {
+            PerceptionError::Setting(GroundSettings::invalid(
+                "expected_normal",
+                format!("{v:?}"),
+                "a finite, non-zero vector",
+            ))
+        })?),
         None => None,
     };
     let min_cos = s.max_normal_angle_deg.to_radians().cos();

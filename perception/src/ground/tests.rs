@@ -1,4 +1,3 @@
-
 use super::*;
 use proptest::prelude::{ProptestConfig, prop_assert, proptest};
 use rand::{Rng, SeedableRng};

@@ -1,10 +1,11 @@
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
 use super::*;
+use planner_api::Checked;
 
 #[test]
 fn bad_settings_are_named() {
-    let e = TerrainMap::new(&MemorySettings {
+    let e = Checked::new(MemorySettings {
         max_age_s: f64::NAN,
         ..MemorySettings::default()
     })

@@ -1,4 +1,3 @@
-
 use super::key::floor_small;
 use super::*;
 use nalgebra::Isometry3;

@@ -26,6 +26,12 @@ impl From<&ExoParams> for LegGeometry {
     }
 }
 
+impl From<&crate::Checked<ExoParams>> for LegGeometry {
+    fn from(p: &crate::Checked<ExoParams>) -> Self {
+        Self::from(&**p)
+    }
+}
+
 impl LegGeometry {
     /// `L2'`: knee to foot centroid with the foot at 90° to the shank (eq. 2.33).
     pub fn virtual_shank_m(&self) -> f64 {

@@ -7,7 +7,7 @@ use super::{
     AnkleModel, HipTrajectory, JOINTS, LegGeometry, LegPose, Side, ik_support, ik_swing, ik_swing_level,
     joint_angles,
 };
-use crate::{ExoParams, PlanError, Result, SwingCurve};
+use crate::{Checked, ExoParams, PlanError, Result, SwingCurve};
 
 /// Joint angles and rates over a step; the joints are a prefix of
 /// [`super::JOINT_NAMES`] (four with the `fixed` ankle, six with `level`).
@@ -167,13 +167,12 @@ impl Solver<'_> {
 /// applied to the hip's and the curve's velocities (central differences of the exact IK,
 /// step 1 µs·T, only where a knee is straight). An unreachable instant is an error naming it.
 pub fn solve_step(
-    params: &ExoParams,
+    params: &Checked<ExoParams>,
     swing_side: Side,
     support_heel_y_m: f64,
     curve: &dyn SwingCurve,
     samples: usize,
 ) -> Result<StepKinematics> {
-    params.validate()?;
     if !support_heel_y_m.is_finite() {
         return Err(PlanError::problem(
             "support_heel_y_m",
@@ -239,10 +238,11 @@ mod tests {
     #[test]
     fn thesis_a_step_is_reachable_and_consistent() {
         for ankle in [AnkleModel::Fixed, AnkleModel::Level] {
-            let p = ExoParams {
+            let p = Checked::new(ExoParams {
                 ankle,
                 ..ExoParams::default()
-            };
+            })
+            .unwrap();
             let curve = thesis_a();
             let k = solve_step(&p, Side::Right, 0.235, &curve, 101).unwrap();
             assert_eq!(k.joints.names, ankle.joint_names());
@@ -275,10 +275,11 @@ mod tests {
     #[test]
     fn the_level_sole_never_goes_below_the_floor_and_the_fixed_toe_does() {
         let lowest = |ankle| {
-            let p = ExoParams {
+            let p = Checked::new(ExoParams {
                 ankle,
                 ..ExoParams::default()
-            };
+            })
+            .unwrap();
             let k = solve_step(&p, Side::Right, 0.235, &thesis_a(), 101).unwrap();
             k.poses
                 .iter()
@@ -302,7 +303,7 @@ mod tests {
         ) {
             let ankle = if level { AnkleModel::Level } else { AnkleModel::Fixed };
             let side = if left { Side::Left } else { Side::Right };
-            let p = ExoParams { ankle, ..ExoParams::default() };
+            let p = Checked::new(ExoParams { ankle, ..ExoParams::default() }).unwrap();
             let y = swing_y(-support + p.foot_length_m / 2.0, goal, 1.0, 0.3).unwrap();
             let curve = PolySwing::thesis(y, mult, height).unwrap();
             let Ok(k) = solve_step(&p, side, support, &curve, 41) else {
@@ -333,7 +334,7 @@ mod tests {
 
     #[test]
     fn rates_match_the_change_of_angles() {
-        let p = ExoParams::default();
+        let p = Checked::<ExoParams>::default();
         let k = solve_step(&p, Side::Left, 0.235, &thesis_a(), 1001).unwrap();
         let dt = k.joints.t_s[1] - k.joints.t_s[0];
         assert_eq!(k.joints.names.len(), 6);
@@ -355,10 +356,11 @@ mod tests {
     fn jacobian_rates_equal_differences_of_the_exact_ik() {
         for ankle in [AnkleModel::Level, AnkleModel::Fixed] {
             for side in Side::BOTH {
-                let p = ExoParams {
+                let p = Checked::new(ExoParams {
                     ankle,
                     ..ExoParams::default()
-                };
+                })
+                .unwrap();
                 let curve = thesis_a();
                 let k = solve_step(&p, side, 0.235, &curve, 201).unwrap();
                 let solver = Solver {
@@ -392,10 +394,11 @@ mod tests {
     /// the Jacobian is singular there and the rates come from differences of the IK.
     #[test]
     fn a_straight_knee_falls_back_to_differences() {
-        let p = ExoParams {
+        let p = Checked::new(ExoParams {
             hip_height_m: 0.9,
             ..ExoParams::default()
-        };
+        })
+        .unwrap();
         // A step on the spot: the swing foot lifts and lands beside the support foot, the
         // hip stays over both heels.
         let y = swing_y(p.foot_length_m / 2.0, p.foot_length_m / 2.0, 1.0, 0.3).unwrap();
@@ -422,7 +425,7 @@ mod tests {
 
     #[test]
     fn an_unreachable_foothold_is_an_error() {
-        let p = ExoParams::default();
+        let p = Checked::<ExoParams>::default();
         let y = swing_y(-0.11, 1.6, 1.0, 0.3).unwrap();
         let curve = PolySwing::thesis(y, 2.0, 0.2).unwrap();
         let err = solve_step(&p, Side::Right, 0.235, &curve, 51).unwrap_err();

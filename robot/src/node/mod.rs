@@ -36,7 +36,6 @@ use lcm_types::exo::{
     DepthImageT, FootholdAnalysisT, GaitStateT, JointStatusT, JointTrajectoryT, PlannerStatusT, PointCloudT,
 };
 use perception::PointCloud;
-use perception::memory::MemorySettings;
 use planner_api::SwingPlanner;
 use planner_api::kinematics::LegGeometry;
 
@@ -198,11 +197,8 @@ pub fn run_until(
             )
         }),
         joints: None,
-        view: View::new(&MemorySettings {
-            // The lab's gait state machine keeps no odometry: no map to fuse into.
-            enabled: internal && config.memory.enabled,
-            ..config.memory.clone()
-        })?,
+        // A lab's gait state machine keeps no odometry: no map to fuse into.
+        view: View::new(&config.memory.with(|m| m.enabled &= internal)?),
         start_utime: now_utime(),
         current: None,
         step_end_utime: i64::MIN,

@@ -3,7 +3,7 @@
 
 use gait::pipeline::plan_step;
 use gait::view::Legs;
-use gait::{FootstepOptions, GaitSource, GaitState, Step, choose_step};
+use gait::{GaitSource, GaitState, Step, choose_step};
 use lcm_transport::now_utime;
 use lcm_types::exo::SwingPlanT;
 use perception::FootholdAnalysis;
@@ -87,7 +87,7 @@ impl Node<'_> {
             &stance,
             c.pipeline(),
             self.planner,
-            FootstepOptions::from(&c.gait),
+            c.gait.footstep_options(),
         )
         .step
         {

@@ -83,7 +83,7 @@ impl Judge {
         let heels = scenario.walker.start_heels();
         Ok(Self {
             geom: LegGeometry::from(&config.exo),
-            gait: config.gait.clone(),
+            gait: (*config.gait).clone(),
             referee: Referee::new(scenario, &config.exo)?,
             support: scenario.walker.swing.other(),
             heels,

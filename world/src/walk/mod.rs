@@ -95,7 +95,7 @@ impl State {
             now_s: 0.0,
             tick: 0,
             hip_rise_m: 0.0,
-            view: View::new(&config.memory)?,
+            view: View::new(&config.memory),
             next_frame_s: 0.0,
             drift_m: 0.0,
             drift_yaw_rad: 0.0,

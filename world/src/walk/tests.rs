@@ -27,7 +27,7 @@ fn joints(config: &Config, height_m: f64) -> planner_api::kinematics::JointTraje
 fn the_referee_catches_a_trajectory_forced_through_a_box() {
     // The referee alone: no camera frames during the step.
     let mut config = Config::default();
-    config.memory.enabled = false;
+    config.memory = config.memory.with(|s| s.enabled = false).unwrap();
     let scenario = Scenario::from_toml("", "an empty floor").unwrap();
     let geom = LegGeometry::from(&config.exo);
     let world = World {

@@ -248,22 +248,22 @@ pub fn corridor(half_width_m: f64, end_m: f64) -> Vec<world::synth::SceneBox> {
 
 /// Settings that know the mount: the floor normal `camera`'s pitch gives, within the
 /// default 25°.
-pub fn mounted(camera: &world::synth::CameraSpec) -> perception::PerceptionSettings {
-    perception::PerceptionSettings {
+pub fn mounted(camera: &world::synth::CameraSpec) -> planner_api::Checked<perception::PerceptionSettings> {
+    planner_api::Checked::new(perception::PerceptionSettings {
         ground: perception::GroundSettings {
             expected_normal: Some(camera.floor_optical().0),
             ..Default::default()
         },
         ..perception::PerceptionSettings::default()
-    }
+    })
+    .unwrap()
 }
 
 /// `settings` with every frame analysed whole (no crop around the region).
-pub fn whole(settings: &perception::PerceptionSettings) -> perception::PerceptionSettings {
-    perception::PerceptionSettings {
-        crop_margin_m: f64::INFINITY,
-        ..settings.clone()
-    }
+pub fn whole(
+    settings: &planner_api::Checked<perception::PerceptionSettings>,
+) -> planner_api::Checked<perception::PerceptionSettings> {
+    settings.with(|s| s.crop_margin_m = f64::INFINITY).unwrap()
 }
 
 /// The angle (deg) between two floors' normals and the difference of their offsets (m).

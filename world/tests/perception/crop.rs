@@ -48,8 +48,12 @@ fn scenes() -> Vec<(&'static str, CameraSpec, Vec<SceneBox>)> {
 }
 
 /// The second frame streamed after the first, cropped and whole.
-fn streamed(first: &PointCloud, next: &PointCloud, settings: &PerceptionSettings) -> [FootholdAnalysis; 2] {
-    let exo = ExoParams::default();
+fn streamed(
+    first: &PointCloud,
+    next: &PointCloud,
+    settings: &planner_api::Checked<PerceptionSettings>,
+) -> [FootholdAnalysis; 2] {
+    let exo = planner_api::Checked::<ExoParams>::default();
     [settings.clone(), whole(settings)].map(|s| {
         let mut stream = FrameStream::new();
         let a = stream.analyze(first, &exo, &s).unwrap();
@@ -161,7 +165,7 @@ fn a_cropped_frame_matches_the_whole_frame() {
 fn a_step_down_ahead_crops_alike() {
     let camera = CameraSpec::default();
     let settings = mounted(&camera);
-    let exo = ExoParams::default();
+    let exo = planner_api::Checked::<ExoParams>::default();
     let step_down = |near_y_m: f64| SceneHole {
         center_x_m: 0.0,
         near_y_m,
@@ -238,14 +242,18 @@ fn the_shared_synthetic_frames_crop_alike() {
             env!("CARGO_MANIFEST_DIR")
         );
         let cloud = load_cloud(path.as_ref()).unwrap();
-        let [cropped, whole] = streamed(&cloud, &cloud, &PerceptionSettings::default());
+        let [cropped, whole] = streamed(
+            &cloud,
+            &cloud,
+            &planner_api::Checked::<PerceptionSettings>::default(),
+        );
         matches_whole(name, &cropped, &whole);
     }
 }
 
 #[test]
 fn a_floor_moved_beyond_the_margin_is_analysed_whole() {
-    let exo = ExoParams::default();
+    let exo = planner_api::Checked::<ExoParams>::default();
     let boxes = vec![wall(0.1, 0.45, 0.17, 0.17, 0.17)];
     let camera = CameraSpec::default();
     let settings = mounted(&camera);
@@ -266,10 +274,7 @@ fn a_floor_moved_beyond_the_margin_is_analysed_whole() {
     assert_eq!(a.obstacles, b.obstacles);
     assert_eq!(a.floor_robot, b.floor_robot);
     // With a margin of 2 m the same frame is cropped.
-    let wide = PerceptionSettings {
-        crop_margin_m: 2.0,
-        ..settings
-    };
+    let wide = settings.with(|s| s.crop_margin_m = 2.0).unwrap();
     let mut stream = FrameStream::new();
     stream.analyze(&first, &exo, &wide).unwrap();
     assert!(stream.analyze(&next, &exo, &wide).unwrap().cropped);
@@ -279,7 +284,7 @@ fn a_floor_moved_beyond_the_margin_is_analysed_whole() {
 fn a_lower_camera_finds_its_new_floor_in_the_crop() {
     // 15 cm lower: along the floor the view barely moves, so the frame is cropped; the old
     // floor holds no share there, and RANSAC finds the new one among the crop's voxels.
-    let exo = ExoParams::default();
+    let exo = planner_api::Checked::<ExoParams>::default();
     let boxes = vec![wall(0.1, 0.45, 0.17, 0.17, 0.17)];
     let camera = CameraSpec::default();
     let lower = CameraSpec {

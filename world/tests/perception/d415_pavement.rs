@@ -71,7 +71,12 @@ fn the_pavement_is_the_floor_and_the_invalid_depths_are_counted() {
         (0.45..0.6).contains(&pixel_d),
         "the labelled floor {pixel_d:.3} m below the camera"
     );
-    let a = analyze(&cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap();
+    let a = analyze(
+        &cloud,
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap();
     // Like for like: the labelled floor's 2.5 cm voxels, each one point, as RANSAC sees
     // it (the pixels alone weigh the near floor 50 times the far).
     let labelled = perception::PointCloud::new(

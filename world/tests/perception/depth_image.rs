@@ -77,8 +77,13 @@ fn points_beyond_the_valid_range_are_dropped_and_counted() {
             z as f32,
         ]);
     }
-    let params = planner_api::ExoParams::default();
-    let a = analyze(&cloud, &params, &PerceptionSettings::default()).unwrap();
+    let params = planner_api::Checked::<planner_api::ExoParams>::default();
+    let a = analyze(
+        &cloud,
+        &params,
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap();
     assert_eq!(a.out_of_range_points, far);
     assert_eq!(a.input_points, cloud.len());
     assert!(
@@ -88,14 +93,15 @@ fn points_beyond_the_valid_range_are_dropped_and_counted() {
     );
     // Without the range (and without the mount's height range, which alone would also
     // refuse a plane 65 m away) the garbage is the largest plane.
-    let open = PerceptionSettings {
+    let open = planner_api::Checked::new(PerceptionSettings {
         max_range_m: 100.0,
         ground: perception::GroundSettings {
             camera_height_range_m: [0.2, 100.0],
             ..Default::default()
         },
         ..PerceptionSettings::default()
-    };
+    })
+    .unwrap();
     match analyze(&cloud, &params, &open) {
         Ok(a) => assert!(
             (a.frame.camera_height_m - camera.height_m).abs() > 0.01,
@@ -109,7 +115,7 @@ fn points_beyond_the_valid_range_are_dropped_and_counted() {
         ..PerceptionSettings::default()
     };
     assert!(
-        analyze(&cloud, &params, &bad)
+        planner_api::Checked::new(bad)
             .unwrap_err()
             .to_string()
             .contains("max_range_m")

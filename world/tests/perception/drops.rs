@@ -13,7 +13,12 @@ fn analyse(holes: &[SceneHole], seed: u64) -> FootholdAnalysis {
         ..CameraSpec::default()
     };
     let r = render_scene(&camera, &[], holes);
-    analyze(&r.cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap()
+    analyze(
+        &r.cloud,
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap()
 }
 
 fn hole(near_y_m: f64, length_m: f64, depth_m: f64) -> SceneHole {
@@ -29,7 +34,7 @@ fn hole(near_y_m: f64, length_m: f64, depth_m: f64) -> SceneHole {
 
 #[test]
 fn holes_and_steps_down_are_never_stepped_into() {
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let mut drops = 0;
     let mut stepped_short = 0;
     let mut seed = 0;
@@ -119,7 +124,7 @@ fn a_drop_edge_is_not_found_past_the_true_one() {
 fn a_narrow_hole_inside_the_track_is_not_stepped_into() {
     // 6 cm wide in the middle of the right track, 20 cm deep: the floor beside it, as far
     // as its bottom's first visible point, does not move its edge.
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     for near in [0.4, 0.55] {
         let a = analyse(
             &[SceneHole {
@@ -166,16 +171,26 @@ fn floor_missing_where_it_should_be_seen_is_a_drop() {
     // A hole that returns no depth (too deep, too dark): the floor points of a 20 cm
     // stretch of the right track, 0.5 m ahead, removed from the frame.
     use perception::RobotFrame;
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let camera = CameraSpec::default();
     let mut cloud = render_scene(&camera, &[], &[]).cloud;
-    let flat = analyze(&cloud, &params, &PerceptionSettings::default()).unwrap();
+    let flat = analyze(
+        &cloud,
+        &params,
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap();
     let frame: &RobotFrame = &flat.frame;
     cloud.points.retain(|p| {
         let r = frame.to_robot(&p.map(f64::from));
         !(r.x > 0.0 && r.x < 0.2 && r.y > 0.5 && r.y < 0.7)
     });
-    let a = analyze(&cloud, &params, &PerceptionSettings::default()).unwrap();
+    let a = analyze(
+        &cloud,
+        &params,
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap();
     let right = &a.tracks[1];
     let edge = right.drop_y_m.expect("the missing floor is a drop");
     assert!((0.45..=0.5).contains(&edge), "its edge at {edge:.3} m");
@@ -233,8 +248,8 @@ fn the_floor_stood_on_is_held_while_a_step_down_fills_the_view() {
     // hidden but for its last 4 cm (the walker's legs, the view's lower edge): a frame
     // alone takes the lower level for the floor it stands on; a stream keeps the floor of
     // its last frame, and the lower level is a drop.
-    let params = ExoParams::default();
-    let settings = PerceptionSettings::default();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let settings = planner_api::Checked::<PerceptionSettings>::default();
     let step = wide_step_down();
     let camera = CameraSpec::default();
     let mut cloud = render_scene(&camera, &[], &[step]).cloud;

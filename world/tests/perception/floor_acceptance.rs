@@ -14,9 +14,13 @@ use world::synth::{CameraSpec, SceneBox, render};
 
 /// The found plane against the camera's true floor: (angle in degrees, offset error in m,
 /// the plane's share of the voxels).
-fn plane_error(camera: &CameraSpec, settings: &PerceptionSettings, boxes: &[SceneBox]) -> (f64, f64, f64) {
+fn plane_error(
+    camera: &CameraSpec,
+    settings: &planner_api::Checked<PerceptionSettings>,
+    boxes: &[SceneBox],
+) -> (f64, f64, f64) {
     let r = render(camera, boxes);
-    let a = analyze(&r.cloud, &ExoParams::default(), settings).unwrap();
+    let a = analyze(&r.cloud, &planner_api::Checked::<ExoParams>::default(), settings).unwrap();
     let (n, d) = r.floor_optical;
     let truth = Vector3::from(n);
     let angle = a.ground.normal.dot(&truth).clamp(-1.0, 1.0).acos().to_degrees();
@@ -52,7 +56,11 @@ fn a_forward_view_with_little_floor_finds_the_floor() {
         );
         // Without the mount's normal the wall, as near the camera as the floor, is the
         // larger plane.
-        let (angle, _, _) = plane_error(&camera, &PerceptionSettings::default(), &boxes);
+        let (angle, _, _) = plane_error(
+            &camera,
+            &planner_api::Checked::<PerceptionSettings>::default(),
+            &boxes,
+        );
         assert!(angle > 45.0, "pitch {pitch_deg}: {angle:.1}°");
     }
 }
@@ -85,7 +93,11 @@ fn walls_larger_than_the_floor_need_the_expected_normal() {
     assert!(share <= 0.3, "{share:.3}");
     assert!(angle < 0.5 && offset < 0.01, "{angle:.3}°, {offset:.4} m");
     // Without it the largest plane consistent with the height range is a wall.
-    let (angle, _, _) = plane_error(&camera, &PerceptionSettings::default(), &boxes);
+    let (angle, _, _) = plane_error(
+        &camera,
+        &planner_api::Checked::<PerceptionSettings>::default(),
+        &boxes,
+    );
     assert!(angle > 45.0, "{angle:.1}°");
 }
 
@@ -96,19 +108,24 @@ fn no_plane_consistent_with_the_mount_is_refused_by_name() {
         .map(|i| [(i % 50) as f32 * 0.04 - 1.0, (i / 50) as f32 * 0.04 - 0.8, 4.0])
         .collect();
     let cloud = perception::PointCloud::new(points);
-    let Err(e) = analyze(&cloud, &ExoParams::default(), &PerceptionSettings::default()) else {
+    let Err(e) = analyze(
+        &cloud,
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    ) else {
         panic!("a wall 4 m away accepted as the floor");
     };
     assert!(matches!(e, PerceptionError::NoPlane { .. }), "{e}");
     assert!(e.to_string().contains("0.2–3 m"), "{e}");
     // Within the range it is a plane like any other.
-    let near = PerceptionSettings {
+    let near = planner_api::Checked::new(PerceptionSettings {
         ground: perception::GroundSettings {
             camera_height_range_m: [0.2, 5.0],
             ..Default::default()
         },
         ..PerceptionSettings::default()
-    };
+    })
+    .unwrap();
     let points: Vec<[f64; 3]> = cloud.points.iter().map(|p| p.map(f64::from)).collect();
     let plane = perception::fit_ground(&points, &near.ground).unwrap();
     assert!((plane.offset_m - 4.0).abs() < 1e-3);

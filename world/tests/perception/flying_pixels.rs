@@ -13,8 +13,8 @@ use world::synth::{CameraSpec, SceneBox, render};
 
 #[test]
 fn trails_behind_low_boxes_at_grazing_angles_are_removed_and_the_boxes_kept() {
-    let params = ExoParams::default();
-    let settings = PerceptionSettings::default();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let settings = planner_api::Checked::<PerceptionSettings>::default();
     let mut errors = Errors::default();
     let mut flying = 0;
     for (height_m, pitch_deg) in [(0.5, 10.0), (0.5, 20.0), (1.0, 30.0), (1.0, 45.0)] {

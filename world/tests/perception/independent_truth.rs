@@ -38,7 +38,12 @@ struct Meta {
 }
 
 fn analyse(cloud: &perception::PointCloud) -> FootholdAnalysis {
-    analyze(cloud, &ExoParams::default(), &PerceptionSettings::default()).unwrap()
+    analyze(
+        cloud,
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap()
 }
 
 /// The plane bound: 3σ of a least-squares plane through `n` points with the noise of

@@ -45,7 +45,7 @@ fn scenes() -> Vec<(String, CameraSpec, Vec<SceneBox>)> {
 
 /// The camera's settings with every frame analysed whole: these tests are about the
 /// prior alone (the crop around the region has its own, `tests/crop.rs`).
-fn uncropped(camera: &CameraSpec) -> PerceptionSettings {
+fn uncropped(camera: &CameraSpec) -> planner_api::Checked<PerceptionSettings> {
     whole(&mounted(camera))
 }
 
@@ -65,7 +65,7 @@ fn same_result(what: &str, a: &FootholdAnalysis, b: &FootholdAnalysis) {
 
 #[test]
 fn an_unmoved_floor_skips_the_search_and_changes_nothing() {
-    let exo = ExoParams::default();
+    let exo = planner_api::Checked::<ExoParams>::default();
     for (what, camera, boxes) in scenes() {
         let settings = uncropped(&camera);
         let cloud = render(&camera, &boxes).cloud;
@@ -108,7 +108,7 @@ fn an_unmoved_floor_skips_the_search_and_changes_nothing() {
 
 #[test]
 fn a_changed_floor_is_found_again() {
-    let exo = ExoParams::default();
+    let exo = planner_api::Checked::<ExoParams>::default();
     let camera = CameraSpec::default();
     let settings = uncropped(&camera);
     let boxes = [wall(0.1, 0.45, 0.17, 0.17, 0.17)];

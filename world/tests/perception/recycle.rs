@@ -79,7 +79,10 @@ fn a_recycled_stream_analyses_as_a_fresh_one() {
         ("room 6 again".to_string(), room(6)),
     ]
     .into();
-    let (exo, settings) = (ExoParams::default(), PerceptionSettings::default());
+    let (exo, settings) = (
+        planner_api::Checked::<ExoParams>::default(),
+        planner_api::Checked::<PerceptionSettings>::default(),
+    );
     let mut recycled = FrameStream::new();
     let (mut cropped, mut obstacle_counts, mut refused) = (0, Vec::new(), 0);
     for (what, cloud) in &clouds {

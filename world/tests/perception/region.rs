@@ -15,12 +15,13 @@ use rand_chacha::ChaCha8Rng;
 use world::Scenario;
 use world::synth::{CameraSpec, SceneBox, render};
 
-fn everywhere() -> PerceptionSettings {
-    PerceptionSettings {
+fn everywhere() -> planner_api::Checked<PerceptionSettings> {
+    planner_api::Checked::new(PerceptionSettings {
         region_margin_m: f64::INFINITY,
         region_horizon_m: f64::INFINITY,
         ..PerceptionSettings::default()
-    }
+    })
+    .unwrap()
 }
 
 /// A cluster that reaches beyond the region is measured on its part inside it: its
@@ -56,8 +57,13 @@ fn same_tracks(what: &str, region: &FootholdAnalysis, all: &FootholdAnalysis) {
 }
 
 fn compare(what: &str, cloud: &PointCloud) -> (FootholdAnalysis, FootholdAnalysis) {
-    let params = ExoParams::default();
-    let region = analyze(cloud, &params, &PerceptionSettings::default()).unwrap();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let region = analyze(
+        cloud,
+        &params,
+        &planner_api::Checked::<PerceptionSettings>::default(),
+    )
+    .unwrap();
     let all = analyze(cloud, &params, &everywhere()).unwrap();
     same_tracks(what, &region, &all);
     (region, all)

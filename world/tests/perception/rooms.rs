@@ -12,8 +12,8 @@ use world::synth::rooms::room;
 
 #[test]
 fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
-    let params = ExoParams::default();
-    let settings = PerceptionSettings::default();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let settings = planner_api::Checked::<PerceptionSettings>::default();
     let (mut distance_err, mut height_err, mut length_err, mut measured) = (0.0, 0.0, 0.0, 0usize);
     let mut flying = 0usize;
     for seed in 0..20 {

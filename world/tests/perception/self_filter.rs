@@ -35,8 +35,8 @@ fn legs() -> Vec<Capsule> {
 
 #[test]
 fn legs_are_no_obstacle_once_filtered_and_a_box_beside_them_is_kept() {
-    let params = ExoParams::default();
-    let settings = PerceptionSettings::default();
+    let params = planner_api::Checked::<ExoParams>::default();
+    let settings = planner_api::Checked::<PerceptionSettings>::default();
     for pitch_deg in [45.0, 60.0] {
         let camera = CameraSpec {
             pitch_deg,

@@ -38,7 +38,7 @@ fn sensor(camera: &CameraSpec) -> Sensor {
         noise_k_per_m: 1e-3,
         quantum_m: 1e-3,
         flying_trail_m: if camera.flying_pixels() > 0.0 {
-            PerceptionSettings::default().leaf_m
+            planner_api::Checked::<PerceptionSettings>::default().leaf_m
         } else {
             0.0
         },
@@ -47,12 +47,13 @@ fn sensor(camera: &CameraSpec) -> Sensor {
 
 /// Obstacles clustered in the whole view: some boxes stand beside the tracks, beyond the
 /// default region (`tests/region.rs` checks the region).
-fn everywhere() -> PerceptionSettings {
-    PerceptionSettings {
+fn everywhere() -> planner_api::Checked<PerceptionSettings> {
+    planner_api::Checked::new(PerceptionSettings {
         region_margin_m: f64::INFINITY,
         region_horizon_m: f64::INFINITY,
         ..PerceptionSettings::default()
-    }
+    })
+    .unwrap()
 }
 
 /// Each test runs without flying pixels (the noise model's bound alone) and with the
@@ -70,7 +71,7 @@ fn grade(what: &str, camera: &CameraSpec, render: &Render, found: &[Obstacle], e
 
 #[test]
 fn thesis_scenarios_are_measured_accurately() {
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let mut errors = Errors::default();
     for (name, flying) in ["a", "b", "c", "d", "e", "f"]
         .into_iter()
@@ -93,7 +94,7 @@ fn thesis_scenarios_are_measured_accurately() {
 
 #[test]
 fn random_scenes_are_measured_accurately() {
-    let params = ExoParams::default();
+    let params = planner_api::Checked::<ExoParams>::default();
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
     let mut errors = Errors::default();
     for scene in 0..50 {
@@ -161,7 +162,12 @@ fn boxes_farther_apart_than_the_reach_are_two_obstacles() {
             ..CameraSpec::default()
         };
         let r = render(&camera, &pair(0.09));
-        let a = analyze(&r.cloud, &ExoParams::default(), &everywhere()).unwrap();
+        let a = analyze(
+            &r.cloud,
+            &planner_api::Checked::<ExoParams>::default(),
+            &everywhere(),
+        )
+        .unwrap();
         let mut errors = Errors::default();
         grade("9 cm apart", &camera, &r, &a.obstacles, &mut errors);
         errors.report(&format!(
@@ -180,7 +186,12 @@ fn boxes_closer_than_the_reach_are_one_obstacle_covering_both() {
             ..CameraSpec::default()
         };
         let r = render(&camera, &pair(0.02));
-        let a = analyze(&r.cloud, &ExoParams::default(), &everywhere()).unwrap();
+        let a = analyze(
+            &r.cloud,
+            &planner_api::Checked::<ExoParams>::default(),
+            &everywhere(),
+        )
+        .unwrap();
         assert_eq!(a.obstacles.len(), 1, "{:?}", a.obstacles);
         let o = &a.obstacles[0];
         let (near, far) = (&r.boxes[0], &r.boxes[1]);

@@ -81,8 +81,8 @@ fn analysed(name: &str) -> (Scenario, perception::FootholdAnalysis) {
     s.camera.flying_pixel_share = Some(0.0);
     let a = analyze(
         &s.render().cloud,
-        &ExoParams::default(),
-        &PerceptionSettings::default(),
+        &planner_api::Checked::<ExoParams>::default(),
+        &planner_api::Checked::<PerceptionSettings>::default(),
     )
     .unwrap();
     (s, a)
@@ -142,7 +142,7 @@ fn perceived_obstacles_are_within_the_thesis_error_bound_of_the_tables() {
 /// each obstacle keeps `h + safeDist − foot/2` from the foot's nearer edge (per obstacle,
 /// the thesis's own proposed fix, DESIGN.md), and the window of alg. 9 keeps the centroid
 /// in `[foot/2, maxStep − foot/2]`.
-fn admissible(t: &Table, p: &ExoParams) -> Option<(f64, f64)> {
+fn admissible(t: &Table, p: &planner_api::Checked<ExoParams>) -> Option<(f64, f64)> {
     let half = p.foot_length_m / 2.0;
     let (mut lo, mut hi) = (half, p.max_step_length_m - half);
     for (&(d, l, h), &beyond) in t.real.iter().zip(t.beyond) {
@@ -168,7 +168,7 @@ fn admissible(t: &Table, p: &ExoParams) -> Option<(f64, f64)> {
 ///   own eq. 2.10.
 #[test]
 fn footholds_lie_where_the_thesis_geometry_puts_them() {
-    let p = ExoParams::default();
+    let p = planner_api::Checked::<ExoParams>::default();
     for t in &TABLES {
         let (_, a) = analysed(t.name);
         let track = &a.tracks[1];
