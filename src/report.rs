@@ -35,11 +35,11 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
             (
                 json!({
                     "backend": backend,
-                    "status": plan.status.as_str(),
+                    "status": plan.status().as_str(),
                     "start_y_m": problem.start_y_m(),
                     "goal_y_m": problem.goal_y_m(),
                     "peak_height_m": plan.peak_height_m(),
-                    "clearance_m": plan.clearance.min_clearance_m,
+                    "clearance_m": plan.clearance().min_clearance_m,
                     "leg_clearance_m": r.leg_clearance_m(),
                     "swing_leg": r.swing_leg,
                     "support_leg": r.support_leg,
@@ -49,11 +49,11 @@ pub fn json(out: &PipelineOutput, backend: &str, load_s: f64) -> Value {
                     "extra_margin_m": r.extra_margin_m,
                     "attempts": r.attempts,
                     "ankle": kinematics.ankle,
-                    "iterations": plan.stats.iterations,
-                    "solve_time_s": plan.stats.solve_time_s,
-                    "rejected_samples": plan.stats.rejected_samples,
-                    "solver_stats": plan.stats.extra,
-                    "params": plan.params,
+                    "iterations": plan.stats().iterations,
+                    "solve_time_s": plan.stats().solve_time_s,
+                    "rejected_samples": plan.stats().rejected_samples,
+                    "solver_stats": plan.stats().extra,
+                    "params": plan.params(),
                 }),
                 json!({
                     "names": kinematics.joints.names,
@@ -172,7 +172,7 @@ pub fn table(out: &PipelineOutput, backend: &str, truth: &[BoxTruth]) -> String 
                 "| Swing's foot final placement (centroid) | - | {} |",
                 cm(problem.goal_y_m())
             );
-            for (k, v) in &plan.params {
+            for (k, v) in plan.params() {
                 let shown = if k.ends_with("_m") {
                     cm(*v)
                 } else {
@@ -188,7 +188,7 @@ pub fn table(out: &PipelineOutput, backend: &str, truth: &[BoxTruth]) -> String 
             let _ = writeln!(
                 s,
                 "| Clearance above the enlarged obstacle | - | {} |",
-                plan.clearance.min_clearance_m.map_or("no obstacle".into(), cm)
+                plan.clearance().min_clearance_m.map_or("no obstacle".into(), cm)
             );
             let _ = writeln!(
                 s,
@@ -208,12 +208,12 @@ pub fn table(out: &PipelineOutput, backend: &str, truth: &[BoxTruth]) -> String 
             let _ = writeln!(
                 s,
                 "| Number of iterations ({backend}) | - | {} |",
-                plan.stats.iterations
+                plan.stats().iterations
             );
             let _ = writeln!(
                 s,
                 "| Execution time ({backend}) | - | {:.3} ms |",
-                plan.stats.solve_time_s * 1e3
+                plan.stats().solve_time_s * 1e3
             );
         }
         Step::Blocked { verdict: v } => {

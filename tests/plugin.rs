@@ -50,11 +50,11 @@ fn a_backend_registered_from_outside_is_selected_by_config() {
     let problem = &problems.iter().find(|p| p.name == "thesis-d").unwrap().problem;
     let (with, without) = (planner.plan(problem).unwrap(), default.plan(problem).unwrap());
     assert!(
-        with.clearance.min_clearance_m.unwrap() >= 0.02 - 1e-9
-            && without.clearance.min_clearance_m.unwrap() < 0.02,
+        with.clearance().min_clearance_m.unwrap() >= 0.02 - 1e-9
+            && without.clearance().min_clearance_m.unwrap() < 0.02,
         "{:?} vs {:?}",
-        with.clearance,
-        without.clearance
+        with.clearance(),
+        without.clearance()
     );
     // Its section is checked like a built-in's, by its own type.
     let bad = Config::from_toml("[planner.valor]\nclearance_margin = 0.02\n", "lab.toml").unwrap();
@@ -96,11 +96,11 @@ fn the_pipeline_plans_thesis_d_with_the_outside_backend() {
     let Step::Planned(step) = &out.step else {
         panic!("not planned: {:?}", out.step.error())
     };
-    assert_eq!(step.plan().backend, "valor");
+    assert_eq!(step.plan().backend(), "valor");
     // The fixed shape: the peak where the foot is halfway.
     let p = step.problem();
-    let peak_t = step.plan().trajectory.curve().duration_s() / step.plan().params["mult"];
-    let y = step.plan().trajectory.curve().state(peak_t).y_m;
+    let peak_t = step.plan().trajectory().curve().duration_s() / step.plan().params()["mult"];
+    let y = step.plan().trajectory().curve().state(peak_t).y_m;
     assert!((y - (p.start_y_m() + p.goal_y_m()) / 2.0).abs() < 1e-9, "{y}");
 }
 

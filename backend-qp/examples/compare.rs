@@ -10,7 +10,7 @@ use planner_api::{ExoParams, SwingPlan, SwingPlanner};
 
 /// ∫ ‖a‖² dt of the centroid, the study's smoothness metric.
 fn integrated_sq_acc(plan: &SwingPlan) -> f64 {
-    planner_api::metrics::curve_integrals(plan.trajectory.curve()).0
+    planner_api::metrics::curve_integrals(plan.trajectory().curve()).0
 }
 
 /// The median, NaN when there are none.
@@ -36,11 +36,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     "| {} | {} | {:?} | {:.1} | {:.2} | {:.1} | {:.0} |",
                     np.name,
                     p.name(),
-                    plan.status,
+                    plan.status(),
                     plan.peak_height_m() * 100.0,
-                    plan.clearance.min_clearance_m.map_or(f64::NAN, |c| c * 1e3),
+                    plan.clearance().min_clearance_m.map_or(f64::NAN, |c| c * 1e3),
                     integrated_sq_acc(&plan),
-                    plan.stats.solve_time_s * 1e6
+                    plan.stats().solve_time_s * 1e6
                 ),
                 Err(e) => println!("| {} | {} | {e} | | | | |", np.name, p.name()),
             }
@@ -58,8 +58,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for (i, plan) in plans.iter().enumerate() {
             if let Ok(plan) = plan {
                 ok[i] += 1;
-                times[i].push(plan.stats.solve_time_s);
-                if let Some(c) = plan.clearance.min_clearance_m {
+                times[i].push(plan.stats().solve_time_s);
+                if let Some(c) = plan.clearance().min_clearance_m {
                     min_clear[i] = min_clear[i].min(c);
                 }
             }

@@ -26,10 +26,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "thesis-{}: median {:.0} µs, {} Clarabel iterations, {} rows, peak {:.3} m, clearance {:.4} m",
                 e.name,
                 times[times.len() / 2] * 1e6,
-                plan.stats.iterations,
-                plan.stats.extra["rows"],
+                plan.stats().iterations,
+                plan.stats().extra["rows"],
                 plan.peak_height_m(),
-                plan.clearance.min_clearance_m.unwrap_or(f64::NAN)
+                plan.clearance().min_clearance_m.unwrap_or(f64::NAN)
             ),
             Some(Err(err)) => println!("thesis-{}: {err}", e.name),
             None => {}

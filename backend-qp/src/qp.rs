@@ -410,7 +410,7 @@ mod tests {
             planner.plan(&problem).unwrap()
         };
         let (halved, tolerant) = (plan(&exact), plan(&Config::default()));
-        let rows = |p: &planner_api::SwingPlan| p.stats.extra["rows"];
+        let rows = |p: &planner_api::SwingPlan| p.stats().extra["rows"];
         assert!(
             rows(&tolerant) + 20.0 <= rows(&halved),
             "{} rows against {}",

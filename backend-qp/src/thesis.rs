@@ -219,7 +219,12 @@ impl Certified<'_> {
             let params = BTreeMap::from([("mult".to_owned(), mult), ("height_m".to_owned(), peak_m)]);
             match SwingPlan::judged(self.backend, self.status, curve, problem, params, stats) {
                 Err(PlanError::RefereeRejected { .. }) => peak_m += RAISE_M,
-                Ok(plan) if plan.clearance.min_clearance_m.is_some_and(|c| c < self.margin_m) => {
+                Ok(plan)
+                    if plan
+                        .clearance()
+                        .min_clearance_m
+                        .is_some_and(|c| c < self.margin_m) =>
+                {
                     peak_m += RAISE_M
                 }
                 other => return other,

@@ -106,7 +106,7 @@ fn the_cubic_qp_with_one_waypoint_is_the_thesis_family() {
             continue;
         }
         let best = optimum.plan(&np.problem).unwrap();
-        let mult = best.params["mult"];
+        let mult = best.params()["mult"];
         let qp = backend_qp::QpPlanner::new(backend_qp::Config {
             shape: backend_qp::Shape::Cubic,
             waypoints: 1,
@@ -125,7 +125,7 @@ fn the_cubic_qp_with_one_waypoint_is_the_thesis_family() {
         );
         // And the curve is the thesis's at that peak.
         let thesis = PolySwing::thesis(np.problem.y_trajectory().unwrap(), mult, ours).unwrap();
-        let curve = plan.trajectory.curve();
+        let curve = plan.trajectory().curve();
         for i in 1..100 {
             let t = curve.duration_s() * f64::from(i) / 100.0;
             assert!(

@@ -58,9 +58,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             match planner.plan(&problem) {
                 Ok(plan) => {
                     ok += 1;
-                    iters.push(plan.stats.iterations as f64);
-                    mults.push(plan.params["mult"]);
-                    heights.push(plan.params["height_m"] * 100.0);
+                    iters.push(plan.stats().iterations as f64);
+                    mults.push(plan.params()["mult"]);
+                    heights.push(plan.params()["height_m"] * 100.0);
                 }
                 Err(err) => {
                     if let planner_api::PlanError::SearchExhausted { iterations, .. } = err {

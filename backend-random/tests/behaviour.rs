@@ -13,9 +13,9 @@ fn a_free_step_takes_one_iteration_at_the_initial_height() {
         .unwrap()
         .plan(&c.problem(&planner_api::Checked::<ExoParams>::default()))
         .unwrap();
-    assert_eq!(plan.stats.iterations, 1);
-    assert_eq!(plan.params["mult"], 2.0);
-    assert!((plan.params["height_m"] - 0.135 * std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12);
+    assert_eq!(plan.stats().iterations, 1);
+    assert_eq!(plan.params()["mult"], 2.0);
+    assert!((plan.params()["height_m"] - 0.135 * std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12);
 }
 
 #[test]
@@ -25,7 +25,7 @@ fn the_trace_records_the_best_so_far_and_ends_feasible() {
     let (plan, trace) = planner
         .plan_with_trace(&a.problem(&planner_api::Checked::<ExoParams>::default()))
         .unwrap();
-    assert_eq!(trace.len() as u64, plan.stats.iterations);
+    assert_eq!(trace.len() as u64, plan.stats().iterations);
     assert!(
         trace
             .windows(2)
@@ -34,7 +34,7 @@ fn the_trace_records_the_best_so_far_and_ends_feasible() {
     );
     let last = trace.last().unwrap();
     assert!(last.best_clearance_m >= 0.0);
-    assert_eq!(last.best_height_m, plan.params["height_m"]);
+    assert_eq!(last.best_height_m, plan.params()["height_m"]);
 }
 
 #[test]
@@ -52,8 +52,8 @@ fn different_seeds_search_differently_and_breaking_limits_is_counted() {
         })
         .collect();
     let heights: std::collections::BTreeSet<u64> =
-        plans.iter().map(|p| p.params["height_m"].to_bits()).collect();
+        plans.iter().map(|p| p.params()["height_m"].to_bits()).collect();
     assert!(heights.len() > 10, "seeds should change the result");
     // With σ = 0.17 m around ~0.3 m, draws above the 0.40 m limit happen and are counted.
-    assert!(plans.iter().any(|p| p.stats.rejected_samples > 0));
+    assert!(plans.iter().any(|p| p.stats().rejected_samples > 0));
 }

@@ -77,9 +77,9 @@ fn the_thesis_runs_are_runs_the_search_could_make() {
                     e.name
                 )
             });
-            iters.push(plan.stats.iterations);
-            mults.push(plan.params["mult"]);
-            heights.push(plan.params["height_m"]);
+            iters.push(plan.stats().iterations);
+            mults.push(plan.params()["mult"]);
+            heights.push(plan.params()["height_m"]);
         }
         let span = |v: &[f64]| {
             v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {

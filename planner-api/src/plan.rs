@@ -91,18 +91,12 @@ pub const DEFAULT_SAMPLES: usize = 101;
 /// The answer of a backend to a [`SwingProblem`].
 #[derive(Debug, Clone)]
 pub struct SwingPlan {
-    /// Name of the backend that planned it.
-    pub backend: String,
-    /// How good it is.
-    pub status: PlanStatus,
-    /// The trajectory.
-    pub trajectory: SwingTrajectory,
-    /// The referee's judgement.
-    pub clearance: Clearance,
-    /// The backend's parameters of the result (e.g. `mult`, `height_m`).
-    pub params: BTreeMap<String, f64>,
-    /// Iterations and time.
-    pub stats: PlanStats,
+    backend: String,
+    status: PlanStatus,
+    trajectory: SwingTrajectory,
+    clearance: Clearance,
+    params: BTreeMap<String, f64>,
+    stats: PlanStats,
 }
 
 impl SwingPlan {
@@ -133,9 +127,53 @@ impl SwingPlan {
         })
     }
 
+    /// A plan of `curve` that bypasses the referee's verdict, for the gates' tests of what
+    /// a wrong plan would do.
+    #[cfg(test)]
+    pub(crate) fn unjudged(curve: &crate::traj::PolySwing, problem: &SwingProblem) -> Self {
+        Self {
+            backend: "test".into(),
+            status: PlanStatus::Feasible,
+            clearance: referee::judge(curve, problem),
+            trajectory: SwingTrajectory::sample(Arc::new(curve.clone()), DEFAULT_SAMPLES),
+            params: BTreeMap::new(),
+            stats: PlanStats::default(),
+        }
+    }
+
     /// Highest centroid height (m).
     pub fn peak_height_m(&self) -> f64 {
         self.clearance.peak_z_m
+    }
+
+    /// Name of the backend that planned it.
+    pub fn backend(&self) -> &str {
+        &self.backend
+    }
+
+    /// How good it is.
+    pub fn status(&self) -> PlanStatus {
+        self.status
+    }
+
+    /// The trajectory.
+    pub fn trajectory(&self) -> &SwingTrajectory {
+        &self.trajectory
+    }
+
+    /// The referee's judgement.
+    pub fn clearance(&self) -> &Clearance {
+        &self.clearance
+    }
+
+    /// The backend's parameters of the result (e.g. `mult`, `height_m`).
+    pub fn params(&self) -> &BTreeMap<String, f64> {
+        &self.params
+    }
+
+    /// Iterations and time.
+    pub fn stats(&self) -> &PlanStats {
+        &self.stats
     }
 }
 

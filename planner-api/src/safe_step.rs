@@ -204,7 +204,7 @@ fn plan_candidate(
         p,
         request.swing,
         request.support_heel_y_m,
-        plan.trajectory.curve(),
+        plan.trajectory().curve(),
         samples,
     )?;
     Ok((problem, plan, kinematics))
@@ -469,7 +469,7 @@ mod tests {
         let t = &step.kinematics().joints.t_s;
         assert_eq!(*t.last().unwrap(), r.duration_s);
         assert!(t[1] - t[0] <= JOINT_SAMPLE_PERIOD_S + 1e-12);
-        assert!(step.plan().clearance.min_clearance_m.unwrap() >= 0.0);
+        assert!(step.plan().clearance().min_clearance_m.unwrap() >= 0.0);
         limits.check_trajectory(&step.kinematics().joints).unwrap();
     }
 
@@ -638,14 +638,7 @@ mod tests {
             SwingProblem::from_gait(&crate::Checked::<ExoParams>::default(), 0.2, 0.5, none()).unwrap();
         // The thesis's curve with a negative peak: 3 cm into the floor.
         let curve = PolySwing::thesis(problem.y_trajectory().unwrap(), 2.0, -0.03).unwrap();
-        let plan = SwingPlan {
-            backend: "test".into(),
-            status: PlanStatus::Feasible,
-            clearance: crate::referee::judge(&curve, &problem),
-            trajectory: crate::SwingTrajectory::sample(Arc::new(curve), 101),
-            params: BTreeMap::new(),
-            stats: PlanStats::default(),
-        };
+        let plan = SwingPlan::unjudged(&curve, &problem);
         let empty = none();
         let request = StepRequest {
             swing: Side::Left,
@@ -660,7 +653,7 @@ mod tests {
                 ..ExoParams::default()
             })
             .unwrap();
-            let kinematics = solve_step(&p, Side::Left, 0.2, plan.trajectory.curve(), 101).unwrap();
+            let kinematics = solve_step(&p, Side::Left, 0.2, plan.trajectory().curve(), 101).unwrap();
             let verdict = judge_candidate(
                 &p,
                 &crate::Checked::<JointLimits>::default(),

@@ -161,13 +161,13 @@ pub const BRUTE_FORCE_SAMPLES: usize = 20_000;
 /// dilation the referee's binned f2 bounds from above. `None` when the path passes over
 /// no obstacle.
 pub fn brute_force_clearance(problem: &SwingProblem, plan: &SwingPlan) -> Option<f64> {
-    let curve = plan.trajectory.curve();
+    let curve = plan.trajectory().curve();
     let duration = curve.duration_s();
     let bins: Vec<(f64, f64, f64)> = problem.profile().bins().collect();
     let (dy, dz) = (problem.enlarge_dy_m(), problem.enlarge_dz_m());
     let instants = (0..BRUTE_FORCE_SAMPLES)
         .map(|i| duration * i as f64 / (BRUTE_FORCE_SAMPLES - 1) as f64)
-        .chain(plan.trajectory.samples().iter().map(|s| s.t_s));
+        .chain(plan.trajectory().samples().iter().map(|s| s.t_s));
     let mut worst: Option<f64> = None;
     for t in instants {
         let s = curve.state(t);
@@ -187,7 +187,7 @@ pub fn brute_force_clearance(problem: &SwingProblem, plan: &SwingPlan) -> Option
 /// height, start, goal and zero end velocities exact to [`ENDPOINT_TOL`], finite samples.
 /// Returns what is wrong.
 pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String> {
-    let curve = plan.trajectory.curve();
+    let curve = plan.trajectory().curve();
     let verdict = referee::judge(curve, problem);
     if let Some(reason) = verdict.rejection(problem) {
         return Err(reason);
@@ -203,7 +203,7 @@ pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String
             ));
         }
         let top_speed = plan
-            .trajectory
+            .trajectory()
             .samples()
             .iter()
             .map(|s| s.vy_mps.hypot(s.vz_mps))
@@ -217,10 +217,10 @@ pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String
             ));
         }
     }
-    if verdict != plan.clearance {
+    if &verdict != plan.clearance() {
         return Err(format!(
             "plan carries {:?}, the referee finds {verdict:?}",
-            plan.clearance
+            plan.clearance()
         ));
     }
     let duration = curve.duration_s();
@@ -263,7 +263,7 @@ pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String
             }
         }
     }
-    let samples = plan.trajectory.samples();
+    let samples = plan.trajectory().samples();
     if samples.len() < 2 {
         return Err("fewer than 2 samples".into());
     }
@@ -273,8 +273,8 @@ pub fn check_plan(problem: &SwingProblem, plan: &SwingPlan) -> Result<(), String
             return Err(format!("non-finite sample {s:?}"));
         }
     }
-    if plan.stats.solve_time_s.is_nan() || plan.stats.solve_time_s < 0.0 {
-        return Err(format!("solve time {}", plan.stats.solve_time_s));
+    if plan.stats().solve_time_s.is_nan() || plan.stats().solve_time_s < 0.0 {
+        return Err(format!("solve time {}", plan.stats().solve_time_s));
     }
     Ok(())
 }
@@ -289,12 +289,12 @@ pub fn is_honest_failure(err: &PlanError) -> bool {
 
 /// Two plans are the same output.
 pub fn same_plan(a: &SwingPlan, b: &SwingPlan) -> bool {
-    a.backend == b.backend
-        && a.status == b.status
-        && a.params == b.params
-        && a.clearance == b.clearance
-        && a.stats.iterations == b.stats.iterations
-        && a.trajectory.samples() == b.trajectory.samples()
+    a.backend() == b.backend()
+        && a.status() == b.status()
+        && a.params() == b.params()
+        && a.clearance() == b.clearance()
+        && a.stats().iterations == b.stats().iterations
+        && a.trajectory().samples() == b.trajectory().samples()
 }
 
 /// Seeded random problems per conformance run.
@@ -377,7 +377,7 @@ macro_rules! conformance_suite {
                 match planner.plan(&np.problem) {
                     Err($crate::PlanError::Infeasible { .. }) => {}
                     Err(e) => panic!("{}: expected Infeasible, got {e:?}", np.name),
-                    Ok(plan) => panic!("{}: returned a plan {:?}", np.name, plan.params),
+                    Ok(plan) => panic!("{}: returned a plan {:?}", np.name, plan.params()),
                 }
             }
         }

@@ -229,20 +229,20 @@ pub fn step_to_plan_msg(step: &Step, backend: &str, utime: i64) -> SwingPlanT {
         }
         Step::Planned(step) => {
             let plan = step.plan();
-            m.status = match plan.status {
+            m.status = match plan.status() {
                 planner_api::PlanStatus::Optimal => SwingPlanT::OPTIMAL,
                 planner_api::PlanStatus::Feasible => SwingPlanT::FEASIBLE,
                 // `Approximate`, and any status a later planner-api adds: the weakest claim.
                 _ => SwingPlanT::APPROXIMATE,
             };
-            m.param_names = plan.params.keys().cloned().collect();
-            m.param_values = plan.params.values().copied().collect();
+            m.param_names = plan.params().keys().cloned().collect();
+            m.param_values = plan.params().values().copied().collect();
             m.num_params = m.param_names.len() as i32;
-            m.clearance_m = plan.clearance.min_clearance_m.unwrap_or(f64::NAN);
-            m.iterations = i32::try_from(plan.stats.iterations).unwrap_or(i32::MAX);
-            m.solve_time_s = plan.stats.solve_time_s;
+            m.clearance_m = plan.clearance().min_clearance_m.unwrap_or(f64::NAN);
+            m.iterations = i32::try_from(plan.stats().iterations).unwrap_or(i32::MAX);
+            m.solve_time_s = plan.stats().solve_time_s;
             // The plan's own samples (planner_api::DEFAULT_SAMPLES over the swing).
-            for s in plan.trajectory.samples() {
+            for s in plan.trajectory().samples() {
                 m.t_s.push(s.t_s);
                 m.y_m.push(s.y_m);
                 m.z_m.push(s.z_m);

@@ -100,7 +100,7 @@ pub fn sagittal(out: &PipelineOutput, path: &Path) -> anyhow::Result<()> {
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], grey.filled()));
         }
     }
-    let states = plan.trajectory.samples();
+    let states = plan.trajectory().samples();
     chart
         .draw_series(LineSeries::new(
             states.iter().map(|s| (s.y_m * CM, s.z_m * CM)),

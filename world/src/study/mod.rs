@@ -109,7 +109,7 @@ impl Row {
 /// The planner's time of a planned step.
 fn solve_time(step: &Step) -> Option<f64> {
     match step {
-        Step::Planned(s) => Some(s.plan().stats.solve_time_s),
+        Step::Planned(s) => Some(s.plan().stats().solve_time_s),
         _ => None,
     }
 }
@@ -158,11 +158,11 @@ fn evaluate(
                 Step::Planned(step) => {
                     let (problem, plan, kinematics, r) =
                         (step.problem(), step.plan(), step.kinematics(), step.report());
-                    let (acc, jerk, length) = metrics::curve_integrals(plan.trajectory.curve());
+                    let (acc, jerk, length) = metrics::curve_integrals(plan.trajectory().curve());
                     let message = robot::messages::trajectory_to_msg(&kinematics.joints, 0);
                     Row {
-                        status: plan.status.into(),
-                        clearance_m: plan.clearance.min_clearance_m,
+                        status: plan.status().into(),
+                        clearance_m: plan.clearance().min_clearance_m,
                         leg_clearance_m: r.leg_clearance_m(),
                         floor_clearance_m: Some(r.floor_clearance_m),
                         duration_s: Some(r.duration_s),
@@ -174,10 +174,15 @@ fn evaluate(
                         int_sq_acc: Some(acc),
                         int_sq_jerk: Some(jerk),
                         max_joint_speed_rad_s: Some(metrics::max_joint_speed(&kinematics.joints)),
-                        iterations: Some(plan.stats.iterations),
+                        iterations: Some(plan.stats().iterations),
                         solve_time_s,
                         step_time_s: Some(step_time_s),
-                        path: plan.trajectory.samples().iter().map(|s| (s.y_m, s.z_m)).collect(),
+                        path: plan
+                            .trajectory()
+                            .samples()
+                            .iter()
+                            .map(|s| (s.y_m, s.z_m))
+                            .collect(),
                         obstacle: problem.profile().runs(),
                         enlarged: problem.enlarged().runs(),
                         ..Row::empty(name, b, StepStatus::Planned)

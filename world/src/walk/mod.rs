@@ -218,7 +218,7 @@ pub fn run_observed(
                 break;
             }
         };
-        record.status = safe.plan().status.into();
+        record.status = safe.plan().status().into();
         let done = step::execute(
             &mut st,
             config,
