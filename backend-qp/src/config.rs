@@ -58,7 +58,7 @@ pub enum LinearSolver {
     /// QDLDL (Clarabel's default).
     #[default]
     Qdldl,
-    /// faer's sparse LDLᵀ.
+    /// faer's sparse LDLᵀ (with the `faer` feature of this crate).
     Faer,
 }
 
@@ -169,6 +169,13 @@ impl Validate for Config {
     /// Checks every setting; the error names it.
     fn validate(&self) -> Result<(), ConfigError> {
         let err = |field, value: f64, expected| Err(Self::invalid(field, value, expected));
+        if self.linear_solver == LinearSolver::Faer && !cfg!(feature = "faer") {
+            return Err(Self::invalid(
+                "linear_solver",
+                "\"faer\"",
+                "\"qdldl\" (this build has no faer: build backend-qp with its `faer` feature)",
+            ));
+        }
         let min_degree = if self.zero_end_acceleration { 7 } else { 5 };
         if !(min_degree..=20).contains(&self.degree) {
             return err(
@@ -321,6 +328,14 @@ mod tests {
         assert!(e.to_string().contains("qdldl"), "{e}");
         let c: Config = toml::from_str("delay = \"optimize\"\nlinear_solver = \"faer\"").unwrap();
         assert_eq!((c.delay, c.linear_solver), (Delay::Optimize, LinearSolver::Faer));
+        // A build without faer refuses it by name, saying how to get it.
+        match cfg!(feature = "faer") {
+            true => c.validate().unwrap(),
+            false => {
+                let e = c.validate().unwrap_err();
+                assert!(e.key == "linear_solver" && e.expected.contains("`faer` feature"), "{e}");
+            }
+        }
     }
 
     #[test]

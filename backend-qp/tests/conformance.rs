@@ -14,12 +14,19 @@ mod bezier {
     );
 }
 
+/// faer where this build has it (the `faer` feature), else QDLDL: the jerk objective and
+/// the optimised delay are tested either way.
+const FAER_IF_BUILT: backend_qp::LinearSolver = match cfg!(feature = "faer") {
+    true => backend_qp::LinearSolver::Faer,
+    false => backend_qp::LinearSolver::Qdldl,
+};
+
 mod bezier_jerk_faer_optimized_delay {
     planner_api::conformance_suite!(
         backend_qp::QpPlanner::new(backend_qp::Config {
             shape: backend_qp::Shape::Bezier,
             objective: backend_qp::Objective::Jerk,
-            linear_solver: backend_qp::LinearSolver::Faer,
+            linear_solver: super::FAER_IF_BUILT,
             delay: backend_qp::Delay::Optimize,
             zero_end_acceleration: true,
             ..Default::default()
@@ -32,7 +39,7 @@ mod cubic_jerk_faer_optimized_delay {
     planner_api::conformance_suite!(
         backend_qp::QpPlanner::new(backend_qp::Config {
             objective: backend_qp::Objective::Jerk,
-            linear_solver: backend_qp::LinearSolver::Faer,
+            linear_solver: super::FAER_IF_BUILT,
             delay: backend_qp::Delay::Optimize,
             ..Default::default()
         })

@@ -37,6 +37,20 @@ impl Capsule {
         }
     }
 
+    /// Spheres whose union holds the whole solid, each about one and a half radii across:
+    /// tighter than [`Self::bounds`] for a long segment seen from near by.
+    pub fn bounding_spheres(&self) -> impl Iterator<Item = (Vector3<f64>, f64)> + '_ {
+        let length = (self.b - self.a).norm();
+        let n = (length / self.radius_m.max(1e-3)).ceil().clamp(1.0, 64.0) as usize;
+        let step = length / n as f64;
+        // Each sphere covers its piece of the axis and the radius around it.
+        let radius_m = (step / 2.0 + self.radius_m) * (1.0 + 1e-9) + 1e-9;
+        (0..n).map(move |k| {
+            let t = (k as f64 + 0.5) / n as f64;
+            (self.a + (self.b - self.a) * t, radius_m)
+        })
+    }
+
     /// Distance from `p` to the surface (negative inside, m).
     pub fn distance(&self, p: &Vector3<f64>) -> f64 {
         let ab = self.b - self.a;
@@ -101,6 +115,67 @@ impl Bounds {
     }
 }
 
+/// The directions from a point in which something can be seen: a cone around a unit axis,
+/// or every direction (the point inside it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cone {
+    axis: Vector3<f64>,
+    cos_half: f64,
+    sin_half: f64,
+    every: bool,
+}
+
+impl Cone {
+    /// The directions from `origin` to the sphere at `centre` of `radius_m`.
+    pub fn of_sphere(origin: &Vector3<f64>, centre: &Vector3<f64>, radius_m: f64) -> Self {
+        let to = centre - origin;
+        let d = to.norm();
+        if d <= radius_m || d == 0.0 {
+            return Self::every();
+        }
+        let sin_half = radius_m / d;
+        Self {
+            axis: to / d,
+            cos_half: (1.0 - sin_half * sin_half).sqrt(),
+            sin_half,
+            every: false,
+        }
+    }
+
+    /// The cone `axis` (unit) out to `half_rad` (at most a right angle).
+    pub fn around(axis: Vector3<f64>, half_rad: f64) -> Self {
+        let half = half_rad.clamp(0.0, std::f64::consts::FRAC_PI_2);
+        Self {
+            axis,
+            cos_half: half.cos(),
+            sin_half: half.sin(),
+            every: false,
+        }
+    }
+
+    /// Every direction.
+    pub fn every() -> Self {
+        Self {
+            axis: Vector3::z(),
+            cos_half: -1.0,
+            sin_half: 0.0,
+            every: true,
+        }
+    }
+
+    /// Whether the unit direction `unit` lies in it (a hair wide, for rounding).
+    pub fn contains(&self, unit: &Vector3<f64>) -> bool {
+        self.every || unit.dot(&self.axis) >= self.cos_half - 1e-9
+    }
+
+    /// Whether some direction lies in both (a hair wide, for rounding).
+    pub fn meets(&self, other: &Cone) -> bool {
+        // cos(h1 + h2), both half angles at most a right angle.
+        let cos_sum = self.cos_half * other.cos_half - self.sin_half * other.sin_half;
+        self.every || other.every || self.axis.dot(&other.axis) >= cos_sum - 1e-9
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,5 +209,38 @@ mod tests {
         );
         // Looking away from it.
         assert!(!bounds.may_hit(&origin, &Vector3::new(0.0, -1.0, 0.0)));
+        // Every point of the solid lies in one of its bounding spheres.
+        let spheres: Vec<_> = c.bounding_spheres().collect();
+        assert!(spheres.len() > 3, "{spheres:?}");
+        for i in 0..=50 {
+            for j in 0..24 {
+                let t = f64::from(i) / 50.0;
+                let axis = c.a + (c.b - c.a) * t;
+                let phi = f64::from(j) * std::f64::consts::TAU / 24.0;
+                let p = axis + Vector3::new(phi.cos(), 0.0, phi.sin()) * c.radius_m;
+                assert!(
+                    spheres.iter().any(|(o, r)| (p - o).norm() <= *r),
+                    "{p:?} outside every bounding sphere"
+                );
+            }
+        }
+        let along = (c.b - c.a).normalize();
+        for end in [c.a - along * c.radius_m, c.b + along * c.radius_m] {
+            assert!(spheres.iter().any(|(o, r)| (end - o).norm() <= *r), "{end:?}");
+        }
+        // The cones of the spheres from a point hold every ray that hits the solid.
+        let cones: Vec<Cone> = spheres.iter().map(|(o, r)| Cone::of_sphere(&origin, o, *r)).collect();
+        for i in 0..200 {
+            for j in 0..200 {
+                let dir = Vector3::new(-0.5 + f64::from(i) / 200.0, 1.0, -1.0 + f64::from(j) / 100.0);
+                if c.hit(&origin, &dir).is_some() {
+                    let unit = dir.normalize();
+                    assert!(cones.iter().any(|k| k.contains(&unit)), "{dir:?}");
+                }
+            }
+        }
+        let narrow = Cone::around(Vector3::y(), 0.1);
+        assert!(narrow.meets(&Cone::around(Vector3::new(0.0, 0.19f64.cos(), 0.19f64.sin()), 0.1)));
+        assert!(!narrow.meets(&Cone::around(Vector3::new(0.0, 0.25f64.cos(), 0.25f64.sin()), 0.1)));
     }
 }

@@ -8,7 +8,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::PointCloud;
-use crate::capsule::Capsule;
+use crate::capsule::{Capsule, Cone};
 
 /// The camera's mount: its pose in the robot frame (x right, y forward, z up, origin on the
 /// floor under the camera).
@@ -53,7 +53,9 @@ pub fn remove_solids(
 #[derive(Debug, Clone, Default)]
 pub struct SelfFilterScratch {
     inflated: Vec<Capsule>,
-    cones: Vec<(Vector3<f64>, f64)>,
+    /// Per solid: its cone from the camera, and the range of its bounding spheres' cones.
+    cones: Vec<(Cone, std::ops::Range<usize>)>,
+    fine: Vec<Cone>,
 }
 
 /// [`remove_solids`] into `kept` and `removed`, their buffers and `scratch`'s kept: a
@@ -75,36 +77,31 @@ pub fn remove_solids_into(
         return;
     }
     let origin = Vector3::new(0.0, 0.0, mount.height_m);
-    let SelfFilterScratch { inflated, cones } = scratch;
+    let SelfFilterScratch { inflated, cones, fine } = scratch;
     inflated.clear();
     inflated.extend(solids.iter().map(|c| Capsule {
         radius_m: c.radius_m + margin_m,
         ..*c
     }));
-    // The inflated solids' directions from the camera, as a cone each (unit axis to the
-    // centre, cosine of the half angle), to test a ray against only where it can pass.
+    // The inflated solids' directions from the camera: a cone around each, and the cones
+    // of its bounding spheres within, to test a ray against a solid only where it can
+    // pass. A point behind a solid along its ray, or inside one, lies in them.
     cones.clear();
-    cones.extend(inflated.iter().map(|c| {
-        let (a, b) = (c.a - origin, c.b - origin);
-        let mid = (a + b) / 2.0;
-        let reach = (b - a).norm() / 2.0 + c.radius_m;
-        let d = mid.norm();
-        let half = if reach >= d {
-            std::f64::consts::PI
-        } else {
-            (reach / d).asin()
-        };
-        (mid / d, half.cos())
-    }));
+    fine.clear();
+    for c in inflated.iter() {
+        let first = fine.len();
+        fine.extend(c.bounding_spheres().map(|(o, r)| Cone::of_sphere(&origin, &o, r)));
+        let mid = (c.a + c.b) / 2.0;
+        let reach = (c.b - c.a).norm() / 2.0 + c.radius_m;
+        cones.push((Cone::of_sphere(&origin, &mid, reach), first..fine.len()));
+    }
     for p in &cloud.points {
         let ray = mount.robot_from_optical * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
         let robot = ray + origin;
         let unit = ray / ray.norm();
-        // Behind a solid along its ray, or inside one: either way its direction lies in
-        // the solid's cone (widened a hair, so that rounding never leaves out a point the
-        // exact tests take).
-        let behind_or_on = inflated.iter().zip(cones.iter()).any(|(c, (axis, cos))| {
-            unit.dot(axis) >= *cos - 1e-9
+        let behind_or_on = inflated.iter().zip(cones.iter()).any(|(c, (cone, pieces))| {
+            cone.contains(&unit)
+                && fine[pieces.clone()].iter().any(|k| k.contains(&unit))
                 && (c.hit(&origin, &ray).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
         });
         if behind_or_on {

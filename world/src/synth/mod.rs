@@ -15,11 +15,13 @@ use nalgebra::{Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use perception::io::DepthIntrinsics;
 use perception::{Capsule, PointCloud};
 
+mod raycast;
 pub mod rooms;
 
 /// Camera presets.
@@ -152,6 +154,12 @@ struct PlacedBox {
 }
 
 impl PlacedBox {
+    /// The radius of the sphere around the box (m).
+    fn bounding_radius_m(&self) -> f64 {
+        let [a, b, c] = self.half;
+        (a * a + b * b + c * c).sqrt() * (1.0 + 1e-9) + 1e-9
+    }
+
     /// Ray–box intersection (slabs in the box's frame): the entry distance.
     fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
         let (s, c) = self.sin_cos;
@@ -355,45 +363,12 @@ pub fn render_with(
     let mut rng = ChaCha8Rng::seed_from_u64(camera.seed);
     let noisy = camera.noise == Noise::D455;
     let flying = camera.flying_pixels();
-    // Each solid's ray test worked out once for the frame; a solid's bounding sphere rules
-    // out the rays that pass far from it.
     let placed: Vec<PlacedBox> = boxes.iter().map(SceneBox::placed).collect();
-    let bounds: Vec<_> = solids.iter().map(|c| (c, c.bounds())).collect();
+    // The frame's buffers, kept from frame to frame on this thread.
+    let (mut truth, mut partners) = SCRATCH.with_borrow_mut(std::mem::take);
     // The exact depth image first: what each pixel sees, and at which depth.
-    let mut truth: Vec<Option<(f64, Option<usize>)>> = Vec::with_capacity(k.width * k.height);
-    for v in 0..k.height {
-        for u in 0..k.width {
-            let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
-            let dir = rot * ray_opt;
-            // Depth s along the optical axis: point = origin + s·dir.
-            let floor = (dir.z < 0.0).then(|| {
-                let t = -origin.z / dir.z;
-                let p = origin + dir * t;
-                holes
-                    .iter()
-                    .find(|h| h.contains(p.x, p.y))
-                    .map_or(t, |h| h.hit(&origin, &dir, t))
-            });
-            let mut best: Option<(f64, Option<usize>)> = floor.map(|t| (t, None));
-            for (i, b) in placed.iter().enumerate() {
-                if let Some(s) = b.hit(&origin, &dir)
-                    && best.is_none_or(|(t, _)| s < t)
-                {
-                    best = Some((s, Some(i)));
-                }
-            }
-            for (c, sphere) in &bounds {
-                if sphere.may_hit(&origin, &dir)
-                    && let Some(s) = c.hit(&origin, &dir)
-                    && best.is_none_or(|(t, _)| s < t)
-                {
-                    best = Some((s, Some(boxes.len())));
-                }
-            }
-            truth.push(best);
-        }
-    }
-    let depth_at = |u: usize, v: usize| truth[v * k.width + u].map(|(d, _)| d);
+    raycast::depth_image(&k, &rot, &origin, (&placed, holes, solids), &mut truth);
+    flying_partners(&truth, &k, flying > 0.0, &mut partners);
     let mut points = Vec::with_capacity(k.width * k.height);
     let mut box_points = vec![0usize; boxes.len()];
     let mut flying_points = 0;
@@ -404,36 +379,12 @@ pub fn render_with(
             let Some((mut depth, mut which)) = truth[v * k.width + u] else {
                 continue;
             };
-            if flying > 0.0 {
-                // The pixel across the largest discontinuity within the band, if any (the
-                // last of equal ones, in the order: nearer offsets first, right, left,
-                // down, up).
-                let band = FLYING_PIXEL_BAND_PX as isize;
-                let (w, h) = (k.width as isize, k.height as isize);
-                let mut other: Option<f64> = None;
-                let mut largest = f64::NEG_INFINITY;
-                for o in 1..=band {
-                    for (du, dv) in [(o, 0), (-o, 0), (0, o), (0, -o)] {
-                        let (x, y) = (u as isize + du, v as isize + dv);
-                        if x < 0 || x >= w || y < 0 || y >= h {
-                            continue;
-                        }
-                        let Some(d) = depth_at(x as usize, y as usize) else {
-                            continue;
-                        };
-                        let jump = (d - depth).abs();
-                        if jump > FLYING_PIXEL_JUMP * d.min(depth) && jump >= largest {
-                            (largest, other) = (jump, Some(d));
-                        }
-                    }
-                }
-                if let Some(other) = other
-                    && rng.random::<f64>() < flying
-                {
-                    depth += rng.random::<f64>() * (other - depth);
-                    which = None;
-                    flew = true;
-                }
+            if let Some(other) = partners[v * k.width + u]
+                && rng.random::<f64>() < flying
+            {
+                depth += rng.random::<f64>() * (other - depth);
+                which = None;
+                flew = true;
             }
             if noisy {
                 if rng.random::<f64>() < 0.05 {
@@ -459,6 +410,7 @@ pub fn render_with(
             points.push([p.x as f32, p.y as f32, p.z as f32]);
         }
     }
+    SCRATCH.set((truth, partners));
     Render {
         cloud: PointCloud::new(points).with_pixel_pitch(k.pixel_pitch_rad()),
         floor_optical: camera.floor_optical(),
@@ -467,4 +419,71 @@ pub fn render_with(
         flying_points,
         solid_points,
     }
+}
+
+thread_local! {
+    /// The depth image and the flying pixels' partners of the last frame rendered on this
+    /// thread: their buffers, for the next.
+    static SCRATCH: std::cell::RefCell<(Vec<raycast::Hit>, Vec<Option<f64>>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// Per pixel, the pixel across the largest depth discontinuity within the flying-pixel
+/// band, if any and if `flying` (the last of equal ones, in the order: nearer offsets
+/// first, right, left, down, up): what a flying pixel there would fly towards, into
+/// `partners`. The image is read, never written, so its rows are searched in parallel;
+/// a pixel whose band holds no depth beyond the jump either way (its band's least and
+/// greatest depth tell) has none.
+fn flying_partners(truth: &[raycast::Hit], k: &DepthIntrinsics, flying: bool, partners: &mut Vec<Option<f64>>) {
+    partners.clear();
+    partners.resize(truth.len(), None);
+    if !flying {
+        return;
+    }
+    let depth_at = |u: usize, v: usize| truth[v * k.width + u].map(|(d, _)| d);
+    let band = FLYING_PIXEL_BAND_PX;
+    // Each pixel's least and greatest depth over its row's band (itself included).
+    let mut row_range = vec![(f64::INFINITY, f64::NEG_INFINITY); truth.len()];
+    row_range.par_chunks_mut(k.width).enumerate().for_each(|(v, row)| {
+        for (u, range) in row.iter_mut().enumerate() {
+            for x in u.saturating_sub(band)..(u + band + 1).min(k.width) {
+                if let Some(d) = depth_at(x, v) {
+                    *range = (range.0.min(d), range.1.max(d));
+                }
+            }
+        }
+    });
+    let (w, h) = (k.width as isize, k.height as isize);
+    partners.par_chunks_mut(k.width).enumerate().for_each(|(v, row)| {
+        for (u, partner) in row.iter_mut().enumerate() {
+            let Some(depth) = depth_at(u, v) else { continue };
+            // The band's extremes, the column's too: none beyond the jump, no partner
+            // (a depth qualifies the more, the farther from this one).
+            let (mut lo, mut hi) = row_range[v * k.width + u];
+            for y in v.saturating_sub(band)..(v + band + 1).min(k.height) {
+                if let Some(d) = depth_at(u, y) {
+                    (lo, hi) = (lo.min(d), hi.max(d));
+                }
+            }
+            let beyond = |d: f64| (d - depth).abs() > FLYING_PIXEL_JUMP * d.min(depth);
+            if !beyond(lo) && !beyond(hi) {
+                continue;
+            }
+            let mut largest = f64::NEG_INFINITY;
+            for o in 1..=band as isize {
+                for (du, dv) in [(o, 0), (-o, 0), (0, o), (0, -o)] {
+                    let (x, y) = (u as isize + du, v as isize + dv);
+                    if x < 0 || x >= w || y < 0 || y >= h {
+                        continue;
+                    }
+                    let Some(d) = depth_at(x as usize, y as usize) else {
+                        continue;
+                    };
+                    let jump = (d - depth).abs();
+                    if jump > FLYING_PIXEL_JUMP * d.min(depth) && jump >= largest {
+                        (largest, *partner) = (jump, Some(d));
+                    }
+                }
+            }
+        }
+    });
 }

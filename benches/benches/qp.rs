@@ -5,11 +5,17 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use planner_api::testing::thesis_experiments;
 use planner_api::{ExoParams, SwingPlanner};
 
+/// The linear solvers this build has.
+const SOLVERS: &[LinearSolver] = match cfg!(feature = "faer") {
+    true => &[LinearSolver::Qdldl, LinearSolver::Faer],
+    false => &[LinearSolver::Qdldl],
+};
+
 fn plan(c: &mut Criterion) {
     let params = planner_api::Checked::<ExoParams>::default();
     let cases = [Shape::Cubic, Shape::Bezier]
         .into_iter()
-        .flat_map(|shape| [LinearSolver::Qdldl, LinearSolver::Faer].map(|solver| (shape, solver)));
+        .flat_map(|shape| SOLVERS.iter().map(move |&solver| (shape, solver)));
     for (shape, solver) in cases {
         let planner = QpPlanner::new(Config {
             shape,
