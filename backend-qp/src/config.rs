@@ -333,7 +333,10 @@ mod tests {
             true => c.validate().unwrap(),
             false => {
                 let e = c.validate().unwrap_err();
-                assert!(e.key == "linear_solver" && e.expected.contains("`faer` feature"), "{e}");
+                assert!(
+                    e.key == "linear_solver" && e.expected.contains("`faer` feature"),
+                    "{e}"
+                );
             }
         }
     }

@@ -26,19 +26,8 @@ impl Capsule {
         }
     }
 
-    /// The smallest sphere around the whole solid: a ray that misses it misses the capsule.
-    pub fn bounds(&self) -> Bounds {
-        let radius_m = (self.b - self.a).norm() / 2.0 + self.radius_m;
-        // A hair wider, so that rounding never rules out a ray `hit` would find.
-        let radius_m = radius_m * (1.0 + 1e-9) + 1e-9;
-        Bounds {
-            centre: (self.a + self.b) / 2.0,
-            radius_sq: radius_m * radius_m,
-        }
-    }
-
     /// Spheres whose union holds the whole solid, each about one and a half radii across:
-    /// tighter than [`Self::bounds`] for a long segment seen from near by.
+    /// tighter than one sphere around it for a long segment seen from near by.
     pub fn bounding_spheres(&self) -> impl Iterator<Item = (Vector3<f64>, f64)> + '_ {
         let length = (self.b - self.a).norm();
         let n = (length / self.radius_m.max(1e-3)).ceil().clamp(1.0, 64.0) as usize;
@@ -91,27 +80,6 @@ impl Capsule {
             }
         }
         best.is_finite().then_some(best / len)
-    }
-}
-
-/// A sphere around a capsule ([`Capsule::bounds`]), to rule out the rays and points far
-/// from it before the exact tests.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bounds {
-    centre: Vector3<f64>,
-    radius_sq: f64,
-}
-
-impl Bounds {
-    /// Whether the ray `origin + s·dir`, s > 0, can meet the sphere.
-    pub fn may_hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> bool {
-        let oc = self.centre - origin;
-        let (along, oc2) = (oc.dot(dir), oc.norm_squared());
-        if oc2 <= self.radius_sq {
-            return true;
-        }
-        // The sphere wholly behind the origin, or the ray's nearest approach outside it.
-        along > 0.0 && oc2 - along * along / dir.norm_squared() <= self.radius_sq
     }
 }
 
@@ -180,35 +148,16 @@ impl Cone {
 mod tests {
     use super::*;
 
-    /// Every ray the exact test finds a hit for passes the bounding sphere's test, and the
-    /// sphere rules out rays that pass far from the solid or start beyond it.
+    /// Every point of a capsule lies in one of its bounding spheres, and their cones seen
+    /// from a point hold every ray that hits it while ruling out most that do not.
     #[test]
-    fn the_bounds_never_rule_out_a_hit() {
+    fn the_bounding_spheres_never_rule_out_a_hit() {
         let c = Capsule {
             a: Vector3::new(0.1, 1.0, 0.2),
             b: Vector3::new(0.1, 1.2, 0.7),
             radius_m: 0.05,
         };
-        let bounds = c.bounds();
         let origin = Vector3::new(0.0, 0.0, 1.0);
-        let (mut hits, mut ruled_out) = (0, 0);
-        for i in 0..200 {
-            for j in 0..200 {
-                let dir = Vector3::new(-0.5 + f64::from(i) / 200.0, 1.0, -1.0 + f64::from(j) / 100.0);
-                let may = bounds.may_hit(&origin, &dir);
-                if c.hit(&origin, &dir).is_some() {
-                    hits += 1;
-                    assert!(may, "{dir:?} hits but was ruled out");
-                }
-                ruled_out += usize::from(!may);
-            }
-        }
-        assert!(
-            hits > 100 && ruled_out > 30_000,
-            "{hits} hits, {ruled_out} ruled out"
-        );
-        // Looking away from it.
-        assert!(!bounds.may_hit(&origin, &Vector3::new(0.0, -1.0, 0.0)));
         // Every point of the solid lies in one of its bounding spheres.
         let spheres: Vec<_> = c.bounding_spheres().collect();
         assert!(spheres.len() > 3, "{spheres:?}");
@@ -229,18 +178,37 @@ mod tests {
             assert!(spheres.iter().any(|(o, r)| (end - o).norm() <= *r), "{end:?}");
         }
         // The cones of the spheres from a point hold every ray that hits the solid.
-        let cones: Vec<Cone> = spheres.iter().map(|(o, r)| Cone::of_sphere(&origin, o, *r)).collect();
+        let cones: Vec<Cone> = spheres
+            .iter()
+            .map(|(o, r)| Cone::of_sphere(&origin, o, *r))
+            .collect();
+        let (mut hits, mut ruled_out) = (0, 0);
         for i in 0..200 {
             for j in 0..200 {
                 let dir = Vector3::new(-0.5 + f64::from(i) / 200.0, 1.0, -1.0 + f64::from(j) / 100.0);
+                let unit = dir.normalize();
+                let may = cones.iter().any(|k| k.contains(&unit));
                 if c.hit(&origin, &dir).is_some() {
-                    let unit = dir.normalize();
-                    assert!(cones.iter().any(|k| k.contains(&unit)), "{dir:?}");
+                    hits += 1;
+                    assert!(may, "{dir:?} hits but was ruled out");
                 }
+                ruled_out += usize::from(!may);
             }
         }
+        assert!(
+            hits > 100 && ruled_out > 30_000,
+            "{hits} hits, {ruled_out} ruled out"
+        );
+        // Looking away from it.
+        assert!(!cones.iter().any(|k| k.contains(&Vector3::new(0.0, -1.0, 0.0))));
         let narrow = Cone::around(Vector3::y(), 0.1);
-        assert!(narrow.meets(&Cone::around(Vector3::new(0.0, 0.19f64.cos(), 0.19f64.sin()), 0.1)));
-        assert!(!narrow.meets(&Cone::around(Vector3::new(0.0, 0.25f64.cos(), 0.25f64.sin()), 0.1)));
+        assert!(narrow.meets(&Cone::around(
+            Vector3::new(0.0, 0.19f64.cos(), 0.19f64.sin()),
+            0.1
+        )));
+        assert!(!narrow.meets(&Cone::around(
+            Vector3::new(0.0, 0.25f64.cos(), 0.25f64.sin()),
+            0.1
+        )));
     }
 }

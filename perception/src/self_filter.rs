@@ -56,7 +56,19 @@ pub struct SelfFilterScratch {
     /// Per solid: its cone from the camera, and the range of its bounding spheres' cones.
     cones: Vec<(Cone, std::ops::Range<usize>)>,
     fine: Vec<Cone>,
+    /// Per bin of the image plane, the solids it can meet (a bit each).
+    bins: Vec<u64>,
 }
+
+/// Bins per side of the grid over the image plane's directions (optical `x/z`, `y/z`).
+const BINS: usize = 32;
+
+/// The grid reaches this far either way in `x/z` and `y/z` (±63°); a point beyond is
+/// tested against every solid.
+const BIN_REACH: f64 = 2.0;
+
+/// One bin's side in `x/z` and `y/z`.
+const BIN_TAN: f64 = 2.0 * BIN_REACH / BINS as f64;
 
 /// [`remove_solids`] into `kept` and `removed`, their buffers and `scratch`'s kept: a
 /// stream of frames filtered so allocates nothing once they have grown.
@@ -77,7 +89,12 @@ pub fn remove_solids_into(
         return;
     }
     let origin = Vector3::new(0.0, 0.0, mount.height_m);
-    let SelfFilterScratch { inflated, cones, fine } = scratch;
+    let SelfFilterScratch {
+        inflated,
+        cones,
+        fine,
+        bins,
+    } = scratch;
     inflated.clear();
     inflated.extend(solids.iter().map(|c| Capsule {
         radius_m: c.radius_m + margin_m,
@@ -95,15 +112,55 @@ pub fn remove_solids_into(
         let reach = (c.b - c.a).norm() / 2.0 + c.radius_m;
         cones.push((Cone::of_sphere(&origin, &mid, reach), first..fine.len()));
     }
+    // Which solids each bin of the image plane's directions can meet: a point whose bin
+    // meets none is kept without a test.
+    bins.clear();
+    bins.extend((0..BINS * BINS).map(|b| {
+        let (i, j) = (b % BINS, b / BINS);
+        let at = |k: usize| -BIN_REACH + k as f64 * BIN_TAN;
+        let corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
+            .map(|(x, y)| (mount.robot_from_optical * Vector3::new(at(x), at(y), 1.0)).normalize());
+        let axis = corners.iter().sum::<Vector3<f64>>().normalize();
+        let half = corners
+            .iter()
+            .map(|c| c.dot(&axis).clamp(-1.0, 1.0).acos())
+            .fold(0.0, f64::max);
+        let bin = Cone::around(axis, half);
+        cones.iter().enumerate().fold(0u64, |mask, (k, (cone, pieces))| {
+            let meets = cone.meets(&bin) && fine[pieces.clone()].iter().any(|c| c.meets(&bin));
+            mask | (u64::from(meets) << k.min(63))
+        })
+    }));
+    let everything = match inflated.len() {
+        n if n >= 64 => u64::MAX,
+        n => (1u64 << n) - 1,
+    };
     for p in &cloud.points {
-        let ray = mount.robot_from_optical * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        let bin = |t: f64| ((t + BIN_REACH) / BIN_TAN).floor();
+        let (bx, by) = (bin(x / z), bin(y / z));
+        let mask = match z > 0.0 && (0.0..BINS as f64).contains(&bx) && (0.0..BINS as f64).contains(&by) {
+            true => bins[by as usize * BINS + bx as usize],
+            // Beside the grid or behind the camera: every solid is tested.
+            false => everything,
+        };
+        if mask == 0 {
+            kept.points.push(*p);
+            continue;
+        }
+        let ray = mount.robot_from_optical * Vector3::new(x, y, z);
         let robot = ray + origin;
         let unit = ray / ray.norm();
-        let behind_or_on = inflated.iter().zip(cones.iter()).any(|(c, (cone, pieces))| {
-            cone.contains(&unit)
-                && fine[pieces.clone()].iter().any(|k| k.contains(&unit))
-                && (c.hit(&origin, &ray).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
-        });
+        let behind_or_on = inflated
+            .iter()
+            .zip(cones.iter())
+            .enumerate()
+            .any(|(k, (c, (cone, pieces)))| {
+                mask & (1 << k.min(63)) != 0
+                    && cone.contains(&unit)
+                    && fine[pieces.clone()].iter().any(|k| k.contains(&unit))
+                    && (c.hit(&origin, &ray).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
+            });
         if behind_or_on {
             removed.points += 1;
             if ray.z < 0.0 {

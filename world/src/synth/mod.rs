@@ -365,10 +365,11 @@ pub fn render_with(
     let flying = camera.flying_pixels();
     let placed: Vec<PlacedBox> = boxes.iter().map(SceneBox::placed).collect();
     // The frame's buffers, kept from frame to frame on this thread.
-    let (mut truth, mut partners) = SCRATCH.with_borrow_mut(std::mem::take);
+    let mut scratch = SCRATCH.with_borrow_mut(std::mem::take);
     // The exact depth image first: what each pixel sees, and at which depth.
-    raycast::depth_image(&k, &rot, &origin, (&placed, holes, solids), &mut truth);
-    flying_partners(&truth, &k, flying > 0.0, &mut partners);
+    raycast::depth_image(&k, &rot, &origin, (&placed, holes, solids), &mut scratch.image);
+    flying_partners(&mut scratch, &k, flying > 0.0);
+    let Scratch { image, partners, .. } = &scratch;
     let mut points = Vec::with_capacity(k.width * k.height);
     let mut box_points = vec![0usize; boxes.len()];
     let mut flying_points = 0;
@@ -376,12 +377,14 @@ pub fn render_with(
     for v in 0..k.height {
         for u in 0..k.width {
             let mut flew = false;
-            let Some((mut depth, mut which)) = truth[v * k.width + u] else {
+            let at = v * k.width + u;
+            let mut depth = image.depth[at];
+            if depth.is_nan() {
                 continue;
-            };
-            if let Some(other) = partners[v * k.width + u]
-                && rng.random::<f64>() < flying
-            {
+            }
+            let mut which = (image.what[at] != raycast::FLOOR).then_some(image.what[at] as usize);
+            let other = partners[at];
+            if !other.is_nan() && rng.random::<f64>() < flying {
                 depth += rng.random::<f64>() * (other - depth);
                 which = None;
                 flew = true;
@@ -410,7 +413,7 @@ pub fn render_with(
             points.push([p.x as f32, p.y as f32, p.z as f32]);
         }
     }
-    SCRATCH.set((truth, partners));
+    SCRATCH.set(scratch);
     Render {
         cloud: PointCloud::new(points).with_pixel_pitch(k.pixel_pitch_rad()),
         floor_optical: camera.floor_optical(),
@@ -421,50 +424,72 @@ pub fn render_with(
     }
 }
 
+/// A frame's working buffers.
+#[derive(Debug, Default)]
+struct Scratch {
+    image: raycast::Depths,
+    /// Per pixel, the depth a flying pixel there flies towards (NaN: none).
+    partners: Vec<f64>,
+    /// Per pixel, the least and greatest depth over its row's band.
+    row_range: Vec<(f64, f64)>,
+}
+
 thread_local! {
-    /// The depth image and the flying pixels' partners of the last frame rendered on this
-    /// thread: their buffers, for the next.
-    static SCRATCH: std::cell::RefCell<(Vec<raycast::Hit>, Vec<Option<f64>>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    /// The last frame's buffers on this thread, for the next.
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
 
 /// Per pixel, the pixel across the largest depth discontinuity within the flying-pixel
 /// band, if any and if `flying` (the last of equal ones, in the order: nearer offsets
-/// first, right, left, down, up): what a flying pixel there would fly towards, into
-/// `partners`. The image is read, never written, so its rows are searched in parallel;
-/// a pixel whose band holds no depth beyond the jump either way (its band's least and
-/// greatest depth tell) has none.
-fn flying_partners(truth: &[raycast::Hit], k: &DepthIntrinsics, flying: bool, partners: &mut Vec<Option<f64>>) {
+/// first, right, left, down, up): the depth a flying pixel there would fly towards, into
+/// `scratch.partners`. The image is read, never written, so its rows are searched in
+/// parallel; a pixel whose band holds no depth beyond the jump either way (its band's
+/// least and greatest depth tell) has none.
+fn flying_partners(scratch: &mut Scratch, k: &DepthIntrinsics, flying: bool) {
+    let Scratch {
+        image,
+        partners,
+        row_range,
+    } = scratch;
+    let depth = &image.depth;
     partners.clear();
-    partners.resize(truth.len(), None);
+    partners.resize(depth.len(), f64::NAN);
     if !flying {
         return;
     }
-    let depth_at = |u: usize, v: usize| truth[v * k.width + u].map(|(d, _)| d);
     let band = FLYING_PIXEL_BAND_PX;
-    // Each pixel's least and greatest depth over its row's band (itself included).
-    let mut row_range = vec![(f64::INFINITY, f64::NEG_INFINITY); truth.len()];
-    row_range.par_chunks_mut(k.width).enumerate().for_each(|(v, row)| {
-        for (u, range) in row.iter_mut().enumerate() {
-            for x in u.saturating_sub(band)..(u + band + 1).min(k.width) {
-                if let Some(d) = depth_at(x, v) {
-                    *range = (range.0.min(d), range.1.max(d));
+    row_range.clear();
+    row_range.resize(depth.len(), (f64::INFINITY, f64::NEG_INFINITY));
+    row_range
+        .par_chunks_mut(k.width)
+        .enumerate()
+        .for_each(|(v, row)| {
+            let line = &depth[v * k.width..(v + 1) * k.width];
+            for (u, range) in row.iter_mut().enumerate() {
+                for &d in &line[u.saturating_sub(band)..(u + band + 1).min(k.width)] {
+                    if !d.is_nan() {
+                        *range = (range.0.min(d), range.1.max(d));
+                    }
                 }
             }
-        }
-    });
+        });
     let (w, h) = (k.width as isize, k.height as isize);
     partners.par_chunks_mut(k.width).enumerate().for_each(|(v, row)| {
         for (u, partner) in row.iter_mut().enumerate() {
-            let Some(depth) = depth_at(u, v) else { continue };
+            let here = depth[v * k.width + u];
+            if here.is_nan() {
+                continue;
+            }
             // The band's extremes, the column's too: none beyond the jump, no partner
             // (a depth qualifies the more, the farther from this one).
             let (mut lo, mut hi) = row_range[v * k.width + u];
             for y in v.saturating_sub(band)..(v + band + 1).min(k.height) {
-                if let Some(d) = depth_at(u, y) {
+                let d = depth[y * k.width + u];
+                if !d.is_nan() {
                     (lo, hi) = (lo.min(d), hi.max(d));
                 }
             }
-            let beyond = |d: f64| (d - depth).abs() > FLYING_PIXEL_JUMP * d.min(depth);
+            let beyond = |d: f64| (d - here).abs() > FLYING_PIXEL_JUMP * d.min(here);
             if !beyond(lo) && !beyond(hi) {
                 continue;
             }
@@ -475,12 +500,13 @@ fn flying_partners(truth: &[raycast::Hit], k: &DepthIntrinsics, flying: bool, pa
                     if x < 0 || x >= w || y < 0 || y >= h {
                         continue;
                     }
-                    let Some(d) = depth_at(x as usize, y as usize) else {
+                    let d = depth[y as usize * k.width + x as usize];
+                    if d.is_nan() {
                         continue;
-                    };
-                    let jump = (d - depth).abs();
-                    if jump > FLYING_PIXEL_JUMP * d.min(depth) && jump >= largest {
-                        (largest, *partner) = (jump, Some(d));
+                    }
+                    let jump = (d - here).abs();
+                    if jump > FLYING_PIXEL_JUMP * d.min(here) && jump >= largest {
+                        (largest, *partner) = (jump, d);
                     }
                 }
             }

@@ -7,7 +7,7 @@
 
 use nalgebra::{Rotation3, Vector3};
 use perception::io::DepthIntrinsics;
-use perception::{Bounds, Capsule, Cone};
+use perception::{Capsule, Cone};
 use rayon::prelude::*;
 
 use super::{PlacedBox, SceneHole};
@@ -15,10 +15,18 @@ use super::{PlacedBox, SceneHole};
 /// Pixels per side of a culling tile.
 const TILE: usize = 16;
 
-/// A pixel's nearest surface: its depth along the optical axis (the ray parameter of
-/// `origin + s·dir` with `dir`'s optical z = 1) and what it hit (`None`: the floor; the
-/// boxes by index, then the solids all as `boxes.len()`).
-pub(super) type Hit = Option<(f64, Option<usize>)>;
+/// What a pixel's ray hit first, besides a box's index.
+pub(super) const FLOOR: u32 = u32::MAX;
+
+/// The exact depth image: per pixel, row-major, the nearest surface's depth along the
+/// optical axis (the ray parameter of `origin + s·dir` with `dir`'s optical z = 1; NaN
+/// where the ray meets nothing) and what it is ([`FLOOR`], a box by its index, or any
+/// solid as the number of boxes).
+#[derive(Debug, Default)]
+pub(super) struct Depths {
+    pub depth: Vec<f64>,
+    pub what: Vec<u32>,
+}
 
 /// The ray of pixel `(u, v)`, robot frame, its optical z 1.
 fn ray(rot: &Rotation3<f64>, k: &DepthIntrinsics, u: usize, v: usize) -> Vector3<f64> {
@@ -28,8 +36,14 @@ fn ray(rot: &Rotation3<f64>, k: &DepthIntrinsics, u: usize, v: usize) -> Vector3
 
 /// The cone of every ray of the tile of pixels `u0..u1` × `v0..v1`: around the mean of
 /// its corner rays, out to the farthest corner (the rays between lie within).
-fn tile_cone(rot: &Rotation3<f64>, k: &DepthIntrinsics, (u0, u1): (usize, usize), (v0, v1): (usize, usize)) -> Cone {
-    let corners = [(u0, v0), (u1 - 1, v0), (u0, v1 - 1), (u1 - 1, v1 - 1)].map(|(u, v)| ray(rot, k, u, v).normalize());
+fn tile_cone(
+    rot: &Rotation3<f64>,
+    k: &DepthIntrinsics,
+    (u0, u1): (usize, usize),
+    (v0, v1): (usize, usize),
+) -> Cone {
+    let corners =
+        [(u0, v0), (u1 - 1, v0), (u0, v1 - 1), (u1 - 1, v1 - 1)].map(|(u, v)| ray(rot, k, u, v).normalize());
     let axis = corners.iter().sum::<Vector3<f64>>().normalize();
     let half_rad = corners
         .iter()
@@ -38,31 +52,38 @@ fn tile_cone(rot: &Rotation3<f64>, k: &DepthIntrinsics, (u0, u1): (usize, usize)
     Cone::around(axis, half_rad)
 }
 
-/// The exact depth image into `truth`, row-major.
+/// The exact depth image into `out`.
 pub(super) fn depth_image(
     k: &DepthIntrinsics,
     rot: &Rotation3<f64>,
     origin: &Vector3<f64>,
     (boxes, holes, solids): (&[PlacedBox], &[SceneHole], &[Capsule]),
-    truth: &mut Vec<Hit>,
+    out: &mut Depths,
 ) {
     let box_cones: Vec<Cone> = boxes
         .iter()
         .map(|b| Cone::of_sphere(origin, &b.centre, b.bounding_radius_m()))
         .collect();
-    let solid_bounds: Vec<Bounds> = solids.iter().map(Capsule::bounds).collect();
     // A solid as the union of its bounding spheres' cones: a leg seen from the pelvis is
     // long and near, and one sphere around it would fill half the view.
     let solid_cones: Vec<Vec<Cone>> = solids
         .iter()
-        .map(|c| c.bounding_spheres().map(|(o, r)| Cone::of_sphere(origin, &o, r)).collect())
+        .map(|c| {
+            c.bounding_spheres()
+                .map(|(o, r)| Cone::of_sphere(origin, &o, r))
+                .collect()
+        })
         .collect();
-    truth.clear();
-    truth.resize(k.width * k.height, None);
-    truth
+    let n = k.width * k.height;
+    out.depth.clear();
+    out.depth.resize(n, f64::NAN);
+    out.what.clear();
+    out.what.resize(n, FLOOR);
+    out.depth
         .par_chunks_mut(k.width * TILE)
+        .zip(out.what.par_chunks_mut(k.width * TILE))
         .enumerate()
-        .for_each(|(band, rows)| {
+        .for_each(|(band, (depths, whats))| {
             let v0 = band * TILE;
             let v1 = (v0 + TILE).min(k.height);
             let (mut near_boxes, mut near_solids) = (Vec::new(), Vec::new());
@@ -72,7 +93,8 @@ pub(super) fn depth_image(
                 near_boxes.clear();
                 near_boxes.extend((0..boxes.len()).filter(|&i| tile.meets(&box_cones[i])));
                 near_solids.clear();
-                near_solids.extend((0..solids.len()).filter(|&i| solid_cones[i].iter().any(|c| tile.meets(c))));
+                near_solids
+                    .extend((0..solids.len()).filter(|&i| solid_cones[i].iter().any(|c| tile.meets(c))));
                 for v in v0..v1 {
                     for u in u0..u1 {
                         let dir = ray(rot, k, u, v);
@@ -85,7 +107,7 @@ pub(super) fn depth_image(
                                 .find(|h| h.contains(p.x, p.y))
                                 .map_or(t, |h| h.hit(origin, &dir, t))
                         });
-                        let mut best: Hit = floor.map(|t| (t, None));
+                        let mut best: Option<(f64, Option<usize>)> = floor.map(|t| (t, None));
                         for &i in &near_boxes {
                             if let Some(s) = boxes[i].hit(origin, &dir)
                                 && best.is_none_or(|(t, _)| s < t)
@@ -93,15 +115,25 @@ pub(super) fn depth_image(
                                 best = Some((s, Some(i)));
                             }
                         }
+                        // A ray is tested against a solid only inside one of its spheres'
+                        // cones.
+                        let unit = match near_solids.is_empty() {
+                            true => dir,
+                            false => dir.normalize(),
+                        };
                         for &i in &near_solids {
-                            if solid_bounds[i].may_hit(origin, &dir)
+                            if solid_cones[i].iter().any(|c| c.contains(&unit))
                                 && let Some(s) = solids[i].hit(origin, &dir)
                                 && best.is_none_or(|(t, _)| s < t)
                             {
                                 best = Some((s, Some(boxes.len())));
                             }
                         }
-                        rows[(v - v0) * k.width + u] = best;
+                        if let Some((d, what)) = best {
+                            let at = (v - v0) * k.width + u;
+                            depths[at] = d;
+                            whats[at] = what.map_or(FLOOR, |i| i as u32);
+                        }
                     }
                 }
             }
