@@ -13,7 +13,7 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The README and every Markdown file under `docs/`, with their text.
+/// The README, the crates' READMEs and every Markdown file under `docs/`, with their text.
 fn documents() -> Vec<(PathBuf, String)> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap() {
@@ -26,6 +26,12 @@ fn documents() -> Vec<(PathBuf, String)> {
         }
     }
     let mut files = vec![root().join("README.md")];
+    for e in std::fs::read_dir(root()).unwrap() {
+        let readme = e.unwrap().path().join("README.md");
+        if readme.exists() {
+            files.push(readme);
+        }
+    }
     walk(&root().join("docs"), &mut files);
     files.sort();
     files

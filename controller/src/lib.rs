@@ -5,6 +5,11 @@
 //! message types and the planner's shared vocabulary only; the `exoplan pid` process that
 //! runs it over LCM is in the CLI.
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 pub mod pid;
 pub mod plant;
 pub mod settings;

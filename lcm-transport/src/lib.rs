@@ -10,6 +10,11 @@
 //!   is received, delivered and published without allocating.
 //! - [`eventlog`] reads and writes the event logs of lcm-logger and lcm-logplayer.
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 pub mod eventlog;
 mod lcm;
 #[cfg(feature = "official-lcm")]

@@ -6,6 +6,11 @@
 //! parser, lcm-gen's fingerprint and the code generator in [`schema`]), so they cannot
 //! drift from what C++ and Python stacks generate with lcm-gen from the same files.
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 pub mod codec;
 pub mod schema;
 

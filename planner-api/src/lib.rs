@@ -20,6 +20,11 @@
 //! y forward, z up. This crate only sees the sagittal (y, z) plane. It knows nothing of
 //! point clouds, LCM or any particular backend.
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 mod error;
 pub mod kinematics;
 mod limits;
