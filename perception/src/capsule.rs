@@ -50,17 +50,59 @@ impl Capsule {
     /// The ray parameter `s` of the first hit of `origin + s·dir`, if any (s > 0): the
     /// nearest of the side's and the two end spheres' hits.
     pub fn hit(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
-        let len = dir.norm();
-        let rd = dir / len;
+        self.seen_from(origin).hit(dir)
+    }
+
+    /// The capsule as the rays from `origin` meet it: what does not depend on a ray's
+    /// direction computed once, for the many rays of a frame.
+    pub fn seen_from(&self, origin: &Vector3<f64>) -> SeenCapsule {
         let r2 = self.radius_m * self.radius_m;
-        let (ba, oa) = (self.b - self.a, origin - self.a);
-        let (baba, bard, baoa) = (ba.norm_squared(), ba.dot(&rd), ba.dot(&oa));
-        let (rdoa, oaoa) = (rd.dot(&oa), oa.norm_squared());
+        let (ba, oa, ob) = (self.b - self.a, origin - self.a, origin - self.b);
+        let (baba, baoa, oaoa) = (ba.norm_squared(), ba.dot(&oa), oa.norm_squared());
+        SeenCapsule {
+            ba,
+            oa,
+            ob,
+            baba,
+            baoa,
+            side_c: baba * oaoa - baoa * baoa - r2 * baba,
+            end_a_c: oaoa - r2,
+            end_b_c: ob.norm_squared() - r2,
+        }
+    }
+}
+
+/// A [`Capsule`] seen from one point: [`SeenCapsule::hit`] is [`Capsule::hit`] from that
+/// point, with the terms that do not depend on the ray's direction computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeenCapsule {
+    ba: Vector3<f64>,
+    oa: Vector3<f64>,
+    ob: Vector3<f64>,
+    baba: f64,
+    baoa: f64,
+    side_c: f64,
+    end_a_c: f64,
+    end_b_c: f64,
+}
+
+impl SeenCapsule {
+    /// The ray parameter `s` of the first hit of `origin + s·dir`, if any (s > 0): the
+    /// nearest of the side's and the two end spheres' hits.
+    pub fn hit(&self, dir: &Vector3<f64>) -> Option<f64> {
+        let len = dir.norm();
+        self.hit_along(&(dir / len), len)
+    }
+
+    /// [`SeenCapsule::hit`] of the ray `rd · len` given as its unit direction `rd` and
+    /// length `len`.
+    pub fn hit_along(&self, rd: &Vector3<f64>, len: f64) -> Option<f64> {
+        let (baba, baoa) = (self.baba, self.baoa);
+        let (bard, rdoa) = (self.ba.dot(rd), rd.dot(&self.oa));
         let mut best = f64::INFINITY;
         let a = baba - bard * bard;
         let b = baba * rdoa - baoa * bard;
-        let c = baba * oaoa - baoa * baoa - r2 * baba;
-        let h = b * b - a * c;
+        let h = b * b - a * self.side_c;
         if a > 1e-12 && h >= 0.0 {
             let t = (-b - h.sqrt()) / a;
             let y = baoa + t * bard;
@@ -68,9 +110,7 @@ impl Capsule {
                 best = t;
             }
         }
-        for centre in [self.a, self.b] {
-            let oc = origin - centre;
-            let (bb, cc) = (rd.dot(&oc), oc.norm_squared() - r2);
+        for (bb, cc) in [(rdoa, self.end_a_c), (rd.dot(&self.ob), self.end_b_c)] {
             let hh = bb * bb - cc;
             if hh >= 0.0 {
                 let t = -bb - hh.sqrt();

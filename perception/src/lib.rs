@@ -27,7 +27,7 @@ pub use analysis::{
     DEFAULT_MIN_VOXEL_DENSITY, FootholdAnalysis, FrameStream, PerceptionSettings, StageTimings, analyze,
     analyze_from,
 };
-pub use capsule::{Capsule, Cone};
+pub use capsule::{Capsule, Cone, SeenCapsule};
 pub use cloud::{FrameConvention, PointCloud};
 pub use frame::{RobotFrame, Split, along_ray_to_floor};
 pub use ground::{

@@ -8,7 +8,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::PointCloud;
-use crate::capsule::{Capsule, Cone};
+use crate::capsule::{Capsule, Cone, SeenCapsule};
 
 /// The camera's mount: its pose in the robot frame (x right, y forward, z up, origin on the
 /// floor under the camera).
@@ -53,6 +53,7 @@ pub fn remove_solids(
 #[derive(Debug, Clone, Default)]
 pub struct SelfFilterScratch {
     inflated: Vec<Capsule>,
+    seen: Vec<SeenCapsule>,
     /// Per solid: its cone from the camera, and the range of its bounding spheres' cones.
     cones: Vec<(Cone, std::ops::Range<usize>)>,
     fine: Vec<Cone>,
@@ -61,7 +62,7 @@ pub struct SelfFilterScratch {
 }
 
 /// Bins per side of the grid over the image plane's directions (optical `x/z`, `y/z`).
-const BINS: usize = 32;
+const BINS: usize = 64;
 
 /// The grid reaches this far either way in `x/z` and `y/z` (±63°); a point beyond is
 /// tested against every solid.
@@ -91,6 +92,7 @@ pub fn remove_solids_into(
     let origin = Vector3::new(0.0, 0.0, mount.height_m);
     let SelfFilterScratch {
         inflated,
+        seen,
         cones,
         fine,
         bins,
@@ -100,6 +102,8 @@ pub fn remove_solids_into(
         radius_m: c.radius_m + margin_m,
         ..*c
     }));
+    seen.clear();
+    seen.extend(inflated.iter().map(|c| c.seen_from(&origin)));
     // The inflated solids' directions from the camera: a cone around each, and the cones
     // of its bounding spheres within, to test a ray against a solid only where it can
     // pass. A point behind a solid along its ray, or inside one, lies in them.
@@ -150,16 +154,17 @@ pub fn remove_solids_into(
         }
         let ray = mount.robot_from_optical * Vector3::new(x, y, z);
         let robot = ray + origin;
-        let unit = ray / ray.norm();
+        let len = ray.norm();
+        let unit = ray / len;
         let behind_or_on = inflated
             .iter()
-            .zip(cones.iter())
+            .zip(seen.iter().zip(cones.iter()))
             .enumerate()
-            .any(|(k, (c, (cone, pieces)))| {
+            .any(|(k, (c, (from_camera, (cone, pieces))))| {
                 mask & (1 << k.min(63)) != 0
                     && cone.contains(&unit)
                     && fine[pieces.clone()].iter().any(|k| k.contains(&unit))
-                    && (c.hit(&origin, &ray).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
+                    && (from_camera.hit_along(&unit, len).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
             });
         if behind_or_on {
             removed.points += 1;

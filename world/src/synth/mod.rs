@@ -361,7 +361,7 @@ pub fn render_with(
     let rot = camera.robot_from_optical();
     let origin = Vector3::new(0.0, 0.0, camera.height_m);
     let mut rng = ChaCha8Rng::seed_from_u64(camera.seed);
-    let noisy = camera.noise == Noise::D455;
+    let noisy_preset = camera.noise == Noise::D455;
     let flying = camera.flying_pixels();
     let placed: Vec<PlacedBox> = boxes.iter().map(SceneBox::placed).collect();
     // The frame's buffers, kept from frame to frame on this thread.
@@ -369,49 +369,82 @@ pub fn render_with(
     // The exact depth image first: what each pixel sees, and at which depth.
     raycast::depth_image(&k, &rot, &origin, (&placed, holes, solids), &mut scratch.image);
     flying_partners(&mut scratch, &k, flying > 0.0);
-    let Scratch { image, partners, .. } = &scratch;
-    let mut points = Vec::with_capacity(k.width * k.height);
-    let mut box_points = vec![0usize; boxes.len()];
-    let mut flying_points = 0;
-    let mut solid_points = 0;
-    for v in 0..k.height {
-        for u in 0..k.width {
-            let mut flew = false;
-            let at = v * k.width + u;
-            let mut depth = image.depth[at];
+    // The noise's draws, in pixel order from the one seeded stream: the sequential part.
+    let Scratch {
+        image,
+        partners,
+        noisy,
+        bands,
+        ..
+    } = &mut scratch;
+    noisy.clear();
+    noisy.extend(image.depth.iter().zip(&image.what).zip(partners.iter()).map(
+        |((&exact, &what), &other)| {
+            let mut depth = exact;
             if depth.is_nan() {
-                continue;
+                return (depth, what);
             }
-            let mut which = (image.what[at] != raycast::FLOOR).then_some(image.what[at] as usize);
-            let other = partners[at];
+            let mut what = what;
             if !other.is_nan() && rng.random::<f64>() < flying {
                 depth += rng.random::<f64>() * (other - depth);
-                which = None;
-                flew = true;
+                what = FLEW;
             }
-            if noisy {
+            if noisy_preset {
                 if rng.random::<f64>() < 0.05 {
-                    continue;
+                    return (f64::NAN, what);
                 }
                 let sigma = 1e-3 * depth * depth;
                 if let Ok(n) = Normal::new(0.0, sigma) {
                     depth += n.sample(&mut rng);
                 }
-                depth = (depth / 1e-3).round() * 1e-3;
             }
-            if !(camera.min_range_m..=camera.max_range_m).contains(&depth) {
-                continue;
+            (depth, what)
+        },
+    ));
+    // The points, band by band of rows in parallel, then in pixel order.
+    let rows_per_band = 16;
+    bands.resize_with(k.height.div_ceil(rows_per_band), Band::default);
+    let noisy = &*noisy;
+    bands.par_iter_mut().enumerate().for_each(|(b, band)| {
+        band.points.clear();
+        band.box_points.clear();
+        band.box_points.resize(boxes.len(), 0);
+        (band.flying_points, band.solid_points) = (0, 0);
+        let rows = b * rows_per_band..((b + 1) * rows_per_band).min(k.height);
+        for v in rows {
+            for u in 0..k.width {
+                let (mut depth, what) = noisy[v * k.width + u];
+                if depth.is_nan() {
+                    continue;
+                }
+                if noisy_preset {
+                    depth = (depth / 1e-3).round() * 1e-3;
+                }
+                if !(camera.min_range_m..=camera.max_range_m).contains(&depth) {
+                    continue;
+                }
+                match what {
+                    raycast::FLOOR => {}
+                    FLEW => band.flying_points += 1,
+                    i if (i as usize) < boxes.len() => band.box_points[i as usize] += 1,
+                    _ => band.solid_points += 1,
+                }
+                let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+                let p = ray_opt * depth;
+                band.points.push([p.x as f32, p.y as f32, p.z as f32]);
             }
-            match which {
-                Some(i) if i < boxes.len() => box_points[i] += 1,
-                Some(_) => solid_points += 1,
-                None => {}
-            }
-            flying_points += usize::from(flew);
-            let ray_opt = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
-            let p = ray_opt * depth;
-            points.push([p.x as f32, p.y as f32, p.z as f32]);
         }
+    });
+    let mut points = Vec::with_capacity(bands.iter().map(|b| b.points.len()).sum());
+    let mut box_points = vec![0usize; boxes.len()];
+    let (mut flying_points, mut solid_points) = (0, 0);
+    for band in bands.iter() {
+        points.extend_from_slice(&band.points);
+        for (total, n) in box_points.iter_mut().zip(&band.box_points) {
+            *total += n;
+        }
+        flying_points += band.flying_points;
+        solid_points += band.solid_points;
     }
     SCRATCH.set(scratch);
     Render {
@@ -430,26 +463,59 @@ struct Scratch {
     image: raycast::Depths,
     /// Per pixel, the depth a flying pixel there flies towards (NaN: none).
     partners: Vec<f64>,
-    /// Per pixel, the least and greatest depth over its row's band.
-    row_range: Vec<(f64, f64)>,
+    /// Per row and block of [`BLOCK`] pixels along it, the least and greatest depth over
+    /// the block's pixels' row bands.
+    row_blocks: Vec<(f64, f64)>,
+    /// Per block of [`BLOCK`] rows and column, the least and greatest depth over the
+    /// block's pixels' column bands.
+    column_blocks: Vec<(f64, f64)>,
+    /// Per pixel, its depth with the noise drawn (NaN: none, or dropped) and what it
+    /// sees ([`FLEW`] for a flying pixel).
+    noisy: Vec<(f64, u32)>,
+    /// The points of each band of rows, and what they see.
+    bands: Vec<Band>,
 }
+
+/// A band of rows' points and their counts.
+#[derive(Debug, Default)]
+struct Band {
+    points: Vec<[f32; 3]>,
+    box_points: Vec<usize>,
+    flying_points: usize,
+    solid_points: usize,
+}
+
+/// What a flying pixel sees: nothing of the scene's.
+const FLEW: u32 = u32::MAX - 1;
 
 thread_local! {
     /// The last frame's buffers on this thread, for the next.
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
 
+/// Pixels per block of the flying pixels' first look.
+const BLOCK: usize = 8;
+
+/// The least and greatest of `depths`, NaNs left out (`(∞, −∞)` when none).
+fn depth_range(depths: impl Iterator<Item = f64>, range: (f64, f64)) -> (f64, f64) {
+    // `f64::min` and `max` pass over NaN.
+    depths.fold(range, |(lo, hi), d| (lo.min(d), hi.max(d)))
+}
+
 /// Per pixel, the pixel across the largest depth discontinuity within the flying-pixel
 /// band, if any and if `flying` (the last of equal ones, in the order: nearer offsets
 /// first, right, left, down, up): the depth a flying pixel there would fly towards, into
 /// `scratch.partners`. The image is read, never written, so its rows are searched in
-/// parallel; a pixel whose band holds no depth beyond the jump either way (its band's
-/// least and greatest depth tell) has none.
+/// parallel. A pixel is searched only if some depth of its block's bands lies beyond the
+/// jump from its own: a depth qualifies the more, the farther it is from this one, so
+/// the extremes of a set of depths holding its bands tell when none does.
 fn flying_partners(scratch: &mut Scratch, k: &DepthIntrinsics, flying: bool) {
     let Scratch {
         image,
         partners,
-        row_range,
+        row_blocks,
+        column_blocks,
+        ..
     } = scratch;
     let depth = &image.depth;
     partners.clear();
@@ -458,39 +524,47 @@ fn flying_partners(scratch: &mut Scratch, k: &DepthIntrinsics, flying: bool) {
         return;
     }
     let band = FLYING_PIXEL_BAND_PX;
-    row_range.clear();
-    row_range.resize(depth.len(), (f64::INFINITY, f64::NEG_INFINITY));
-    row_range
-        .par_chunks_mut(k.width)
+    let (width, height) = (k.width, k.height);
+    let blocks_along = width.div_ceil(BLOCK);
+    let empty = (f64::INFINITY, f64::NEG_INFINITY);
+    row_blocks.clear();
+    row_blocks.resize(height * blocks_along, empty);
+    row_blocks
+        .par_chunks_mut(blocks_along)
         .enumerate()
-        .for_each(|(v, row)| {
-            let line = &depth[v * k.width..(v + 1) * k.width];
-            for (u, range) in row.iter_mut().enumerate() {
-                for &d in &line[u.saturating_sub(band)..(u + band + 1).min(k.width)] {
-                    if !d.is_nan() {
-                        *range = (range.0.min(d), range.1.max(d));
-                    }
+        .for_each(|(v, blocks)| {
+            let line = &depth[v * width..(v + 1) * width];
+            for (j, range) in blocks.iter_mut().enumerate() {
+                let from = (j * BLOCK).saturating_sub(band);
+                let to = ((j + 1) * BLOCK + band).min(width);
+                *range = depth_range(line[from..to].iter().copied(), empty);
+            }
+        });
+    column_blocks.clear();
+    column_blocks.resize(height.div_ceil(BLOCK) * width, empty);
+    column_blocks
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each(|(i, ranges)| {
+            let from = (i * BLOCK).saturating_sub(band);
+            let to = ((i + 1) * BLOCK + band).min(height);
+            for line in depth[from * width..to * width].chunks_exact(width) {
+                for (range, &d) in ranges.iter_mut().zip(line) {
+                    *range = (range.0.min(d), range.1.max(d));
                 }
             }
         });
-    let (w, h) = (k.width as isize, k.height as isize);
-    partners.par_chunks_mut(k.width).enumerate().for_each(|(v, row)| {
+    let (w, h) = (width as isize, height as isize);
+    partners.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
         for (u, partner) in row.iter_mut().enumerate() {
-            let here = depth[v * k.width + u];
+            let here = depth[v * width + u];
             if here.is_nan() {
                 continue;
             }
-            // The band's extremes, the column's too: none beyond the jump, no partner
-            // (a depth qualifies the more, the farther from this one).
-            let (mut lo, mut hi) = row_range[v * k.width + u];
-            for y in v.saturating_sub(band)..(v + band + 1).min(k.height) {
-                let d = depth[y * k.width + u];
-                if !d.is_nan() {
-                    (lo, hi) = (lo.min(d), hi.max(d));
-                }
-            }
+            let (row_lo, row_hi) = row_blocks[v * blocks_along + u / BLOCK];
+            let (column_lo, column_hi) = column_blocks[(v / BLOCK) * width + u];
             let beyond = |d: f64| (d - here).abs() > FLYING_PIXEL_JUMP * d.min(here);
-            if !beyond(lo) && !beyond(hi) {
+            if !beyond(row_lo.min(column_lo)) && !beyond(row_hi.max(column_hi)) {
                 continue;
             }
             let mut largest = f64::NEG_INFINITY;
@@ -500,7 +574,7 @@ fn flying_partners(scratch: &mut Scratch, k: &DepthIntrinsics, flying: bool) {
                     if x < 0 || x >= w || y < 0 || y >= h {
                         continue;
                     }
-                    let d = depth[y as usize * k.width + x as usize];
+                    let d = depth[y as usize * width + x as usize];
                     if d.is_nan() {
                         continue;
                     }

@@ -7,7 +7,7 @@
 
 use nalgebra::{Rotation3, Vector3};
 use perception::io::DepthIntrinsics;
-use perception::{Capsule, Cone};
+use perception::{Capsule, Cone, SeenCapsule};
 use rayon::prelude::*;
 
 use super::{PlacedBox, SceneHole};
@@ -74,6 +74,7 @@ pub(super) fn depth_image(
                 .collect()
         })
         .collect();
+    let seen: Vec<SeenCapsule> = solids.iter().map(|c| c.seen_from(origin)).collect();
     let n = k.width * k.height;
     out.depth.clear();
     out.depth.resize(n, f64::NAN);
@@ -123,7 +124,7 @@ pub(super) fn depth_image(
                         };
                         for &i in &near_solids {
                             if solid_cones[i].iter().any(|c| c.contains(&unit))
-                                && let Some(s) = solids[i].hit(origin, &dir)
+                                && let Some(s) = seen[i].hit(&dir)
                                 && best.is_none_or(|(t, _)| s < t)
                             {
                                 best = Some((s, Some(boxes.len())));
