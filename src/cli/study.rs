@@ -27,13 +27,9 @@ pub(super) fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> 
          planned one frame per scene already",
         args.suite
     );
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let jobs = args.jobs.unwrap_or_else(all_cores);
     let started = Instant::now();
-    let planners = |name: &str| -> anyhow::Result<Box<dyn planner_api::SwingPlanner>> {
-        Ok(registry.build_named(name, &config.planner)?)
-    };
+    let planners = |name: &str| planners(registry, &config, name);
     let rows = study::run(
         &scenarios,
         &config,
@@ -130,6 +126,20 @@ pub(super) fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> 
     Ok(report.outcome.exit_success(report.collisions))
 }
 
+/// Worker threads when `--jobs` is not given.
+fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, usize::from)
+}
+
+/// The study's planner of backend `name`, from `config`'s settings.
+fn planners(
+    registry: &Registry,
+    config: &Config,
+    name: &str,
+) -> anyhow::Result<Box<dyn planner_api::SwingPlanner>> {
+    Ok(registry.build_named(name, &config.planner)?)
+}
+
 /// `bench` on a folder of courses: walks.
 fn bench_walks(
     args: &BenchArgs,
@@ -146,13 +156,9 @@ fn bench_walks(
         args.repeats,
         args.suite
     );
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let jobs = args.jobs.unwrap_or_else(all_cores);
     let started = Instant::now();
-    let planners = |name: &str| -> anyhow::Result<Box<dyn planner_api::SwingPlanner>> {
-        Ok(registry.build_named(name, &config.planner)?)
-    };
+    let planners = |name: &str| planners(registry, &config, name);
     let rows = walks::run(courses, config, &planners, &args.backends, jobs)?;
     let header = format!(
         "`exoplan bench --suite {} --backends {} --jobs {jobs}`: {} courses, {} walks in {:.1} s.",
