@@ -164,7 +164,8 @@ pub fn remove_solids_into(
                 mask & (1 << k.min(63)) != 0
                     && cone.contains(&unit)
                     && fine[pieces.clone()].iter().any(|k| k.contains(&unit))
-                    && (from_camera.hit_along(&unit, len).is_some_and(|s| s <= 1.0) || c.distance(&robot) <= 0.0)
+                    && (from_camera.hit_along(&unit, len).is_some_and(|s| s <= 1.0)
+                        || c.distance(&robot) <= 0.0)
             });
         if behind_or_on {
             removed.points += 1;

@@ -158,7 +158,7 @@ fn bench_walks(
     );
     let jobs = args.jobs.unwrap_or_else(all_cores);
     let started = Instant::now();
-    let planners = |name: &str| planners(registry, &config, name);
+    let planners = |name: &str| planners(registry, config, name);
     let rows = walks::run(courses, config, &planners, &args.backends, jobs)?;
     let header = format!(
         "`exoplan bench --suite {} --backends {} --jobs {jobs}`: {} courses, {} walks in {:.1} s.",
