@@ -72,13 +72,17 @@ fn code(text: &str) -> Vec<(usize, String)> {
     out
 }
 
-/// The `exoplan` invocations in a line of code: the words after `exoplan`, or after the
-/// `--` of `cargo run ... --`, up to the end of the command (`|`, `&`, `;`, `#`, `>`).
+/// The `exoplan` invocations in a line of code: the words after `exoplan` (or a path to
+/// it, `./target/release/exoplan`), or after the `--` of `cargo run ... --`, up to the end
+/// of the command (`|`, `&`, `;`, `#`, `>`).
 fn invocations(line: &str) -> Vec<Vec<String>> {
     let mut out = Vec::new();
     for command in line.split(['|', ';', '&', '#', '>', '(', ')']) {
         let words: Vec<&str> = command.split_whitespace().collect();
-        let args = match words.iter().position(|w| *w == "exoplan") {
+        let args = match words
+            .iter()
+            .position(|w| *w == "exoplan" || w.ends_with("/exoplan"))
+        {
             Some(at) => Some(&words[at + 1..]),
             None if words.first() == Some(&"cargo") && words.get(1) == Some(&"run") => {
                 words.iter().position(|w| *w == "--").map(|at| &words[at + 1..])
@@ -311,6 +315,8 @@ fn the_checks_catch_what_they_must() {
     let run = words("cargo run --release -- bench --suite thesis --jobs 2");
     assert!(refused(&cli, &run[0]).is_none());
     assert!(refused(&cli, &words("cargo run --release -- bench --job 2")[0]).is_some());
+    let built = words("./target/release/exoplan profile --cloud c.pcd --rounds 100");
+    assert!(refused(&cli, &built[0]).unwrap().contains("--rounds"));
     assert!(words("lcm-gen -x --cpp-hpath include").is_empty());
     assert!(is_repo_path("scenarios/thesis-a.toml") && !is_repo_path("udpm://239.255.76.67:7667"));
     assert!(!is_repo_path("exoplan-out/walk.svg") && !is_repo_path("target/release/exoplan"));
