@@ -13,6 +13,7 @@
 use std::path::Path;
 
 use exoplan::config::Config;
+use planner_api::kinematics::Side;
 use world::Scenario;
 use world::walk::{Outcome, WalkOptions, WalkReport, run};
 
@@ -113,19 +114,22 @@ fn a_box_taken_away_is_cleared_and_the_walk_passes_where_it_stood() {
     let r = walk(&moving, true);
     assert_eq!(r.outcome, Outcome::Finished, "{:?}", r.reason);
     assert_eq!(r.collisions, 0);
-    // A heel landed where the box stood.
-    let (y0, y1) = (
-        moving.boxes[0].near_y_m,
-        moving.boxes[0].near_y_m + moving.boxes[0].length_m,
-    );
-    let foot = Config::default().exo.foot_length_m;
+    // A right heel landed where the box stood: the box is on the right track only, so a
+    // left foot beside it is no proof that the track was cleared.
+    let config = Config::default();
+    let truth = world::referee::World::new(&moving, &config.exo);
+    assert!(truth.boxes(Side::Left).is_empty() && truth.boxes(Side::Right).len() == 1);
+    let foot = config.exo.foot_length_m;
+    let landed: Vec<(Side, f64)> = r
+        .steps
+        .iter()
+        .filter_map(|s| Some((s.side, s.heel_y_m?)))
+        .collect();
     assert!(
-        r.steps
+        landed
             .iter()
-            .filter_map(|s| s.heel_y_m)
-            .any(|h| h < y1 && h + foot > y0),
-        "no foot where the box stood: {:?}",
-        r.steps.iter().map(|s| s.heel_y_m).collect::<Vec<_>>()
+            .any(|&(side, heel)| truth.box_under_foot(side, heel, foot).is_some()),
+        "no right foot where the box stood: {landed:?}"
     );
     let mut staying = moving.clone();
     staying.removals.clear();
