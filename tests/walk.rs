@@ -60,10 +60,24 @@ fn courses_end_as_expected() {
             assert_eq!(r.outcome, expected, "{course} {policy:?}: {:?}", r.reason);
             assert_eq!(r.collisions, 0, "{course} {policy:?}");
             assert_eq!(r.reason.is_none(), expected == Finished, "{course}");
+            // The finish crossed by both feet, or not by both, from the landed heels; the
+            // distance walked is the pelvis's, midway between them.
+            let heels = last_heels(&s, &r);
+            let finish = s.finish_y_m();
+            assert_eq!(r.finish_y_m, finish, "{course}");
+            assert_eq!(
+                heels.iter().all(|&h| h >= finish),
+                expected == Finished,
+                "{course} {policy:?}: heels {heels:?}, finish {finish:.3} m"
+            );
+            assert!(
+                (r.distance_m - (heels[0] + heels[1]) / 2.0).abs() < 1e-9,
+                "{course} {policy:?}: {} m walked, heels {heels:?}",
+                r.distance_m
+            );
             if expected == Stopped {
                 let world = World::new(&s, &Config::default().exo);
                 let foot = Config::default().exo.foot_length_m;
-                let heels = last_heels(&s, &r);
                 // Where no sequence passes (look-ahead stops), both feet end short of every
                 // box on their tracks; where greedy stops, no foot stands on a box.
                 let short_of_all = lookahead == Stopped;
