@@ -97,6 +97,17 @@ fn courses_end_as_expected() {
     }
 }
 
+/// The texts of an SVG document, in order.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let body = &t[t.find('>')? + 1..t.find("</text>")?];
+            Some(body.trim().replace("&apos;", "'"))
+        })
+        .collect()
+}
+
 /// The heels after the walk: the last landed heel of each side, or where it started.
 fn last_heels(s: &Scenario, r: &WalkReport) -> [f64; 2] {
     let mut heels = s.walker.start_heels();
@@ -322,9 +333,42 @@ fn the_walk_command_reports_and_draws() {
     }
     // The default walk remembers terrain, and draws the map at each double support.
     assert_eq!(json["memory"], true);
-    for file in ["walk.svg", "footsteps.svg", "steps.csv", "memory.svg"] {
-        let text = std::fs::read_to_string(dir.path().join(file)).unwrap();
-        assert!(text.len() > 200, "{file}");
+    // The pictures hold what a lab reads them for: the walk's outcome, the true box (one,
+    // on the right track), both feet, the pelvis and the finish in the legend; every step
+    // numbered on the footprints.
+    let steps = json["steps"].as_array().unwrap().len();
+    let walk_svg = std::fs::read_to_string(dir.path().join("walk.svg")).unwrap();
+    let labels = svg_texts(&walk_svg);
+    assert!(labels[0].starts_with("Walk: finished"), "{labels:?}");
+    for legend in [
+        "true box on the right track",
+        "left heel, measured",
+        "right heel, measured",
+        "pelvis",
+        "finish",
+    ] {
+        assert!(
+            labels.iter().any(|l| l == legend),
+            "no `{legend}` in walk.svg: {labels:?}"
+        );
+    }
+    // Each track's legend swatch, and the box on the right track.
+    let shaded = |colour: &str| {
+        walk_svg
+            .matches(&format!(r#"opacity="0.25" fill="{colour}""#))
+            .count()
+    };
+    assert_eq!(
+        (shaded("#1E64C8"), shaded("#C83228")),
+        (1, 2),
+        "walk.svg: the left and right tracks' shaded boxes (a swatch each, and the one box on the right)"
+    );
+    let footsteps = svg_texts(&std::fs::read_to_string(dir.path().join("footsteps.svg")).unwrap());
+    for k in 1..=steps {
+        assert!(
+            footsteps.iter().any(|l| *l == k.to_string()),
+            "step {k} is not numbered in footsteps.svg: {footsteps:?}"
+        );
     }
     let panels = std::fs::read_to_string(dir.path().join("memory.svg")).unwrap();
     assert_eq!(
