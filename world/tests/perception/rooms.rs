@@ -1,7 +1,8 @@
 //! Rooms with walls and flying pixels (`world::synth::rooms`, 20 seeded scenes): the
 //! boxes in the tracks are measured within 0.5 cm on average (distance, height; the length
-//! within 1.5 cm: no trail of flying pixels behind them), nothing that is not a box
-//! becomes an obstacle in a track, and no wall beside the tracks blocks them.
+//! within 1.5 cm: no trail of flying pixels behind them) and each within a voxel (1 cm for
+//! distance and height, 2.5 cm for the length), every point of an obstacle inside a track
+//! lies on a box (within a voxel), and no wall beside the tracks blocks them.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -16,6 +17,8 @@ fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
     let settings = planner_api::Checked::<PerceptionSettings>::default();
     let (mut distance_err, mut height_err, mut length_err, mut measured) = (0.0, 0.0, 0.0, 0usize);
     let mut flying = 0usize;
+    // The worst box's distance, height and length errors (m).
+    let mut worst = [0.0f64; 3];
     for seed in 0..20 {
         let scene = room(seed);
         let r = render(&scene.camera, &scene.boxes);
@@ -44,35 +47,41 @@ fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
                         && (o.distance_m - t.distance_m).abs() < 0.1
                 })
                 .unwrap_or_else(|| panic!("room {seed}: box {i} not found"));
-            distance_err += (o.distance_m - t.distance_m).abs();
-            height_err += (o.height_m - t.height_m).abs();
-            length_err += (o.length_m - t.length_m).abs();
+            let errors = [
+                (o.distance_m - t.distance_m).abs(),
+                (o.height_m - t.height_m).abs(),
+                (o.length_m - t.length_m).abs(),
+            ];
+            distance_err += errors[0];
+            height_err += errors[1];
+            length_err += errors[2];
+            for (w, e) in worst.iter_mut().zip(errors) {
+                *w = w.max(e);
+            }
             measured += 1;
         }
-        // Every obstacle with points inside a track overlaps a box: no phantom obstacle.
+        // Every point of an obstacle inside a track lies on a box's footprint, within a
+        // voxel: no phantom obstacle, and none hiding behind one true point.
         let geometry = perception::tracks::TrackGeometry::new(&params);
+        let voxel = settings.leaf_m;
         for o in &a.obstacles {
-            let in_track: Vec<_> = o
+            for p in o
                 .points_robot
                 .iter()
                 .filter(|p| geometry.side_of(p.x).is_some() && p.y < 1.5)
-                .collect();
-            if in_track.is_empty() {
-                continue;
+            {
+                let on_a_box = truths.iter().any(|t| {
+                    p.x > t.x_range_m.0 - voxel
+                        && p.x < t.x_range_m.1 + voxel
+                        && p.y > t.distance_m - voxel
+                        && p.y < t.distance_m + t.length_m + voxel
+                });
+                assert!(
+                    on_a_box,
+                    "room {seed}: obstacle at y {:.3}, x {:?} has a point at ({:.3}, {:.3}) on no box",
+                    o.distance_m, o.x_range_m, p.x, p.y
+                );
             }
-            let on_a_box = truths.iter().any(|t| {
-                in_track.iter().any(|p| {
-                    p.x > t.x_range_m.0
-                        && p.x < t.x_range_m.1
-                        && p.y > t.distance_m
-                        && p.y < t.distance_m + t.length_m
-                })
-            });
-            assert!(
-                on_a_box,
-                "room {seed}: phantom obstacle at y {:.3}, x {:?}",
-                o.distance_m, o.x_range_m
-            );
         }
     }
     let n = measured as f64;
@@ -92,6 +101,11 @@ fn walls_and_flying_pixels_make_no_obstacle_and_block_no_track() {
         length_err / n < 0.015,
         "mean length error {:.4} m",
         length_err / n
+    );
+    let [distance, height, length] = worst;
+    assert!(
+        distance < 0.01 && height < 0.01 && length < settings.leaf_m,
+        "worst box: distance {distance:.4} m, height {height:.4} m, length {length:.4} m off"
     );
     // The model made flying pixels: the test has something to ignore.
     assert!(flying > 20 * 500, "{flying} flying pixels in 20 rooms");
