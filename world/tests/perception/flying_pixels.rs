@@ -2,7 +2,8 @@
 //! looking at low boxes 0.8–2.5 m ahead, flying pixels at half the edge pixels (the D455
 //! preset). Behind such a box the trail between its top edge and the floor is up to 70 cm
 //! long; the density test removes it without losing the box, whose top the camera also
-//! sees at a grazing angle.
+//! sees at a grazing angle. Each scene holds one box and must give one obstacle, holding
+//! at least half the box's length and height.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -37,14 +38,19 @@ fn trails_behind_low_boxes_at_grazing_angles_are_removed_and_the_boxes_kept() {
             let a = analyze(&r.cloud, &params, &settings).unwrap();
             let t = r.boxes[0];
             let what = format!("camera {height_m} m at {pitch_deg}°, box {box_height_m} m at {near_y_m} m");
-            let near: Vec<_> = a
-                .obstacles
-                .iter()
-                .filter(|o| {
-                    o.distance_m < t.distance_m + 0.3 && o.distance_m + o.length_m > t.distance_m - 0.3
-                })
-                .collect();
+            // One box in the scene, one obstacle: no piece of a trail anywhere becomes one.
+            let near: Vec<_> = a.obstacles.iter().collect();
             assert_eq!(near.len(), 1, "{what}: {:?}", a.obstacles);
+            // The box itself, not a sliver of it: where the sensor's bound exceeds the box
+            // at a grazing view, a detection must still hold most of its length and height.
+            assert!(
+                near[0].length_m >= t.length_m / 2.0 && near[0].height_m >= t.height_m / 2.0,
+                "{what}: the box is {:.3} m long and {:.3} m high, the obstacle {:.3} m and {:.3} m",
+                t.length_m,
+                t.height_m,
+                near[0].length_m,
+                near[0].height_m
+            );
             let k = camera.preset.intrinsics();
             let sensor = Sensor {
                 height_m,

@@ -1,7 +1,7 @@
 //! Rooms with walls and flying pixels (`world::synth::rooms`, 20 seeded scenes): the
 //! boxes in the tracks are measured within 0.5 cm on average (distance, height; the length
-//! within 1.5 cm: no trail of flying pixels behind them) and each within a voxel (1 cm for
-//! distance and height, 2.5 cm for the length), every point of an obstacle inside a track
+//! within 1.5 cm: no trail of flying pixels behind them) and each within 1 cm (distance,
+//! height) and a voxel (length), every point of an obstacle inside a track
 //! lies on a box (within a voxel), and no wall beside the tracks blocks them.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
