@@ -1,8 +1,9 @@
 //! The closed loop over udpm: `exoplan sim` (the world: camera frames from the moving
 //! pelvis, the referee) + `exoplan node` (the internal gait) + `exoplan pid` (the joints),
 //! three processes in real time inside a private network namespace. What is asserted is
-//! the walk's outcome and physics, checked against the in-process `walk` of the same
-//! course; every wait is bounded.
+//! the walk's outcome and physics: from single frames, checked against the in-process
+//! `walk` of the same course; with the terrain memory, every landed heel against the
+//! course's true boxes (eq. 2.10). Every wait is bounded.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -10,10 +11,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::{PERCEPTION_ALLOWANCE_M, thesis_gaps};
 use exoplan::config::Config;
 use lcm_transport::official::{Peer, assert_in_netns, run_inner_test};
 use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT, SimStatusT};
+use planner_api::kinematics::Side;
 use world::Scenario;
 use world::walk::{self, Outcome, WalkOptions};
 
@@ -159,6 +164,49 @@ fn assert_walked_as(
     );
 }
 
+/// The loop finished cleanly, in real time, and every landed heel keeps eq. 2.10's distance
+/// from the true boxes on its track: judged against the course itself, not another run
+/// (with the terrain memory, frames at the sim's rate from the measured hip make the map,
+/// and a foothold near a tie may move by a candidate between runs).
+fn assert_walked_safely(name: &str, (ok, report, wall_s): &(bool, serde_json::Value, f64), path: &Path) {
+    let config = Config::default();
+    let scenario = Scenario::load(path).unwrap();
+    let truth = world::referee::World::new(&scenario, &config.exo);
+    let got = heels(report);
+    println!(
+        "FIGURE closed loop {name}: {} in {wall_s:.1} s wall, {} collisions; heels over LCM {got:?}",
+        report["outcome"], report["collisions"]
+    );
+    assert!(ok, "{name}: the sim's exit status is a failure: {report}");
+    assert_eq!(report["outcome"], "finished", "{name}: {report}");
+    assert_eq!(report["collisions"], 0, "{name}: {report}");
+    let mut judged = 0;
+    for (side, heel) in &got {
+        let side = match side.as_str() {
+            "left" => Side::Left,
+            "right" => Side::Right,
+            other => panic!("{name}: a step of side {other}"),
+        };
+        for (gap, min, near_y_m) in thesis_gaps(&truth, &config.exo, side, *heel) {
+            judged += 1;
+            assert!(
+                gap >= min - PERCEPTION_ALLOWANCE_M,
+                "{name}: the {side} foot lands {gap:.3} m from the box at {near_y_m:.3} m, eq. 2.10 asks {min:.3} m"
+            );
+        }
+    }
+    assert!(
+        judged > 0,
+        "{name}: no landed heel on a track with a box: {got:?}"
+    );
+    let step_s = config.exo.step_duration_s;
+    assert!(
+        *wall_s >= got.len() as f64 * step_s,
+        "{name}: {} steps in {wall_s:.1} s is faster than real time",
+        got.len()
+    );
+}
+
 fn closed_loop(name: &str) {
     let config = Config::from_toml(SINGLE_FRAME, "test").unwrap();
     let path = course(name);
@@ -179,9 +227,7 @@ fn the_node_plans_from_its_terrain_memory_over_lcm() {
 fn inner_memory() {
     assert_in_netns();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/memory/two-boxes-40deg.toml");
-    let config = Config::from_toml(CONFIG, "test").unwrap();
-    let want = walk_heels(&path, &config);
-    assert_walked_as("two-boxes-40deg", &loop_walk(&path, CONFIG), &want);
+    assert_walked_safely("two-boxes-40deg", &loop_walk(&path, CONFIG), &path);
     let blind = format!("{CONFIG}enabled = false\n");
     let (ok, report, _) = loop_walk(&path, &blind);
     println!(

@@ -12,9 +12,9 @@ use world::Scenario;
 use world::referee::World;
 use world::walk::{Outcome, WalkError, WalkOptions, WalkReport, run};
 
-/// Perception's error on a box's distance, as the accuracy tests bound it (m): a landed
-/// foot keeps eq. 2.10's distance from the true box up to it.
-const PERCEPTION_ALLOWANCE_M: f64 = 0.015;
+mod common;
+
+use common::{PERCEPTION_ALLOWANCE_M, thesis_gaps};
 
 /// The single-frame walk: the terrain memory is tested where it matters, with the camera
 /// pitched 40° (`tests/memory_walk.rs`); at these courses' 60° every course ends the same
@@ -163,22 +163,12 @@ fn landed_feet_keep_the_thesis_distance() {
         let world = World::new(&s, &exo);
         for step in &r.steps {
             let Some(heel) = step.heel_y_m else { continue };
-            for b in world.boxes(step.side) {
-                let gap = if heel + exo.foot_length_m <= b.y0_m {
-                    b.y0_m - (heel + exo.foot_length_m)
-                } else if heel >= b.y1_m {
-                    heel - b.y1_m
-                } else {
-                    0.0
-                };
-                let min = (b.height_m + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0);
+            for (gap, min, near_y_m) in thesis_gaps(&world, &exo, step.side, heel) {
                 closest = closest.min(gap - min);
                 assert!(
                     gap >= min - PERCEPTION_ALLOWANCE_M,
-                    "{course}: the {} foot lands {gap:.3} m from the {:.2} m box at {:.3} m, eq. 2.10 asks {min:.3} m",
+                    "{course}: the {} foot lands {gap:.3} m from the box at {near_y_m:.3} m, eq. 2.10 asks {min:.3} m",
                     step.side,
-                    b.height_m,
-                    b.y0_m
                 );
             }
         }
