@@ -552,6 +552,14 @@ fn inner_garbage_walk() {
     );
     assert_eq!(s.outcome, SimStatusT::FINISHED);
     assert!(s.messages_malformed > 0 && n.messages_malformed > 0 && p.messages_malformed > 0);
+    // The well-formed trajectories with NaN angles decode, so no malformed counter sees
+    // them: the pid must have refused them as commands, while following the node's.
+    assert!(
+        p.commands_rejected > 0 && p.trajectories_received > 0,
+        "the pid rejected {} trajectories and followed {}",
+        p.commands_rejected,
+        p.trajectories_received
+    );
     assert!(incomplete > 0, "no incomplete message counted");
     assert!(
         said.is_some_and(|s| s.last_error.contains("recv_buf_size")),
