@@ -130,6 +130,7 @@ fn refused(cli: &clap::Command, args: &[String]) -> Option<String> {
 /// first component is one of the repository's entries that git keeps (not an output
 /// folder `.gitignore` names).
 fn is_repo_path(token: &str) -> bool {
+    let token = token.strip_prefix("./").unwrap_or(token);
     let ignored: Vec<String> = std::fs::read_to_string(root().join(".gitignore"))
         .unwrap()
         .lines()
@@ -320,6 +321,8 @@ fn the_checks_catch_what_they_must() {
     assert!(words("lcm-gen -x --cpp-hpath include").is_empty());
     assert!(is_repo_path("scenarios/thesis-a.toml") && !is_repo_path("udpm://239.255.76.67:7667"));
     assert!(!is_repo_path("exoplan-out/walk.svg") && !is_repo_path("target/release/exoplan"));
+    // A build output is no repository path however it is spelt (a fresh clone has none).
+    assert!(!is_repo_path("./target/release/exoplan") && is_repo_path("./scenarios/thesis-a.toml"));
     assert!(!is_repo_path("/tmp/fresh"));
     assert!(!root().join("scenarios/thesis-z.toml").exists());
 }
