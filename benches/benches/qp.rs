@@ -2,8 +2,8 @@
 
 use backend_qp::{Config, LinearSolver, QpPlanner, Shape};
 use criterion::{Criterion, criterion_group, criterion_main};
-use planner_api::testing::thesis_experiments;
-use planner_api::{ExoParams, SwingPlanner};
+
+mod thesis;
 
 /// The linear solvers this build has.
 const SOLVERS: &[LinearSolver] = match cfg!(feature = "faer") {
@@ -12,7 +12,6 @@ const SOLVERS: &[LinearSolver] = match cfg!(feature = "faer") {
 };
 
 fn plan(c: &mut Criterion) {
-    let params = planner_api::Checked::<ExoParams>::default();
     let cases = [Shape::Cubic, Shape::Bezier]
         .into_iter()
         .flat_map(|shape| SOLVERS.iter().map(move |&solver| (shape, solver)));
@@ -24,14 +23,7 @@ fn plan(c: &mut Criterion) {
         })
         .expect("valid config");
         let group_name = format!("backend-qp/{shape:?}/{}", solver.clarabel_name()).to_lowercase();
-        let mut group = c.benchmark_group(group_name);
-        for e in thesis_experiments() {
-            let problem = e.problem(&params);
-            group.bench_function(format!("thesis-{}", e.name), |b| {
-                b.iter(|| planner.plan(std::hint::black_box(&problem)))
-            });
-        }
-        group.finish();
+        thesis::plan_each_experiment(c, group_name, &planner);
     }
 }
 
