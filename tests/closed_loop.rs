@@ -169,17 +169,37 @@ fn assert_walked_as(
 /// (with the terrain memory, frames at the sim's rate from the measured hip make the map,
 /// and a foothold near a tie may move by a candidate between runs).
 fn assert_walked_safely(name: &str, (ok, report, wall_s): &(bool, serde_json::Value, f64), path: &Path) {
-    let config = Config::default();
-    let scenario = Scenario::load(path).unwrap();
-    let truth = world::referee::World::new(&scenario, &config.exo);
     let got = heels(report);
     println!(
         "FIGURE closed loop {name}: {} in {wall_s:.1} s wall, {} collisions; heels over LCM {got:?}",
         report["outcome"], report["collisions"]
     );
     assert!(ok, "{name}: the sim's exit status is a failure: {report}");
+    assert_finished_safely(name, report, path);
+    let step_s = Config::default().exo.step_duration_s;
+    assert!(
+        *wall_s >= got.len() as f64 * step_s,
+        "{name}: {} steps in {wall_s:.1} s is faster than real time",
+        got.len()
+    );
+}
+
+/// The sim's report: finished with no collision, the feet alternating and each landing
+/// ahead of the other, and every landed heel at eq. 2.10's distance from the true boxes of
+/// its track.
+fn assert_finished_safely(name: &str, report: &serde_json::Value, path: &Path) {
+    let config = Config::default();
+    let scenario = Scenario::load(path).unwrap();
+    let truth = world::referee::World::new(&scenario, &config.exo);
+    let got = heels(report);
     assert_eq!(report["outcome"], "finished", "{name}: {report}");
     assert_eq!(report["collisions"], 0, "{name}: {report}");
+    for w in got.windows(2) {
+        assert!(
+            w[1].0 != w[0].0 && w[1].1 > w[0].1,
+            "{name}: a step that does not alternate or pass the other foot: {got:?}"
+        );
+    }
     let mut judged = 0;
     for (side, heel) in &got {
         let side = match side.as_str() {
@@ -198,12 +218,6 @@ fn assert_walked_safely(name: &str, (ok, report, wall_s): &(bool, serde_json::Va
     assert!(
         judged > 0,
         "{name}: no landed heel on a track with a box: {got:?}"
-    );
-    let step_s = config.exo.step_duration_s;
-    assert!(
-        *wall_s >= got.len() as f64 * step_s,
-        "{name}: {} steps in {wall_s:.1} s is faster than real time",
-        got.len()
     );
 }
 
@@ -302,12 +316,15 @@ fn inner_restart() {
     // landed, the next step is 1.5 s of double support away).
     let deadline = Instant::now() + WAIT;
     let mut starts = std::collections::BTreeSet::new();
+    let mut first_step: Option<JointTrajectoryT> = None;
     let second = loop {
         assert!(Instant::now() < deadline, "no second step within {WAIT:?}");
         if let Some(m) = trajs.recv_timeout(Duration::from_millis(100)) {
             let t: JointTrajectoryT = m.decode().unwrap();
             starts.insert(t.utime);
-            if starts.len() == 2 && t.utime == *starts.last().unwrap() {
+            if starts.len() == 1 {
+                first_step = Some(t.clone());
+            } else if starts.len() == 2 && t.utime == *starts.last().unwrap() {
                 break t;
             }
         }
@@ -369,15 +386,53 @@ fn inner_restart() {
         status.last().map(|s| s.steps_landed)
     );
     assert!(ok, "{report}");
-    assert_eq!(report["outcome"], "finished", "{report}");
-    assert_eq!(report["collisions"], 0, "{report}");
-    // The walk went on from the second step's heel: the next steps are ahead of it.
-    let h = heels(&report);
-    assert!(h.len() > 2 && h[2].1 > h[0].1, "{h:?}");
+    // The walk went on from where the legs stood: the feet kept alternating and passing
+    // each other, every heel at eq. 2.10's distance from the true boxes.
+    assert_finished_safely("restart", &report, &path);
+    assert!(heels(&report).len() > 2, "no step after the restart: {report}");
     assert!(
         status.last().is_some_and(|s| s.steps_landed >= 1),
         "the new node landed no step"
     );
+    // The new node's first step starts where the second step left the legs, joint by
+    // joint (a node that planned from its default stance would start elsewhere).
+    let third: JointTrajectoryT = std::iter::from_fn(|| trajs.try_recv())
+        .map(|m| m.decode::<JointTrajectoryT>().unwrap())
+        .find(|t| t.utime > second.utime)
+        .expect("the new node published no trajectory");
+    let jump_rad = joint_jump_rad(&second, &third);
+    println!(
+        "FIGURE restart: the new node's first step starts {:.2}° from where the second step ended (the second from the first's end: {:.2}°)",
+        jump_rad.to_degrees(),
+        joint_jump_rad(first_step.as_ref().unwrap(), &second).to_degrees()
+    );
+    assert!(
+        jump_rad < RESUME_TOLERANCE_RAD,
+        "the new node's first step starts {:.1}° from the legs' pose",
+        jump_rad.to_degrees()
+    );
+}
+
+/// How far a resumed walk's first sample may be from the last step's end (rad): the
+/// pid's tracking error at the hold, and the landed heels read back from it.
+const RESUME_TOLERANCE_RAD: f64 = 0.02;
+
+/// The largest difference between `a`'s last sample and `b`'s first, joint by joint name.
+fn joint_jump_rad(a: &JointTrajectoryT, b: &JointTrajectoryT) -> f64 {
+    let end = a.q.last().unwrap();
+    let start = &b.q[0];
+    a.joint_names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let j = b
+                .joint_names
+                .iter()
+                .position(|n| n == name)
+                .unwrap_or_else(|| panic!("no {name} in the new node's trajectory"));
+            (end[i] - start[j]).abs()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Decodable messages whose content is wrong, on the joint status, trajectory, plan and

@@ -218,6 +218,31 @@ fn step_end(t: &JointTrajectoryT) -> i64 {
     t.utime + (t.t_s[t.t_s.len() - 1] * 1e6) as i64
 }
 
+/// The node's trajectory `t` is the step the in-process pipeline planned (`out`): the node
+/// ran the same pipeline on the frame it received over LCM.
+fn assert_planned_as_in_process<'a>(
+    name: &str,
+    t: &JointTrajectoryT,
+    out: &'a pipeline::PipelineOutput,
+) -> &'a planner_api::safe_step::SafeStep {
+    let Step::Planned(step) = &out.step else {
+        panic!("{name}: the step must be planned")
+    };
+    let kinematics = step.kinematics();
+    assert_eq!(t.joint_names, kinematics.joints.names, "{name}: joints");
+    assert_eq!(t.q.len(), kinematics.joints.q_rad.len(), "{name}: samples");
+    for (a, b) in t.q.iter().zip(&kinematics.joints.q_rad) {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            assert!(
+                (x - y).abs() < 1e-9,
+                "{name}: node's trajectory differs: {a:?} vs {b:?}"
+            );
+        }
+    }
+    step
+}
+
 fn step_over(name: &str) {
     let lcm = Lcm::new(URL).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
@@ -240,22 +265,8 @@ fn step_over(name: &str) {
             goal_y_m: None,
         },
     );
-    let Step::Planned(step) = &out.step else {
-        panic!("{name}: the step must be planned")
-    };
+    let step = assert_planned_as_in_process(name, &t, &out);
     let (kinematics, report) = (step.kinematics(), step.report());
-    // The node ran the same pipeline on the cloud it received over LCM.
-    assert_eq!(t.joint_names, kinematics.joints.names, "{name}: joints");
-    assert_eq!(t.q.len(), kinematics.joints.q_rad.len(), "{name}: samples");
-    for (a, b) in t.q.iter().zip(&kinematics.joints.q_rad) {
-        assert_eq!(a.len(), b.len());
-        for (x, y) in a.iter().zip(b) {
-            assert!(
-                (x - y).abs() < 1e-9,
-                "{name}: node's trajectory differs: {a:?} vs {b:?}"
-            );
-        }
-    }
     let side = kinematics.swing_side;
     let column = |s: &JointStatusT, joint: &str| {
         let k = s
@@ -573,7 +584,17 @@ fn inner_garbage() {
     while trajs.try_recv().is_some() {}
     let _camera = camera("thesis-a");
     let t: JointTrajectoryT = first(&trajs, "joint trajectory after the garbage");
-    assert_eq!(t.n, 101);
+    // The step planned from the camera's first frame alone, as in process: nothing of the
+    // garbage or the stale frame reached the node's gait, memory or plan.
+    let (out, _) = expected(
+        Some("thesis-a"),
+        GaitState {
+            swing: Side::Right,
+            support_heel_y_m: 0.0,
+            goal_y_m: None,
+        },
+    );
+    assert_planned_as_in_process("garbage", &t, &out);
     assert!(alive(&mut node) && alive(&mut pid));
     println!(
         "FIGURE garbage: node counted {} malformed ({}), {} stale; pid {} malformed, {} rejected; both alive and planning",
@@ -733,25 +754,112 @@ fn rss_kb(p: &Peer) -> u64 {
         .unwrap_or(0)
 }
 
-/// The soak: camera at 30 Hz -> node -> pid for `EXO_SOAK_S` seconds (default 600):
-/// memory flat, every frame planned or replaced by a newer one, no fault while commanded.
-/// `EXO_SOAK_S=600 cargo test --release --test e2e -- --exact soak --ignored --nocapture`
-#[test]
-#[ignore = "a 10-minute soak; run by hand"]
-fn soak() {
-    // Its length plus the processes' start and the figures.
-    outer_within("inner_soak", Duration::from_secs(soak_s() + 120));
+/// RSS of node, pid and camera (kB) at a time from the soak's start (s).
+type RssSample = (u64, u64, u64, u64);
+
+/// What a soak saw: the frames on the bus, the node's last heartbeat once the camera
+/// stopped and the node had taken everything, and what the test counted itself.
+struct Soak {
+    secs: u64,
+    /// Point clouds delivered to the test's own subscription.
+    frames_on_bus: u64,
+    /// Fragmented messages that never completed here (a lost datagram).
+    incomplete_here: u64,
+    node: PlannerStatusT,
+    steps: usize,
+    trajectory_messages: u64,
+    statuses: u64,
+    /// Joint statuses with faults, keyed by flags and by whether a trajectory had been
+    /// received yet (the pid holds with the watchdog flag until its first command).
+    faults: std::collections::BTreeMap<(i32, bool), u64>,
+    rss: Vec<RssSample>,
 }
 
-#[test]
-#[ignore = "runs inside the network namespace made by soak"]
-fn inner_soak() {
-    assert_in_netns();
-    let secs = soak_s();
+impl Soak {
+    /// No datagram lost, here or at the node: then every frame on the bus reached both.
+    fn lossless(&self) -> bool {
+        self.incomplete_here == 0 && self.node.messages_incomplete == 0
+    }
+
+    /// The frames and steps, for the figures.
+    fn frames(&self) -> String {
+        let p = &self.node;
+        format!(
+            "{} frames on the bus ({:.1} Hz); the node received {}, planned {}, dropped {} for newer ones, {} stale; {} malformed, {} incomplete at the node, {} here; {} steps ({} trajectory messages); {} joint statuses ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}",
+            self.frames_on_bus,
+            self.frames_on_bus as f64 / self.secs as f64,
+            p.frames_received,
+            p.frames_planned,
+            p.frames_dropped,
+            p.frames_stale,
+            p.messages_malformed,
+            p.messages_incomplete,
+            self.incomplete_here,
+            self.steps,
+            self.trajectory_messages,
+            self.statuses,
+            self.statuses as f64 / self.secs as f64,
+            self.faults
+        )
+    }
+
+    /// Every frame on the bus planned, replaced by a newer one or skipped as stale, and
+    /// steps planned from them; no fault while commanded. Holds only for a lossless run.
+    fn assert_accounted(&self) {
+        let p = &self.node;
+        assert_eq!(p.messages_malformed, 0, "{}", self.frames());
+        assert_eq!(
+            (p.frames_planned + p.frames_dropped + p.frames_stale) as u64,
+            self.frames_on_bus,
+            "planned + dropped + stale is not the frames on the bus: {}",
+            self.frames()
+        );
+        // Every frame taken was planned or stale: none failed perception.
+        assert_eq!(
+            p.frames_received,
+            p.frames_planned + p.frames_stale,
+            "{} ({})",
+            self.frames(),
+            p.last_error
+        );
+        assert!(p.frames_planned > 0, "no frame planned: {}", self.frames());
+        assert!(
+            self.steps > 0 && p.steps_planned > 0,
+            "no step planned: {}",
+            self.frames()
+        );
+        // The camera is counted, not assumed: at least half its 30 Hz reached the bus.
+        assert!(
+            self.frames_on_bus as f64 >= 0.5 * 30.0 * self.secs as f64,
+            "the camera published at {:.1} Hz: {}",
+            self.frames_on_bus as f64 / self.secs as f64,
+            self.frames()
+        );
+        assert!(
+            self.faults.keys().all(|(_, commanded)| !commanded),
+            "faults while commanded: {}",
+            self.frames()
+        );
+    }
+}
+
+/// Camera at 30 Hz -> node -> pid for `secs`, memory sampled every 10 s; then the camera
+/// is stopped and the node's heartbeat read once it has taken every frame.
+fn soak_run(secs: u64) -> Soak {
     let lcm = Lcm::new(URL).unwrap();
     let planner = lcm.subscribe("EXO_PLANNER_STATUS", many()).unwrap();
     let trajs = lcm.subscribe("EXO_JOINT_TRAJECTORY", many()).unwrap();
     let status = lcm.subscribe("EXO_JOINT_STATUS", many()).unwrap();
+    // Counts every cloud on the bus and holds at most two (each is 4.9 MB).
+    let frames = lcm
+        .subscribe(
+            "EXO_POINT_CLOUD",
+            SubscribeOptions {
+                capacity: 2,
+                ..SubscribeOptions::default()
+            },
+        )
+        .unwrap();
     // glibc's defaults, no allocator settings. Perception keeps every buffer of a frame
     // (the node hands each analysis back), and what a frame still allocates anew (the
     // received and decoded message, the cloud, the messages sent) has the same sizes frame
@@ -767,113 +875,177 @@ fn inner_soak() {
         "30",
     ]);
     let start = Instant::now();
-    let mut samples = Vec::new();
-    let (mut traj_msgs, mut steps, mut statuses) = (0u64, std::collections::BTreeSet::new(), 0u64);
-    let mut faults: std::collections::BTreeMap<(i32, bool), u64> = std::collections::BTreeMap::new();
-    let mut last: Option<PlannerStatusT> = None;
-    while start.elapsed() < Duration::from_secs(secs) {
-        std::thread::sleep(Duration::from_secs(10));
-        samples.push((
-            start.elapsed().as_secs(),
-            rss_kb(&node),
-            rss_kb(&pid),
-            rss_kb(&camera),
-        ));
+    let mut rss = Vec::new();
+    let (mut trajectory_messages, mut steps, mut statuses) = (0u64, std::collections::BTreeSet::new(), 0u64);
+    let mut faults = std::collections::BTreeMap::new();
+    let mut drain = |steps: &mut std::collections::BTreeSet<i64>| {
         while let Some(m) = trajs.try_recv() {
-            traj_msgs += 1;
+            trajectory_messages += 1;
             steps.insert(m.decode::<JointTrajectoryT>().unwrap().utime);
         }
         while let Some(m) = status.try_recv() {
             statuses += 1;
             let st = m.decode::<JointStatusT>().unwrap();
             if st.fault_flags != 0 {
-                // Keyed by flags and by whether a trajectory had been received yet (the
-                // pid holds with the watchdog flag until its first command).
                 *faults
                     .entry((st.fault_flags, st.trajectories_received > 0))
                     .or_default() += 1;
             }
         }
-        if let Some(p) = std::iter::from_fn(|| planner.try_recv()).last() {
-            last = Some(p.decode().unwrap());
-        }
-    }
-    let p = last.expect("no planner status");
-    // "Flat" compares the peak of the second half with the peak of the first half (after
-    // 10 s of warm-up).
-    let half = samples.len() / 2;
-    let peak = |range: &[(u64, u64, u64, u64)], f: fn(&(u64, u64, u64, u64)) -> u64| {
-        range.iter().map(f).max().unwrap_or(0)
     };
+    while start.elapsed() < Duration::from_secs(secs) {
+        let next = Duration::from_secs(10 * (rss.len() as u64 + 1)).min(Duration::from_secs(secs));
+        std::thread::sleep(next.saturating_sub(start.elapsed()));
+        rss.push((
+            start.elapsed().as_secs(),
+            rss_kb(&node),
+            rss_kb(&pid),
+            rss_kb(&camera),
+        ));
+        drain(&mut steps);
+    }
+    drop(camera);
+    // The node has taken every frame once two heartbeats agree on its frame counts and
+    // the bus has been quiet since before the first of them.
+    let quiet = Instant::now();
+    let deadline = quiet + WAIT;
+    let mut previous: Option<PlannerStatusT> = None;
+    let node_status = loop {
+        assert!(Instant::now() < deadline, "the node's heartbeat never settled");
+        let Some(m) = planner.recv_timeout(Duration::from_millis(200)) else {
+            continue;
+        };
+        let p: PlannerStatusT = m.decode().unwrap();
+        let settled = previous.as_ref().is_some_and(|q| {
+            q.utime > now_utime() - quiet.elapsed().as_micros() as i64
+                && (q.frames_received, q.frames_dropped) == (p.frames_received, p.frames_dropped)
+        });
+        if settled {
+            break p;
+        }
+        previous = Some(p);
+    };
+    drain(&mut steps);
+    Soak {
+        secs,
+        frames_on_bus: frames.received(),
+        incomplete_here: lcm.udpm_counters().dropped,
+        node: node_status,
+        steps: steps.len(),
+        trajectory_messages,
+        statuses,
+        faults,
+        rss,
+    }
+}
+
+/// How often a soak is run again when a datagram was lost, here or at the node (a lost
+/// fragment loses its frame at one end only, and the count no longer adds up).
+const SOAK_ATTEMPTS: usize = 3;
+
+/// [`soak_run`] until a run loses no datagram.
+fn lossless_soak(secs: u64) -> Soak {
+    for attempt in 1..=SOAK_ATTEMPTS {
+        let soak = soak_run(secs);
+        if soak.lossless() {
+            return soak;
+        }
+        println!(
+            "soak attempt {attempt} lost a datagram, run again: {}",
+            soak.frames()
+        );
+    }
+    panic!("{SOAK_ATTEMPTS} soaks in a row lost a datagram");
+}
+
+/// The CI-sized soak: 40 s of camera -> node -> pid, every frame on the bus accounted for.
+const SHORT_SOAK_S: u64 = 40;
+
+#[test]
+fn a_short_soak_plans_or_drops_every_frame_on_the_bus() {
+    outer_within(
+        "inner_short_soak",
+        Duration::from_secs((SHORT_SOAK_S + 60) * SOAK_ATTEMPTS as u64),
+    );
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by a_short_soak_plans_or_drops_every_frame_on_the_bus"]
+fn inner_short_soak() {
+    assert_in_netns();
+    let soak = lossless_soak(SHORT_SOAK_S);
+    println!("FIGURE short soak {SHORT_SOAK_S} s: {}", soak.frames());
+    soak.assert_accounted();
+}
+
+/// The soak: camera at 30 Hz -> node -> pid for `EXO_SOAK_S` seconds (default 600):
+/// memory flat, every frame planned or replaced by a newer one, no fault while commanded.
+/// `EXO_SOAK_S=600 cargo test --release --test e2e -- --exact soak --ignored --nocapture`
+#[test]
+#[ignore = "a 10-minute soak; run by hand"]
+fn soak() {
+    // Its length plus the processes' start and the figures, for each attempt.
+    outer_within(
+        "inner_soak",
+        Duration::from_secs((soak_s() + 120) * SOAK_ATTEMPTS as u64),
+    );
+}
+
+#[test]
+#[ignore = "runs inside the network namespace made by soak"]
+fn inner_soak() {
+    assert_in_netns();
+    let secs = soak_s();
+    assert!(secs >= 10, "a soak samples every 10 s: EXO_SOAK_S >= 10");
+    let soak = lossless_soak(secs);
+    let samples = &soak.rss;
+    // "Flat" compares the peak of the second half with the peak of the first half.
+    let half = samples.len() / 2;
+    let peak = |range: &[RssSample], f: fn(&RssSample) -> u64| range.iter().map(f).max().unwrap_or(0);
     let first = (
-        0,
         peak(&samples[..half], |s| s.1),
         peak(&samples[..half], |s| s.2),
         peak(&samples[..half], |s| s.3),
     );
+    let end = (
+        peak(&samples[half..], |s| s.1),
+        peak(&samples[half..], |s| s.2),
+        peak(&samples[half..], |s| s.3),
+    );
     // The first sample from one minute on (the last one in a shorter soak), and the
     // peak from there.
-    assert!(!samples.is_empty(), "a soak samples every 10 s: EXO_SOAK_S >= 10");
     let from = samples
         .iter()
         .position(|s| s.0 >= 60)
         .unwrap_or(samples.len() - 1);
     let settled = samples[from];
     let settled_peak = peak(&samples[from..], |s| s.1);
-    let end = (
-        0,
-        peak(&samples[half..], |s| s.1),
-        peak(&samples[half..], |s| s.2),
-        peak(&samples[half..], |s| s.3),
-    );
     println!(
-        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; node at {} s {} kB, peak from then {} kB; frames received {}, planned {}, dropped by latest-frame {}, stale {}, malformed {}, incomplete {}; steps {} ({} trajectory messages); joint statuses {} ({:.1} Hz), faults ((flags, after the first trajectory): count) {:?}; RSS (s, node, pid, camera kB) every minute {:?}",
+        "FIGURE soak {secs} s: peak RSS first half -> second half: node {} -> {} kB, pid {} -> {} kB, camera {} -> {} kB; node at {} s {} kB, peak from then {} kB; {}; RSS (s, node, pid, camera kB) every minute {:?}",
+        first.0,
+        end.0,
         first.1,
         end.1,
         first.2,
         end.2,
-        first.3,
-        end.3,
         settled.0,
         settled.1,
         settled_peak,
-        p.frames_received,
-        p.frames_planned,
-        p.frames_dropped,
-        p.frames_stale,
-        p.messages_malformed,
-        p.messages_incomplete,
-        steps.len(),
-        traj_msgs,
-        statuses,
-        statuses as f64 / secs as f64,
-        faults,
+        soak.frames(),
         samples.iter().step_by(6).collect::<Vec<_>>()
     );
-    assert_eq!(p.messages_malformed, 0);
-    assert!(
-        faults.keys().all(|(_, commanded)| !commanded),
-        "faults while commanded: {faults:?}"
-    );
+    soak.assert_accounted();
     // The node holds several 4.9 MB frame buffers at once (receive, queue, decode,
     // perception), so its RSS at a sampling instant varies by frames: allowed two frames
     // (10 MB) of slack, which a leak of 600 bytes a frame would exceed in 10 minutes.
-    assert!(end.1 <= first.1 + 10_000, "node memory grew: {samples:?}");
+    assert!(end.0 <= first.0 + 10_000, "node memory grew: {samples:?}");
     // And from the end of the first minute on, not only between the halves: growth early
     // in the first half (a partial frame held for each lost fragment) counts too.
     assert!(
         settled_peak <= settled.1 + 10_000,
         "node memory grew after the first minute: {samples:?}"
     );
-    assert!(end.2 <= first.2 + first.2 / 10, "pid memory grew: {samples:?}");
-    // No frame lost beyond the latest-frame policy: what the 30 Hz camera sent (less its
-    // start-up, under 1 s) was either planned or replaced by a newer one.
-    let sent = 30.0 * (secs as f64 - 1.0);
-    let accounted = (p.frames_received + p.frames_dropped) as f64;
-    assert!(
-        accounted >= sent,
-        "{accounted} frames accounted for, the camera sent ~{sent}"
-    );
+    assert!(end.1 <= first.1 + first.1 / 10, "pid memory grew: {samples:?}");
 }
 
 #[test]
