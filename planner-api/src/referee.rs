@@ -360,6 +360,182 @@ mod tests {
         }
     }
 
+    /// A foot held still at `(y_m, z_m)` for a second.
+    #[derive(Debug)]
+    struct Still {
+        y_m: f64,
+        z_m: f64,
+    }
+
+    impl SwingCurve for Still {
+        fn duration_s(&self) -> f64 {
+            1.0
+        }
+        fn state(&self, t: f64) -> crate::SwingState {
+            crate::SwingState {
+                t_s: t.clamp(0.0, 1.0),
+                y_m: self.y_m,
+                z_m: self.z_m,
+                ..Default::default()
+            }
+        }
+    }
+
+    /// Forward at 0.6 m/s, `DIP_ABOVE_M` above the enlarged box, dipping `DIP_DEPTH_M`
+    /// for 10 ms around t = 0.3 s (y = 0.18 m, the box's middle, between its edges).
+    #[derive(Debug)]
+    struct Dip {
+        top_m: f64,
+    }
+
+    const DIP_ABOVE_M: f64 = 0.05;
+    const DIP_DEPTH_M: f64 = 0.1;
+
+    impl SwingCurve for Dip {
+        fn duration_s(&self) -> f64 {
+            1.0
+        }
+        fn state(&self, t: f64) -> crate::SwingState {
+            let t = t.clamp(0.0, 1.0);
+            let dip = (1.0 - (t - 0.3).abs() / 0.005).max(0.0);
+            crate::SwingState {
+                t_s: t,
+                y_m: 0.6 * t,
+                z_m: self.top_m + DIP_ABOVE_M - DIP_DEPTH_M * dip,
+                ..Default::default()
+            }
+        }
+    }
+
+    #[test]
+    fn the_verdict_is_exact_at_its_tolerance() {
+        let prob = problem(&[], 0.0, 0.6);
+        let max = prob.max_step_height_m();
+        let clear = Clearance {
+            min_clearance_m: Some(0.01),
+            worst_t_s: Some(0.5),
+            worst_y_m: Some(0.3),
+            min_z_m: 0.0,
+            peak_z_m: 0.1,
+            instants: 1,
+        };
+        // On each bound and within its tolerance: accepted; past it: rejected.
+        for (c, accepted) in [
+            (clear, true),
+            (
+                Clearance {
+                    min_clearance_m: Some(-TOLERANCE_M),
+                    ..clear
+                },
+                true,
+            ),
+            (
+                Clearance {
+                    min_clearance_m: Some(-2.0 * TOLERANCE_M),
+                    ..clear
+                },
+                false,
+            ),
+            (
+                Clearance {
+                    peak_z_m: max + TOLERANCE_M,
+                    ..clear
+                },
+                true,
+            ),
+            (
+                Clearance {
+                    peak_z_m: max + 0.5 * TOLERANCE_M,
+                    ..clear
+                },
+                true,
+            ),
+            (
+                Clearance {
+                    peak_z_m: max + 2.0 * TOLERANCE_M,
+                    ..clear
+                },
+                false,
+            ),
+            (
+                Clearance {
+                    min_z_m: -TOLERANCE_M,
+                    ..clear
+                },
+                true,
+            ),
+            (
+                Clearance {
+                    min_z_m: -2.0 * TOLERANCE_M,
+                    ..clear
+                },
+                false,
+            ),
+        ] {
+            assert_eq!(c.rejection(&prob).is_none(), accepted, "{c:?}");
+        }
+    }
+
+    #[test]
+    fn a_dip_inside_an_obstacle_is_found_at_its_depth_and_instant() {
+        let prob = problem(&[(0.1, 0.5, 0.10)], 0.0, 0.6);
+        let top = 0.10 + ExoParams::default().enlarge_dz_m();
+        let c = judge(&Dip { top_m: top }, &prob);
+        // The dip's bottom is an instant of the 1 ms grid: found exactly, when it happens.
+        let want = DIP_ABOVE_M - DIP_DEPTH_M;
+        assert!((c.min_clearance_m.unwrap() - want).abs() < 1e-12, "{c:?}");
+        assert!((c.worst_t_s.unwrap() - 0.3).abs() < 1e-12, "{c:?}");
+        assert!((c.worst_y_m.unwrap() - 0.18).abs() < 1e-12, "{c:?}");
+        assert!((c.min_z_m - (top + want)).abs() < 1e-12, "{c:?}");
+        assert!((c.peak_z_m - (top + DIP_ABOVE_M)).abs() < 1e-12, "{c:?}");
+    }
+
+    #[test]
+    fn every_run_edge_is_judged_once() {
+        // Two touching boxes of different heights: runs that share edges.
+        let prob = problem(&[(0.20, 0.30, 0.10), (0.30, 0.40, 0.15)], 0.0, 0.6);
+        let runs = prob.enlarged().runs();
+        assert!(runs.len() >= 2, "{runs:?}");
+        let distinct: std::collections::BTreeSet<u64> = runs
+            .iter()
+            .flat_map(|&(lo, hi, _)| [lo, hi])
+            .map(f64::to_bits)
+            .collect();
+        assert!(distinct.len() < 2 * runs.len(), "no shared edge: {runs:?}");
+        let c = judge(&plateau(0.0, 0.6, 0.5), &prob);
+        assert_eq!(c.instants, DENSE_SAMPLES + distinct.len(), "{runs:?}");
+    }
+
+    #[test]
+    fn an_edge_belongs_to_its_run_and_a_hair_beyond_does_not() {
+        let prob = problem(&[(0.25, 0.35, 0.10)], 0.0, 0.6);
+        let runs = prob.enlarged().runs();
+        let (lo, hi, top) = (runs[0].0, runs[runs.len() - 1].1, runs[0].2);
+        for y_m in [lo, hi] {
+            let c = judge(&Still { y_m, z_m: 0.0 }, &prob);
+            assert!((c.min_clearance_m.unwrap() + top).abs() < 1e-12, "{y_m}: {c:?}");
+        }
+        // A nanometre is a hundred times the edge's rounding allowance.
+        for y_m in [lo - 1e-9, hi + 1e-9] {
+            let c = judge(&Still { y_m, z_m: 0.0 }, &prob);
+            assert_eq!(c.min_clearance_m, None, "{y_m}: {c:?}");
+        }
+    }
+
+    #[test]
+    fn the_worst_instant_is_the_first_of_equal_clearances() {
+        let prob = problem(&[(0.25, 0.35, 0.10)], 0.0, 0.6);
+        let curve = plateau(0.0, 0.6, 0.5);
+        let c = judge(&curve, &prob);
+        let lo = prob.enlarged().runs()[0].0;
+        // The first instant of the 1 ms grid over the enlarged box.
+        let first = (0..DENSE_SAMPLES)
+            .map(|i| i as f64 / (DENSE_SAMPLES - 1) as f64)
+            .find(|&t| curve.state(t).y_m >= lo)
+            .unwrap();
+        assert_eq!(c.worst_t_s, Some(first), "{c:?}");
+    }
+
     #[test]
     fn known_positive_zero_and_negative_clearance() {
         let prob = problem(&[(0.25, 0.35, 0.10)], 0.0, 0.6);
@@ -460,6 +636,83 @@ mod tests {
         assert_eq!(floor_clearance([(0.0, &a), (0.5, &b)]), Some((-0.03, 0.5)));
         assert_eq!(floor_clearance([(0.0, &a)]), Some((0.02, 0.0)));
         assert_eq!(floor_clearance(std::iter::empty()), None);
+        // Of two equally low instants, the first.
+        assert_eq!(floor_clearance([(0.0, &a), (0.5, &a)]), Some((0.02, 0.0)));
+    }
+
+    #[test]
+    fn the_leg_referee_reports_the_first_of_equal_distances() {
+        let profile = HeightProfile::from_boxes(&[(0.30, 0.40, 0.10)], 0.01).unwrap();
+        let above = pose((0.25, 0.13), (0.50, 0.13), (0.25, 0.55));
+        let c = leg_clearance([(0.0, &above), (1.0, &above)], &profile);
+        assert_eq!(c.worst_t_s, Some(0.0), "{c:?}");
+    }
+
+    /// The column of [`segment_distance`]'s closed-form cases: 0.30–0.40 m, 10 cm tall.
+    const COLUMN: (f64, f64, f64) = (0.30, 0.40, 0.10);
+
+    fn v(y: f64, z: f64) -> Vector2<f64> {
+        Vector2::new(y, z)
+    }
+
+    #[test]
+    fn a_segment_clear_of_a_column_is_as_far_as_its_nearest_end() {
+        for (a, b, want) in [
+            // Level, ending 5 cm before the near face.
+            (v(0.0, 0.05), v(0.25, 0.05), 0.05),
+            // Over the top by 5 cm.
+            (v(0.32, 0.15), v(0.38, 0.15), 0.05),
+            // Below the floor, ending 5 cm before the near face.
+            (v(0.0, -0.02), v(0.25, -0.02), 0.05),
+        ] {
+            let d = segment_distance(a, b, &[COLUMN], f64::INFINITY);
+            assert!((d - want).abs() < 1e-12, "{a:?}–{b:?}: {d}");
+        }
+    }
+
+    #[test]
+    fn touching_a_column_is_contact() {
+        for (a, b) in [
+            // Ending exactly on the near face.
+            (v(0.0, 0.05), v(0.30, 0.05)),
+            // Lying on the top.
+            (v(0.32, 0.10), v(0.38, 0.10)),
+        ] {
+            let d = segment_distance(a, b, &[COLUMN], f64::INFINITY);
+            assert!(d < 0.0, "{a:?}–{b:?}: {d}");
+        }
+    }
+
+    #[test]
+    fn a_segment_into_a_column_is_as_deep_as_it_went() {
+        for (a, b, want) in [
+            // 2 cm into the near face, 2 cm into the far face, low.
+            (v(0.25, 0.02), v(0.32, 0.02), 0.02),
+            (v(0.45, 0.02), v(0.38, 0.02), 0.02),
+        ] {
+            let d = segment_distance(a, b, &[COLUMN], f64::INFINITY);
+            assert!((d + want).abs() < 1e-3, "{a:?}–{b:?}: {d}");
+        }
+        // Across a 1 cm column through its middle, a segment centred on the origin: the
+        // middle is 5 mm from either face.
+        let thin = [(-0.005, 0.005, 0.10)];
+        let d = segment_distance(v(-0.1, -0.05), v(0.1, 0.05), &thin, f64::INFINITY);
+        assert!((d + 0.005).abs() < 1e-6, "{d}");
+    }
+
+    #[test]
+    fn depth_is_to_the_nearest_free_space_beside_above_or_in_a_gap() {
+        // A floor gap between two columns (0.32–0.34 m): 1 cm from points on either side.
+        let gap = [(0.20, 0.32, 0.20), (0.34, 0.50, 0.20)];
+        for p in [v(0.31, 0.05), v(0.35, 0.05)] {
+            let d = point_depth(p, &gap);
+            assert!((d - 0.01).abs() < 1e-12, "{p:?}: {d}");
+        }
+        // Touching columns have no gap: out through the far side, 4 cm.
+        let touching = [(0.30, 0.35, 0.10), (0.35, 0.40, 0.12)];
+        let d = point_depth(v(0.36, 0.02), &touching);
+        assert!((d - 0.04).abs() < 1e-12, "{d}");
+        assert_eq!(point_depth(v(0.45, 0.02), &touching), 0.0);
     }
 
     #[test]

@@ -572,6 +572,61 @@ mod tests {
     }
 
     #[test]
+    fn every_margin_up_to_the_largest_is_tried_once() {
+        // A low box and a leg margin no step keeps: every margin plans, and is refused.
+        let low = profile(&[(0.20, 0.26, 0.06)]);
+        let support = none();
+        let request = StepRequest {
+            swing: Side::Right,
+            support_heel_y_m: 0.235,
+            goal_y_m: 0.625,
+            swing_profile: &low,
+            support_profile: &support,
+        };
+        // 0.03 / 0.01 rounds below 3 in floating point: still four margins, 0 to 3 cm.
+        for (max_m, plans) in [(0.05, 6), (0.03, 4), (0.0, 1)] {
+            let params = Checked::new(ExoParams {
+                leg_margin_m: 0.3,
+                max_replan_margin_m: max_m,
+                ..ExoParams::default()
+            })
+            .unwrap();
+            let planner = Lift::new(0.09);
+            let e =
+                plan_safe_step(&params, &Checked::<JointLimits>::default(), &planner, &request).unwrap_err();
+            assert!(matches!(e, PlanError::Unsafe { gate: Gate::Legs, .. }), "{e}");
+            assert_eq!(
+                planner.calls.load(std::sync::atomic::Ordering::Relaxed),
+                plans,
+                "max_replan_margin_m = {max_m}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_leg_margin_is_kept_to_its_tolerance() {
+        let at = |d: f64| LegClearance {
+            min_distance_m: Some(d),
+            worst_t_s: Some(0.5),
+            worst_part: Some(crate::referee::LegPart::Shank),
+        };
+        let m = 0.02;
+        assert!(leg_failure("swing", &at(m), m).is_none());
+        assert!(leg_failure("swing", &at(m - TOLERANCE_M), m).is_none());
+        assert!(leg_failure("swing", &at(m - 2.0 * TOLERANCE_M), m).is_some());
+        let touching = leg_failure("swing", &at(0.0), m).unwrap().to_string();
+        assert!(
+            touching.contains("the swing shank comes 0.0 mm from the obstacle at t = 0.500 s"),
+            "{touching}"
+        );
+        let into = leg_failure("support", &at(-0.003), m).unwrap().to_string();
+        assert!(
+            into.contains("support shank comes 3.0 mm into the obstacle"),
+            "{into}"
+        );
+    }
+
+    #[test]
     fn the_support_leg_is_judged_against_its_own_track() {
         // A box under the support foot (heel at 0.235 m, toe at 0.485 m).
         let support = profile(&[(0.30, 0.40, 0.05)]);
