@@ -425,6 +425,249 @@ mod tests {
         worst
     }
 
+    /// Two joints on cubics (angle, rate, acceleration at `t` s), and a third unnamed.
+    fn cubic(k: usize, t: f64) -> (f64, f64, f64) {
+        let [a, b, c, d] = [[0.1, 0.4, -0.9, 0.5], [-0.2, -0.3, 1.2, -0.7]][k];
+        (
+            a + b * t + c * t * t + d * t * t * t,
+            b + 2.0 * c * t + 3.0 * d * t * t,
+            2.0 * c + 6.0 * d * t,
+        )
+    }
+
+    #[test]
+    fn the_reference_is_exact_on_a_cubic_between_uneven_samples() {
+        // Cubic Hermite interpolation reproduces a cubic exactly, at any sample spacing.
+        let t_s = vec![0.0, 0.1, 0.25, 0.5, 1.0];
+        let start_utime = 1_000_000;
+        let active = Active {
+            start_utime,
+            names: vec!["a".into(), "b".into()],
+            q: t_s.iter().map(|&t| vec![cubic(0, t).0, cubic(1, t).0]).collect(),
+            qd: t_s.iter().map(|&t| vec![cubic(0, t).1, cubic(1, t).1]).collect(),
+            t_s,
+            columns: vec![Some(1), None, Some(0)],
+            rest: Some(vec![0.3, 0.7, 0.9]),
+        };
+        let mut d = Desired::default();
+        for t in [0.013_f64, 0.1, 0.17, 0.25, 0.37, 0.5, 0.81, 0.999] {
+            active.at(start_utime + (t * 1e6) as i64, &[0.0; 3], &mut d);
+            let t = (t * 1e6).trunc() * 1e-6;
+            for (j, k) in [(0, 1), (2, 0)] {
+                let (q, qd, qdd) = cubic(k, t);
+                assert!((d.q[j] - q).abs() < 1e-12, "t = {t}: q {} vs {q}", d.q[j]);
+                assert!((d.qd[j] - qd).abs() < 1e-9, "t = {t}: qd {} vs {qd}", d.qd[j]);
+                assert!(
+                    (d.qdd[j] - qdd).abs() < 1e-7,
+                    "t = {t}: qdd {} vs {qdd}",
+                    d.qdd[j]
+                );
+            }
+            // The joint it does not name holds its rest, still.
+            assert_eq!((d.q[1], d.qd[1], d.qdd[1]), (0.7, 0.0, 0.0));
+        }
+        // Before its start the first sample, after its end the last, both still.
+        for (t, at) in [(-0.2_f64, 0.0), (0.0, 0.0), (1.0, 1.0), (1.5, 1.0)] {
+            active.at(start_utime + (t * 1e6) as i64, &[0.0; 3], &mut d);
+            assert_eq!(d.q, vec![cubic(1, at).0, 0.7, cubic(0, at).0], "t = {t}");
+            assert_eq!(
+                (d.qd.clone(), d.qdd.clone()),
+                (vec![0.0; 3], vec![0.0; 3]),
+                "t = {t}"
+            );
+        }
+        // Without a rest yet, the unnamed joint holds where it is.
+        let fresh = Active {
+            rest: None,
+            ..active.clone()
+        };
+        fresh.at(start_utime, &[0.0, -0.4, 0.0], &mut d);
+        assert_eq!(d.q[1], -0.4);
+        assert_eq!(active.end_utime(), start_utime + 1_000_000);
+    }
+
+    /// Every joint still at `q` rad for 1 s from `utime`.
+    fn still(utime: i64, q: f64) -> JointTrajectoryT {
+        JointTrajectoryT {
+            utime,
+            num_joints: 6,
+            joint_names: JOINT_NAMES.iter().map(|n| (*n).to_owned()).collect(),
+            n: 2,
+            t_s: vec![0.0, 1.0],
+            q: vec![vec![q; 6]; 2],
+            qd: vec![vec![0.0; 6]; 2],
+        }
+    }
+
+    /// Every joint measured still at `q` rad.
+    fn at_rest(q: f64) -> [JointState; 6] {
+        [JointState {
+            q_rad: q,
+            ..JointState::default()
+        }; 6]
+    }
+
+    #[test]
+    fn a_repeat_is_the_same_trajectory_in_every_field() {
+        let mut c = controller();
+        assert_eq!(c.joint_names(), JOINT_NAMES);
+        let first = traj(100_000, 0.8);
+        assert_eq!(c.offer(&first, 0), Ok(Offer::New));
+        assert_eq!(c.active_end_utime(), Some(1_100_000));
+        assert_eq!(c.offer(&first, 10_000), Ok(Offer::Repeat));
+        let mut later = first.clone();
+        later.utime += 1;
+        let mut names = first.clone();
+        names.joint_names.swap(0, 2);
+        let mut times = first.clone();
+        times.t_s[50] += 1e-3;
+        let mut angles = first.clone();
+        angles.q[50][3] += 1e-3;
+        let mut rates = first.clone();
+        rates.qd[50][3] += 1e-3;
+        for (what, other) in [
+            ("utime", later),
+            ("names", names),
+            ("times", times),
+            ("angles", angles),
+            ("rates", rates),
+        ] {
+            assert_eq!(c.offer(&other, 20_000), Ok(Offer::New), "{what}");
+            assert_eq!(c.offer(&first, 30_000), Ok(Offer::New), "back from {what}");
+        }
+        assert_eq!((c.received, c.rejected), (12, 0));
+    }
+
+    #[test]
+    fn a_valid_trajectory_clears_the_faults_of_refused_ones_and_the_watchdog() {
+        let mut c = controller();
+        let mut nan = traj(0, 0.8);
+        nan.q[50][1] = f64::NAN;
+        c.offer(&nan, 0).unwrap_err();
+        c.offer(&traj(0, 3.0), 0).unwrap_err();
+        c.tick(1_000_000, &at_rest(0.2), 1e-3);
+        let all = JointStatusT::FAULT_WATCHDOG | JointStatusT::FAULT_BAD_COMMAND | JointStatusT::FAULT_LIMIT;
+        assert_eq!(c.status(0, &at_rest(0.2), 0).fault_flags, all);
+        c.offer(&traj(1_000_000, 0.8), 1_000_000).unwrap();
+        assert_eq!(c.status(0, &at_rest(0.2), 0).fault_flags, 0);
+        assert_eq!((c.received, c.rejected), (1, 2));
+    }
+
+    #[test]
+    fn the_reference_approaches_a_distant_start_at_the_rate_limit() {
+        let mut c = controller();
+        let max_rate = JointLimits::default().max_rate_rad_s;
+        let step = max_rate * 1e-3;
+        // The legs at 0, the trajectory's first sample at 0.2 rad.
+        c.offer(&traj(0, 0.8), 0).unwrap();
+        for k in 1..20 {
+            c.tick((k - 1) * 1000, &at_rest(0.0), 1e-3);
+            let want = (k as f64 * step).min(0.2);
+            for (j, r) in c.reference.as_ref().unwrap().iter().enumerate() {
+                assert!((r - want).abs() < 1e-12, "tick {k}, joint {j}: {r} vs {want}");
+            }
+            if want < 0.2 {
+                assert!(
+                    c.limited.qd.iter().all(|&qd| qd == max_rate),
+                    "{:?}",
+                    c.limited.qd
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_integral_grows_only_while_the_torque_is_not_saturated() {
+        let pid = PidConfig::default();
+        let mut c = controller();
+        // A 1 mrad error held (the legs do not move): within one tick's rate limit.
+        c.offer(&still(0, 0.201), 0).unwrap();
+        let state = at_rest(0.2);
+        let g = gravity_nm(&[0.201; 6]);
+        for k in 1..=50 {
+            let tau = c.tick((k - 1) * 1000, &state, 1e-3).to_vec();
+            let integral = k as f64 * 1e-3 * 1e-3;
+            for j in 0..6 {
+                let e = 0.201 - 0.2;
+                assert!(
+                    (c.integral[j] - integral).abs() < 1e-15,
+                    "tick {k}: {:?}",
+                    c.integral
+                );
+                let want = -g[j] + pid.kp * e + pid.ki * integral;
+                assert!(
+                    (tau[j] - want).abs() < 1e-9,
+                    "tick {k}, joint {j}: {} vs {want}",
+                    tau[j]
+                );
+            }
+        }
+        // With a torque limit below what the error asks for: clamped, nothing integrated.
+        let weak = Checked::new(PidConfig {
+            max_torque_nm: 0.1,
+            ..PidConfig::default()
+        })
+        .unwrap();
+        let mut c = Controller::new(&weak, &Checked::<JointLimits>::default(), &JOINT_NAMES).unwrap();
+        c.offer(&still(0, 0.201), 0).unwrap();
+        for k in 0..50 {
+            let tau = c.tick(k * 1000, &state, 1e-3).to_vec();
+            assert!(tau.iter().all(|t| t.abs() == 0.1), "{tau:?}");
+        }
+        assert_eq!(c.integral, vec![0.0; 6]);
+    }
+
+    #[test]
+    fn on_its_reference_the_torque_is_the_model_feed_forward() {
+        // The legs exactly on a moving reference: no error, no PID term.
+        let t_s: Vec<f64> = (0..=10).map(|i| f64::from(i) * 0.1).collect();
+        let m = JointTrajectoryT {
+            utime: 0,
+            num_joints: 6,
+            joint_names: JOINT_NAMES.iter().map(|n| (*n).to_owned()).collect(),
+            n: t_s.len() as i32,
+            q: t_s.iter().map(|&t| vec![cubic(0, t).0; 6]).collect(),
+            qd: t_s.iter().map(|&t| vec![cubic(0, t).1; 6]).collect(),
+            t_s,
+        };
+        let mut c = controller();
+        c.offer(&m, 370_000).unwrap();
+        let (q, qd, qdd) = cubic(0, 0.37);
+        let state = [JointState {
+            q_rad: q,
+            qd_rad_s: qd,
+            tau_nm: 0.0,
+        }; 6];
+        let tau = c.tick(370_000, &state, 1e-3).to_vec();
+        let g = gravity_nm(&[q; 6]);
+        for j in 0..6 {
+            let link = LINKS[j];
+            let want = link.inertia_kg_m2 * qdd + link.damping_nm_s * qd - g[j];
+            assert!((tau[j] - want).abs() < 1e-6, "joint {j}: {} vs {want}", tau[j]);
+        }
+    }
+
+    #[test]
+    fn a_joint_measured_past_its_range_by_more_than_the_overshoot_is_flagged() {
+        let limits = JointLimits::default();
+        for (j, name) in JOINT_NAMES.iter().enumerate() {
+            let (lo, hi) = limits.range_of(name).unwrap();
+            for (q, flagged) in [
+                (lo - 0.06, true),
+                (lo - 0.04, false),
+                (hi + 0.04, false),
+                (hi + 0.06, true),
+            ] {
+                let mut c = controller();
+                let mut state = at_rest(0.2);
+                state[j].q_rad = q;
+                c.tick(0, &state, 1e-3);
+                let flags = c.status(0, &state, 0).fault_flags;
+                assert_eq!(flags & JointStatusT::FAULT_LIMIT != 0, flagged, "{name} at {q}");
+            }
+        }
+    }
+
     #[test]
     fn tracks_a_smooth_trajectory_closely() {
         let mut c = controller();

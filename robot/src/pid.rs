@@ -67,9 +67,20 @@ pub fn run(
     plant: &mut dyn Plant,
     duration: Option<Duration>,
 ) -> anyhow::Result<()> {
+    let sub = subscribe_trajectories(lcm, &config.lcm.joint_trajectory_channel)?;
+    run_on(config, lcm, &sub, plant, duration)
+}
+
+/// [`run`] on the trajectory subscription `sub`.
+fn run_on(
+    config: &Config,
+    lcm: &Lcm,
+    sub: &lcm_transport::Subscription,
+    plant: &mut dyn Plant,
+    duration: Option<Duration>,
+) -> anyhow::Result<()> {
     let cfg = &config.pid;
     let channels = &config.lcm;
-    let sub = subscribe_trajectories(lcm, &channels.joint_trajectory_channel)?;
     let mut controller = Controller::new(cfg, &config.joints, plant.joint_names())?;
     let dt = 1.0 / cfg.rate_hz;
     let period = Duration::from_secs_f64(dt);
@@ -96,7 +107,7 @@ pub fn run(
         // The tick's scheduled time, not the time it ran: a late tick caught up in a burst
         // still sees the reference of its own instant.
         let now = start_utime + (tick as f64 * dt * 1e6) as i64;
-        offer_queued(&sub, &mut controller, now, &mut malformed, &mut last_rejection);
+        offer_queued(sub, &mut controller, now, &mut malformed, &mut last_rejection);
         let tau = controller.tick(now, plant.state(), dt);
         plant.apply(tau, dt);
         if tick.is_multiple_of(status_every) {
@@ -127,6 +138,68 @@ mod tests {
             q: vec![vec![q; 6]; 2],
             qd: vec![vec![0.0; 6]; 2],
         }
+    }
+
+    /// The loop on the simulated legs for 0.3 s, a step starting 50 ms in and junk queued
+    /// before it starts: the statuses it published, and when the step started.
+    fn run_briefly() -> (Vec<lcm_types::exo::JointStatusT>, i64) {
+        let config = Config::default();
+        let lcm = Lcm::new("memq://").unwrap();
+        let status = lcm
+            .subscribe(
+                &lcm_transport::escape(&config.lcm.joint_status_channel),
+                SubscribeOptions {
+                    capacity: 10_000,
+                    ..SubscribeOptions::default()
+                },
+            )
+            .unwrap();
+        let sub = subscribe_trajectories(&lcm, &config.lcm.joint_trajectory_channel).unwrap();
+        let step_utime = now_utime() + 50_000;
+        lcm.publish_message(&config.lcm.joint_trajectory_channel, &still(step_utime, 0.1))
+            .unwrap();
+        lcm.publish(&config.lcm.joint_trajectory_channel, &[7; 40])
+            .unwrap();
+        let mut legs = SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
+        run_on(&config, &lcm, &sub, &mut legs, Some(Duration::from_millis(300))).unwrap();
+        let statuses = std::iter::from_fn(|| status.try_recv())
+            .map(|m| m.decode().unwrap())
+            .collect();
+        (statuses, step_utime)
+    }
+
+    #[test]
+    fn the_loop_keeps_its_rates_on_its_own_schedule() {
+        let pid = Config::default().pid;
+        let before = now_utime();
+        let (statuses, step_utime) = run_briefly();
+        let after = now_utime();
+        // 300 ticks at 1 kHz, a status every 10th, stamped at their scheduled instants.
+        let period_us = (1e6 / pid.status_rate_hz).round() as i64;
+        assert_eq!(statuses.len(), (0.3 * pid.status_rate_hz).round() as usize);
+        assert!(statuses[0].utime >= before && statuses[statuses.len() - 1].utime <= after);
+        for w in statuses.windows(2) {
+            assert_eq!(
+                w[1].utime - w[0].utime,
+                period_us,
+                "{} -> {}",
+                w[0].utime,
+                w[1].utime
+            );
+        }
+        // The junk counted, the step taken and followed to its 0.1 rad.
+        let last = &statuses[statuses.len() - 1];
+        assert!(
+            last.utime > step_utime + 100_000,
+            "the step started late in the run"
+        );
+        assert_eq!((last.messages_malformed, last.trajectories_received), (1, 1));
+        assert_eq!(last.commands_rejected, 0);
+        assert!(
+            last.q.iter().all(|q| (q - 0.1).abs() < 0.05),
+            "not following the step: {:?}",
+            last.q
+        );
     }
 
     #[test]
