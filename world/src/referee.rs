@@ -436,4 +436,197 @@ mod tests {
         let grazing = pose((0.0, -0.009), (0.1, -0.009));
         assert!(penetration(&w, Side::Left, &grazing, true, 0.0).is_none());
     }
+
+    /// Box 0 on the right track (removed at 2 s), box 1 on the left, box 2 across both,
+    /// box 3 beside both tracks.
+    const COURSE: &str = "[[box]]\ncenter_x_m = 0.10\nnear_y_m = 0.50\nlength_m = 0.20\nwidth_m = 0.10\nheight_m = 0.10\n\
+        [[box]]\ncenter_x_m = -0.10\nnear_y_m = 1.00\nlength_m = 0.10\nwidth_m = 0.10\nheight_m = 0.05\n\
+        [[box]]\ncenter_x_m = 0.0\nnear_y_m = 2.00\nlength_m = 0.05\nwidth_m = 0.60\nheight_m = 0.03\n\
+        [[box]]\ncenter_x_m = 1.0\nnear_y_m = 0.50\nlength_m = 0.20\nwidth_m = 0.10\nheight_m = 0.30\n\
+        [[removal]]\nbox = 0\nafter_s = 2.0\n";
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+
+    #[test]
+    fn the_world_puts_each_box_on_the_tracks_it_reaches() {
+        let scenario = Scenario::from_toml(COURSE, "course.toml").unwrap();
+        let w = World::new(&scenario, &ExoParams::default());
+        let spans = |side: Side| -> Vec<(f64, f64, f64, f64)> {
+            w.boxes(side)
+                .iter()
+                .map(|b| (b.y0_m, b.y1_m, b.height_m, b.until_s))
+                .collect()
+        };
+        let (right, left) = (spans(Side::Right), spans(Side::Left));
+        assert_eq!(right.len(), 2, "{right:?}");
+        assert_eq!(left.len(), 2, "{left:?}");
+        for (got, want) in right
+            .iter()
+            .zip([(0.50, 0.70, 0.10, 2.0), (2.00, 2.05, 0.03, f64::INFINITY)])
+        {
+            assert!(
+                close(got.0, want.0) && close(got.1, want.1) && close(got.2, want.2),
+                "{got:?}"
+            );
+            assert_eq!(got.3, want.3);
+        }
+        for (got, want) in left.iter().zip([(1.00, 1.10, 0.05), (2.00, 2.05, 0.03)]) {
+            assert!(
+                close(got.0, want.0) && close(got.1, want.1) && close(got.2, want.2),
+                "{got:?}"
+            );
+            assert_eq!(got.3, f64::INFINITY);
+        }
+        // The profile holds the boxes that stay: the removed one is not in it.
+        let profile = w.profile(Side::Right).unwrap().unwrap();
+        assert_eq!(profile.height_at(0.60), None);
+        assert!(close(profile.height_at(2.02).unwrap(), 0.03));
+        let beside = Scenario::from_toml(
+            &COURSE[COURSE.find("[[box]]\ncenter_x_m = 1.0").unwrap()..COURSE.find("[[removal]]").unwrap()],
+            "beside.toml",
+        )
+        .unwrap();
+        let empty = World::new(&beside, &ExoParams::default());
+        assert!(empty.boxes(Side::Left).is_empty() && empty.boxes(Side::Right).is_empty());
+        assert_eq!(empty.profile(Side::Right).unwrap(), None);
+    }
+
+    #[test]
+    fn a_foot_stands_in_a_box_only_when_it_overlaps_it() {
+        let w = world();
+        let foot = 0.25;
+        for (heel, inside) in [
+            (0.4, false),
+            (0.4 - 1e-6, true),
+            (0.2 - foot, false),
+            (0.2 - foot + 1e-6, true),
+            (0.25, true),
+        ] {
+            assert_eq!(
+                w.box_under_foot(Side::Right, heel, foot).is_some(),
+                inside,
+                "heel at {heel}"
+            );
+            assert!(w.box_under_foot(Side::Left, heel, foot).is_none());
+        }
+    }
+
+    #[test]
+    fn the_depth_is_to_the_nearest_face_and_the_deepest_wins() {
+        let w = world();
+        // A shank straight down into the box 2 cm before its far face, 1 cm after its near
+        // face (the knee 45 cm above the heel, the heel on the floor).
+        for (x, toe, depth) in [(0.38, 0.381, 0.02), (0.21, 0.209, 0.01)] {
+            let p = penetration(&w, Side::Right, &pose((x, 0.0), (toe, 0.0)), false, 0.0).unwrap();
+            assert!(close(p.depth_m, depth), "{x}: {p:?}");
+        }
+        // 3 cm into the floor beats 1 cm into the box.
+        let both = pose((-0.2, -0.03), (0.21, -0.03));
+        let p = penetration(&w, Side::Right, &both, true, 0.0).unwrap();
+        assert!(close(p.depth_m, 0.03) && p.box_y0_m.is_none(), "{p:?}");
+        // A removed box is met until it goes.
+        let mut gone = world();
+        gone.tracks[1][0].until_s = 2.0;
+        let inside = pose((0.25, 0.06), (0.5, 0.06));
+        assert!(penetration(&gone, Side::Right, &inside, true, 1.99).is_some());
+        assert!(penetration(&gone, Side::Right, &inside, true, 2.0).is_none());
+    }
+
+    #[test]
+    fn a_penetration_says_where_it_went() {
+        let into_box = Penetration {
+            side: Side::Right,
+            part: Part::Sole,
+            depth_m: 0.04,
+            box_y0_m: Some(0.2),
+        };
+        assert_eq!(
+            into_box.reason(2),
+            "step 3: the right sole went 40.0 mm into the box at y = 0.200 m"
+        );
+        let into_floor = Penetration {
+            box_y0_m: None,
+            part: Part::Thigh,
+            ..into_box
+        };
+        assert_eq!(
+            into_floor.reason(0),
+            "step 1: the right thigh went 40.0 mm into the floor"
+        );
+        assert_eq!(Part::Shank.as_str(), "shank");
+    }
+
+    #[test]
+    fn the_referee_counts_instants_and_keeps_the_first_step_hit_at_its_deepest() {
+        let mut r = Referee::of(world()).unwrap();
+        let clear = pose((-0.3, 0.0), (-0.05, 0.0));
+        let shallow = pose((0.25, 0.08), (0.5, 0.08));
+        let deep = pose((0.25, 0.05), (0.5, 0.05));
+        let deeper = pose((0.25, 0.02), (0.5, 0.02));
+        r.begin_step(0, Side::Right);
+        r.judge(0.0, &[clear, clear], true, true);
+        assert_eq!((r.collisions(), r.first_penetration()), (0, None));
+        // Both legs in at one instant count once; the left track has no box.
+        r.judge(0.1, &[shallow, shallow], true, true);
+        r.judge(0.2, &[deep, deep], true, false);
+        r.judge(0.3, &[shallow, shallow], true, true);
+        assert_eq!(r.collisions(), 3);
+        let (step, p) = r.first_penetration().unwrap();
+        assert_eq!((step, p.side), (0, Side::Right));
+        assert!(close(p.depth_m, 0.05), "{p:?}");
+        // A deeper one in a later step does not replace the first step's.
+        r.begin_step(1, Side::Left);
+        r.judge(1.0, &[clear, deeper], true, true);
+        assert_eq!(r.collisions(), 4);
+        let (step, p) = r.first_penetration().unwrap();
+        assert_eq!(step, 0);
+        assert!(close(p.depth_m, 0.05), "{p:?}");
+    }
+
+    #[test]
+    fn a_landed_leg_is_judged_in_its_touch_down_pose() {
+        let mut r = Referee::of(world()).unwrap();
+        let support = pose((0.0, 0.0), (0.25, 0.0));
+        let high = pose((0.2, 0.2), (0.45, 0.2));
+        let low = pose((0.5, 0.01), (0.75, 0.01));
+        // Settling after touch-down swings the measured leg back into the box.
+        let settled = pose((0.25, 0.05), (0.5, 0.05));
+        r.begin_step(0, Side::Right);
+        r.judge(0.0, &[support, high], true, true);
+        // An unsampled instant keeps no peak nor touch-down.
+        r.judge(0.05, &[support, pose((0.2, 0.3), (0.45, 0.3))], true, false);
+        r.judge(0.1, &[support, low], true, true);
+        let judged = r.judge(0.2, &[support, settled], false, true);
+        assert_eq!(judged, [support, low]);
+        assert_eq!(r.collisions(), 0);
+        let trace: Vec<(f64, LegPose)> = r.trace().iter().map(|t| (t.t_s, t.right)).collect();
+        assert_eq!(trace, vec![(0.0, high), (0.1, low), (0.2, low)]);
+        let verdict = r.end_step().unwrap();
+        assert!(close(verdict.peak_m.unwrap(), 0.2), "{verdict:?}");
+        assert_eq!(r.take_trace().len(), 3);
+        assert!(r.trace().is_empty());
+    }
+
+    #[test]
+    fn a_step_ends_once_with_its_least_clearance_and_the_walk_keeps_the_least() {
+        let mut r = Referee::of(world()).unwrap();
+        assert_eq!(r.end_step(), None, "no step to end");
+        // The right sole 3 cm over the box's top, then 5 cm in the next step.
+        let over = |dz: f64| pose((0.15, 0.1 + dz), (0.45, 0.1 + dz));
+        let support = pose((0.0, 0.0), (0.25, 0.0));
+        r.begin_step(0, Side::Right);
+        r.judge(0.0, &[support, over(0.03)], true, true);
+        r.judge(0.1, &[support, over(0.01)], true, false);
+        let v = r.end_step().unwrap();
+        assert!(close(v.leg_clearance_m.unwrap(), 0.03), "{v:?}");
+        assert_eq!(r.end_step(), None, "a step ends once");
+        r.begin_step(1, Side::Right);
+        r.judge(1.0, &[support, over(0.05)], true, true);
+        // Beginning the next step ends this one.
+        r.begin_step(2, Side::Left);
+        assert!(close(r.min_clearance_m().unwrap(), 0.03));
+        assert_eq!(r.world(), &world());
+    }
 }

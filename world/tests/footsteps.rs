@@ -1,6 +1,8 @@
 //! The look-ahead footstep search on rendered frames: it sees boxes beyond the step range
 //! of the frame, refuses a swing over a box at the blocking height, and never puts a foot
-//! on a box, too near one or in the floor a box hides.
+//! on a box, too near one or in the floor a box hides; its candidates cover the seen floor,
+//! its limits hold to the millimetre, and its choice is the best sequence an exhaustive
+//! search finds.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -64,5 +66,302 @@ fn the_search_sees_boxes_beyond_the_step_range() {
                 "{h} m box: a foothold at {c:.3} m stands in the unseen floor up to {shadow_end:.3} m"
             );
         }
+    }
+}
+
+/// A rendered frame of `extra` (boxes, holes) seen by the camera of [`analysis`], with
+/// `exo`'s feet.
+fn scene(extra: &str, exo: ExoParams) -> (FootholdAnalysis, planner_api::Checked<ExoParams>) {
+    let text =
+        format!("[camera]\npreset = \"d455\"\nheight_m = 1.0\npitch_deg = 45.0\nnoise = \"none\"\n{extra}");
+    let s = Scenario::from_toml(&text, "t.toml").unwrap();
+    let exo = planner_api::Checked::new(exo).unwrap();
+    let a = perception::analyze(
+        &s.render().cloud,
+        &exo,
+        &planner_api::Checked::<perception::PerceptionSettings>::default(),
+    )
+    .unwrap();
+    (a, exo)
+}
+
+/// The seen floor of `side`'s track: its points' y, sorted.
+fn floor_of(a: &FootholdAnalysis, exo: &ExoParams, side: Side) -> Vec<f64> {
+    let geometry = perception::tracks::TrackGeometry::new(exo);
+    let mut ys: Vec<f64> = a
+        .floor_robot
+        .iter()
+        .filter(|p| geometry.side_of(p.x) == Some(side))
+        .map(|p| p.y)
+        .collect();
+    ys.sort_by(f64::total_cmp);
+    ys
+}
+
+const SPACING_M: f64 = 0.02;
+
+#[test]
+fn the_candidates_cover_the_seen_floor_of_a_free_track_every_two_centimetres() {
+    let (a, exo) = scene("", ExoParams::default());
+    let half = exo.foot_length_m / 2.0;
+    let floor = floor_of(&a, &exo, Side::Left);
+    let (lo, hi) = (floor[0], floor[floor.len() - 1]);
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+    let c = search.candidates(Side::Left);
+    assert!(
+        (c[0] - (lo + half)).abs() < 1e-9,
+        "first {} vs {}",
+        c[0],
+        lo + half
+    );
+    let last = c[c.len() - 1];
+    assert!(
+        last + half <= hi + 1e-9 && last + half > hi - SPACING_M,
+        "last {last} vs floor to {hi}"
+    );
+    for w in c.windows(2) {
+        assert!((w[1] - w[0] - SPACING_M).abs() < 1e-9, "{w:?}");
+    }
+    // In the world frame: shifted by the pelvis's place when the frame was taken.
+    let moved = Lookahead::new(&a, &exo, 0.5, DEFAULT_LOOKAHEAD_STEPS).candidates(Side::Left);
+    assert_eq!(moved.len(), c.len());
+    for (m, c) in moved.iter().zip(&c) {
+        assert!((m - c - 0.5).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn a_foot_never_spans_a_hole_in_the_seen_floor_wider_than_the_gap_allowed() {
+    let (mut a, exo) = scene("", ExoParams::default());
+    let half = exo.foot_length_m / 2.0;
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+    let all = search.candidates(Side::Left);
+    let geometry = perception::tracks::TrackGeometry::new(&exo);
+    let full = a.floor_robot.clone();
+    // The floor points' own spacing there: a hole leaves a gap that much wider.
+    let floor = floor_of(&a, &exo, Side::Left);
+    let spacing = floor
+        .windows(2)
+        .filter(|w| w[0] > 1.3 && w[1] < 1.8)
+        .map(|w| w[1] - w[0])
+        .fold(0.0, f64::max);
+    assert!(spacing < 0.03, "{spacing}");
+    for (width, spanned) in [
+        (MAX_FLOOR_GAP_M + 0.02, false),
+        (MAX_FLOOR_GAP_M - 2.0 * spacing - 0.005, true),
+    ] {
+        // The left track's floor unseen over [1.5, 1.5 + width] m.
+        a.floor_robot = full
+            .iter()
+            .filter(|p| geometry.side_of(p.x) != Some(Side::Left) || p.y < 1.5 || p.y > 1.5 + width)
+            .copied()
+            .collect();
+        let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+        let c = search.candidates(Side::Left);
+        let over = |x: &f64| x - half < 1.5 - 0.01 && x + half > 1.5 + width + 0.01;
+        if spanned {
+            assert_eq!(c, all, "a {width} m hole is within the gap allowed");
+        } else {
+            assert!(!c.iter().any(over), "a foot spans the {width} m hole: {c:?}");
+            assert!(c.iter().any(|&x| x + half < 1.5) && c.iter().any(|&x| x - half > 1.5 + width));
+            // A foot may still end over the hole's first or last centimetres.
+            assert!(c.len() > all.iter().filter(|x| !over(x)).count() / 2);
+        }
+    }
+}
+
+#[test]
+fn no_toe_goes_nearer_a_drop_than_the_safe_distance() {
+    let hole = "[[hole]]\ncenter_x_m = 0.0\nnear_y_m = 1.50\nlength_m = 3.0\nwidth_m = 2.0\ndepth_m = 0.15\n";
+    let (a, exo) = scene(hole, ExoParams::default());
+    let half = exo.foot_length_m / 2.0;
+    let drop = a.track(Side::Left).drop_y_m.expect("the track sees the drop");
+    assert!((drop - 1.50).abs() < 0.03, "drop at {drop}");
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+    let c = search.candidates(Side::Left);
+    let last = c[c.len() - 1];
+    assert!(
+        last + half <= drop - exo.safe_dist_m + 1e-9,
+        "a toe at {} m, the drop at {drop} m",
+        last + half
+    );
+    assert!(
+        last + half > drop - exo.safe_dist_m - SPACING_M,
+        "stops short: {}",
+        last + half
+    );
+}
+
+/// Feet together at the origin, the left foot to swing.
+const TOGETHER: Stance = Stance {
+    swing: Side::Left,
+    swing_heel_y_m: 0.0,
+    support_heel_y_m: 0.0,
+};
+
+#[test]
+fn a_step_is_admissible_up_to_its_length_its_least_advance_and_the_legs_reach() {
+    let (a, exo) = scene("", ExoParams::default());
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+    let stance = Stance {
+        swing: Side::Left,
+        swing_heel_y_m: 0.0,
+        support_heel_y_m: 0.25,
+    };
+    let pelvis = stance.pelvis_y_m();
+    assert_eq!(pelvis, 0.125);
+    let start = stance.swing_heel_y_m + exo.foot_length_m / 2.0;
+    for (goal, ok) in [
+        (pelvis + exo.max_step_length_m - 0.001, true),
+        (pelvis + exo.max_step_length_m + 0.001, false),
+        (start + 0.051, true),
+        (start + 0.049, false),
+    ] {
+        assert_eq!(search.admissible(&stance, goal), ok, "goal {goal}");
+    }
+    // The heels of a double support stay within the legs' reach at the hip's height.
+    let long = ExoParams {
+        max_step_length_m: 2.0,
+        ..ExoParams::default()
+    };
+    let (a, exo) = scene("", long);
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+    let legs = exo.thigh_length_m + exo.shank_length_m;
+    let spread = 2.0 * (legs * legs - exo.hip_height_m * exo.hip_height_m).sqrt();
+    let goal = |share: f64| share * spread + exo.foot_length_m / 2.0;
+    assert!(search.admissible(&TOGETHER, goal(0.9)));
+    assert!(!search.admissible(&TOGETHER, goal(1.0)));
+}
+
+/// The right track's box, 0.90–1.00 m, `height_m` tall.
+fn right_box(height_m: f64) -> String {
+    format!(
+        "[[box]]\ncenter_x_m = 0.10\nnear_y_m = 0.90\nlength_m = 0.10\nwidth_m = 0.12\nheight_m = {height_m}\n"
+    )
+}
+
+/// The right foot behind the box, to swing over it.
+const BEHIND: Stance = Stance {
+    swing: Side::Right,
+    swing_heel_y_m: 0.55,
+    support_heel_y_m: 0.80,
+};
+
+#[test]
+fn a_swing_over_a_box_keeps_the_step_and_obstacle_heights_and_never_lands_on_it() {
+    let (a, exo) = scene(&right_box(0.15), ExoParams::default());
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+    assert!(search.admissible(&BEHIND, 1.25));
+    // Onto the box, or from it.
+    assert!(!search.admissible(&BEHIND, 0.95));
+    let on_it = Stance {
+        swing: Side::Right,
+        swing_heel_y_m: 0.95 - exo.foot_length_m / 2.0,
+        support_heel_y_m: 1.2,
+    };
+    assert!(!search.admissible(&on_it, 1.5));
+    // The enlarged box against the max step height, the box against the obstacle height.
+    let dz = exo.enlarge_dz_m();
+    for (params, ok) in [
+        (
+            ExoParams {
+                max_step_height_m: 0.15 + dz - 0.01,
+                ..ExoParams::default()
+            },
+            false,
+        ),
+        (
+            ExoParams {
+                max_step_height_m: 0.15 + dz + 0.01,
+                ..ExoParams::default()
+            },
+            true,
+        ),
+        (
+            ExoParams {
+                max_obstacle_height_m: 0.14,
+                ..ExoParams::default()
+            },
+            false,
+        ),
+        (
+            ExoParams {
+                max_obstacle_height_m: 0.16,
+                ..ExoParams::default()
+            },
+            true,
+        ),
+    ] {
+        let (a, exo) = scene(&right_box(0.15), params);
+        let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+        assert_eq!(search.admissible(&BEHIND, 1.25), ok, "{:?}", *exo);
+    }
+}
+
+/// The stance after the swing of `s` to the centroid `goal`.
+fn after(s: &Stance, goal: f64, foot_m: f64) -> Stance {
+    Stance {
+        swing: s.swing.other(),
+        swing_heel_y_m: s.support_heel_y_m,
+        support_heel_y_m: goal - foot_m / 2.0,
+    }
+}
+
+/// The farthest pelvis of any `depth` admissible steps from `s`, by trying every sequence.
+fn exhaustive(search: &Lookahead, s: &Stance, depth: usize, foot_m: f64) -> f64 {
+    if depth == 0 {
+        return s.pelvis_y_m();
+    }
+    search
+        .candidates(s.swing)
+        .into_iter()
+        .filter(|&g| search.admissible(s, g))
+        .map(|g| exhaustive(search, &after(s, g, foot_m), depth - 1, foot_m))
+        .fold(s.pelvis_y_m(), f64::max)
+}
+
+#[test]
+fn on_a_free_floor_a_single_step_search_ranks_the_longest_first() {
+    let (a, exo) = scene("", ExoParams::default());
+    // (Looking further ahead, steps of different lengths now can reach as far.)
+    let search = Lookahead::new(&a, &exo, 0.0, 1);
+    let mut admissible: Vec<f64> = search
+        .candidates(Side::Left)
+        .into_iter()
+        .filter(|&g| search.admissible(&TOGETHER, g))
+        .collect();
+    admissible.reverse();
+    assert!(admissible.len() > 10);
+    assert_eq!(search.ranked(&TOGETHER), admissible);
+    assert_eq!(search.choose(&TOGETHER), admissible.first().copied());
+}
+
+#[test]
+fn the_choice_starts_the_best_sequence_an_exhaustive_search_finds() {
+    // A long box on the right track: the step before it decides whether the next passes.
+    let long =
+        "[[box]]\ncenter_x_m = 0.10\nnear_y_m = 0.95\nlength_m = 0.30\nwidth_m = 0.12\nheight_m = 0.12\n";
+    let (a, exo) = scene(long, ExoParams::default());
+    let foot = exo.foot_length_m;
+    let start = Stance {
+        swing: Side::Left,
+        swing_heel_y_m: 0.30,
+        support_heel_y_m: 0.45,
+    };
+    let free = scene("", ExoParams::default());
+    for (a, exo, steps) in [(&a, &exo, 1), (&a, &exo, 2), (&a, &exo, 3), (&free.0, &free.1, 3)] {
+        let search = Lookahead::new(a, exo, 0.0, steps);
+        let ranked = search.ranked(&start);
+        assert!(!ranked.is_empty(), "{steps} steps");
+        let progress: Vec<f64> = ranked
+            .iter()
+            .map(|&g| (exhaustive(&search, &after(&start, g, foot), steps - 1, foot) * 1000.0).round())
+            .collect();
+        let best = (exhaustive(&search, &start, steps, foot) * 1000.0).round();
+        assert_eq!(progress[0], best, "{steps} steps: {ranked:?} {progress:?}");
+        for w in progress.windows(2) {
+            assert!(w[0] >= w[1], "{steps} steps: ranked out of order: {progress:?}");
+        }
+        assert_eq!(search.choose(&start), Some(ranked[0]));
     }
 }
