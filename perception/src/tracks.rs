@@ -656,6 +656,81 @@ mod tests {
     }
 
     #[test]
+    fn a_point_is_in_a_track_strictly_between_its_inner_and_outer_edges() {
+        // Feet 12.5 cm apart and wide (edges exact in binary): the right track is x in
+        // (0.0625, 0.1875).
+        let g = TrackGeometry::new(&ExoParams {
+            feet_gap_m: 0.125,
+            foot_width_m: 0.125,
+            ..ExoParams::default()
+        });
+        for (x, side) in [
+            (0.0, None),
+            (0.0625, None),
+            (0.0626, Some(Side::Right)),
+            (0.1874, Some(Side::Right)),
+            (0.1875, None),
+            (-0.0625, None),
+            (-0.0626, Some(Side::Left)),
+            (-0.1874, Some(Side::Left)),
+            (-0.1875, None),
+        ] {
+            assert_eq!(g.side_of(x), side, "x = {x}");
+        }
+        for ((x0, x1), sides) in [
+            ((-0.3, -0.1875), vec![]),
+            ((-0.3, -0.1874), vec![Side::Left]),
+            ((-0.0625, 0.0625), vec![]),
+            ((-0.0626, 0.0626), vec![Side::Left, Side::Right]),
+            ((0.0626, 0.3), vec![Side::Right]),
+            ((0.1875, 0.3), vec![]),
+            ((0.1874, 0.3), vec![Side::Right]),
+            ((-0.0625, 0.0626), vec![Side::Right]),
+            ((-1.0, 1.0), vec![Side::Left, Side::Right]),
+        ] {
+            assert_eq!(g.touched(x0, x1), sides, "[{x0}, {x1}]");
+        }
+        assert_eq!(g.max_step_m, ExoParams::default().max_step_length_m);
+        assert_eq!(g.seen_from(1.2).camera_height_m, Some(1.2));
+    }
+
+    #[test]
+    fn a_cluster_is_as_far_as_its_nearest_point_and_touches_a_closed_interval() {
+        let c = TrackCluster {
+            index: 0,
+            sorted_y: vec![0.5, 0.6, 0.9],
+            height_m: 0.1,
+            min_dist_m: 0.075,
+        };
+        for (y, d) in [
+            (0.55, 0.05),
+            (0.0, 0.5),
+            (1.0, 0.1),
+            (0.6, 0.0),
+            (0.58, 0.02),
+            (0.62, 0.02),
+        ] {
+            assert!((c.nearest(y) - d).abs() < 1e-12, "{y}: {}", c.nearest(y));
+        }
+        assert!(c.any_within(0.6, 0.6) && c.any_within(0.55, 0.6) && c.any_within(0.9, 2.0));
+        assert!(!c.any_within(0.61, 0.89) && !c.any_within(0.0, 0.49) && !c.any_within(0.91, 2.0));
+        assert!((c.interval_distance(0.62, 0.8) - 0.02).abs() < 1e-12);
+        assert!((c.interval_distance(0.0, 0.45) - 0.05).abs() < 1e-12);
+        assert_eq!(c.interval_distance(0.55, 0.65), 0.0);
+    }
+
+    #[test]
+    fn the_score_is_the_normal_density() {
+        let sigma: f64 = 0.3;
+        let peak = 1.0 / (sigma * (2.0 * std::f64::consts::PI).sqrt());
+        assert!((gaussian(0.375, 0.375, sigma) - peak).abs() < 1e-12);
+        for y in [0.375 + sigma, 0.375 - sigma] {
+            assert!((gaussian(y, 0.375, sigma) - peak * (-0.5f64).exp()).abs() < 1e-12);
+        }
+        assert!((gaussian(0.375 + 2.0 * sigma, 0.375, sigma) - peak * (-2.0f64).exp()).abs() < 1e-12);
+    }
+
+    #[test]
     fn a_verdict_is_spelt_one_way() {
         for v in [
             Verdict::Free,
