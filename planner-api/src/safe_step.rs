@@ -571,6 +571,73 @@ mod tests {
         );
     }
 
+    /// A planner that keeps its first plan whatever it is asked after: a swing stretched
+    /// in time comes out as fast as before.
+    #[derive(Debug, Default)]
+    struct Stubborn {
+        lift: Lift,
+        first: std::sync::Mutex<Option<SwingPlan>>,
+    }
+
+    impl SwingPlanner for Stubborn {
+        fn name(&self) -> &str {
+            "stubborn"
+        }
+
+        fn plan(&self, problem: &SwingProblem) -> Result<SwingPlan> {
+            let mut first = self.first.lock().unwrap();
+            if first.is_none() {
+                *first = Some(self.lift.plan(problem)?);
+            }
+            Ok(first.clone().unwrap())
+        }
+    }
+
+    #[test]
+    fn time_scaling_gives_up_after_its_last_stretch() {
+        let swing = profile(&[(0.15, 0.32, 0.17)]);
+        let support = none();
+        let request = StepRequest {
+            swing: Side::Right,
+            support_heel_y_m: 0.235,
+            goal_y_m: 0.625,
+            swing_profile: &swing,
+            support_profile: &support,
+        };
+        let params = Checked::<ExoParams>::default();
+        let planner = Stubborn {
+            lift: Lift::new(0.09),
+            ..Stubborn::default()
+        };
+        let rate = plan_safe_step(&params, &Checked::<JointLimits>::default(), &planner, &request)
+            .unwrap()
+            .report()
+            .max_joint_rate_rad_s;
+        // Just too fast for the limit: each stretch asks ~1.5 % more time and gets the same
+        // rates, far from max_step_duration_s after the last one.
+        let limits = Checked::new(JointLimits {
+            max_rate_rad_s: rate / 1.005,
+            ..JointLimits::default()
+        })
+        .unwrap();
+        let e = plan_safe_step(&params, &limits, &planner, &request).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                PlanError::Unsafe {
+                    gate: Gate::JointRate,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(
+            e.to_string()
+                .contains(&format!("after {MAX_TIME_SCALINGS} time scalings")),
+            "{e}"
+        );
+    }
+
     #[test]
     fn every_margin_up_to_the_largest_is_tried_once() {
         // A low box and a leg margin no step keeps: every margin plans, and is refused.
