@@ -719,6 +719,73 @@ mod tests {
         assert_eq!(c.interval_distance(0.55, 0.65), 0.0);
     }
 
+    /// Floor points of a track at x = `x`, every 2 cm over `[from, to)` m.
+    fn strip(x: f64, from: f64, to: f64) -> Vec<Vector3<f64>> {
+        let n = ((to - from) / 0.02).round() as usize;
+        (0..n)
+            .map(|i| Vector3::new(x, from + 0.02 * i as f64, 0.0))
+            .collect()
+    }
+
+    #[test]
+    fn floor_goes_missing_after_a_gap_longer_than_allowed_unless_an_obstacle_explains_it() {
+        let g = TrackGeometry::new(&ExoParams::default());
+        let mut ys = Vec::new();
+        let missing = |floor: &[Vector3<f64>], clusters: &[TrackCluster], to_y: f64, ys: &mut Vec<f64>| {
+            missing_floor(&g, floor, clusters, Side::Right, to_y, ys)
+        };
+        // 12 cm without floor after 0.50 m in the right track; behind the feet and in the
+        // left track, longer gaps that do not count.
+        let mut floor = strip(0.1, 0.0, 0.52);
+        floor.extend(strip(0.1, 0.62, 1.0));
+        floor.push(Vector3::new(0.1, -0.3, 0.0));
+        floor.extend(strip(-0.1, 0.0, 0.2));
+        floor.extend(strip(-0.1, 0.6, 1.0));
+        let edge = missing(&floor, &[], 1.0, &mut ys).unwrap();
+        assert!((edge - 0.50).abs() < 1e-9, "{edge}");
+        // Only within `to_y`.
+        assert_eq!(missing(&floor, &[], 0.45, &mut ys), None);
+        // A gap of exactly the longest allowed is no missing floor.
+        let exact = [0.0, 0.1, 0.12, 0.14].map(|y| Vector3::new(0.1, y, 0.0));
+        assert_eq!(missing(&exact, &[], 1.0, &mut ys), None);
+        // An obstacle's points under the gap or up to 5 cm before it: its footprint or
+        // its shadow, not a hole.
+        let cluster = |y: f64| TrackCluster {
+            index: 0,
+            sorted_y: vec![y],
+            height_m: 0.1,
+            min_dist_m: 0.075,
+        };
+        assert_eq!(missing(&floor, &[cluster(0.55)], 1.0, &mut ys), None);
+        assert_eq!(missing(&floor, &[cluster(0.47)], 1.0, &mut ys), None);
+        let far = missing(&floor, &[cluster(0.44)], 1.0, &mut ys).unwrap();
+        assert!((far - 0.50).abs() < 1e-9, "{far}");
+    }
+
+    #[test]
+    fn a_drop_begins_at_the_last_floor_before_it_in_its_own_strip() {
+        let g = TrackGeometry::new(&ExoParams::default());
+        // The right track's drop at 1.05 m over x 0.09–0.11; a nearer drop point in the
+        // left track and one behind the feet do not count.
+        let drops = [
+            Vector3::new(0.09, 1.05, -0.2),
+            Vector3::new(0.11, 1.07, -0.2),
+            Vector3::new(-0.1, 0.60, -0.2),
+            Vector3::new(0.1, -0.5, -0.2),
+        ];
+        let floor = [
+            Vector3::new(0.10, 0.98, 0.0),
+            // Beside the drop's strip, nearer its edge: floor beside a narrow hole.
+            Vector3::new(0.13, 1.03, 0.0),
+            // At the drop's own y: not before it.
+            Vector3::new(0.10, 1.05, 0.0),
+        ];
+        assert_eq!(drop_edge(&g, &floor, &drops, Side::Right), Some(0.98));
+        // With no floor before it in its strip, the drop point itself.
+        assert_eq!(drop_edge(&g, &floor[1..], &drops, Side::Right), Some(1.05));
+        assert_eq!(drop_edge(&g, &floor, &drops[3..], Side::Right), None);
+    }
+
     #[test]
     fn the_score_is_the_normal_density() {
         let sigma: f64 = 0.3;
