@@ -425,19 +425,22 @@ mod tests {
         worst
     }
 
-    /// Two joints on cubics (angle, rate, acceleration at `t` s), and a third unnamed.
+    /// Two joints on piecewise cubics, another cubic from t = 0.25 s on (angle, rate,
+    /// acceleration at `t` s): a sample's cubic extrapolated into another segment is off.
     fn cubic(k: usize, t: f64) -> (f64, f64, f64) {
         let [a, b, c, d] = [[0.1, 0.4, -0.9, 0.5], [-0.2, -0.3, 1.2, -0.7]][k];
+        let u = (t - 0.25).max(0.0);
         (
-            a + b * t + c * t * t + d * t * t * t,
-            b + 2.0 * c * t + 3.0 * d * t * t,
-            2.0 * c + 6.0 * d * t,
+            a + b * t + c * t * t + d * t * t * t + 2.0 * u * u * u,
+            b + 2.0 * c * t + 3.0 * d * t * t + 6.0 * u * u,
+            2.0 * c + 6.0 * d * t + 12.0 * u,
         )
     }
 
     #[test]
     fn the_reference_is_exact_on_a_cubic_between_uneven_samples() {
-        // Cubic Hermite interpolation reproduces a cubic exactly, at any sample spacing.
+        // Cubic Hermite interpolation reproduces a cubic exactly between two samples, at
+        // any spacing; a knot at a sample (0.25 s) changes the cubic.
         let t_s = vec![0.0, 0.1, 0.25, 0.5, 1.0];
         let start_utime = 1_000_000;
         let active = Active {
