@@ -621,6 +621,82 @@ mod tests {
     }
 
     #[test]
+    fn the_integral_waits_for_the_torque_it_would_add_to_fit_the_limit() {
+        // The knees 1 mrad behind a reference that keeps hip and knee alike (no gravity
+        // on the knees): 0.4 N·m of proportional torque, and the first tick's integral
+        // adds 2e-5 N·m to it.
+        let pid = PidConfig::default();
+        let kp_torque = pid.kp * 0.001;
+        let step = pid.ki * 0.001 * 1e-3;
+        let g = gravity_nm(&[0.001; 6]);
+        assert_eq!((g[1], g[3]), (0.0, 0.0));
+        for (limit_nm, integrates) in [(kp_torque + step / 2.0, false), (10.0, true)] {
+            let cfg = Checked::new(PidConfig {
+                max_torque_nm: limit_nm,
+                ..PidConfig::default()
+            })
+            .unwrap();
+            let mut c = Controller::new(&cfg, &Checked::<JointLimits>::default(), &JOINT_NAMES).unwrap();
+            c.offer(&still(0, 0.001), 0).unwrap();
+            let tau = c.tick(0, &at_rest(0.0), 1e-3).to_vec();
+            for j in [1, 3] {
+                let integral = if integrates { 0.001 * 1e-3 } else { 0.0 };
+                assert!(
+                    (c.integral[j] - integral).abs() < 1e-18,
+                    "limit {limit_nm}: {:?}",
+                    c.integral
+                );
+                let want = kp_torque + pid.ki * integral;
+                assert!(
+                    (tau[j] - want).abs() < 1e-12,
+                    "limit {limit_nm}: {} vs {want}",
+                    tau[j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn limits_hold_exactly_at_their_bounds() {
+        // The watchdog fires after its period, not at it (0.25 s: exact in µs).
+        let cfg = Checked::new(PidConfig {
+            watchdog_s: 0.25,
+            ..PidConfig::default()
+        })
+        .unwrap();
+        let mut c = Controller::new(&cfg, &Checked::<JointLimits>::default(), &JOINT_NAMES).unwrap();
+        c.offer(&still(0, 0.2), 0).unwrap();
+        c.tick(250_000, &at_rest(0.2), 1e-3);
+        assert!(!c.holding());
+        c.tick(250_001, &at_rest(0.2), 1e-3);
+        assert!(c.holding());
+        // A gap of exactly one tick's rate-limited step is taken whole, at the
+        // trajectory's own rate (still).
+        let step = JointLimits::default().max_rate_rad_s * 1e-3;
+        let mut c = controller();
+        c.offer(&still(0, step), 0).unwrap();
+        c.tick(0, &at_rest(0.0), 1e-3);
+        assert_eq!(c.limited.qd, vec![0.0; 6]);
+        assert_eq!(c.reference.as_deref(), Some(&[step; 6][..]));
+        // A joint measured exactly the overshoot past its range is not flagged.
+        let limits = JointLimits::default();
+        for (j, name) in JOINT_NAMES.iter().enumerate() {
+            let (lo, hi) = limits.range_of(name).unwrap();
+            for q in [lo - 0.05, hi + 0.05] {
+                let mut c = controller();
+                let mut state = at_rest(0.2);
+                state[j].q_rad = q;
+                c.tick(0, &state, 1e-3);
+                assert_eq!(
+                    c.status(0, &state, 0).fault_flags & JointStatusT::FAULT_LIMIT,
+                    0,
+                    "{name} at {q}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn on_its_reference_the_torque_is_the_model_feed_forward() {
         // The legs exactly on a moving reference: no error, no PID term.
         let t_s: Vec<f64> = (0..=10).map(|i| f64::from(i) * 0.1).collect();
