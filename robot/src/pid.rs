@@ -203,6 +203,25 @@ mod tests {
     }
 
     #[test]
+    fn the_process_loop_runs_for_its_duration_and_reports() {
+        let config = Config::default();
+        let lcm = Lcm::new("memq://").unwrap();
+        let status = lcm
+            .subscribe(
+                &lcm_transport::escape(&config.lcm.joint_status_channel),
+                SubscribeOptions {
+                    capacity: 100,
+                    ..SubscribeOptions::default()
+                },
+            )
+            .unwrap();
+        let mut legs = SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
+        run(&config, &lcm, &mut legs, Some(Duration::from_millis(50))).unwrap();
+        let n = std::iter::from_fn(|| status.try_recv()).count();
+        assert_eq!(n, (0.05 * config.pid.status_rate_hz).round() as usize);
+    }
+
+    #[test]
     fn garbage_after_a_trajectory_does_not_hide_it() {
         let config = Config::default();
         let channel = &config.lcm.joint_trajectory_channel;
