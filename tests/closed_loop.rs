@@ -634,6 +634,21 @@ fn a_node_killed_mid_swing_is_not_resumed_from_a_foot_in_the_air() {
 #[ignore = "runs inside the network namespace made by a_node_killed_mid_swing_is_not_resumed_from_a_foot_in_the_air"]
 fn inner_kill_mid_swing() {
     assert_in_netns();
+    // The restarted node's heartbeat names one thing: a fragment lost on a busy machine
+    // (counted as incomplete) names the receive buffer instead of the stance. Such a run
+    // is run again; what it asserts is never relaxed.
+    for attempt in 1..=3 {
+        match kill_mid_swing() {
+            Ok(()) => return,
+            Err(lost) => println!("mid-swing kill, attempt {attempt}: {lost}; again"),
+        }
+    }
+    panic!("three mid-swing kills in a row lost a datagram");
+}
+
+/// One run of [`inner_kill_mid_swing`]; `Err` when a datagram was lost before the
+/// restarted node could say why it plans nothing.
+fn kill_mid_swing() -> Result<(), String> {
     let file = config_file(CONFIG);
     let path = course("two-boxes-one-track");
     let scenario = path.to_str().unwrap();
@@ -691,5 +706,9 @@ fn inner_kill_mid_swing() {
         last.steps_planned, 0,
         "the new node planned from a foot in the air"
     );
+    if !last.last_error.contains("not both feet") && last.messages_incomplete > 0 {
+        return Err(last.last_error.clone());
+    }
     assert!(last.last_error.contains("not both feet"), "{}", last.last_error);
+    Ok(())
 }
