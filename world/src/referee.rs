@@ -415,13 +415,38 @@ mod tests {
         let w = world();
         // The sole passes 4 cm under the box's top, in the right track only.
         let p = penetration(&w, Side::Right, &pose((0.25, 0.06), (0.5, 0.06)), true, 0.0).unwrap();
-        // The shank ends at the heel, as deep as the sole there.
-        assert!(matches!(p.part, Part::Sole | Part::Shank), "{p:?}");
+        // The shank ends at the heel, as deep as the sole there: the first part found at
+        // the deepest is reported (thigh, shank, sole).
+        assert_eq!(p.part, Part::Shank, "{p:?}");
         assert_eq!(p.box_y0_m, Some(0.2));
         assert!((p.depth_m - 0.04).abs() < 1e-9, "{p:?}");
         assert!(penetration(&w, Side::Left, &pose((0.25, 0.06), (0.5, 0.06)), true, 0.0).is_none());
         // Above the box: nothing.
         assert!(penetration(&w, Side::Right, &pose((0.25, 0.11), (0.5, 0.11)), true, 0.0).is_none());
+    }
+
+    #[test]
+    fn touching_a_face_the_top_or_the_floor_tolerance_is_no_penetration() {
+        let w = world();
+        // A shank straight down on the far face (x = 0.4), a sole lying on the top, a leg
+        // lying exactly at the floor's tolerance.
+        let on_face = LegPose {
+            hip: Vector2::new(0.4, 0.9),
+            knee: Vector2::new(0.4, 0.45),
+            heel: Vector2::new(0.4, 0.0),
+            toe: Vector2::new(0.65, 0.0),
+        };
+        let on_top = pose((0.2, 0.1), (0.4, 0.1));
+        let z = -FLOOR_TOLERANCE_M;
+        let at_tolerance = LegPose {
+            hip: Vector2::new(-0.4, z),
+            knee: Vector2::new(-0.3, z),
+            heel: Vector2::new(-0.2, z),
+            toe: Vector2::new(-0.05, z),
+        };
+        for (what, p) in [("face", on_face), ("top", on_top), ("floor", at_tolerance)] {
+            assert_eq!(penetration(&w, Side::Right, &p, true, 0.0), None, "{what}");
+        }
     }
 
     #[test]
