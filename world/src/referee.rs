@@ -611,6 +611,30 @@ mod tests {
     }
 
     #[test]
+    fn the_floor_is_judged_for_the_swing_leg_in_the_air_only_and_ties_keep_the_first() {
+        // The support leg's sole 2 cm below the floor: on the floor by construction.
+        let mut r = Referee::of(world()).unwrap();
+        let sunk = pose((-0.3, -0.02), (-0.05, -0.02));
+        let up = pose((-0.3, 0.05), (-0.05, 0.05));
+        r.begin_step(0, Side::Right);
+        r.judge(0.0, &[sunk, up], true, true);
+        assert_eq!(r.collisions(), 0);
+        // The swing leg down there while in the air is a collision.
+        r.judge(0.1, &[up, sunk], true, true);
+        assert_eq!(r.collisions(), 1);
+        // A box on each track and both legs as deep in theirs: the left, judged first, is
+        // kept.
+        let both = World {
+            tracks: [world().tracks[1].clone(), world().tracks[1].clone()],
+        };
+        let mut r = Referee::of(both).unwrap();
+        let inside = pose((0.25, 0.05), (0.5, 0.05));
+        r.begin_step(0, Side::Right);
+        r.judge(0.0, &[inside, inside], true, true);
+        assert_eq!(r.first_penetration().map(|(_, p)| p.side), Some(Side::Left));
+    }
+
+    #[test]
     fn a_landed_leg_is_judged_in_its_touch_down_pose() {
         let mut r = Referee::of(world()).unwrap();
         let support = pose((0.0, 0.0), (0.25, 0.0));
