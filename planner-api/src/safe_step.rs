@@ -411,14 +411,18 @@ mod tests {
         support: &HeightProfile,
     ) -> Result<SafeStep> {
         let swing = profile(boxes);
-        let request = StepRequest {
+        plan_safe_step(params, limits, &Lift::new(0.09), &thesis_a_step(&swing, support))
+    }
+
+    /// Experiment (a)'s step, over `swing` and beside `support`.
+    fn thesis_a_step<'a>(swing: &'a HeightProfile, support: &'a HeightProfile) -> StepRequest<'a> {
+        StepRequest {
             swing: Side::Right,
             support_heel_y_m: 0.235,
             goal_y_m: 0.625,
-            swing_profile: &swing,
+            swing_profile: swing,
             support_profile: support,
-        };
-        plan_safe_step(params, limits, &Lift::new(0.09), &request)
+        }
     }
 
     fn none() -> HeightProfile {
@@ -597,13 +601,7 @@ mod tests {
     fn time_scaling_gives_up_after_its_last_stretch() {
         let swing = profile(&[(0.15, 0.32, 0.17)]);
         let support = none();
-        let request = StepRequest {
-            swing: Side::Right,
-            support_heel_y_m: 0.235,
-            goal_y_m: 0.625,
-            swing_profile: &swing,
-            support_profile: &support,
-        };
+        let request = thesis_a_step(&swing, &support);
         let params = Checked::<ExoParams>::default();
         let planner = Stubborn {
             lift: Lift::new(0.09),
@@ -643,13 +641,7 @@ mod tests {
         // A low box and a leg margin no step keeps: every margin plans, and is refused.
         let low = profile(&[(0.20, 0.26, 0.06)]);
         let support = none();
-        let request = StepRequest {
-            swing: Side::Right,
-            support_heel_y_m: 0.235,
-            goal_y_m: 0.625,
-            swing_profile: &low,
-            support_profile: &support,
-        };
+        let request = thesis_a_step(&low, &support);
         // 0.03 / 0.01 rounds below 3 in floating point: still four margins, 0 to 3 cm.
         for (max_m, plans) in [(0.05, 6), (0.03, 4), (0.0, 1)] {
             let params = Checked::new(ExoParams {

@@ -140,20 +140,24 @@ mod tests {
         }
     }
 
+    /// A subscription that keeps every joint status of a short run.
+    fn statuses(lcm: &Lcm, config: &Config) -> lcm_transport::Subscription {
+        lcm.subscribe(
+            &lcm_transport::escape(&config.lcm.joint_status_channel),
+            SubscribeOptions {
+                capacity: 10_000,
+                ..SubscribeOptions::default()
+            },
+        )
+        .unwrap()
+    }
+
     /// The loop on the simulated legs for 0.3 s, a step starting 50 ms in and junk queued
     /// before it starts: the statuses it published, and when the step started.
     fn run_briefly() -> (Vec<lcm_types::exo::JointStatusT>, i64) {
         let config = Config::default();
         let lcm = Lcm::new("memq://").unwrap();
-        let status = lcm
-            .subscribe(
-                &lcm_transport::escape(&config.lcm.joint_status_channel),
-                SubscribeOptions {
-                    capacity: 10_000,
-                    ..SubscribeOptions::default()
-                },
-            )
-            .unwrap();
+        let status = statuses(&lcm, &config);
         let sub = subscribe_trajectories(&lcm, &config.lcm.joint_trajectory_channel).unwrap();
         let step_utime = now_utime() + 50_000;
         lcm.publish_message(&config.lcm.joint_trajectory_channel, &still(step_utime, 0.1))
@@ -206,15 +210,7 @@ mod tests {
     fn the_process_loop_runs_for_its_duration_and_reports() {
         let config = Config::default();
         let lcm = Lcm::new("memq://").unwrap();
-        let status = lcm
-            .subscribe(
-                &lcm_transport::escape(&config.lcm.joint_status_channel),
-                SubscribeOptions {
-                    capacity: 100,
-                    ..SubscribeOptions::default()
-                },
-            )
-            .unwrap();
+        let status = statuses(&lcm, &config);
         let mut legs = SimulatedLegs::new([0.0; 6], config.pid.max_torque_nm);
         run(&config, &lcm, &mut legs, Some(Duration::from_millis(50))).unwrap();
         let n = std::iter::from_fn(|| status.try_recv()).count();

@@ -14,19 +14,7 @@ use planner_api::kinematics::Side;
 use world::Scenario;
 
 fn analysis(box_height_m: f64) -> (FootholdAnalysis, planner_api::Checked<ExoParams>) {
-    let text = format!(
-        "[camera]\npreset = \"d455\"\nheight_m = 1.0\npitch_deg = 45.0\nnoise = \"none\"\n\
-         [[box]]\ncenter_x_m = 0.10\nnear_y_m = 0.90\nlength_m = 0.10\nwidth_m = 0.12\nheight_m = {box_height_m}\n"
-    );
-    let s = Scenario::from_toml(&text, "t.toml").unwrap();
-    let exo = planner_api::Checked::<ExoParams>::default();
-    let a = perception::analyze(
-        &s.render().cloud,
-        &exo,
-        &planner_api::Checked::<perception::PerceptionSettings>::default(),
-    )
-    .unwrap();
-    (a, exo)
+    scene(&right_box(box_height_m), ExoParams::default())
 }
 
 /// Beyond the step range of the frame, where perception's tracks see nothing, the
@@ -69,8 +57,7 @@ fn the_search_sees_boxes_beyond_the_step_range() {
     }
 }
 
-/// A rendered frame of `extra` (boxes, holes) seen by the camera of [`analysis`], with
-/// `exo`'s feet.
+/// A rendered frame of `extra` (boxes, holes) seen from 1 m up at 45°, with `exo`'s feet.
 fn scene(extra: &str, exo: ExoParams) -> (FootholdAnalysis, planner_api::Checked<ExoParams>) {
     let text =
         format!("[camera]\npreset = \"d455\"\nheight_m = 1.0\npitch_deg = 45.0\nnoise = \"none\"\n{extra}");
