@@ -903,6 +903,45 @@ mod tests {
     }
 
     #[test]
+    fn obstacles_count_up_to_what_the_last_windows_must_keep_clear_of() {
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        // Beyond the longest step a box still constrains the last windows, as far as the
+        // tallest steppable box's eq. 2.10 distance reaches.
+        let reach = g.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
+        for (y0, counted) in [(reach - 0.06, true), (reach + 0.01, false)] {
+            let t = evaluate(
+                &params,
+                &g,
+                &SETTINGS,
+                &[obstacle(0.08, y0, 0.05, 0.1)],
+                &floor(),
+                &[],
+            )
+            .unwrap();
+            assert_eq!(!t[1].clusters.is_empty(), counted, "a box from {y0} m");
+        }
+        // The track's minimum distance is eq. 2.10's for its tallest cluster.
+        let t = evaluate(
+            &params,
+            &g,
+            &SETTINGS,
+            &[obstacle(0.08, 0.5, 0.05, 0.1)],
+            &floor(),
+            &[],
+        )
+        .unwrap();
+        let want = 0.1 + params.safe_dist_m - params.foot_length_m / 2.0;
+        assert!(
+            (t[1].min_dist_m.unwrap() - want).abs() < 1e-9,
+            "{:?}",
+            t[1].min_dist_m
+        );
+        assert_eq!(t[1].cluster_min_dist_m.len(), 1);
+        assert!((t[1].cluster_min_dist_m[0].1 - want).abs() < 1e-9);
+    }
+
+    #[test]
     fn only_the_points_inside_a_track_decide_it() {
         // One cluster: a 30 cm wall beside the right track (x 0.25..0.3) joined to a 5 cm
         // fringe reaching into it (x 0.07..0.11), measured as a whole at 30 cm.
