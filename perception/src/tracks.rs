@@ -942,6 +942,87 @@ mod tests {
     }
 
     #[test]
+    fn a_floor_point_scores_the_gaussian_ramped_by_its_distance_from_a_cluster() {
+        let g = TrackGeometry::new(&ExoParams::default());
+        let c = TrackCluster {
+            index: 0,
+            sorted_y: vec![0.5],
+            height_m: 0.1,
+            min_dist_m: 0.075,
+        };
+        let mean = g.max_step_m / 2.0;
+        let full = c.min_dist_m + SETTINGS.ramp_m;
+        // Too near (0), on the ramp (d / (min + ramp)), past it (1); behind the feet, past
+        // the longest step and in the other track: not scored.
+        let floor = [
+            Vector3::new(0.1, 0.45, 0.0),
+            Vector3::new(0.1, 0.40, 0.0),
+            Vector3::new(0.1, 0.30, 0.0),
+            Vector3::new(0.1, -0.1, 0.0),
+            Vector3::new(0.1, g.max_step_m + 0.01, 0.0),
+            Vector3::new(-0.1, 0.30, 0.0),
+        ];
+        let mut scored = Vec::new();
+        score_points(
+            &g,
+            &SETTINGS,
+            std::slice::from_ref(&c),
+            &floor,
+            Side::Right,
+            &mut scored,
+        );
+        let want = [
+            (0.30, gaussian(0.30, mean, SETTINGS.sigma_m)),
+            (0.40, 0.10 / full * gaussian(0.40, mean, SETTINGS.sigma_m)),
+            (0.45, 0.0),
+        ];
+        assert_eq!(scored.len(), want.len(), "{scored:?}");
+        for ((x, y, score), (wy, ws)) in scored.iter().zip(want) {
+            assert!(
+                *x == 0.1 && (y - wy).abs() < 1e-12 && (score - ws).abs() < 1e-12,
+                "{scored:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_drop_within_reach_keeps_the_toe_back_and_names_itself() {
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        // The right track's floor missing for 12 cm from 0.80 m (past the longest step,
+        // within a foot of it): a drop there.
+        let gap = |from: f64| -> Vec<Vector3<f64>> {
+            floor()
+                .into_iter()
+                .filter(|p| p.x < 0.0 || p.y < from || p.y >= from + 0.12)
+                .collect()
+        };
+        let t = evaluate(&params, &g, &SETTINGS, &[], &gap(0.80), &[]).unwrap();
+        let last = gap(0.80)
+            .iter()
+            .filter(|p| p.x > 0.0 && p.y < 0.80)
+            .map(|p| p.y)
+            .fold(0.0, f64::max);
+        assert_eq!(t[1].drop_y_m, Some(last));
+        assert_eq!(t[0].drop_y_m, None);
+        // Nearer, the foothold's toe keeps the safe distance from it.
+        let t = evaluate(&params, &g, &SETTINGS, &[], &gap(0.55), &[]).unwrap();
+        let drop = t[1].drop_y_m.unwrap();
+        let toe = t[1].foothold_y_m.unwrap() + params.foot_length_m / 2.0;
+        assert!(toe <= drop - params.safe_dist_m + 1e-9, "toe {toe}, drop {drop}");
+        assert_eq!(t[1].verdict, Verdict::Free);
+        // So near that no window fits: the drop is the verdict.
+        let t = evaluate(&params, &g, &SETTINGS, &[], &gap(0.25), &[]).unwrap();
+        assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::Drop, None));
+        // Low boxes every 15 cm leave no window at their distance: no valid window.
+        let boxes: Vec<Obstacle> = (0..6)
+            .map(|i| obstacle(0.08, 0.15 * f64::from(i), 0.02, 0.1))
+            .collect();
+        let t = evaluate(&params, &g, &SETTINGS, &boxes, &floor(), &[]).unwrap();
+        assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::NoValidWindow, None));
+    }
+
+    #[test]
     fn only_the_points_inside_a_track_decide_it() {
         // One cluster: a 30 cm wall beside the right track (x 0.25..0.3) joined to a 5 cm
         // fringe reaching into it (x 0.07..0.11), measured as a whole at 30 cm.
