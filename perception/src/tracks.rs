@@ -1023,6 +1023,40 @@ mod tests {
     }
 
     #[test]
+    fn the_last_window_ends_at_the_longest_step_and_none_goes_past_it() {
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        // A 10 cm box from the feet to 0.425 m: only the window ending at the longest step
+        // keeps eq. 2.10's 7.5 cm from it.
+        let t = evaluate(
+            &params,
+            &g,
+            &SETTINGS,
+            &[obstacle(0.08, 0.0, 0.425, 0.1)],
+            &floor(),
+            &[],
+        )
+        .unwrap();
+        let last = g.max_step_m - params.foot_length_m / 2.0;
+        assert!(
+            (t[1].foothold_y_m.unwrap() - last).abs() < 1e-9,
+            "{:?}",
+            t[1].foothold_y_m
+        );
+        // To 0.5 m: the first window that keeps it would end past the longest step.
+        let t = evaluate(
+            &params,
+            &g,
+            &SETTINGS,
+            &[obstacle(0.08, 0.0, 0.5, 0.1)],
+            &floor(),
+            &[],
+        )
+        .unwrap();
+        assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::NoValidWindow, None));
+    }
+
+    #[test]
     fn only_the_points_inside_a_track_decide_it() {
         // One cluster: a 30 cm wall beside the right track (x 0.25..0.3) joined to a 5 cm
         // fringe reaching into it (x 0.07..0.11), measured as a whole at 30 cm.
