@@ -1057,6 +1057,35 @@ mod tests {
     }
 
     #[test]
+    fn a_window_stands_on_seen_floor_and_scores_its_mean() {
+        let params = ExoParams::default();
+        let g = TrackGeometry::new(&params);
+        // No floor seen in the right track: no window there, however free.
+        let left_only: Vec<Vector3<f64>> = floor().into_iter().filter(|p| p.x < 0.0).collect();
+        let t = evaluate(&params, &g, &SETTINGS, &[], &left_only, &[]).unwrap();
+        assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::NoValidWindow, None));
+        // The chosen window's score is the mean of its floor points' scores.
+        let t = evaluate(
+            &params,
+            &g,
+            &SETTINGS,
+            &[obstacle(0.08, 0.5, 0.05, 0.1)],
+            &floor(),
+            &[],
+        )
+        .unwrap();
+        let (c, half) = (t[1].foothold_y_m.unwrap(), params.foot_length_m / 2.0);
+        let under: Vec<f64> = t[1]
+            .scored
+            .iter()
+            .filter(|p| p.1 > c - half && p.1 < c + half)
+            .map(|p| p.2)
+            .collect();
+        let mean = under.iter().sum::<f64>() / under.len() as f64;
+        assert!((t[1].score - mean).abs() < 1e-12, "{} vs {mean}", t[1].score);
+    }
+
+    #[test]
     fn only_the_points_inside_a_track_decide_it() {
         // One cluster: a 30 cm wall beside the right track (x 0.25..0.3) joined to a 5 cm
         // fringe reaching into it (x 0.07..0.11), measured as a whole at 30 cm.
