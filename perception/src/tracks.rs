@@ -845,6 +845,20 @@ mod tests {
         f
     }
 
+    /// Both tracks of `obstacles` over `floor`, default feet, no drop points.
+    fn tracks_of(obstacles: &[Obstacle], floor: &[Vector3<f64>]) -> [Track; 2] {
+        let params = ExoParams::default();
+        evaluate(
+            &params,
+            &TrackGeometry::new(&params),
+            &SETTINGS,
+            obstacles,
+            floor,
+            &[],
+        )
+        .unwrap()
+    }
+
     const SETTINGS: ScoreSettings = ScoreSettings {
         sigma_m: 0.3,
         ramp_m: 0.05,
@@ -886,9 +900,7 @@ mod tests {
 
     #[test]
     fn free_track_centres_on_the_gaussian_and_tall_obstacles_block() {
-        let params = ExoParams::default();
-        let g = TrackGeometry::new(&params);
-        let t = evaluate(&params, &g, &SETTINGS, &[], &floor(), &[]).unwrap();
+        let t = tracks_of(&[], &floor());
         assert_eq!(t[0].verdict, Verdict::Free);
         // The window whose mean Gaussian is highest is centred on max_step/2.
         assert!(
@@ -897,7 +909,7 @@ mod tests {
             t[0].foothold_y_m
         );
         let tall = [obstacle(0.07, 0.3, 0.1, 0.25)];
-        let t = evaluate(&params, &g, &SETTINGS, &tall, &floor(), &[]).unwrap();
+        let t = tracks_of(&tall, &floor());
         assert_eq!((t[0].verdict, t[1].verdict), (Verdict::Free, Verdict::Blocked));
         assert_eq!(t[1].foothold_y_m, None);
     }
@@ -910,27 +922,11 @@ mod tests {
         // tallest steppable box's eq. 2.10 distance reaches.
         let reach = g.max_step_m + params.max_obstacle_height_m + params.safe_dist_m;
         for (y0, counted) in [(reach - 0.06, true), (reach + 0.01, false)] {
-            let t = evaluate(
-                &params,
-                &g,
-                &SETTINGS,
-                &[obstacle(0.08, y0, 0.05, 0.1)],
-                &floor(),
-                &[],
-            )
-            .unwrap();
+            let t = tracks_of(&[obstacle(0.08, y0, 0.05, 0.1)], &floor());
             assert_eq!(!t[1].clusters.is_empty(), counted, "a box from {y0} m");
         }
         // The track's minimum distance is eq. 2.10's for its tallest cluster.
-        let t = evaluate(
-            &params,
-            &g,
-            &SETTINGS,
-            &[obstacle(0.08, 0.5, 0.05, 0.1)],
-            &floor(),
-            &[],
-        )
-        .unwrap();
+        let t = tracks_of(&[obstacle(0.08, 0.5, 0.05, 0.1)], &floor());
         let want = 0.1 + params.safe_dist_m - params.foot_length_m / 2.0;
         assert!(
             (t[1].min_dist_m.unwrap() - want).abs() < 1e-9,
@@ -988,7 +984,6 @@ mod tests {
     #[test]
     fn a_drop_within_reach_keeps_the_toe_back_and_names_itself() {
         let params = ExoParams::default();
-        let g = TrackGeometry::new(&params);
         // The right track's floor missing for 12 cm from 0.80 m (past the longest step,
         // within a foot of it): a drop there.
         let gap = |from: f64| -> Vec<Vector3<f64>> {
@@ -997,7 +992,7 @@ mod tests {
                 .filter(|p| p.x < 0.0 || p.y < from || p.y >= from + 0.12)
                 .collect()
         };
-        let t = evaluate(&params, &g, &SETTINGS, &[], &gap(0.80), &[]).unwrap();
+        let t = tracks_of(&[], &gap(0.80));
         let last = gap(0.80)
             .iter()
             .filter(|p| p.x > 0.0 && p.y < 0.80)
@@ -1006,19 +1001,19 @@ mod tests {
         assert_eq!(t[1].drop_y_m, Some(last));
         assert_eq!(t[0].drop_y_m, None);
         // Nearer, the foothold's toe keeps the safe distance from it.
-        let t = evaluate(&params, &g, &SETTINGS, &[], &gap(0.55), &[]).unwrap();
+        let t = tracks_of(&[], &gap(0.55));
         let drop = t[1].drop_y_m.unwrap();
         let toe = t[1].foothold_y_m.unwrap() + params.foot_length_m / 2.0;
         assert!(toe <= drop - params.safe_dist_m + 1e-9, "toe {toe}, drop {drop}");
         assert_eq!(t[1].verdict, Verdict::Free);
         // So near that no window fits: the drop is the verdict.
-        let t = evaluate(&params, &g, &SETTINGS, &[], &gap(0.25), &[]).unwrap();
+        let t = tracks_of(&[], &gap(0.25));
         assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::Drop, None));
         // Low boxes every 15 cm leave no window at their distance: no valid window.
         let boxes: Vec<Obstacle> = (0..6)
             .map(|i| obstacle(0.08, 0.15 * f64::from(i), 0.02, 0.1))
             .collect();
-        let t = evaluate(&params, &g, &SETTINGS, &boxes, &floor(), &[]).unwrap();
+        let t = tracks_of(&boxes, &floor());
         assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::NoValidWindow, None));
     }
 
@@ -1028,15 +1023,7 @@ mod tests {
         let g = TrackGeometry::new(&params);
         // A 10 cm box from the feet to 0.425 m: only the window ending at the longest step
         // keeps eq. 2.10's 7.5 cm from it.
-        let t = evaluate(
-            &params,
-            &g,
-            &SETTINGS,
-            &[obstacle(0.08, 0.0, 0.425, 0.1)],
-            &floor(),
-            &[],
-        )
-        .unwrap();
+        let t = tracks_of(&[obstacle(0.08, 0.0, 0.425, 0.1)], &floor());
         let last = g.max_step_m - params.foot_length_m / 2.0;
         assert!(
             (t[1].foothold_y_m.unwrap() - last).abs() < 1e-9,
@@ -1044,36 +1031,19 @@ mod tests {
             t[1].foothold_y_m
         );
         // To 0.5 m: the first window that keeps it would end past the longest step.
-        let t = evaluate(
-            &params,
-            &g,
-            &SETTINGS,
-            &[obstacle(0.08, 0.0, 0.5, 0.1)],
-            &floor(),
-            &[],
-        )
-        .unwrap();
+        let t = tracks_of(&[obstacle(0.08, 0.0, 0.5, 0.1)], &floor());
         assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::NoValidWindow, None));
     }
 
     #[test]
     fn a_window_stands_on_seen_floor_and_scores_its_mean() {
         let params = ExoParams::default();
-        let g = TrackGeometry::new(&params);
         // No floor seen in the right track: no window there, however free.
         let left_only: Vec<Vector3<f64>> = floor().into_iter().filter(|p| p.x < 0.0).collect();
-        let t = evaluate(&params, &g, &SETTINGS, &[], &left_only, &[]).unwrap();
+        let t = tracks_of(&[], &left_only);
         assert_eq!((t[1].verdict, t[1].foothold_y_m), (Verdict::NoValidWindow, None));
         // The chosen window's score is the mean of its floor points' scores.
-        let t = evaluate(
-            &params,
-            &g,
-            &SETTINGS,
-            &[obstacle(0.08, 0.5, 0.05, 0.1)],
-            &floor(),
-            &[],
-        )
-        .unwrap();
+        let t = tracks_of(&[obstacle(0.08, 0.5, 0.05, 0.1)], &floor());
         let (c, half) = (t[1].foothold_y_m.unwrap(), params.foot_length_m / 2.0);
         let under: Vec<f64> = t[1]
             .scored
@@ -1090,12 +1060,11 @@ mod tests {
         // One cluster: a 30 cm wall beside the right track (x 0.25..0.3) joined to a 5 cm
         // fringe reaching into it (x 0.07..0.11), measured as a whole at 30 cm.
         let params = ExoParams::default();
-        let g = TrackGeometry::new(&params);
         let mut wall = obstacle(0.25, 0.3, 0.3, 0.30);
         let fringe = obstacle(0.07, 0.3, 0.1, 0.05);
         wall.points_robot.extend(fringe.points_robot);
         wall.height_m = 0.30;
-        let t = evaluate(&params, &g, &SETTINGS, &[wall], &floor(), &[]).unwrap();
+        let t = tracks_of(&[wall], &floor());
         let right = &t[1];
         assert_eq!(
             right.verdict,
@@ -1112,13 +1081,11 @@ mod tests {
     fn a_post_merged_into_a_low_box_keeps_its_height_in_the_track() {
         // A 5 cm box with a 25 cm post on it: one cluster (as merge_contained makes it) of
         // height 0.25, the post 1 % of its points. The track is blocked.
-        let params = ExoParams::default();
-        let g = TrackGeometry::new(&params);
         let mut low = obstacle(0.07, 0.4, 0.3, 0.05);
         let post = obstacle(0.08, 0.5, 0.01, 0.25);
         low.points_robot.extend(post.points_robot.iter().take(2));
         low.height_m = 0.25;
-        let t = evaluate(&params, &g, &SETTINGS, &[low], &floor(), &[]).unwrap();
+        let t = tracks_of(&[low], &floor());
         assert_eq!(t[1].verdict, Verdict::Blocked);
     }
 
@@ -1128,7 +1095,7 @@ mod tests {
         let params = ExoParams::default();
         let g = TrackGeometry::new(&params);
         let obs = [obstacle(0.07, 0.12, 0.10, 0.10), obstacle(0.07, 0.79, 0.17, 0.17)];
-        let per_cluster = evaluate(&params, &g, &SETTINGS, &obs, &floor(), &[]).unwrap();
+        let per_cluster = tracks_of(&obs, &floor());
         let per_track = evaluate(
             &params,
             &g,
