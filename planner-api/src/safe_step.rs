@@ -425,6 +425,11 @@ mod tests {
         }
     }
 
+    /// Whether `e` is a refusal by `gate`.
+    fn refused_by(e: &PlanError, gate: Gate) -> bool {
+        matches!(e, PlanError::Unsafe { gate: g, .. } if *g == gate)
+    }
+
     fn none() -> HeightProfile {
         HeightProfile::empty(0.01).unwrap()
     }
@@ -491,16 +496,7 @@ mod tests {
         .unwrap();
         let e = thesis_a(&params, &limits, &none()).unwrap_err();
         let text = e.to_string();
-        assert!(
-            matches!(
-                e,
-                PlanError::Unsafe {
-                    gate: Gate::JointRate,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert!(refused_by(&e, Gate::JointRate), "{e}");
         assert!(
             text.contains("max_step_duration_s = 1.2") && text.contains("rad/s"),
             "{text}"
@@ -619,16 +615,7 @@ mod tests {
         })
         .unwrap();
         let e = plan_safe_step(&params, &limits, &planner, &request).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                PlanError::Unsafe {
-                    gate: Gate::JointRate,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert!(refused_by(&e, Gate::JointRate), "{e}");
         assert!(
             e.to_string()
                 .contains(&format!("after {MAX_TIME_SCALINGS} time scalings")),
