@@ -2,7 +2,7 @@
 //! of the frame, refuses a swing over a box at the blocking height, and never puts a foot
 //! on a box, too near one or in the floor a box hides; its candidates cover the seen floor,
 //! its limits hold to the millimetre, and its choice is the best sequence an exhaustive
-//! search finds.
+//! search finds, equal progress ordered by the thesis's score.
 
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the failure report
 
@@ -350,5 +350,80 @@ fn the_choice_starts_the_best_sequence_an_exhaustive_search_finds() {
             assert!(w[0] >= w[1], "{steps} steps: ranked out of order: {progress:?}");
         }
         assert_eq!(search.choose(&start), Some(ranked[0]));
+    }
+}
+
+/// The thesis's score of the foothold at world centroid `goal`: the mean score of the
+/// scored floor points under the foot.
+fn thesis_score(a: &FootholdAnalysis, exo: &ExoParams, side: Side, goal: f64, origin_y_m: f64) -> f64 {
+    let half = exo.foot_length_m / 2.0;
+    let c = goal - origin_y_m;
+    let under: Vec<f64> = a
+        .track(side)
+        .scored
+        .iter()
+        .filter(|p| p.1 >= c - half && p.1 < c + half)
+        .map(|p| p.2)
+        .collect();
+    if under.is_empty() {
+        0.0
+    } else {
+        under.iter().sum::<f64>() / under.len() as f64
+    }
+}
+
+/// A wall across both tracks at 1.6 m, too tall to step over: three steps end with both
+/// feet before it, whichever first foothold starts them, so the first footholds tie on
+/// progress and the thesis's score orders them.
+#[test]
+fn equal_progress_is_ranked_by_the_thesis_score_of_the_foothold() {
+    let wall =
+        "[[box]]\ncenter_x_m = 0.0\nnear_y_m = 1.60\nlength_m = 0.10\nwidth_m = 0.80\nheight_m = 0.25\n";
+    // A longer step puts the peak of the score (at half the step) inside the seen floor.
+    let exo = ExoParams {
+        max_step_length_m: 1.2,
+        ..ExoParams::default()
+    };
+    let (a, exo) = scene(wall, exo);
+    let foot = exo.foot_length_m;
+    // The frame was taken with the pelvis at world y = 0.2.
+    let origin = 0.2;
+    let start = Stance {
+        swing: Side::Left,
+        swing_heel_y_m: origin - 0.10,
+        support_heel_y_m: origin + 0.05,
+    };
+    for steps in 1..=3 {
+        let search = Lookahead::new(&a, &exo, origin, steps);
+        let mut expected: Vec<(f64, f64, f64)> = search
+            .candidates(Side::Left)
+            .into_iter()
+            .filter(|&g| search.admissible(&start, g))
+            .map(|g| {
+                let progress =
+                    (exhaustive(&search, &after(&start, g, foot), steps - 1, foot) * 1000.0).round();
+                (progress, thesis_score(&a, &exo, Side::Left, g, origin), g)
+            })
+            .collect();
+        expected.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
+        let ranked = search.ranked(&start);
+        assert_eq!(
+            ranked,
+            expected.iter().map(|k| k.2).collect::<Vec<_>>(),
+            "{steps} steps: (progress mm, score, foothold) {expected:?}"
+        );
+        if steps == 3 {
+            // The tie is real, and the score orders it neither nearest nor farthest first.
+            let tied: Vec<f64> = expected
+                .iter()
+                .filter(|k| k.0 == expected[0].0)
+                .map(|k| k.2)
+                .collect();
+            assert!(tied.len() > 10, "{expected:?}");
+            assert!(
+                tied.windows(2).any(|w| w[0] < w[1]) && tied.windows(2).any(|w| w[0] > w[1]),
+                "{tied:?}"
+            );
+        }
     }
 }
