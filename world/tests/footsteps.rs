@@ -427,3 +427,43 @@ fn equal_progress_is_ranked_by_the_thesis_score_of_the_foothold() {
         }
     }
 }
+/// The footholds nearest the box, before and beyond it, are as near as eq. 2.10 and the
+/// seen floor allow, to the candidates' spacing: the box's true faces are 0.90 and 1.00 m.
+#[test]
+fn the_footholds_nearest_a_box_keep_eq_2_10s_distance_and_no_more() {
+    // The box's faces as the frame samples them, within this much of the true ones.
+    const FACE_M: f64 = 0.005;
+    for h in [0.05, 0.10, 0.15, 0.25] {
+        let (a, exo) = analysis(h);
+        let half = exo.foot_length_m / 2.0;
+        let min = h + exo.safe_dist_m - half;
+        let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS);
+        let c = search.candidates(Side::Right);
+        let toe = c
+            .iter()
+            .filter(|&&c| c + half <= 0.95)
+            .last()
+            .expect("a foothold before the box")
+            + half;
+        assert!(
+            toe <= 0.90 - min + FACE_M && toe > 0.90 - min - SPACING_M - FACE_M,
+            "{h} m box: the last toe before it at {toe:.3} m, eq. 2.10 allows {:.3} m",
+            0.90 - min
+        );
+        // Beyond it the floor is seen again past the box's shadow.
+        let seen = *floor_of(&a, &exo, Side::Right)
+            .iter()
+            .find(|&&y| y > 1.0)
+            .unwrap();
+        let nearest = (1.00 + min).max(seen - MAX_FLOOR_GAP_M);
+        let heel = c
+            .iter()
+            .find(|&&c| c - half >= 0.95)
+            .expect("a foothold beyond the box")
+            - half;
+        assert!(
+            heel >= 1.00 + min - FACE_M && heel < nearest + SPACING_M + FACE_M,
+            "{h} m box: the first heel beyond it at {heel:.3} m, eq. 2.10 and the floor seen from {seen:.3} m allow {nearest:.3} m"
+        );
+    }
+}
