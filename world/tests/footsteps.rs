@@ -157,6 +157,39 @@ fn a_foot_never_spans_a_hole_in_the_seen_floor_wider_than_the_gap_allowed() {
     }
 }
 
+/// A track whose seen floor is shorter than the foot holds no foothold; one a little
+/// longer (by less than the candidates' spacing) holds exactly one, at its near end.
+#[test]
+fn a_seen_floor_shorter_than_the_foot_holds_no_foothold() {
+    let (mut a, exo) = scene("", ExoParams::default());
+    let foot = exo.foot_length_m;
+    let geometry = perception::tracks::TrackGeometry::new(&exo);
+    let full = a.floor_robot.clone();
+    let floor = floor_of(&a, &exo, Side::Left);
+    // A run of the left track's floor points from about 1 m that just holds a foot.
+    let (lo, hi, short) = floor
+        .iter()
+        .enumerate()
+        .filter(|(_, y)| **y > 1.0)
+        .find_map(|(i, &lo)| {
+            let j = i + floor[i..].iter().position(|&y| y - lo >= foot)?;
+            (floor[j] - lo < foot + SPACING_M).then(|| (lo, floor[j], floor[j - 1]))
+        })
+        .unwrap();
+    for (end, count) in [(short, 0), (hi, 1)] {
+        a.floor_robot = full
+            .iter()
+            .filter(|p| geometry.side_of(p.x) != Some(Side::Left) || (p.y >= lo && p.y <= end))
+            .copied()
+            .collect();
+        let c = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS).candidates(Side::Left);
+        assert_eq!(c.len(), count, "{:.3} m of seen floor: {c:?}", end - lo);
+        if let Some(&only) = c.first() {
+            assert!((only - lo - foot / 2.0).abs() < 1e-12, "{only} on [{lo}, {end}]");
+        }
+    }
+}
+
 #[test]
 fn no_toe_goes_nearer_a_drop_than_the_safe_distance() {
     let hole = "[[hole]]\ncenter_x_m = 0.0\nnear_y_m = 1.50\nlength_m = 3.0\nwidth_m = 2.0\ndepth_m = 0.15\n";
@@ -199,6 +232,9 @@ fn a_step_is_admissible_up_to_its_length_its_least_advance_and_the_legs_reach() 
     assert_eq!(pelvis, 0.125);
     let start = stance.swing_heel_y_m + exo.foot_length_m / 2.0;
     for (goal, ok) in [
+        // The longest step and the least advance are allowed themselves.
+        (pelvis + exo.max_step_length_m, true),
+        (start + 0.05, true),
         (pelvis + exo.max_step_length_m - 0.001, true),
         (pelvis + exo.max_step_length_m + 0.001, false),
         (start + 0.051, true),
@@ -247,6 +283,16 @@ fn a_swing_over_a_box_keeps_the_step_and_obstacle_heights_and_never_lands_on_it(
         support_heel_y_m: 1.2,
     };
     assert!(!search.admissible(&on_it, 1.5));
+    // The same frame taken with the pelvis 0.5 m farther: the same swings, 0.5 m farther.
+    let moved = Lookahead::new(&a, &exo, 0.5, DEFAULT_LOOKAHEAD_STEPS);
+    let shifted = |s: &Stance| Stance {
+        swing: s.swing,
+        swing_heel_y_m: s.swing_heel_y_m + 0.5,
+        support_heel_y_m: s.support_heel_y_m + 0.5,
+    };
+    assert!(moved.admissible(&shifted(&BEHIND), 1.75));
+    assert!(!moved.admissible(&shifted(&BEHIND), 1.45));
+    assert!(!moved.admissible(&shifted(&on_it), 2.0));
     // The enlarged box against the max step height, the box against the obstacle height.
     let dz = exo.enlarge_dz_m();
     for (params, ok) in [
