@@ -488,7 +488,7 @@ fn the_footholds_nearest_a_box_keep_eq_2_10s_distance_and_no_more() {
         let toe = c
             .iter()
             .filter(|&&c| c + half <= 0.95)
-            .last()
+            .next_back()
             .expect("a foothold before the box")
             + half;
         assert!(
