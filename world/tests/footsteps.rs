@@ -487,8 +487,7 @@ fn the_footholds_nearest_a_box_keep_eq_2_10s_distance_and_no_more() {
         let c = search.candidates(Side::Right);
         let toe = c
             .iter()
-            .filter(|&&c| c + half <= 0.95)
-            .next_back()
+            .rfind(|&&c| c + half <= 0.95)
             .expect("a foothold before the box")
             + half;
         assert!(
