@@ -107,10 +107,18 @@ fn refused(cli: &clap::Command, args: &[String]) -> Option<String> {
     if !first.chars().all(|c| c.is_ascii_lowercase() || c == '-') {
         return None;
     }
-    let Some(sub) = cli.find_subcommand(first) else {
+    let Some(mut sub) = cli.find_subcommand(first) else {
         return Some(format!("no subcommand `{first}`"));
     };
-    for word in &args[1..] {
+    // A nested subcommand (`bench merge`): its own flags.
+    let mut first = first.clone();
+    let mut rest = &args[1..];
+    while let Some(nested) = rest.first().and_then(|w| sub.find_subcommand(w)) {
+        first = format!("{first} {}", nested.get_name());
+        sub = nested;
+        rest = &rest[1..];
+    }
+    for word in rest {
         let Some(flag) = word.strip_prefix("--") else {
             continue;
         };
@@ -223,49 +231,90 @@ fn cli_reference() -> String {
         ));
     }
     for sub in cli.get_subcommands() {
-        out.push_str(&format!("\n## exoplan {}\n\n", sub.get_name()));
-        if let Some(about) = sub.get_long_about().or(sub.get_about()) {
-            out.push_str(&format!("{about}\n\n"));
-        }
-        out.push_str("| flag | meaning | default |\n|---|---|---|\n");
-        for arg in sub.get_arguments().filter(|a| a.get_long().is_some()) {
-            let long = arg.get_long().unwrap_or_default();
-            let value = match arg.get_action().takes_values() {
-                true => format!(
-                    " {}",
-                    arg.get_value_names()
-                        .and_then(|v| v.first())
-                        .map_or("VALUE".to_owned(), |v| v.to_string())
-                ),
-                false => String::new(),
-            };
-            let help = arg
-                .get_help()
-                .map(|h| h.to_string().replace('|', "\\|").replace('\n', " "))
-                .unwrap_or_default();
-            let values: Vec<String> = arg
-                .get_possible_values()
-                .iter()
-                .filter(|v| !v.is_hide_set())
-                .map(|v| format!("`{}`", v.get_name()))
-                .collect();
-            let help = match values.is_empty() || value.is_empty() {
-                true => help,
-                false => format!("{help} ({})", values.join(", ")),
-            };
-            let default: Vec<String> = arg
-                .get_default_values()
-                .iter()
-                .map(|d| d.to_string_lossy().into_owned())
-                .collect();
-            let default = match default.is_empty() {
-                true => String::new(),
-                false => format!("`{}`", default.join(",")),
-            };
-            out.push_str(&format!("| `--{long}{value}` | {help} | {default} |\n"));
+        section(&mut out, sub.get_name(), sub);
+        for nested in sub.get_subcommands() {
+            section(
+                &mut out,
+                &format!("{} {}", sub.get_name(), nested.get_name()),
+                nested,
+            );
         }
     }
     out
+}
+
+/// One command's section of the reference: its about, its arguments and flags.
+fn section(out: &mut String, name: &str, sub: &clap::Command) {
+    out.push_str(&format!("\n## exoplan {name}\n\n"));
+    if let Some(about) = sub.get_long_about().or(sub.get_about()) {
+        out.push_str(&format!("{about}\n\n"));
+    }
+    if sub
+        .get_arguments()
+        .any(|a| a.get_long().is_some() || a.is_positional())
+    {
+        out.push_str("| flag | meaning | default |\n|---|---|---|\n");
+    }
+    for arg in sub.get_arguments().filter(|a| a.get_long().is_some()) {
+        let long = arg.get_long().unwrap_or_default();
+        let value = match arg.get_action().takes_values() {
+            true => format!(
+                " {}",
+                arg.get_value_names()
+                    .and_then(|v| v.first())
+                    .map_or("VALUE".to_owned(), |v| v.to_string())
+            ),
+            false => String::new(),
+        };
+        let help = arg
+            .get_help()
+            .map(|h| h.to_string().replace('|', "\\|").replace('\n', " "))
+            .unwrap_or_default();
+        let values: Vec<String> = arg
+            .get_possible_values()
+            .iter()
+            .filter(|v| !v.is_hide_set())
+            .map(|v| format!("`{}`", v.get_name()))
+            .collect();
+        let help = match values.is_empty() || value.is_empty() {
+            true => help,
+            false => format!("{help} ({})", values.join(", ")),
+        };
+        let default: Vec<String> = arg
+            .get_default_values()
+            .iter()
+            .map(|d| d.to_string_lossy().into_owned())
+            .collect();
+        let default = match default.is_empty() {
+            true => String::new(),
+            false => format!("`{}`", default.join(",")),
+        };
+        out.push_str(&format!("| `--{long}{value}` | {help} | {default} |\n"));
+    }
+    for arg in sub.get_positionals() {
+        let value = arg
+            .get_value_names()
+            .and_then(|v| v.first())
+            .map_or_else(|| arg.get_id().to_string().to_uppercase(), |v| v.to_string());
+        let help = arg
+            .get_help()
+            .map(|h| h.to_string().replace('|', "\\|"))
+            .unwrap_or_default();
+        out.push_str(&format!("| `{value}...` | {help} |  |\n"));
+    }
+    if sub.has_subcommands() {
+        let names: Vec<String> = sub
+            .get_subcommands()
+            .map(|n| {
+                format!(
+                    "[`{0} {1}`](#exoplan-{0}-{1})",
+                    name.replace(' ', "-"),
+                    n.get_name()
+                )
+            })
+            .collect();
+        out.push_str(&format!("\nSubcommands: {}.\n", names.join(", ")));
+    }
 }
 
 /// The file `rel` holds `want`, or is written with it under `EXOPLAN_BLESS`.

@@ -411,7 +411,7 @@ fn the_walk_command_reports_and_draws() {
     let csv = std::fs::read_to_string(bench_out.join("walks.csv")).unwrap();
     assert!(csv.contains("free-floor,qp,lookahead,finished"), "{csv}");
     assert!(csv.contains("blocked-track,qp,lookahead,stopped"), "{csv}");
-    assert!(String::from_utf8_lossy(&run.stdout).contains("| qp | lookahead | 1 / 2 (50 %)"));
+    assert!(String::from_utf8_lossy(&run.stdout).contains("| qp | lookahead | 1 / 2: 50 % ("));
     // Courses are walked once: repeats are refused, not ignored.
     let repeated = bench(["--repeats", "3"]);
     assert!(!repeated.status.success());

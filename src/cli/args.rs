@@ -190,8 +190,10 @@ pub(super) struct WalkArgs {
 }
 
 #[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub(super) struct BenchArgs {
-    /// `thesis`, `random:N` or a folder of scenario TOML files.
+    /// `thesis`, `random:N`, `random-courses:N` (generated courses, walked) or a folder of
+    /// scenario or course TOML files.
     #[arg(long, default_value = "thesis")]
     pub(super) suite: String,
     /// Comma-separated backends.
@@ -212,12 +214,40 @@ pub(super) struct BenchArgs {
     /// false`; a folder of courses only).
     #[arg(long)]
     pub(super) no_memory: bool,
+    /// The K-th of N deterministic shards of a suite of courses (course i, in the suite's
+    /// order, in shard i mod N + 1); `bench merge` joins the shards' folders.
+    #[arg(long, default_value = "1/1")]
+    pub(super) shard: world::study::shard::Shard,
+    /// Keep the walks of the same study already in --out (finished, or interrupted in
+    /// walks.partial.csv) and walk only the rest (a suite of courses only).
+    #[arg(long)]
+    pub(super) resume: bool,
     /// Output folder.
     #[arg(long, default_value = "exoplan-bench")]
     pub(super) out: PathBuf,
     /// Configuration file.
     #[arg(long)]
     pub(super) config: Option<PathBuf>,
+    #[command(subcommand)]
+    pub(super) action: Option<BenchAction>,
+}
+
+/// What `bench` does besides running a study.
+#[derive(clap::Subcommand)]
+pub(super) enum BenchAction {
+    /// Join the folders of a walk study's shards into the study one run writes:
+    /// walks.csv, walks.md and finished.svg.
+    Merge(MergeArgs),
+}
+
+#[derive(Args)]
+pub(super) struct MergeArgs {
+    /// The shards' output folders, every shard of the study once.
+    #[arg(required = true)]
+    pub(super) dirs: Vec<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "exoplan-bench")]
+    pub(super) out: PathBuf,
 }
 
 #[derive(Args)]
@@ -256,4 +286,55 @@ pub(super) struct ConfigAction {
     /// Check FILE: parse it and validate every value.
     #[arg(long, value_name = "FILE")]
     pub(super) check: Option<PathBuf>,
+}
+
+/// `courses`: what it does.
+#[derive(clap::Subcommand)]
+pub(super) enum CoursesAction {
+    /// Write random courses finishable by construction under the configured exoskeleton,
+    /// each with its certificate, and a share of impassable ones labelled so.
+    Generate(GenerateArgs),
+}
+
+#[derive(Args)]
+pub(super) struct CoursesArgs {
+    #[command(subcommand)]
+    pub(super) action: CoursesAction,
+}
+
+#[derive(Args)]
+pub(super) struct GenerateArgs {
+    /// How many courses.
+    #[arg(long, default_value_t = 100)]
+    pub(super) count: usize,
+    /// Seed of the courses.
+    #[arg(long, default_value_t = 1)]
+    pub(super) seed: u64,
+    /// The camera's pitch below the horizontal (deg).
+    #[arg(long, default_value_t = 60.0)]
+    pub(super) pitch_deg: f64,
+    /// Obstacle kinds, comma-separated.
+    #[arg(long, default_value = "boxes,cables", value_delimiter = ',')]
+    pub(super) kinds: Vec<ObstacleKind>,
+    /// Share of impassable courses (a wall above the blocking height across both tracks).
+    #[arg(long, default_value_t = 0.1)]
+    pub(super) impassable_share: f64,
+    /// No obstacle nearer the start than this (m): a run-up in which the first steps are seen.
+    #[arg(long, default_value_t = 0.0)]
+    pub(super) run_up_m: f64,
+    /// Configuration file (its [exo] is the exoskeleton the courses are built for).
+    #[arg(long)]
+    pub(super) config: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    pub(super) out: PathBuf,
+}
+
+/// An obstacle kind of generated courses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum ObstacleKind {
+    /// Boxes on one track, 2–16 cm tall.
+    Boxes,
+    /// Cables across both tracks, 2–4 cm tall.
+    Cables,
 }

@@ -18,8 +18,8 @@ use robot::config::Config;
 
 use crate::registry::Registry;
 use args::{
-    BenchArgs, CameraArgs, ConfigArgs, DemoArgs, NodeArgs, PidArgs, PlanArgs, ProfileArgs, SceneArgs,
-    SimArgs, WalkArgs,
+    BenchArgs, CameraArgs, ConfigArgs, CoursesArgs, DemoArgs, NodeArgs, PidArgs, PlanArgs, ProfileArgs,
+    SceneArgs, SimArgs, WalkArgs,
 };
 
 #[derive(Parser)]
@@ -47,6 +47,8 @@ enum Command {
     Profile(ProfileArgs),
     /// The comparative study of trajectory generators.
     Bench(BenchArgs),
+    /// Random courses finishable by construction, with their certificates.
+    Courses(CoursesArgs),
     /// Print the documented default configuration, or check a configuration file.
     Config(ConfigArgs),
     /// The planner process: clouds and gait state in, footholds, plans and joint trajectories out (LCM).
@@ -93,6 +95,7 @@ fn run(cli: Cli, registry: &Registry) -> anyhow::Result<()> {
         Command::Walk(a) => finished(study::walk(a, registry)?),
         Command::Sim(a) => finished(processes::sim(a, registry)?),
         Command::Bench(a) => study::bench(a, registry),
+        Command::Courses(a) => study::courses(a, registry),
         Command::Profile(a) => files::profile(a, registry),
         Command::Demo(a) => files::demo(a, registry),
         Command::Plan(a) => files::plan(a, registry),

@@ -7,20 +7,28 @@ use gait::MAX_LOOKAHEAD_STEPS;
 use robot::config::Config;
 use world::Scenario;
 
-use super::args::{BenchArgs, WalkArgs};
+use super::args::{BenchAction, BenchArgs, CoursesAction, CoursesArgs, MergeArgs, ObstacleKind, WalkArgs};
 use super::{load_config, say};
 use crate::registry::Registry;
 
 pub(super) fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> {
     use world::study::{self, output};
+    if let Some(BenchAction::Merge(merge)) = &args.action {
+        return bench_merge(merge);
+    }
     let mut config = load_config(args.config.as_deref(), registry)?;
     let scenarios = study::suite::load(&args.suite, args.seed)?;
-    if study::suite::is_course_folder(&args.suite) {
+    if study::suite::is_course_suite(&args.suite) {
         if args.no_memory {
             config.memory = config.memory.with(|s| s.enabled = false)?;
         }
         return bench_walks(&args, &config, registry, &scenarios);
     }
+    anyhow::ensure!(
+        args.shard.is_all() && !args.resume,
+        "--shard and --resume split and resume walk studies; {} is a scenario suite, which runs in one go",
+        args.suite
+    );
     anyhow::ensure!(
         !args.no_memory,
         "--no-memory plans a folder of courses' walks from single frames; {} is a scenario suite, \
@@ -140,13 +148,14 @@ fn planners(
     Ok(registry.build_named(name, &config.planner)?)
 }
 
-/// `bench` on a folder of courses: walks.
+/// `bench` on a folder of courses: walks, each row on disk as its walk ends.
 fn bench_walks(
     args: &BenchArgs,
     config: &Config,
     registry: &Registry,
     courses: &[(String, Scenario)],
 ) -> anyhow::Result<()> {
+    use world::study::folder::{Identity, Running};
     use world::study::walks;
     // A course is walked once per backend: repeating it would only walk it again.
     anyhow::ensure!(
@@ -159,20 +168,99 @@ fn bench_walks(
     let jobs = args.jobs.unwrap_or_else(all_cores);
     let started = Instant::now();
     let planners = |name: &str| planners(registry, config, name);
-    let rows = walks::run(courses, config, &planners, &args.backends, jobs)?;
+    let list = walks::jobs(courses, &args.backends, args.shard);
+    let identity = Identity {
+        suite: args.suite.clone(),
+        backends: args.backends.clone(),
+        shard: args.shard,
+        config: config.clone(),
+    };
+    let running = Running::start(&args.out, &identity, &list, args.resume)?;
+    let done = running.done();
+    if !done.is_empty() {
+        eprintln!(
+            "resuming: {} of {} walks already in {}",
+            done.len(),
+            list.len(),
+            args.out.display()
+        );
+    }
+    let new = walks::run(&list, &done, config, &planners, jobs, true, &|row| {
+        running.append(row)
+    })?;
+    let walked = new.len();
+    let rows = running.finish(new)?;
+    let shard = if args.shard.is_all() {
+        String::new()
+    } else {
+        format!(" --shard {}", args.shard)
+    };
     let header = format!(
-        "`exoplan bench --suite {} --backends {} --jobs {jobs}`: {} courses, {} walks in {:.1} s.",
+        "`exoplan bench --suite {} --backends {}{shard} --jobs {jobs}`: {} walks of {} courses, {walked} walked in {:.1} s.",
         args.suite,
         args.backends.join(","),
-        courses.len(),
         rows.len(),
+        list.len() / (2 * args.backends.len()).max(1),
         started.elapsed().as_secs_f64()
     );
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let summary = walks::summary(&rows, &args.backends, &header);
-    std::fs::write(args.out.join("walks.csv"), walks::csv(&rows))?;
-    std::fs::write(args.out.join("walks.md"), &summary)?;
+    write_walk_summary(&args.out, &rows, &header)
+}
+
+/// `bench merge`: the shards' folders as one study.
+pub(super) fn bench_merge(args: &MergeArgs) -> anyhow::Result<()> {
+    use world::study::folder;
+    let (identity, rows) = folder::merge(&args.dirs)?;
+    let rows = folder::write(&args.out, &identity, &rows)?;
+    let header = format!(
+        "`exoplan bench --suite {} --backends {}`: {} walks, merged from {} shards.",
+        identity.suite,
+        identity.backends.join(","),
+        rows.len(),
+        args.dirs.len()
+    );
+    write_walk_summary(&args.out, &rows, &header)
+}
+
+/// `walks.md` and `finished.svg` of a walk study whose `walks.csv` is written.
+fn write_walk_summary(
+    out: &std::path::Path,
+    rows: &[world::study::walks::WalkRow],
+    header: &str,
+) -> anyhow::Result<()> {
+    use world::study::walks_summary;
+    let summary = walks_summary::summary(rows, header);
+    std::fs::write(out.join("walks.md"), &summary)?;
+    walks_summary::plot_finished(rows, &out.join("finished.svg"))?;
     say(&summary)?;
-    eprintln!("wrote walks.csv and walks.md to {}", args.out.display());
+    eprintln!(
+        "wrote study.toml, walks.csv, walks.md and finished.svg to {}",
+        out.display()
+    );
+    Ok(())
+}
+
+/// `courses generate`.
+pub(super) fn courses(args: CoursesArgs, registry: &Registry) -> anyhow::Result<()> {
+    use world::courses::{self, CourseOptions, Kinds};
+    let CoursesAction::Generate(g) = args.action;
+    let config = load_config(g.config.as_deref(), registry)?;
+    let options = CourseOptions {
+        pitch_deg: g.pitch_deg,
+        kinds: Kinds {
+            boxes: g.kinds.contains(&ObstacleKind::Boxes),
+            cables: g.kinds.contains(&ObstacleKind::Cables),
+        },
+        impassable_share: g.impassable_share,
+        run_up_m: g.run_up_m,
+    };
+    let made = courses::generate(g.count, g.seed, &options, &config.exo).map_err(anyhow::Error::msg)?;
+    courses::write(&g.out, &made)?;
+    let finishable = made.iter().filter(|c| c.certificate.finishable).count();
+    eprintln!(
+        "wrote {} courses ({finishable} finishable, {} impassable) and certificates.json to {}",
+        made.len(),
+        made.len() - finishable,
+        g.out.display()
+    );
     Ok(())
 }

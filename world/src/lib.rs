@@ -7,6 +7,7 @@
 //! It builds on the crates of the robot (`gait`, `robot`, `perception`, `controller`);
 //! nothing that runs on the robot depends on it.
 
+pub mod courses;
 pub mod plots;
 pub mod referee;
 pub mod scenario;

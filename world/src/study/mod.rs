@@ -3,10 +3,14 @@
 //! judged by the shared referee and the leg referee and measured ([`metrics`]).
 //! Parallel over scenarios; the results (all but wall times) do not depend on `--jobs`.
 
+pub mod folder;
 pub mod metrics;
 pub mod output;
+pub mod shard;
+pub mod stats;
 pub mod suite;
 pub mod walks;
+pub mod walks_summary;
 
 use anyhow::Context;
 use gait::{GaitState, Step, StepStatus, pipeline::plan_step};

@@ -230,7 +230,7 @@ fn statuses(rows: &[Row], backends: &[String]) -> String {
         .join("; ")
 }
 
-const PALETTE: [RGBColor; 4] = [
+pub(crate) const PALETTE: [RGBColor; 4] = [
     RGBColor(220, 60, 50),
     RGBColor(40, 110, 220),
     RGBColor(30, 160, 80),

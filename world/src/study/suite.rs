@@ -1,4 +1,5 @@
-//! The scenarios of a study: the thesis's six, a seeded random suite, or a folder.
+//! The scenarios of a study: the thesis's six, a seeded random suite, generated courses,
+//! or a folder.
 
 use std::path::Path;
 
@@ -19,13 +20,27 @@ pub const THESIS: [(&str, &str); 6] = [
     ("thesis-f", include_str!("../../../scenarios/thesis-f.toml")),
 ];
 
-/// Parses `--suite`: `thesis`, `random:N` or a folder of scenario TOML files.
+/// Parses `--suite`: `thesis`, `random:N`, `random-courses:N` or a folder of scenario TOML
+/// files.
 pub fn load(spec: &str, seed: u64) -> anyhow::Result<Vec<(String, Scenario)>> {
     if spec == "thesis" {
         return THESIS
             .iter()
             .map(|(n, t)| Ok(((*n).to_owned(), Scenario::from_toml(t, n)?)))
             .collect();
+    }
+    if let Some(n) = spec.strip_prefix(RANDOM_COURSES) {
+        let n: usize = n
+            .parse()
+            .with_context(|| format!("--suite {RANDOM_COURSES}N needs a count, got `{n}`"))?;
+        let courses = crate::courses::generate(
+            n,
+            seed,
+            &crate::courses::CourseOptions::default(),
+            &planner_api::ExoParams::default(),
+        )
+        .map_err(anyhow::Error::msg)?;
+        return Ok(courses.into_iter().map(|c| (c.name, c.scenario)).collect());
     }
     if let Some(n) = spec.strip_prefix("random:") {
         let n: usize = n
@@ -56,8 +71,17 @@ pub fn load(spec: &str, seed: u64) -> anyhow::Result<Vec<(String, Scenario)>> {
         .collect()
 }
 
-/// Whether `spec` is a folder of courses: every scenario in it has a `[walk]` table, and
-/// `bench` walks them instead of planning one step.
+/// The suite of `N` generated courses, finishable by construction under the default
+/// exoskeleton but for the impassable share ([`crate::courses`]): `random-courses:N`.
+pub const RANDOM_COURSES: &str = "random-courses:";
+
+/// Whether `spec` is a suite of courses, which `bench` walks instead of planning one step:
+/// `random-courses:N`, or a folder whose every scenario has a `[walk]` table.
+pub fn is_course_suite(spec: &str) -> bool {
+    spec.starts_with(RANDOM_COURSES) || is_course_folder(spec)
+}
+
+/// Whether `spec` is a folder of courses: every scenario in it has a `[walk]` table.
 pub fn is_course_folder(spec: &str) -> bool {
     let dir = Path::new(spec);
     let Ok(entries) = std::fs::read_dir(dir) else {

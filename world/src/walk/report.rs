@@ -2,12 +2,12 @@
 
 use gait::{Policy, StepStatus};
 use planner_api::kinematics::Side;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::referee::TracePoint;
 
 /// How the walk ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Outcome {
     /// Both heels at or beyond the finish.
