@@ -283,7 +283,7 @@ pub fn plot_finished(rows: &[WalkRow], path: &Path) -> anyhow::Result<()> {
             chart
                 .draw_series([Text::new(
                     format!("{} / {}", share.k, share.n),
-                    (x - 0.2, 100.0 * p / 2.0),
+                    (x - 0.27, 100.0 * p / 2.0),
                     ("sans-serif", 16),
                 )])
                 .map_err(err)?;
