@@ -147,6 +147,22 @@ fn shards_merged_are_the_single_run() {
         "{summary}"
     );
     assert!(merged.join("finished.svg").exists());
+    // A shard of another study (another seed) is refused, by what differs.
+    let seeded = dir.path().join("seeded");
+    bench(&suite, &seeded, &["--shard", "2/2", "--seed", "9"]);
+    let run = exoplan(&[
+        "bench",
+        "merge",
+        shards[0].to_str().unwrap(),
+        seeded.to_str().unwrap(),
+        "--out",
+        dir.path().join("mixed").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && err.contains("seed 1 there, 9 here"),
+        "{err}"
+    );
     // A shard missing, or given twice, is named.
     for (dirs, says) in [
         (vec![&shards[0]], "shard 2/2 is missing"),
@@ -210,6 +226,35 @@ fn a_resumed_study_walks_only_what_the_interrupt_left() {
         !other.status.success() && err.contains("shard 1/1 there, 1/2 here"),
         "{err}"
     );
+    // Walks with no study.toml beside them are of an unknown study: not resumed.
+    std::fs::remove_file(cut.join("study.toml")).unwrap();
+    let unknown = exoplan(&bench_args(
+        suite.to_str().unwrap(),
+        cut.to_str().unwrap(),
+        &["--resume"],
+    ));
+    let err = String::from_utf8_lossy(&unknown.stderr);
+    assert!(
+        !unknown.status.success() && err.contains("no study.toml"),
+        "{err}"
+    );
+    assert_eq!(
+        read(&cut.join("walks.csv")),
+        resumed,
+        "the walks are left as they were"
+    );
+    // A backend named twice would walk every course twice.
+    let twice = exoplan(&[
+        "bench",
+        "--suite",
+        suite.to_str().unwrap(),
+        "--backends",
+        "qp,qp",
+        "--out",
+        dir.path().join("twice").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(!twice.status.success() && err.contains("names qp twice"), "{err}");
 }
 
 /// A real interrupt: SIGINT once the first walk is on disk; the resumed run ends as an

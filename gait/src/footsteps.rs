@@ -15,10 +15,20 @@ pub use crate::settings::{DEFAULT_LOOKAHEAD_STEPS, MAX_LOOKAHEAD_STEPS, Policy};
 const CANDIDATE_STEP_M: f64 = 0.02;
 
 /// Least forward motion of a step's foot centroid (m): no step in place.
-const MIN_ADVANCE_M: f64 = 0.05;
+pub const MIN_ADVANCE_M: f64 = 0.05;
 
 /// Share of the legs' full reach a double-support heel may use.
 const REACH_SHARE: f64 = 0.95;
+
+/// How far ahead of the pelvis a heel may stand in double support, at the hip's height
+/// (m): the share [`REACH_SHARE`] of the legs' full reach. Half the heels' spread.
+pub fn double_support_reach_m(exo: &ExoParams) -> f64 {
+    let legs = exo.thigh_length_m + exo.shank_length_m;
+    REACH_SHARE
+        * (legs * legs - exo.hip_height_m * exo.hip_height_m)
+            .max(0.0)
+            .sqrt()
+}
 
 /// Where the feet are, world frame: heels' y (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,7 +136,7 @@ impl<'a> Lookahead<'a> {
                     perception::tracks::sort_by_total_order(&mut ys, &mut keys);
                     // The cluster's height inside the track, as perception's tracks judge it.
                     let h = o.height_m.min(top);
-                    clusters.push((ys, (h + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0)));
+                    clusters.push((ys, exo.min_obstacle_distance_m(h)));
                 }
             }
             // A profile that cannot be built (or enlarged) leaves the track without
@@ -192,11 +202,7 @@ impl<'a> Lookahead<'a> {
         if goal - pelvis > exo.max_step_length_m || goal < start + MIN_ADVANCE_M {
             return false;
         }
-        let legs = exo.thigh_length_m + exo.shank_length_m;
-        let reach = REACH_SHARE
-            * (legs * legs - exo.hip_height_m * exo.hip_height_m)
-                .max(0.0)
-                .sqrt();
+        let reach = double_support_reach_m(exo);
         let new_heel = goal - exo.foot_length_m / 2.0;
         if (new_heel - stance.support_heel_y_m) / 2.0 > reach {
             return false;

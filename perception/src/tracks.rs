@@ -459,14 +459,14 @@ fn evaluate_track(
         let h = o.height_m.min(top);
         cluster.index = index;
         cluster.height_m = h;
-        cluster.min_dist_m = (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0);
+        cluster.min_dist_m = params.min_obstacle_distance_m(h);
         track.clusters.push(cluster);
     }
     track
         .profile
         .set_from_points(&scratch.points, planner_api::DEFAULT_BIN_M)?;
     let max_height = track.clusters.iter().map(|c| c.height_m).reduce(f64::max);
-    let track_min = max_height.map(|h| (h + params.safe_dist_m - params.foot_length_m / 2.0).max(0.0));
+    let track_min = max_height.map(|h| params.min_obstacle_distance_m(h));
     track
         .cluster_min_dist_m
         .extend(track.clusters.iter().map(|c| (c.index, c.min_dist_m)));

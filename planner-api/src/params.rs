@@ -156,6 +156,12 @@ impl ExoParams {
         self.foot_length_m / 2.0 + self.enlarge_margin_m
     }
 
+    /// Eq. 2.10: the least distance a foot's edge keeps from an obstacle `height_m` tall,
+    /// `height + safe_dist − foot/2`, never below 0 (m).
+    pub fn min_obstacle_distance_m(&self, height_m: f64) -> f64 {
+        (height_m + self.safe_dist_m - self.foot_length_m / 2.0).max(0.0)
+    }
+
     /// Vertical obstacle enlargement: `enlarge_dy_m · sin(foot_tilt)`.
     pub fn enlarge_dz_m(&self) -> f64 {
         self.enlarge_dy_m() * self.foot_tilt_deg.to_radians().sin()

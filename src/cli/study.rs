@@ -17,7 +17,7 @@ pub(super) fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> 
         return bench_merge(merge);
     }
     let mut config = load_config(args.config.as_deref(), registry)?;
-    let scenarios = study::suite::load(&args.suite, args.seed)?;
+    let scenarios = study::suite::load(&args.suite, args.seed, &config.exo)?;
     if study::suite::is_course_suite(&args.suite) {
         if args.no_memory {
             config.memory = config.memory.with(|s| s.enabled = false)?;
@@ -168,9 +168,23 @@ fn bench_walks(
     let jobs = args.jobs.unwrap_or_else(all_cores);
     let started = Instant::now();
     let planners = |name: &str| planners(registry, config, name);
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(twice) = args.backends.iter().find(|b| !seen.insert(b.as_str())) {
+        bail!("--backends names {twice} twice: each backend walks every course once");
+    }
     let list = walks::jobs(courses, &args.backends, args.shard);
+    anyhow::ensure!(
+        !list.is_empty(),
+        "--shard {} holds no course: {} has {} courses",
+        args.shard,
+        args.suite,
+        courses.len()
+    );
     let identity = Identity {
+        version: env!("CARGO_PKG_VERSION").to_owned(),
         suite: args.suite.clone(),
+        seed: args.seed,
+        courses: courses.iter().map(|(name, _)| name.clone()).collect(),
         backends: args.backends.clone(),
         shard: args.shard,
         config: config.clone(),
@@ -203,7 +217,7 @@ fn bench_walks(
         list.len() / (2 * args.backends.len()).max(1),
         started.elapsed().as_secs_f64()
     );
-    write_walk_summary(&args.out, &rows, &header)
+    write_walk_summary(&args.out, &rows, &args.backends, &header)
 }
 
 /// `bench merge`: the shards' folders as one study.
@@ -218,19 +232,20 @@ pub(super) fn bench_merge(args: &MergeArgs) -> anyhow::Result<()> {
         rows.len(),
         args.dirs.len()
     );
-    write_walk_summary(&args.out, &rows, &header)
+    write_walk_summary(&args.out, &rows, &identity.backends, &header)
 }
 
 /// `walks.md` and `finished.svg` of a walk study whose `walks.csv` is written.
 fn write_walk_summary(
     out: &std::path::Path,
     rows: &[world::study::walks::WalkRow],
+    backends: &[String],
     header: &str,
 ) -> anyhow::Result<()> {
     use world::study::walks_summary;
-    let summary = walks_summary::summary(rows, header);
+    let summary = walks_summary::summary(rows, backends, header);
     std::fs::write(out.join("walks.md"), &summary)?;
-    walks_summary::plot_finished(rows, &out.join("finished.svg"))?;
+    walks_summary::plot_finished(rows, backends, &out.join("finished.svg"))?;
     say(&summary)?;
     eprintln!(
         "wrote study.toml, walks.csv, walks.md and finished.svg to {}",

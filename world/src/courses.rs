@@ -130,9 +130,29 @@ struct Span {
     sides: [bool; 2],
 }
 
-fn eq_2_10(exo: &ExoParams, height_m: f64) -> f64 {
-    (height_m + exo.safe_dist_m - exo.foot_length_m / 2.0).max(0.0)
+/// The distance a foot's edge keeps from an obstacle `height_m` tall in a course: eq.
+/// 2.10's, and at least what keeps the foot's centroid out of the obstacle's enlargement
+/// (where no swing starts or ends), plus the margin (m).
+fn keep_m(exo: &ExoParams, height_m: f64) -> f64 {
+    exo.min_obstacle_distance_m(height_m)
+        .max(exo.enlarge_dy_m() - exo.foot_length_m / 2.0)
+        + DISTANCE_MARGIN_M
 }
+
+/// The generator's margin under the blocking height and the max step height (m).
+const HEIGHT_MARGIN_M: f64 = 0.04;
+
+/// The tallest obstacle of a course for `exo` (m): under the blocking height, its
+/// enlargement under the max step height, both with the margin, and at most
+/// [`BOX_MAX_M`].
+fn tallest_m(exo: &ExoParams) -> f64 {
+    BOX_MAX_M
+        .min(exo.max_obstacle_height_m - HEIGHT_MARGIN_M)
+        .min(exo.max_step_height_m - exo.enlarge_dz_m() - HEIGHT_MARGIN_M)
+}
+
+/// The generator's margin on the least advance of a step (m).
+const ADVANCE_MARGIN_M: f64 = 0.05;
 
 /// The heels in order of landing (the start heels first) and their feet.
 fn sequence(start: [f64; 2], swing: Side, footholds: &[Foothold]) -> Vec<Foothold> {
@@ -150,19 +170,18 @@ fn sequence(start: [f64; 2], swing: Side, footholds: &[Foothold]) -> Vec<Foothol
     out
 }
 
-/// Checks a certificate against its course and `exo`'s rules: the footholds alternate from
-/// the walker's swing leg, every step is admissible, every foot keeps eq. 2.10's distance
-/// (with the generator's margin) from every box of its track, every box is under the
-/// blocking height, and the last two heels are past the finish. `Err` names the first
-/// step or foothold that fails.
+/// Checks a certificate against its course and `exo`'s rules, as the footstep search
+/// applies them ([`gait::footsteps::Lookahead::admissible`]), with the generator's margins:
+/// the footholds alternate from the walker's swing leg; every step within the longest step
+/// of the pelvis, forward by the least advance, within the legs' reach; every foot at eq.
+/// 2.10's distance from every box of its track (per cluster, perception's default) and its
+/// centroid out of the box's enlargement; every box under the blocking height and its
+/// enlargement under the max step height; the last two heels past the finish. `Err` names
+/// the first step or foothold that fails.
 pub fn check(scenario: &Scenario, footholds: &[Foothold], exo: &ExoParams) -> Result<(), String> {
     let walker = &scenario.walker;
     let all = sequence(walker.start_heels(), walker.swing, footholds);
-    let legs = exo.thigh_length_m + exo.shank_length_m;
-    let reach = 0.95
-        * (legs * legs - exo.hip_height_m * exo.hip_height_m)
-            .max(0.0)
-            .sqrt();
+    let reach = gait::footsteps::double_support_reach_m(exo);
     let half = exo.foot_length_m / 2.0;
     for (i, w) in all.windows(3).enumerate() {
         let (from, support, to) = (w[0], w[1], w[2]);
@@ -174,7 +193,7 @@ pub fn check(scenario: &Scenario, footholds: &[Foothold], exo: &ExoParams) -> Re
         if goal - pelvis > exo.max_step_length_m - STEP_MARGIN_M {
             return Err(format!("step {}: {:.3} m from the pelvis", i + 1, goal - pelvis));
         }
-        if to.heel_y_m - from.heel_y_m < 0.05 + DISTANCE_MARGIN_M {
+        if to.heel_y_m - from.heel_y_m < gait::footsteps::MIN_ADVANCE_M + ADVANCE_MARGIN_M {
             return Err(format!(
                 "step {}: advances {:.3} m",
                 i + 1,
@@ -197,10 +216,16 @@ pub fn check(scenario: &Scenario, footholds: &[Foothold], exo: &ExoParams) -> Re
                 b.near_y_m, b.height_m
             ));
         }
+        if b.height_m + exo.enlarge_dz_m() > exo.max_step_height_m {
+            return Err(format!(
+                "the box at {:.3} m is {:.3} m tall: its enlargement is over the max step height",
+                b.near_y_m, b.height_m
+            ));
+        }
         for f in &all {
             if span.sides[f.side.index()] {
                 let gap = gap(span, f.heel_y_m, f.heel_y_m + exo.foot_length_m);
-                if gap < eq_2_10(exo, b.height_m) + DISTANCE_MARGIN_M - 1e-9 {
+                if gap < keep_m(exo, b.height_m) - 1e-9 {
                     return Err(format!(
                         "the {} heel at {:.3} m is {gap:.3} m from the box at {:.3} m",
                         f.side.as_str(),
@@ -259,10 +284,15 @@ pub fn generate(
             exo.max_step_length_m
         ));
     }
-    if exo.max_obstacle_height_m < 0.06 {
+    if tallest_m(exo) < 0.03 {
         return Err(format!(
-            "the courses' obstacles need [exo] max_obstacle_height_m of at least 0.06 m, not {:.2} m",
-            exo.max_obstacle_height_m
+            "the courses' obstacles need [exo] max_obstacle_height_m above {:.2} m and max_step_height_m above \
+             {:.2} m (the enlargement's {:.2} m included), not {:.2} m and {:.2} m",
+            0.03 + HEIGHT_MARGIN_M,
+            0.03 + HEIGHT_MARGIN_M + exo.enlarge_dz_m(),
+            exo.enlarge_dz_m(),
+            exo.max_obstacle_height_m,
+            exo.max_step_height_m
         ));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -325,10 +355,15 @@ fn one(
             options.kinds.cables
         };
         let (center_x_m, width_m, height_m, lengths) = if cable {
-            (0.0, 0.6, rng.random_range(0.02..0.04), 0.02..0.05)
+            (
+                0.0,
+                0.6,
+                rng.random_range(0.02..0.04_f64.min(tallest_m(exo))),
+                0.02..0.05,
+            )
         } else {
             let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-            let tallest = BOX_MAX_M.min(exo.max_obstacle_height_m - 0.04);
+            let tallest = tallest_m(exo);
             (
                 sign * 0.10,
                 rng.random_range(0.08..0.14),
@@ -347,7 +382,7 @@ fn one(
         // The stretches of the obstacle's tracks between the feet, less eq. 2.10's distance
         // and the margin at both ends, past the run-up, long enough for the obstacle.
         let sides = box_span(&probe, exo).sides;
-        let keep = eq_2_10(exo, height_m) + DISTANCE_MARGIN_M;
+        let keep = keep_m(exo, height_m);
         let mut feet: Vec<(f64, f64)> = all
             .iter()
             .filter(|f| sides[f.side.index()])
@@ -473,6 +508,21 @@ mod tests {
 
     #[test]
     fn every_finishable_course_passes_its_certificate_and_the_rest_are_walled() {
+        // A lower max step height caps the boxes by their enlargement.
+        let low = ExoParams {
+            max_step_height_m: 0.22,
+            ..ExoParams::default()
+        };
+        let courses = generate(100, 9, &CourseOptions::default(), &low).unwrap();
+        for c in courses.iter().filter(|c| c.certificate.finishable) {
+            check(&c.scenario, &c.certificate.footholds, &low).unwrap_or_else(|e| panic!("{}: {e}", c.name));
+            assert!(
+                c.scenario
+                    .boxes
+                    .iter()
+                    .all(|b| b.height_m + low.enlarge_dz_m() < low.max_step_height_m)
+            );
+        }
         let exo = ExoParams::default();
         let courses = generate(200, 7, &CourseOptions::default(), &exo).unwrap();
         assert_eq!(
@@ -524,6 +574,27 @@ mod tests {
         footholds[last].heel_y_m += 0.8;
         let err = check(&c.scenario, &footholds, &exo).unwrap_err();
         assert!(err.contains(&format!("step {}", last + 1)), "{err}");
+        // A step in place.
+        let mut short = c.certificate.footholds.clone();
+        short[2].heel_y_m = short[0].heel_y_m + 0.02;
+        let err = check(&c.scenario, &short, &exo).unwrap_err();
+        assert!(err.contains("step 3: advances"), "{err}");
+        // A box whose enlargement is over the max step height (far past the feet).
+        let low = ExoParams {
+            max_step_height_m: 0.25,
+            ..ExoParams::default()
+        };
+        let mut tall = c.scenario.clone();
+        tall.boxes.push(SceneBox {
+            center_x_m: 0.10,
+            near_y_m: 10.0,
+            length_m: 0.05,
+            width_m: 0.10,
+            height_m: 0.17,
+            yaw_deg: 0.0,
+        });
+        let err = check(&tall, &c.certificate.footholds, &low).unwrap_err();
+        assert!(err.contains("enlargement is over the max step height"), "{err}");
         // Too few footholds to finish.
         let err = check(&c.scenario, &c.certificate.footholds[..2], &exo).unwrap_err();
         assert!(err.contains("not past the finish"), "{err}");
@@ -570,5 +641,11 @@ mod tests {
         };
         let err = generate(1, 1, &CourseOptions::default(), &short).unwrap_err();
         assert!(err.contains("max_step_length_m of at least"), "{err}");
+        let low = ExoParams {
+            max_obstacle_height_m: 0.06,
+            ..ExoParams::default()
+        };
+        let err = generate(1, 1, &CourseOptions::default(), &low).unwrap_err();
+        assert!(err.contains("max_obstacle_height_m above"), "{err}");
     }
 }

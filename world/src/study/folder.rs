@@ -18,8 +18,14 @@ use super::walks::{self, Job, Key, WalkRow};
 /// What a study is: the same identity, the same walks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Identity {
+    /// The exoplan that walked it (its version).
+    pub version: String,
     /// `--suite`.
     pub suite: String,
+    /// `--seed` (of generated suites).
+    pub seed: u64,
+    /// The suite's courses, in its order (the whole suite, every shard).
+    pub courses: Vec<String>,
     /// `--backends`.
     pub backends: Vec<String>,
     /// `--shard`.
@@ -32,7 +38,13 @@ impl Identity {
     /// `study.toml`.
     pub fn to_toml(&self) -> anyhow::Result<String> {
         let mut table = toml::Table::new();
+        table.insert("version".into(), self.version.clone().into());
         table.insert("suite".into(), self.suite.clone().into());
+        table.insert("seed".into(), toml::Value::Integer(i64::try_from(self.seed)?));
+        table.insert(
+            "courses".into(),
+            toml::Value::Array(self.courses.iter().map(|c| c.clone().into()).collect()),
+        );
         table.insert(
             "backends".into(),
             toml::Value::Array(self.backends.iter().map(|b| b.clone().into()).collect()),
@@ -46,9 +58,18 @@ impl Identity {
     pub fn from_toml(text: &str, what: &str) -> anyhow::Result<Self> {
         let mut table: toml::Table = text.parse().with_context(|| format!("{what} is not TOML"))?;
         let mut take = |key: &str| table.remove(key).ok_or_else(|| anyhow!("{what} has no `{key}`"));
+        let version = take("version")?
+            .try_into()
+            .with_context(|| format!("{what}: version"))?;
         let suite = take("suite")?
             .try_into()
             .with_context(|| format!("{what}: suite"))?;
+        let seed: i64 = take("seed")?
+            .try_into()
+            .with_context(|| format!("{what}: seed"))?;
+        let courses = take("courses")?
+            .try_into()
+            .with_context(|| format!("{what}: courses"))?;
         let backends = take("backends")?
             .try_into()
             .with_context(|| format!("{what}: backends"))?;
@@ -59,7 +80,10 @@ impl Identity {
             .try_into()
             .with_context(|| format!("{what}: config"))?;
         Ok(Self {
+            version,
             suite,
+            seed: u64::try_from(seed).with_context(|| format!("{what}: seed {seed}"))?,
+            courses,
             backends,
             shard: shard.parse().map_err(|e: String| anyhow!("{what}: {e}"))?,
             config,
@@ -91,6 +115,13 @@ impl Running {
         let [study, csv, partial] = files(out);
         let text = identity.to_toml()?;
         let mut kept = Vec::new();
+        if resume && !study.exists() && (csv.exists() || partial.exists()) {
+            bail!(
+                "--resume: {} holds walks but no study.toml, so what they are a study of is unknown; \
+                 move them away or write this study to another --out",
+                out.display()
+            );
+        }
         if resume && study.exists() {
             let before = Identity::from_toml(&read(&study)?, &study.display().to_string())?;
             if before != *identity {
@@ -119,8 +150,8 @@ impl Running {
                 );
             }
         }
-        std::fs::write(&study, text).with_context(|| format!("cannot write {}", study.display()))?;
-        // The kept rows go to a fresh partial file, replaced in one rename.
+        // In an order an interrupt cannot spoil: the kept rows to a fresh partial file (in
+        // one rename), then the old finished file away, then what the study is.
         let fresh = out.join("walks.partial.csv.new");
         let mut body = walks::csv_header();
         for r in &kept {
@@ -134,6 +165,7 @@ impl Running {
             }
             _ => {}
         }
+        std::fs::write(&study, text).with_context(|| format!("cannot write {}", study.display()))?;
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(&partial)
@@ -184,7 +216,10 @@ pub fn write(out: &Path, identity: &Identity, rows: &[WalkRow]) -> anyhow::Resul
     std::fs::write(&study, identity.to_toml()?)
         .with_context(|| format!("cannot write {}", study.display()))?;
     let text = walks::csv(rows)?;
-    std::fs::write(&csv, &text).with_context(|| format!("cannot write {}", csv.display()))?;
+    // Written whole or not at all: an interrupt here leaves the partial file to resume.
+    let fresh = out.join("walks.csv.new");
+    std::fs::write(&fresh, &text).with_context(|| format!("cannot write {}", fresh.display()))?;
+    std::fs::rename(&fresh, &csv).with_context(|| format!("cannot write {}", csv.display()))?;
     walks::parse_csv(&text, &csv.display().to_string(), false)
 }
 
@@ -195,8 +230,21 @@ fn read(path: &Path) -> anyhow::Result<String> {
 /// What differs between two studies, in words.
 fn difference(a: &Identity, b: &Identity) -> String {
     let mut out = Vec::new();
+    if a.version != b.version {
+        out.push(format!("exoplan {} there, {} here", a.version, b.version));
+    }
     if a.suite != b.suite {
         out.push(format!("suite {} there, {} here", a.suite, b.suite));
+    }
+    if a.seed != b.seed {
+        out.push(format!("seed {} there, {} here", a.seed, b.seed));
+    }
+    if a.courses != b.courses {
+        out.push(format!(
+            "{} courses there, {} here (or others of the same count)",
+            a.courses.len(),
+            b.courses.len()
+        ));
     }
     if a.backends != b.backends {
         out.push(format!(

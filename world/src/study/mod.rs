@@ -197,6 +197,23 @@ fn evaluate(
         .collect()
 }
 
+/// A progress bar over `len` items called `what`, with the time elapsed and an ETA, on the
+/// terminal when `show` (hidden otherwise, and by indicatif when stderr is no terminal).
+pub(crate) fn progress_bar(len: usize, what: &str, show: bool) -> ProgressBar {
+    let bar = if show {
+        ProgressBar::new(len as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
 /// Runs every backend on every scenario with `jobs` threads, each step planned `repeats`
 /// times by one planner (the times the median: the planner warm, as in the node); rows in
 /// scenario order.
@@ -212,15 +229,7 @@ pub fn run(
     for b in backends {
         planners(b).with_context(|| format!("--backends {b}"))?;
     }
-    let bar = if progress {
-        ProgressBar::new(scenarios.len() as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = progress_bar(scenarios.len(), "scenarios", progress);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.max(1)).build()?;
     let rows: anyhow::Result<Vec<Vec<Row>>> = pool.install(|| {
         scenarios

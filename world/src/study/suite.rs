@@ -22,7 +22,8 @@ pub const THESIS: [(&str, &str); 6] = [
 
 /// Parses `--suite`: `thesis`, `random:N`, `random-courses:N` or a folder of scenario TOML
 /// files.
-pub fn load(spec: &str, seed: u64) -> anyhow::Result<Vec<(String, Scenario)>> {
+/// Generated courses are built for `exo`.
+pub fn load(spec: &str, seed: u64, exo: &planner_api::ExoParams) -> anyhow::Result<Vec<(String, Scenario)>> {
     if spec == "thesis" {
         return THESIS
             .iter()
@@ -33,13 +34,8 @@ pub fn load(spec: &str, seed: u64) -> anyhow::Result<Vec<(String, Scenario)>> {
         let n: usize = n
             .parse()
             .with_context(|| format!("--suite {RANDOM_COURSES}N needs a count, got `{n}`"))?;
-        let courses = crate::courses::generate(
-            n,
-            seed,
-            &crate::courses::CourseOptions::default(),
-            &planner_api::ExoParams::default(),
-        )
-        .map_err(anyhow::Error::msg)?;
+        let courses = crate::courses::generate(n, seed, &crate::courses::CourseOptions::default(), exo)
+            .map_err(anyhow::Error::msg)?;
         return Ok(courses.into_iter().map(|c| (c.name, c.scenario)).collect());
     }
     if let Some(n) = spec.strip_prefix("random:") {
@@ -71,7 +67,7 @@ pub fn load(spec: &str, seed: u64) -> anyhow::Result<Vec<(String, Scenario)>> {
         .collect()
 }
 
-/// The suite of `N` generated courses, finishable by construction under the default
+/// The suite of `N` generated courses, finishable by construction under the configured
 /// exoskeleton but for the impassable share ([`crate::courses`]): `random-courses:N`.
 pub const RANDOM_COURSES: &str = "random-courses:";
 
@@ -168,13 +164,18 @@ mod tests {
 
     #[test]
     fn suites_load_and_random_is_seeded() {
-        assert_eq!(load("thesis", 0).unwrap().len(), 6);
+        assert_eq!(
+            load("thesis", 0, &planner_api::ExoParams::default())
+                .unwrap()
+                .len(),
+            6
+        );
         let (a, b) = (random(20, 3), random(20, 3));
         assert_eq!(a, b);
         assert_ne!(random(20, 4), a);
-        assert!(load("random:x", 0).is_err());
+        assert!(load("random:x", 0, &planner_api::ExoParams::default()).is_err());
         assert!(
-            load("/nonexistent", 0)
+            load("/nonexistent", 0, &planner_api::ExoParams::default())
                 .unwrap_err()
                 .to_string()
                 .contains("neither")

@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use anyhow::Context;
 use gait::Policy;
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use robot::config::Config;
 use serde::{Deserialize, Serialize};
@@ -117,15 +116,7 @@ pub fn run(
         planners(b).with_context(|| format!("--backends {b}"))?;
     }
     let todo: Vec<&Job<'_>> = list.iter().filter(|j| !done.contains(&j.key())).collect();
-    let bar = if progress {
-        ProgressBar::new(todo.len() as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} walks, {elapsed} elapsed, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::progress_bar(todo.len(), "walks", progress);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.max(1)).build()?;
     let rows = pool.install(|| {
         todo.par_iter()
@@ -162,7 +153,8 @@ fn walk(job: &Job<'_>, config: &Config, planners: &Planners<'_>) -> anyhow::Resu
         plan_median_s: quantile(&plans, 0.5),
         plan_max_s: plans.iter().copied().reduce(f64::max),
         wall_s: started.elapsed().as_secs_f64(),
-        reason: r.reason,
+        // One line a walk in walks.csv, whatever the reason says.
+        reason: r.reason.map(|w| w.replace(['\n', '\r'], " ")),
     })
 }
 

@@ -16,17 +16,6 @@ use crate::courses::IMPASSABLE_SUFFIX;
 use crate::plots::err;
 use crate::walk::Outcome;
 
-/// The backends of `rows`, in order of first appearance.
-pub fn backends(rows: &[WalkRow]) -> Vec<String> {
-    let mut out: Vec<String> = Vec::new();
-    for r in rows {
-        if !out.contains(&r.backend) {
-            out.push(r.backend.clone());
-        }
-    }
-    out
-}
-
 fn walks_of<'a>(rows: &'a [WalkRow], backend: &str, policy: Policy) -> Vec<&'a WalkRow> {
     rows.iter()
         .filter(|r| r.backend == backend && r.footsteps == policy)
@@ -58,9 +47,8 @@ fn ms(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_owned(), |s| format!("{:.1}", s * 1e3))
 }
 
-/// `walks.md`.
-pub fn summary(rows: &[WalkRow], header: &str) -> String {
-    let backends = backends(rows);
+/// `walks.md`: the study's `backends` in their order.
+pub fn summary(rows: &[WalkRow], backends: &[String], header: &str) -> String {
     let mut out = format!(
         "# exoplan bench: walks\n\n{header}\n\n\
          Finished: walks that finished, with the 95 % Wilson interval of the share. Planning: \
@@ -69,7 +57,7 @@ pub fn summary(rows: &[WalkRow], header: &str) -> String {
          | backend | footsteps | finished (95 % CI) | collisions | least leg clearance (cm) | steps per metre | planning, median (ms) | planning, longest (ms) | wall per walk, median (ms) |\n\
          |---|---|---|---|---|---|---|---|---|\n"
     );
-    for b in &backends {
+    for b in backends {
         for p in Policy::BOTH {
             let mine = walks_of(rows, b, p);
             if mine.is_empty() {
@@ -101,8 +89,8 @@ pub fn summary(rows: &[WalkRow], header: &str) -> String {
             );
         }
     }
-    built_for_section(rows, &backends, &mut out);
-    paired_section(rows, &backends, &mut out);
+    built_for_section(rows, backends, &mut out);
+    paired_section(rows, backends, &mut out);
     out.push_str("\n| course | backend | footsteps | outcome | steps | distance (m) | reason |\n|---|---|---|---|---|---|---|\n");
     for r in rows {
         let _ = writeln!(
@@ -180,7 +168,7 @@ fn paired_section(rows: &[WalkRow], backends: &[String], out: &mut String) {
     }
     out.push_str(
         "\n## Paired by course\n\nEvery two backends on the same courses: where both finish, where only one does, \
-         and the exact McNemar test of the discordant pairs (p < 0.05: one finishes more often).\n\n\
+         and the exact McNemar test of the discordant pairs (p < 0.05: one finishes more often; with many pairs, some fall under 0.05 by chance).\n\n\
          | first | second | footsteps | both | first only | second only | neither | McNemar p | only one finishes |\n\
          |---|---|---|---|---|---|---|---|---|\n",
     );
@@ -206,14 +194,14 @@ fn paired_section(rows: &[WalkRow], backends: &[String], out: &mut String) {
                 } else {
                     discordant.join(", ")
                 };
+                let p_value = match counts.mcnemar_p() {
+                    p if p < 0.001 => "< 0.001".to_owned(),
+                    p => format!("{p:.3}"),
+                };
                 let _ = writeln!(
                     out,
-                    "| {a} | {b} | {p} | {} | {} | {} | {} | {:.3} | {named} |",
-                    counts.both,
-                    counts.first_only,
-                    counts.second_only,
-                    counts.neither,
-                    counts.mcnemar_p()
+                    "| {a} | {b} | {p} | {} | {} | {} | {} | {p_value} | {named} |",
+                    counts.both, counts.first_only, counts.second_only, counts.neither,
                 );
             }
         }
@@ -222,8 +210,8 @@ fn paired_section(rows: &[WalkRow], backends: &[String], out: &mut String) {
 
 /// `finished.svg`: the finished share of every backend and policy, with its 95 % Wilson
 /// interval.
-pub fn plot_finished(rows: &[WalkRow], path: &Path) -> anyhow::Result<()> {
-    let groups: Vec<(String, usize, Share)> = backends(rows)
+pub fn plot_finished(rows: &[WalkRow], backends: &[String], path: &Path) -> anyhow::Result<()> {
+    let groups: Vec<(String, usize, Share)> = backends
         .iter()
         .enumerate()
         .flat_map(|(k, b)| Policy::BOTH.map(|p| (format!("{b} {p}"), k, finished(&walks_of(rows, b, p)))))
