@@ -333,8 +333,8 @@ pub(super) struct GenerateArgs {
 /// An obstacle kind of generated courses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(super) enum ObstacleKind {
-    /// Boxes on one track, 2–16 cm tall.
+    /// Boxes on one track, 1 cm above perception's obstacle height to 16 cm tall.
     Boxes,
-    /// Cables across both tracks, 2–4 cm tall.
+    /// Cables across both tracks, 1–3 cm above perception's obstacle height.
     Cables,
 }

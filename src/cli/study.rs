@@ -17,7 +17,7 @@ pub(super) fn bench(args: BenchArgs, registry: &Registry) -> anyhow::Result<()> 
         return bench_merge(merge);
     }
     let mut config = load_config(args.config.as_deref(), registry)?;
-    let scenarios = study::suite::load(&args.suite, args.seed, &config.exo)?;
+    let scenarios = study::suite::load(&args.suite, args.seed, &config)?;
     if study::suite::is_course_suite(&args.suite) {
         if args.no_memory {
             config.memory = config.memory.with(|s| s.enabled = false)?;
@@ -267,6 +267,7 @@ pub(super) fn courses(args: CoursesArgs, registry: &Registry) -> anyhow::Result<
         },
         impassable_share: g.impassable_share,
         run_up_m: g.run_up_m,
+        lowest_m: config.perception.obstacle_min_height_m + courses::SEEN_MARGIN_M,
     };
     let made = courses::generate(g.count, g.seed, &options, &config.exo).map_err(anyhow::Error::msg)?;
     courses::write(&g.out, &made)?;

@@ -20,9 +20,9 @@ use crate::synth::{CameraSpec, Preset, SceneBox};
 /// What kinds of obstacle the courses hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Kinds {
-    /// Boxes on one track, 2–16 cm tall.
+    /// Boxes on one track, from the lowest obstacle to 16 cm tall.
     pub boxes: bool,
-    /// Cables across both tracks, 2–4 cm tall.
+    /// Cables across both tracks, up to 2 cm above the lowest obstacle.
     pub cables: bool,
 }
 
@@ -38,7 +38,13 @@ pub struct CourseOptions {
     /// No obstacle nearer the start than this (m): a run-up in which the first steps are
     /// seen.
     pub run_up_m: f64,
+    /// The lowest obstacle (m): perception's `obstacle_min_height_m` and a margin, so that
+    /// every obstacle is one perception can see.
+    pub lowest_m: f64,
 }
+
+/// How far above perception's obstacle threshold the lowest obstacle stands (m).
+pub const SEEN_MARGIN_M: f64 = 0.01;
 
 impl Default for CourseOptions {
     fn default() -> Self {
@@ -50,6 +56,7 @@ impl Default for CourseOptions {
             },
             impassable_share: 0.1,
             run_up_m: 0.0,
+            lowest_m: perception::PerceptionSettings::default().obstacle_min_height_m + SEEN_MARGIN_M,
         }
     }
 }
@@ -68,6 +75,9 @@ impl CourseOptions {
         }
         if !(0.0..=1.5).contains(&self.run_up_m) {
             return Err(format!("run-up {} m is outside [0, 1.5]", self.run_up_m));
+        }
+        if !(0.0..=0.1).contains(&self.lowest_m) {
+            return Err(format!("lowest obstacle {} m is outside [0, 0.1]", self.lowest_m));
         }
         if !self.kinds.boxes && !self.kinds.cables {
             return Err("no obstacle kind: name boxes, cables or both".to_owned());
@@ -284,12 +294,12 @@ pub fn generate(
             exo.max_step_length_m
         ));
     }
-    if tallest_m(exo) < 0.03 {
+    if tallest_m(exo) < options.lowest_m + 0.01 {
         return Err(format!(
             "the courses' obstacles need [exo] max_obstacle_height_m above {:.2} m and max_step_height_m above \
              {:.2} m (the enlargement's {:.2} m included), not {:.2} m and {:.2} m",
-            0.03 + HEIGHT_MARGIN_M,
-            0.03 + HEIGHT_MARGIN_M + exo.enlarge_dz_m(),
+            options.lowest_m + 0.01 + HEIGHT_MARGIN_M,
+            options.lowest_m + 0.01 + HEIGHT_MARGIN_M + exo.enlarge_dz_m(),
             exo.enlarge_dz_m(),
             exo.max_obstacle_height_m,
             exo.max_step_height_m
@@ -358,7 +368,7 @@ fn one(
             (
                 0.0,
                 0.6,
-                rng.random_range(0.02..0.04_f64.min(tallest_m(exo))),
+                rng.random_range(options.lowest_m..(options.lowest_m + 0.02).min(tallest_m(exo))),
                 0.02..0.05,
             )
         } else {
@@ -367,7 +377,7 @@ fn one(
             (
                 sign * 0.10,
                 rng.random_range(0.08..0.14),
-                rng.random_range(0.02..tallest),
+                rng.random_range(options.lowest_m..tallest),
                 0.04..0.30,
             )
         };
@@ -536,6 +546,9 @@ mod tests {
                 check(&c.scenario, &c.certificate.footholds, &exo)
                     .unwrap_or_else(|e| panic!("{}: {e}", c.name));
                 assert!(!c.scenario.boxes.is_empty(), "{}", c.name);
+                // Every obstacle is one perception sees: above its threshold by the margin.
+                let seen = perception::PerceptionSettings::default().obstacle_min_height_m + SEEN_MARGIN_M;
+                assert!(c.scenario.boxes.iter().all(|b| b.height_m >= seen), "{}", c.name);
             } else {
                 assert!(c.name.ends_with(IMPASSABLE_SUFFIX));
                 let wall = c.scenario.boxes.iter().map(|b| b.height_m).fold(0.0, f64::max);

@@ -22,8 +22,12 @@ pub const THESIS: [(&str, &str); 6] = [
 
 /// Parses `--suite`: `thesis`, `random:N`, `random-courses:N` or a folder of scenario TOML
 /// files.
-/// Generated courses are built for `exo`.
-pub fn load(spec: &str, seed: u64, exo: &planner_api::ExoParams) -> anyhow::Result<Vec<(String, Scenario)>> {
+/// Generated courses are built for `config`'s exoskeleton and perception.
+pub fn load(
+    spec: &str,
+    seed: u64,
+    config: &robot::config::Config,
+) -> anyhow::Result<Vec<(String, Scenario)>> {
     if spec == "thesis" {
         return THESIS
             .iter()
@@ -34,8 +38,11 @@ pub fn load(spec: &str, seed: u64, exo: &planner_api::ExoParams) -> anyhow::Resu
         let n: usize = n
             .parse()
             .with_context(|| format!("--suite {RANDOM_COURSES}N needs a count, got `{n}`"))?;
-        let courses = crate::courses::generate(n, seed, &crate::courses::CourseOptions::default(), exo)
-            .map_err(anyhow::Error::msg)?;
+        let options = crate::courses::CourseOptions {
+            lowest_m: config.perception.obstacle_min_height_m + crate::courses::SEEN_MARGIN_M,
+            ..crate::courses::CourseOptions::default()
+        };
+        let courses = crate::courses::generate(n, seed, &options, &config.exo).map_err(anyhow::Error::msg)?;
         return Ok(courses.into_iter().map(|c| (c.name, c.scenario)).collect());
     }
     if let Some(n) = spec.strip_prefix("random:") {
@@ -165,7 +172,7 @@ mod tests {
     #[test]
     fn suites_load_and_random_is_seeded() {
         assert_eq!(
-            load("thesis", 0, &planner_api::ExoParams::default())
+            load("thesis", 0, &robot::config::Config::default())
                 .unwrap()
                 .len(),
             6
@@ -173,9 +180,9 @@ mod tests {
         let (a, b) = (random(20, 3), random(20, 3));
         assert_eq!(a, b);
         assert_ne!(random(20, 4), a);
-        assert!(load("random:x", 0, &planner_api::ExoParams::default()).is_err());
+        assert!(load("random:x", 0, &robot::config::Config::default()).is_err());
         assert!(
-            load("/nonexistent", 0, &planner_api::ExoParams::default())
+            load("/nonexistent", 0, &robot::config::Config::default())
                 .unwrap_err()
                 .to_string()
                 .contains("neither")
