@@ -32,7 +32,7 @@ fn finished(walks: &[&WalkRow]) -> Share {
 fn percent(share: Share) -> String {
     match (share.value(), share.wilson_95()) {
         (Some(p), Some((lo, hi))) => format!(
-            "{} / {}: {:.0} % ({:.0}–{:.0} %)",
+            "{} / {}: {:.0} % ({:.1}–{:.1} %)",
             share.k,
             share.n,
             100.0 * p,
