@@ -11,6 +11,7 @@ use std::sync::Mutex;
 
 use anyhow::{Context, anyhow, bail, ensure};
 use robot::config::Config;
+use serde::{Deserialize, Serialize};
 
 use super::shard::Shard;
 use super::walks::{self, Job, Key, WalkRow};
@@ -34,59 +35,45 @@ pub struct Identity {
     pub config: Config,
 }
 
+/// `study.toml` as written: the shard as `K/N`.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Stored {
+    version: String,
+    suite: String,
+    seed: u64,
+    courses: Vec<String>,
+    backends: Vec<String>,
+    shard: String,
+    config: Config,
+}
+
 impl Identity {
     /// `study.toml`.
     pub fn to_toml(&self) -> anyhow::Result<String> {
-        let mut table = toml::Table::new();
-        table.insert("version".into(), self.version.clone().into());
-        table.insert("suite".into(), self.suite.clone().into());
-        table.insert("seed".into(), toml::Value::Integer(i64::try_from(self.seed)?));
-        table.insert(
-            "courses".into(),
-            toml::Value::Array(self.courses.iter().map(|c| c.clone().into()).collect()),
-        );
-        table.insert(
-            "backends".into(),
-            toml::Value::Array(self.backends.iter().map(|b| b.clone().into()).collect()),
-        );
-        table.insert("shard".into(), self.shard.to_string().into());
-        table.insert("config".into(), toml::Value::try_from(&self.config)?);
-        Ok(toml::to_string(&table)?)
+        let stored = Stored {
+            version: self.version.clone(),
+            suite: self.suite.clone(),
+            seed: self.seed,
+            courses: self.courses.clone(),
+            backends: self.backends.clone(),
+            shard: self.shard.to_string(),
+            config: self.config.clone(),
+        };
+        Ok(toml::to_string(&stored)?)
     }
 
-    /// Reads `study.toml` text.
+    /// Reads `study.toml` text (`what` names it in errors).
     pub fn from_toml(text: &str, what: &str) -> anyhow::Result<Self> {
-        let mut table: toml::Table = text.parse().with_context(|| format!("{what} is not TOML"))?;
-        let mut take = |key: &str| table.remove(key).ok_or_else(|| anyhow!("{what} has no `{key}`"));
-        let version = take("version")?
-            .try_into()
-            .with_context(|| format!("{what}: version"))?;
-        let suite = take("suite")?
-            .try_into()
-            .with_context(|| format!("{what}: suite"))?;
-        let seed: i64 = take("seed")?
-            .try_into()
-            .with_context(|| format!("{what}: seed"))?;
-        let courses = take("courses")?
-            .try_into()
-            .with_context(|| format!("{what}: courses"))?;
-        let backends = take("backends")?
-            .try_into()
-            .with_context(|| format!("{what}: backends"))?;
-        let shard: String = take("shard")?
-            .try_into()
-            .with_context(|| format!("{what}: shard"))?;
-        let config = take("config")?
-            .try_into()
-            .with_context(|| format!("{what}: config"))?;
+        let s: Stored = toml::from_str(text).with_context(|| format!("{what} is not a study.toml"))?;
         Ok(Self {
-            version,
-            suite,
-            seed: u64::try_from(seed).with_context(|| format!("{what}: seed {seed}"))?,
-            courses,
-            backends,
-            shard: shard.parse().map_err(|e: String| anyhow!("{what}: {e}"))?,
-            config,
+            version: s.version,
+            suite: s.suite,
+            seed: s.seed,
+            courses: s.courses,
+            backends: s.backends,
+            shard: s.shard.parse().map_err(|e: String| anyhow!("{what}: {e}"))?,
+            config: s.config,
         })
     }
 }
