@@ -59,17 +59,53 @@ pub struct SelfFilterScratch {
     fine: Vec<Cone>,
     /// Per bin of the image plane, the solids it can meet (a bit each).
     bins: Vec<u64>,
+    /// The directions of the last frame's points: the next frame's bins span them.
+    extent: Option<Extent>,
 }
 
 /// Bins per side of the grid over the image plane's directions (optical `x/z`, `y/z`).
-const BINS: usize = 64;
+const BINS: usize = 128;
 
-/// The grid reaches this far either way in `x/z` and `y/z` (±63°); a point beyond is
-/// tested against every solid.
+/// With no frame before, the grid reaches this far either way in `x/z` and `y/z` (±63°).
 const BIN_REACH: f64 = 2.0;
 
-/// One bin's side in `x/z` and `y/z`.
-const BIN_TAN: f64 = 2.0 * BIN_REACH / BINS as f64;
+/// The bins' span in the image plane (optical `x/z`, `y/z`): the directions of a frame's
+/// points, so that a camera's view is cut into all the bins, not into the few of a grid
+/// wider than it. A point beyond it is tested against every solid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Extent {
+    lo: [f64; 2],
+    hi: [f64; 2],
+}
+
+impl Extent {
+    const EMPTY: Self = Self {
+        lo: [f64::INFINITY; 2],
+        hi: [f64::NEG_INFINITY; 2],
+    };
+
+    /// The grid used before any frame.
+    const DEFAULT: Self = Self {
+        lo: [-BIN_REACH; 2],
+        hi: [BIN_REACH; 2],
+    };
+
+    /// Widened to hold `t` (the direction `x/z`, `y/z`).
+    fn include(&mut self, t: [f64; 2]) {
+        for ((lo, hi), t) in self.lo.iter_mut().zip(&mut self.hi).zip(t) {
+            *lo = lo.min(t);
+            *hi = hi.max(t);
+        }
+    }
+
+    /// One bin's side along each axis, a bin's worth wider than the points so that the
+    /// last one is inside; `None` when the span is empty or not finite.
+    fn bin_tan(&self) -> Option<[f64; 2]> {
+        let side = |a: usize| (self.hi[a] - self.lo[a]) / (BINS - 1) as f64;
+        let s = [side(0), side(1)];
+        s.iter().all(|t| t.is_finite() && *t > 0.0).then_some(s)
+    }
+}
 
 /// [`remove_solids`] into `kept` and `removed`, their buffers and `scratch`'s kept: a
 /// stream of frames filtered so allocates nothing once they have grown.
@@ -96,7 +132,11 @@ pub fn remove_solids_into(
         cones,
         fine,
         bins,
+        extent,
     } = scratch;
+    let (grid, bin_tan) = extent
+        .and_then(|e| e.bin_tan().map(|t| (e, t)))
+        .unwrap_or((Extent::DEFAULT, [2.0 * BIN_REACH / (BINS - 1) as f64; 2]));
     inflated.clear();
     inflated.extend(solids.iter().map(|c| Capsule {
         radius_m: c.radius_m + margin_m,
@@ -121,9 +161,9 @@ pub fn remove_solids_into(
     bins.clear();
     bins.extend((0..BINS * BINS).map(|b| {
         let (i, j) = (b % BINS, b / BINS);
-        let at = |k: usize| -BIN_REACH + k as f64 * BIN_TAN;
+        let at = |k: usize, a: usize| grid.lo[a] + k as f64 * bin_tan[a];
         let corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
-            .map(|(x, y)| (mount.robot_from_optical * Vector3::new(at(x), at(y), 1.0)).normalize());
+            .map(|(x, y)| (mount.robot_from_optical * Vector3::new(at(x, 0), at(y, 1), 1.0)).normalize());
         let axis = corners.iter().sum::<Vector3<f64>>().normalize();
         let half = corners
             .iter()
@@ -139,13 +179,27 @@ pub fn remove_solids_into(
         n if n >= 64 => u64::MAX,
         n => (1u64 << n) - 1,
     };
+    let mut seen_extent = Extent::EMPTY;
+    let per_tan = bin_tan.map(|t| 1.0 / t);
+    // The bin of `t` along axis `a`, if on the grid.
+    let bin = |t: f64, a: usize| {
+        let f = (t - grid.lo[a]) * per_tan[a];
+        (0.0..BINS as f64).contains(&f).then_some(f as usize)
+    };
     for p in &cloud.points {
         let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-        let bin = |t: f64| ((t + BIN_REACH) / BIN_TAN).floor();
-        let (bx, by) = (bin(x / z), bin(y / z));
-        let mask = match z > 0.0 && (0.0..BINS as f64).contains(&bx) && (0.0..BINS as f64).contains(&by) {
-            true => bins[by as usize * BINS + bx as usize],
-            // Beside the grid or behind the camera: every solid is tested.
+        let mask = match z > 0.0 {
+            true => {
+                let per_z = 1.0 / z;
+                let t = [x * per_z, y * per_z];
+                seen_extent.include(t);
+                match (bin(t[0], 0), bin(t[1], 1)) {
+                    (Some(bx), Some(by)) => bins[by * BINS + bx],
+                    // Beside the grid: every solid is tested.
+                    _ => everything,
+                }
+            }
+            // Behind the camera: every solid is tested.
             false => everything,
         };
         if mask == 0 {
@@ -156,6 +210,8 @@ pub fn remove_solids_into(
         let robot = ray + origin;
         let len = ray.norm();
         let unit = ray / len;
+        // Inside a solid first: the points of a leg's own surface, the most of those
+        // tested, are found there without casting their ray.
         let behind_or_on = inflated
             .iter()
             .zip(seen.iter().zip(cones.iter()))
@@ -164,8 +220,8 @@ pub fn remove_solids_into(
                 mask & (1 << k.min(63)) != 0
                     && cone.contains(&unit)
                     && fine[pieces.clone()].iter().any(|k| k.contains(&unit))
-                    && (from_camera.hit_along(&unit, len).is_some_and(|s| s <= 1.0)
-                        || c.distance(&robot) <= 0.0)
+                    && (c.distance(&robot) <= 0.0
+                        || from_camera.hit_along(&unit, len).is_some_and(|s| s <= 1.0))
             });
         if behind_or_on {
             removed.points += 1;
@@ -177,4 +233,5 @@ pub fn remove_solids_into(
             kept.points.push(*p);
         }
     }
+    *extent = Some(seen_extent);
 }

@@ -88,14 +88,22 @@ pub(super) fn depth_image(
             let v0 = band * TILE;
             let v1 = (v0 + TILE).min(k.height);
             let (mut near_boxes, mut near_solids) = (Vec::new(), Vec::new());
+            // Per solid near the tile, its spheres' cones that meet the tile.
+            let mut near_cones: Vec<Cone> = Vec::new();
             for u0 in (0..k.width).step_by(TILE) {
                 let u1 = (u0 + TILE).min(k.width);
                 let tile = tile_cone(rot, k, (u0, u1), (v0, v1));
                 near_boxes.clear();
                 near_boxes.extend((0..boxes.len()).filter(|&i| tile.meets(&box_cones[i])));
                 near_solids.clear();
-                near_solids
-                    .extend((0..solids.len()).filter(|&i| solid_cones[i].iter().any(|c| tile.meets(c))));
+                near_cones.clear();
+                for (i, cones) in solid_cones.iter().enumerate() {
+                    let first = near_cones.len();
+                    near_cones.extend(cones.iter().filter(|c| tile.meets(c)));
+                    if near_cones.len() > first {
+                        near_solids.push((i, first..near_cones.len()));
+                    }
+                }
                 for v in v0..v1 {
                     for u in u0..u1 {
                         let dir = ray(rot, k, u, v);
@@ -118,16 +126,16 @@ pub(super) fn depth_image(
                         }
                         // A ray is tested against a solid only inside one of its spheres'
                         // cones.
-                        let unit = match near_solids.is_empty() {
-                            true => dir,
-                            false => dir.normalize(),
-                        };
-                        for &i in &near_solids {
-                            if solid_cones[i].iter().any(|c| c.contains(&unit))
-                                && let Some(s) = seen[i].hit(&dir)
-                                && best.is_none_or(|(t, _)| s < t)
-                            {
-                                best = Some((s, Some(boxes.len())));
+                        if !near_solids.is_empty() {
+                            let len = dir.norm();
+                            let unit = dir / len;
+                            for (i, pieces) in &near_solids {
+                                if near_cones[pieces.clone()].iter().any(|c| c.contains(&unit))
+                                    && let Some(s) = seen[*i].hit_along(&unit, len)
+                                    && best.is_none_or(|(t, _)| s < t)
+                                {
+                                    best = Some((s, Some(boxes.len())));
+                                }
                             }
                         }
                         if let Some((d, what)) = best {

@@ -126,3 +126,95 @@ fn kept_buffers_filter_each_frame_as_fresh_ones() {
         assert_eq!(kept.len() + removed.points, cloud.len());
     }
 }
+
+/// The points a test of every point against every solid removes: within the margin of a
+/// solid, or behind one along the ray from the camera.
+fn removed_by_every_test(
+    cloud: &perception::PointCloud,
+    mount: &Mount,
+    solids: &[Capsule],
+    margin_m: f64,
+) -> Vec<bool> {
+    let origin = Vector3::new(0.0, 0.0, mount.height_m);
+    cloud
+        .points
+        .iter()
+        .map(|p| {
+            let ray =
+                mount.robot_from_optical * Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            solids.iter().any(|c| {
+                let c = Capsule {
+                    radius_m: c.radius_m + margin_m,
+                    ..*c
+                };
+                c.distance(&(ray + origin)) <= 0.0 || c.hit(&origin, &ray).is_some_and(|s| s <= 1.0)
+            })
+        })
+        .collect()
+}
+
+/// The filter's culling (the bins of the image plane, spanning the previous frame's
+/// points, and the solids' cones) removes exactly what testing every point against every
+/// solid removes — also when a frame reaches beyond the one before, whose points spanned
+/// only a narrow strip of the view.
+#[test]
+fn the_culling_removes_what_testing_every_point_removes() {
+    let camera = CameraSpec::default();
+    let mount = Mount {
+        robot_from_optical: camera.robot_from_optical(),
+        height_m: camera.height_m,
+    };
+    let boxes = [SceneBox {
+        center_x_m: 0.3,
+        near_y_m: 0.5,
+        width_m: 0.2,
+        length_m: 0.2,
+        height_m: 0.1,
+        yaw_deg: 0.0,
+    }];
+    let full = render_with(&camera, &boxes, &[], &legs()).cloud;
+    // A strip around the optical axis first: the next frame's bins span only it.
+    let strip = perception::PointCloud::new(
+        full.points
+            .iter()
+            .copied()
+            .filter(|p| (p[0] / p[2]).abs() < 0.05 && (p[1] / p[2]).abs() < 0.05)
+            .collect(),
+    );
+    let (mut kept, mut removed, mut scratch) = (
+        perception::PointCloud::default(),
+        Removed::default(),
+        SelfFilterScratch::default(),
+    );
+    for cloud in [&strip, &full, &full] {
+        remove_solids_into(
+            cloud,
+            (&mount, &legs(), 0.03),
+            &mut scratch,
+            &mut kept,
+            &mut removed,
+        );
+        let every = removed_by_every_test(cloud, &mount, &legs(), 0.03);
+        let expected: Vec<[f32; 3]> = cloud
+            .points
+            .iter()
+            .zip(&every)
+            .filter(|(_, r)| !**r)
+            .map(|(p, _)| *p)
+            .collect();
+        assert_eq!(removed.points, every.iter().filter(|r| **r).count());
+        assert!(
+            kept.points == expected,
+            "{} kept, {} expected",
+            kept.len(),
+            expected.len()
+        );
+    }
+    // The legs are in view and removed; most of the frame is kept.
+    assert!(
+        removed.points > full.len() / 20 && kept.len() > full.len() / 2,
+        "{} of {}",
+        removed.points,
+        full.len()
+    );
+}
