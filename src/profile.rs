@@ -91,7 +91,7 @@ pub fn run(
         swing_heel_y_m: -gait.support_heel_y_m,
         support_heel_y_m: gait.support_heel_y_m,
     };
-    let options = config.gait.footstep_options();
+    let options = config.gait.footstep_options(&config.memory);
     const STAGES: [&str; 9] = [
         "voxel grid",
         "ground plane",

@@ -20,7 +20,7 @@ use lcm_transport::{Lcm, SubscribeOptions, now_utime};
 use lcm_types::exo::{JointStatusT, JointTrajectoryT, PlannerStatusT, SimStatusT};
 use planner_api::kinematics::Side;
 use world::Scenario;
-use world::walk::{self, Outcome, WalkOptions};
+use world::walk::{self, Outcome};
 
 const URL: &str = "udpm://239.255.76.67:7667?ttl=0";
 /// A whole course walks in well under this, on a busy 2-core machine too.
@@ -96,7 +96,13 @@ fn outcome(mut child: Child, what: &str) -> (bool, serde_json::Value) {
 fn walk_heels(path: &Path, config: &Config) -> Vec<(String, f64)> {
     let scenario = Scenario::load(path).unwrap();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
-    let report = walk::run(&scenario, config, planner.as_ref(), WalkOptions::default()).unwrap();
+    let report = walk::run(
+        &scenario,
+        config,
+        planner.as_ref(),
+        config.gait.footstep_options(&config.memory),
+    )
+    .unwrap();
     assert_eq!(
         report.outcome,
         Outcome::Finished,

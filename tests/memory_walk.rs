@@ -15,7 +15,7 @@ use std::path::Path;
 use exoplan::config::Config;
 use planner_api::kinematics::Side;
 use world::Scenario;
-use world::walk::{Outcome, WalkOptions, WalkReport, run};
+use world::walk::{Outcome, WalkReport, run};
 
 const RUN_UP_M: f64 = 0.6;
 
@@ -49,7 +49,8 @@ fn walk(s: &Scenario, memory: bool) -> WalkReport {
     let mut config = Config::default();
     config.memory = config.memory.with(|s| s.enabled = memory).unwrap();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
-    run(s, &config, planner.as_ref(), WalkOptions::default()).unwrap()
+    let options = config.gait.footstep_options(&config.memory);
+    run(s, &config, planner.as_ref(), options).unwrap()
 }
 
 #[test]
@@ -137,6 +138,32 @@ fn a_box_taken_away_is_cleared_and_the_walk_passes_where_it_stood() {
     assert_eq!(r.outcome, Outcome::Stopped, "{:?}", r.reason);
     assert!(
         r.reason.as_deref().is_some_and(|w| w.contains("blocked")),
+        "{:?}",
+        r.reason
+    );
+}
+
+/// Odometry drift moves a remembered box against the feet: planned to the swing's
+/// enlargement alone, the left foot lands 2.5 cm before a 3 cm box that the drifted map
+/// then puts 1.8 cm nearer, and no swing can start from there. With `[memory]
+/// drift_margin_m` (the default) the footholds keep the margin and the course finishes,
+/// with no collision.
+#[test]
+fn footholds_keep_the_drift_margin_and_the_next_swing_starts_from_them() {
+    let course = Scenario::load(Path::new("scenarios/memory/drift-near-box.toml")).unwrap();
+    let r = walk(&course, true);
+    assert_eq!(r.outcome, Outcome::Finished, "{:?}", r.reason);
+    assert_eq!(r.collisions, 0);
+    let mut config = Config::default();
+    config.memory = config.memory.with(|s| s.drift_margin_m = 0.0).unwrap();
+    let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
+    let options = config.gait.footstep_options(&config.memory);
+    let r = run(&course, &config, planner.as_ref(), options).unwrap();
+    assert_eq!(r.outcome, Outcome::Stopped, "{:?}", r.reason);
+    assert!(
+        r.reason
+            .as_deref()
+            .is_some_and(|w| w.contains("no admissible step")),
         "{:?}",
         r.reason
     );

@@ -4,6 +4,7 @@
 
 use std::time::Instant;
 
+use perception::memory::MemorySettings;
 use perception::{FootholdAnalysis, Verdict};
 use planner_api::kinematics::Side;
 use planner_api::safe_step::SafeStep;
@@ -23,6 +24,10 @@ pub struct FootstepOptions {
     pub policy: Policy,
     /// Footholds per `lookahead` sequence.
     pub lookahead_steps: usize,
+    /// What a `lookahead` foothold keeps from every obstacle beyond the swing's
+    /// enlargement (m): `[memory] drift_margin_m` when the step is planned from the terrain
+    /// memory, 0 from the frame alone.
+    pub landing_margin_m: f64,
 }
 
 impl Default for FootstepOptions {
@@ -30,16 +35,23 @@ impl Default for FootstepOptions {
         Self {
             policy: Policy::Lookahead,
             lookahead_steps: crate::settings::DEFAULT_LOOKAHEAD_STEPS,
+            landing_margin_m: 0.0,
         }
     }
 }
 
 impl crate::settings::GaitConfig {
-    /// The footstep policy and its depth these settings choose.
-    pub fn footstep_options(&self) -> FootstepOptions {
+    /// The footstep policy and its depth these settings choose, with `memory`'s drift
+    /// margin when it is on.
+    pub fn footstep_options(&self, memory: &MemorySettings) -> FootstepOptions {
         FootstepOptions {
             policy: self.footsteps,
             lookahead_steps: self.lookahead_steps,
+            landing_margin_m: if memory.enabled {
+                memory.drift_margin_m
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -114,8 +126,9 @@ pub fn choose_step(
     let goals: Vec<Option<f64>> = match options.policy {
         Policy::Greedy => vec![None],
         Policy::Lookahead => {
-            let ranked =
-                Lookahead::new(analysis, settings.exo, pelvis, options.lookahead_steps).ranked(stance);
+            let ranked = Lookahead::new(analysis, settings.exo, pelvis, options.lookahead_steps)
+                .with_landing_margin_m(options.landing_margin_m)
+                .ranked(stance);
             if ranked.is_empty() {
                 return Chosen {
                     step: Err(NoStep::NoAdmissibleStep {

@@ -67,6 +67,8 @@ struct TrackView<'a> {
     /// The obstacle points in the track, every distance.
     profile: HeightProfile,
     enlarged: Option<HeightProfile>,
+    /// The obstacle points enlarged by the landing margin too: where no foot may land.
+    landing: Option<HeightProfile>,
     /// Per cluster in the track: its sorted y and eq. 2.10's distance.
     clusters: Vec<(Vec<f64>, f64)>,
     /// The seen floor points' y in the track, sorted.
@@ -111,6 +113,14 @@ pub struct Lookahead<'a> {
     steps: usize,
 }
 
+/// The track's obstacles as the swing's start and goal must avoid them: enlarged by half
+/// the foot and the margin, the goal's by `landing_margin_m` more.
+fn enlarged(profile: &HeightProfile, exo: &ExoParams, landing_margin_m: f64) -> Option<HeightProfile> {
+    profile
+        .enlarge(exo.enlarge_dy_m() + landing_margin_m, exo.enlarge_dz_m())
+        .ok()
+}
+
 impl<'a> Lookahead<'a> {
     /// The search over `analysis`, taken with the pelvis at world `origin_y_m`.
     pub fn new(analysis: &'a FootholdAnalysis, exo: &'a ExoParams, origin_y_m: f64, steps: usize) -> Self {
@@ -142,10 +152,7 @@ impl<'a> Lookahead<'a> {
             // A profile that cannot be built (or enlarged) leaves the track without
             // footholds: nothing is planned on what was not understood.
             let profile = HeightProfile::from_points(points, planner_api::DEFAULT_BIN_M);
-            let enlarged = profile
-                .as_ref()
-                .ok()
-                .and_then(|p| p.enlarge(exo.enlarge_dy_m(), exo.enlarge_dz_m()).ok());
+            let enlarged = profile.as_ref().ok().and_then(|p| enlarged(p, exo, 0.0));
             let mut floor: Vec<f64> = analysis
                 .floor_robot
                 .iter()
@@ -159,6 +166,7 @@ impl<'a> Lookahead<'a> {
             TrackView {
                 track,
                 profile: profile.unwrap_or_else(|_| track.profile.clone()),
+                landing: enlarged.clone(),
                 enlarged,
                 clusters,
                 floor,
@@ -171,6 +179,22 @@ impl<'a> Lookahead<'a> {
             origin_y_m,
             steps: steps.clamp(1, MAX_LOOKAHEAD_STEPS),
         }
+    }
+
+    /// The same search, its footholds kept `margin_m` more from every obstacle than the
+    /// swing's enlargement asks (a landing the next swing must start from, when the map it
+    /// is planned from may have drifted by that much): [`FootstepOptions::landing_margin_m`].
+    /// A margin that is not a finite value ≥ 0 leaves no foothold.
+    ///
+    /// [`FootstepOptions::landing_margin_m`]: crate::FootstepOptions::landing_margin_m
+    pub fn with_landing_margin_m(mut self, margin_m: f64) -> Self {
+        for view in &mut self.views {
+            view.landing = match margin_m.is_finite() && margin_m >= 0.0 && view.enlarged.is_some() {
+                true => enlarged(&view.profile, self.exo, margin_m),
+                false => None,
+            };
+        }
+        self
     }
 
     /// The valid footholds of `side` (world centroid y), in increasing y: the foot inside
@@ -212,7 +236,8 @@ impl<'a> Lookahead<'a> {
             return false;
         };
         let (s, g) = (start - self.origin_y_m, goal - self.origin_y_m);
-        if enlarged.height_at(s).is_some() || enlarged.height_at(g).is_some() {
+        let lands_clear = view.landing.as_ref().is_some_and(|l| l.height_at(g).is_none());
+        if enlarged.height_at(s).is_some() || !lands_clear {
             return false;
         }
         if enlarged

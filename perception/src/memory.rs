@@ -55,6 +55,12 @@ pub struct MemorySettings {
     pub foot_radius_m: f64,
     /// Points this close to a leg's solid are the leg's (m).
     pub self_filter_margin_m: f64,
+    /// How far a remembered cell may have moved against the feet by the next step: the
+    /// odometry's drift between the frame that saw it and the frame the next swing is
+    /// planned from (m). A `lookahead` foothold keeps this much more from every obstacle
+    /// than the swing's enlargement asks, so that the next swing can start from it when
+    /// the map, drifted, puts the obstacle nearer. 0 plans to the enlargement alone.
+    pub drift_margin_m: f64,
 }
 
 impl Default for MemorySettings {
@@ -71,6 +77,7 @@ impl Default for MemorySettings {
             shank_radius_m: 0.05,
             foot_radius_m: 0.035,
             self_filter_margin_m: 0.03,
+            drift_margin_m: 0.02,
         }
     }
 }
@@ -95,6 +102,13 @@ impl Validate for MemorySettings {
                 return Err(Self::invalid(key, v, "a finite value > 0"));
             }
         }
+        if !(self.drift_margin_m.is_finite() && (0.0..=MAX_DRIFT_MARGIN_M).contains(&self.drift_margin_m)) {
+            return Err(Self::invalid(
+                "drift_margin_m",
+                self.drift_margin_m,
+                format!("a finite value in [0, {MAX_DRIFT_MARGIN_M}] m"),
+            ));
+        }
         let cells = (2.0 * self.half_width_m / self.cell_m) * ((self.behind_m + self.ahead_m) / self.cell_m);
         if cells > MAX_CELLS as f64 {
             return Err(Self::invalid(
@@ -112,6 +126,9 @@ impl Validate for MemorySettings {
 fn floor_i32(v: f64) -> i32 {
     planner_api::floor_i64(v).clamp(i32::MIN.into(), i32::MAX.into()) as i32
 }
+
+/// Largest [`MemorySettings::drift_margin_m`] (m): a foot's length.
+const MAX_DRIFT_MARGIN_M: f64 = 0.25;
 
 /// Most cells a map may hold.
 const MAX_CELLS: usize = 1 << 22;

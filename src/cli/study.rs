@@ -108,6 +108,7 @@ pub(super) fn walk(args: WalkArgs, registry: &Registry) -> anyhow::Result<bool> 
     let options = WalkOptions {
         policy: args.footsteps,
         lookahead_steps: args.lookahead_steps,
+        ..config.gait.footstep_options(&config.memory)
     };
     let report = walk::run(&scenario, &config, planner.as_ref(), options)
         .with_context(|| format!("walking {}", args.scenario.display()))?;

@@ -512,3 +512,72 @@ fn the_footholds_nearest_a_box_keep_eq_2_10s_distance_and_no_more() {
         );
     }
 }
+
+/// The landing margin (`[memory] drift_margin_m` when planning from the terrain memory)
+/// keeps every landing that much farther from an obstacle than the swing's enlargement,
+/// before and beyond it, and leaves the swing's start as it was: a foot standing nearer
+/// than the margin may still step over. A margin that is no finite value ≥ 0 lands
+/// nowhere.
+#[test]
+fn the_landing_margin_keeps_every_landing_that_much_farther_from_an_obstacle() {
+    let (a, exo) = analysis(0.03);
+    let half = exo.foot_length_m / 2.0;
+    let bin = planner_api::DEFAULT_BIN_M;
+    // The right foot far behind the box (0.90–1.00 m), to land before or beyond it.
+    let behind = Stance {
+        swing: Side::Right,
+        swing_heel_y_m: 0.30,
+        support_heel_y_m: 0.75,
+    };
+    let goals: Vec<f64> = (0..1000).map(|k| 0.45 + f64::from(k) * 0.001).collect();
+    // The nearest admissible toe before the box and heel beyond it, as gaps to the box.
+    let gaps = |margin_m: f64| {
+        let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS).with_landing_margin_m(margin_m);
+        let ok: Vec<f64> = goals
+            .iter()
+            .copied()
+            .filter(|&g| search.admissible(&behind, g))
+            .collect();
+        let before = ok
+            .iter()
+            .filter(|&&g| g + half <= 0.90)
+            .map(|g| 0.90 - (g + half))
+            .fold(f64::INFINITY, f64::min);
+        let beyond = ok
+            .iter()
+            .filter(|&&g| g - half >= 1.00)
+            .map(|g| (g - half) - 1.00)
+            .fold(f64::INFINITY, f64::min);
+        (before, beyond, ok.len())
+    };
+    let (before0, beyond0, _) = gaps(0.0);
+    for margin in [0.02, 0.05] {
+        let (before, beyond, _) = gaps(margin);
+        for (what, gap, gap0) in [("before", before, before0), ("beyond", beyond, beyond0)] {
+            assert!(
+                gap >= exo.enlarge_margin_m + margin - 1e-9
+                    && gap <= exo.enlarge_margin_m + margin + 2.0 * bin + 0.002,
+                "{what} the box, margin {margin}: nearest landing {gap:.4} m from it"
+            );
+            assert!(
+                gap > gap0 + margin - bin,
+                "{what}: {gap:.4} vs {gap0:.4} without the margin"
+            );
+        }
+    }
+    // A foot standing 2 cm before the box, nearer than the margin: it still steps over.
+    let near = Stance {
+        swing: Side::Right,
+        swing_heel_y_m: 0.90 - 0.02 - exo.foot_length_m,
+        support_heel_y_m: 0.95,
+    };
+    let search = Lookahead::new(&a, &exo, 0.0, DEFAULT_LOOKAHEAD_STEPS).with_landing_margin_m(0.02);
+    assert!(
+        goals
+            .iter()
+            .any(|&g| g - half > 1.0 && search.admissible(&near, g))
+    );
+    for bad in [f64::NAN, -0.01, f64::INFINITY] {
+        assert_eq!(gaps(bad).2, 0, "margin {bad}");
+    }
+}

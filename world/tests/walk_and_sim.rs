@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use gait::{FootstepOptions, StepStatus};
+use gait::StepStatus;
 use lcm_types::exo::JointTrajectoryT;
 use robot::config::Config;
 use world::Scenario;
@@ -40,12 +40,18 @@ fn the_walk_and_the_sim_agree_on_every_course() {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         let course = Scenario::load(path).unwrap();
         let mut events = Vec::new();
-        let walk = run_observed(&course, &config, &planner, FootstepOptions::default(), &mut |e| {
-            events.push(match e {
-                WalkEvent::Trajectory(t) => Event::Trajectory(t.clone()),
-                WalkEvent::Joints { utime, q } => Event::Joints(utime, q),
-            })
-        })
+        let walk = run_observed(
+            &course,
+            &config,
+            &planner,
+            config.gait.footstep_options(&config.memory),
+            &mut |e| {
+                events.push(match e {
+                    WalkEvent::Trajectory(t) => Event::Trajectory(t.clone()),
+                    WalkEvent::Joints { utime, q } => Event::Joints(utime, q),
+                })
+            },
+        )
         .unwrap();
         let mut judge = Judge::new(&course, &config, 0).unwrap();
         let mut now = 0;

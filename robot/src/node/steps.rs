@@ -87,7 +87,7 @@ impl Node<'_> {
             &stance,
             c.pipeline(),
             self.planner,
-            c.gait.footstep_options(),
+            c.gait.footstep_options(&c.memory),
         )
         .step
         {

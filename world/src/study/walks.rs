@@ -137,7 +137,7 @@ fn walk(job: &Job<'_>, config: &Config, planners: &Planners<'_>) -> anyhow::Resu
     let started = Instant::now();
     let options = WalkOptions {
         policy: job.policy,
-        ..WalkOptions::default()
+        ..config.gait.footstep_options(&config.memory)
     };
     let r = crate::walk::run(job.scenario, config, planner.as_ref(), options)?;
     let plans: Vec<f64> = r.steps.iter().map(|s| s.plan_s).collect();
