@@ -21,7 +21,7 @@ pub const MIN_ADVANCE_M: f64 = 0.05;
 const REACH_SHARE: f64 = 0.95;
 
 /// How far ahead of the pelvis a heel may stand in double support, at the hip's height
-/// (m): the share [`REACH_SHARE`] of the legs' full reach. Half the heels' spread.
+/// (m): 95 % of the legs' full reach. Half the heels' spread.
 pub fn double_support_reach_m(exo: &ExoParams) -> f64 {
     let legs = exo.thigh_length_m + exo.shank_length_m;
     REACH_SHARE
