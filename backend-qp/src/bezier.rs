@@ -14,7 +14,7 @@ pub fn binom(n: usize, k: usize) -> f64 {
 const STACK_POINTS: usize = 24;
 
 /// The curve's value at τ by de Casteljau (0 for no control points); on a stack buffer
-/// up to [`STACK_POINTS`] control points, on the heap beyond.
+/// up to `STACK_POINTS` (24) control points, on the heap beyond.
 pub fn eval(ctrl: &[f64], tau: f64) -> f64 {
     fn levels(b: &mut [f64], tau: f64) -> f64 {
         for level in 1..b.len() {

@@ -1,6 +1,6 @@
 //! The QP: variables, constraints, objective, and the call to Clarabel.
 //!
-//! Variables: those of the height curve's [`Basis`] `x` (a Bezier's free control points,
+//! Variables: those of the height curve's basis (`basis::Basis`) `x` (a Bezier's free control points,
 //! or a cubic's waypoint heights and velocities) and an epigraph variable `p` for the
 //! peak. Constraints, all `A·[x; p] ≤ b` (and the basis's equalities `= 0`); every
 //! sub-interval below lies inside one piece of the curve:
@@ -15,7 +15,7 @@
 //! - lift: z(½) >= `min_mid_swing_height_m`.
 //!
 //! Objective: `T^(1−2r)·xᵀ H x + w·p`, the integral of the squared r-th time derivative
-//! (r = 2 acceleration, 3 jerk; H from the Bernstein Gram matrix, see [`Basis`]) plus the
+//! (r = 2 acceleration, 3 jerk; H from the Bernstein Gram matrix, see `basis::Basis`) plus the
 //! peak.
 //! Constraints are tightened by [`SLACK_M`] so that an interior-point solution within its
 //! tolerance still satisfies them exactly.

@@ -10,7 +10,7 @@
 //!   sample, after its end its last one. The reference moves at most `max_rate_rad_s`, so
 //!   a trajectory that begins away from the legs is approached, not jumped to.
 //! - A trajectory with non-finite values, unknown or repeated joints, a sample outside
-//!   the shared `[joints]` limits or a rate above their limit ([`admissible`], the same
+//!   the shared `[joints]` limits or a rate above their limit ([`crate::trajectory::admissible`], the same
 //!   check the planner's bench applies) is rejected whole and counted (`FAULT_BAD_COMMAND` /
 //!   `FAULT_LIMIT`); the previous command stays in force.
 //! - When no trajectory (new or repeated) has arrived within `watchdog_s`, the controller

@@ -7,7 +7,7 @@
 //! share of what a surface facing the camera gives at its range. Flying pixels at a depth
 //! edge spread a few pixels' depths along the rays between two surfaces, a few points per
 //! voxel; a surface seen at any but a grazing angle fills its voxels. Clustering uses a
-//! [`crate::cell_index::CellIndex`]: time linear in the obstacle voxels.
+//! `cell_index::CellIndex`: time linear in the obstacle voxels.
 
 use nalgebra::Vector3;
 use planner_api::kinematics::Side;

@@ -148,7 +148,7 @@ impl JointLimits {
     /// Checks samples `(t_s, q, qd)` of the joints `names`: every angle in its range, every
     /// rate within the limit — the declared rate of each sample, and the mean rate between
     /// consecutive samples (so a jump declared with a zero rate is caught), the latter within
-    /// [`CHORD_RATE_TOLERANCE`]; a move between samples without time between them is an
+    /// `CHORD_RATE_TOLERANCE` (1.05); a move between samples without time between them is an
     /// infinite rate. The first violation of position (earliest sample) is reported before
     /// any rate violation, and among rate violations the worst by its ratio to its limit.
     pub fn check<'a, N: AsRef<str>>(

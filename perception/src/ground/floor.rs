@@ -40,7 +40,7 @@ pub fn fit_standing_floor(
     fit_standing_floor_from(points, s, max_drop_m, None)
 }
 
-/// [`fit_standing_floor`] with the previous frame's floor tried first ([`fit_ground_from`]),
+/// [`fit_standing_floor`] with the previous frame's floor tried first ([`super::fit_ground_from`]),
 /// and held when the plane found lies more than `max_drop_m` below it, parallel: the floor
 /// stood on does not drop between two frames (a lower level ahead, the floor before it
 /// hidden, is a drop).

@@ -190,7 +190,7 @@ pub fn fit_ground(points: &[[f64; 3]], s: &GroundSettings) -> Result<GroundPlane
     fit_ground_from(points, s, None)
 }
 
-/// [`fit_ground`], trying `previous` (the last frame's floor) first: when it still holds [`PRIOR_KEEP`] of its inlier
+/// [`fit_ground`], trying `previous` (the last frame's floor) first: when it still holds `PRIOR_KEEP` of its inlier
 /// fraction (and the mount allows it), it replaces the random search and only the refit
 /// runs (`iterations` is 0); the refits reach the plane RANSAC's best sample reaches.
 pub fn fit_ground_from(

@@ -3,7 +3,7 @@
 //! support foot fixed on the floor (as `walk` does), renders the course's synthetic camera
 //! from the moving pelvis at its `rate_hz` (depth images by default; the walker's legs in
 //! view with `--legs`), judges the measured legs against the true boxes and the
-//! floor with the walk's referee ([`crate::walk::world`]), publishes `exo.sim_status_t`,
+//! floor with the walk's referee ([`crate::referee::Referee`]), publishes `exo.sim_status_t`,
 //! and ends when the course is finished, a leg collided, or no step came (`stall_s`).
 //!
 //! The swing leg of a step is read from its joint trajectory — the leg whose heel rises

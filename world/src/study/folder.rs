@@ -182,7 +182,7 @@ impl Running {
         Ok(())
     }
 
-    /// Ends the study with its new rows: writes it ([`write`]) and removes the partial
+    /// Ends the study with its new rows: writes it ([`write()`]) and removes the partial
     /// file; returns the rows as read back from `walks.csv`.
     pub fn finish(self, new: Vec<WalkRow>) -> anyhow::Result<Vec<WalkRow>> {
         let [_, _, partial] = files(&self.out);

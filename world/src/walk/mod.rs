@@ -3,7 +3,7 @@
 //! footstep policy choose the foothold ([`gait::choose_step`], as the node does), the
 //! pipeline plans and gates the swing, and the joint trajectory is executed by the same
 //! PID [`controller::Controller`] and [`controller::SimulatedLegs`] as `exoplan pid`, at its
-//! rate ([`step`]). Odometry is FK of the measured angles with the support foot fixed on
+//! rate (`walk::step`). Odometry is FK of the measured angles with the support foot fixed on
 //! the floor: the landed heel includes the tracking error. Every tick the ground-truth
 //! [`Referee`] judges both measured legs against the course's true boxes and the floor —
 //! the same referee as `exoplan sim`'s.
