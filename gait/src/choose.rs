@@ -31,6 +31,9 @@ pub struct FootstepOptions {
 }
 
 impl Default for FootstepOptions {
+    /// `lookahead` at its default depth with no landing margin, as from the frame alone:
+    /// [`GaitConfig::footstep_options`](crate::settings::GaitConfig::footstep_options)
+    /// gives a configuration's, the memory's drift margin with it.
     fn default() -> Self {
         Self {
             policy: Policy::Lookahead,
