@@ -46,8 +46,14 @@ fn course(name: &str, pitch_deg: f64, height_m: f64) -> Scenario {
 }
 
 fn walk(s: &Scenario, memory: bool) -> WalkReport {
+    walk_with(s, |m| m.enabled = memory)
+}
+
+/// Walks `s` with the default configuration, its `[memory]` changed by `memory`, and the
+/// footstep options that configuration gives.
+fn walk_with(s: &Scenario, memory: impl FnOnce(&mut perception::memory::MemorySettings)) -> WalkReport {
     let mut config = Config::default();
-    config.memory = config.memory.with(|s| s.enabled = memory).unwrap();
+    config.memory = config.memory.with(memory).unwrap();
     let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
     let options = config.gait.footstep_options(&config.memory);
     run(s, &config, planner.as_ref(), options).unwrap()
@@ -154,11 +160,7 @@ fn footholds_keep_the_drift_margin_and_the_next_swing_starts_from_them() {
     let r = walk(&course, true);
     assert_eq!(r.outcome, Outcome::Finished, "{:?}", r.reason);
     assert_eq!(r.collisions, 0);
-    let mut config = Config::default();
-    config.memory = config.memory.with(|s| s.drift_margin_m = 0.0).unwrap();
-    let planner = exoplan::Registry::with_builtins().build(&config.planner).unwrap();
-    let options = config.gait.footstep_options(&config.memory);
-    let r = run(&course, &config, planner.as_ref(), options).unwrap();
+    let r = walk_with(&course, |m| m.drift_margin_m = 0.0);
     assert_eq!(r.outcome, Outcome::Stopped, "{:?}", r.reason);
     assert!(
         r.reason
